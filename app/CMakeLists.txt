@@ -1,0 +1,2 @@
+add_executable(granulate main.cpp)
+target_link_libraries(granulate PRIVATE granulate_dem granulate_pbm granulate_coupling)

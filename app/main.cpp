@@ -1,0 +1,121 @@
+// granulate: command-line entry point.
+#include <cstring>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "granulate/config.hpp"
+#include "granulate/dem/config.hpp"
+#include "granulate/dem/runner.hpp"
+#include "granulate/version.hpp"
+
+namespace {
+
+const char* kMainHelp = R"(granulate — coupled DEM / population-balance framework for wet granulation
+
+usage: granulate <command> [options]
+
+commands:
+  run CONFIG      run a DEM scene (see `granulate run --help`)
+  check CONFIG    validate a scene and print the resolved configuration
+  config-docs     print the reference of every configuration key (Markdown, docs/config.md)
+
+options:
+  --help          this help
+  --version       print the version
+)";
+
+const char* kRunHelp = R"(usage: granulate run CONFIG [--out DIR] [--resume DIR] [--threads N] [--quiet]
+
+Runs the DEM scene CONFIG (YAML, keys in docs/config.md). Writes into the output folder:
+  run.h5        particle snapshots and time series (docs/output.md)
+  run.xmf       XDMF index: open it in ParaView
+  run.log       log of the run
+  checkpoint.bin  restart state (at output.checkpoint_interval, at the end, on SIGINT/SIGTERM)
+  *.stl         granulator meshes (when granulator.export_stl)
+
+options:
+  --out DIR       output folder (default runs/<config name>)
+  --resume DIR    continue the run in DIR from its checkpoint (same CONFIG); bit-identical to an
+                  uninterrupted run
+  --threads N     OpenMP threads (overrides simulation.threads; results do not depend on it)
+  --quiet         no progress lines
+
+exit codes: 0 done, 2 bad configuration or input, 3 unstable run, 4 I/O error, 130 interrupted
+)";
+
+const char* kCheckHelp = R"(usage: granulate check CONFIG
+
+Validates CONFIG (unknown keys, types, ranges, names) and prints the resolved configuration with every
+default filled in, the particle count, the time step and its stability margin. Exit code 2 on errors.
+)";
+
+bool has_help(const std::vector<std::string>& a) {
+  for (const auto& s : a)
+    if (s == "--help" || s == "-h") return true;
+  return false;
+}
+
+int usage_error(const std::string& msg, const char* help) {
+  std::cerr << "error: " << msg << "\n\n" << help;
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.empty()) {
+    std::cerr << kMainHelp;
+    return 2;
+  }
+  const std::string cmd = args[0];
+  std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (cmd == "--help" || cmd == "-h" || cmd == "help") {
+    std::cout << kMainHelp;
+    return 0;
+  }
+  if (cmd == "--version") {
+    std::cout << "granulate " << granulate::kVersion << "\n";
+    return 0;
+  }
+  if (cmd == "run") {
+    if (has_help(rest)) { std::cout << kRunHelp; return 0; }
+    granulate::dem::RunOptions o;
+    for (std::size_t i = 0; i < rest.size(); ++i) {
+      const std::string& a = rest[i];
+      auto value = [&](const char* name) -> std::string {
+        if (i + 1 >= rest.size()) throw std::runtime_error(std::string(name) + " needs a value");
+        return rest[++i];
+      };
+      try {
+        if (a == "--out") o.out_dir = value("--out");
+        else if (a == "--resume") o.resume_dir = value("--resume");
+        else if (a == "--threads") o.threads = std::stoi(value("--threads"));
+        else if (a == "--quiet") o.quiet = true;
+        else if (!a.empty() && a[0] == '-') return usage_error("unknown option " + a, kRunHelp);
+        else if (o.config_path.empty()) o.config_path = a;
+        else return usage_error("more than one CONFIG given", kRunHelp);
+      } catch (const std::exception& e) {
+        return usage_error(e.what(), kRunHelp);
+      }
+    }
+    if (o.config_path.empty()) return usage_error("run needs a CONFIG file", kRunHelp);
+    if (!o.out_dir.empty() && !o.resume_dir.empty()) return usage_error("give either --out or --resume", kRunHelp);
+    return granulate::dem::run_scene(o);
+  }
+  if (cmd == "check") {
+    if (has_help(rest)) { std::cout << kCheckHelp; return 0; }
+    if (rest.size() != 1) return usage_error("check needs exactly one CONFIG file", kCheckHelp);
+    return granulate::dem::check_scene(rest[0]);
+  }
+  if (cmd == "config-docs") {
+    if (has_help(rest)) { std::cout << "usage: granulate config-docs\n\nPrints the configuration reference (Markdown).\n"; return 0; }
+    granulate::dem::SceneConfig c;
+    std::cout << "| key | type | unit | default | range | meaning |\n|---|---|---|---|---|---|\n";
+    granulate::cfg::DocWriter w(std::cout);
+    c.describe(w);
+    return 0;
+  }
+  return usage_error("unknown command '" + cmd + "'", kMainHelp);
+}

@@ -1,0 +1,110 @@
+#include "granulate/dem/config.hpp"
+
+#include <filesystem>
+#include <set>
+
+namespace granulate::dem {
+
+MaterialConfig steel_material() {
+  MaterialConfig m;
+  m.name = "steel";
+  m.density = 7800;
+  m.shear_modulus = 7.9e10;
+  m.poisson_ratio = 0.3;
+  m.radius = 1;  // unused for walls
+  return m;
+}
+
+void validate_scene(const SceneConfig& c, cfg::Diagnostics& d) {
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < c.materials.size(); ++i) {
+    const auto& m = c.materials[i];
+    const std::string p = "materials[" + std::to_string(i) + "]";
+    if (!names.insert(m.name).second) d.error(p + ".name", m.name, "a material name not used before");
+    if (m.radius_distribution) {
+      const auto& rd = *m.radius_distribution;
+      if (rd.max < rd.min) d.error(p + ".radius_distribution.max", cfg::format_number(rd.max), "max >= min");
+      if (rd.kind == "lognormal" && (rd.median < rd.min || rd.median > rd.max))
+        d.error(p + ".radius_distribution.median", cfg::format_number(rd.median), "a median within [min, max]");
+    }
+  }
+  names.insert("steel");
+  auto known = [&](const std::string& path, const std::string& name) {
+    if (!names.count(name)) {
+      std::string all;
+      for (const auto& n : names) all += (all.empty() ? "" : ", ") + n;
+      d.error(path, name, "a defined material name (one of: " + all + ")");
+    }
+  };
+  for (std::size_t i = 0; i < c.interactions.pairs.size(); ++i) {
+    const auto& p = c.interactions.pairs[i];
+    const std::string path = "interactions.pairs[" + std::to_string(i) + "].materials";
+    if (p.materials.size() != 2) d.error(path, std::to_string(p.materials.size()) + " names", "exactly two material names");
+    for (const auto& n : p.materials) known(path, n);
+  }
+  if (c.granulator) {
+    known("granulator.material", c.granulator->material);
+    const auto& g = *c.granulator;
+    const auto& im = g.impeller;
+    if (im.tip_radius >= g.bowl_radius) d.error("granulator.impeller.tip_radius", cfg::format_number(im.tip_radius), "a tip radius smaller than bowl_radius");
+    if (im.hub_radius >= im.tip_radius) d.error("granulator.impeller.hub_radius", cfg::format_number(im.hub_radius), "a hub radius smaller than tip_radius");
+    if (im.clearance + im.blade_height >= g.bowl_height)
+      d.error("granulator.impeller.blade_height", cfg::format_number(im.blade_height), "clearance + blade_height below bowl_height");
+    if (im.hub_height >= g.bowl_height) d.error("granulator.impeller.hub_height", cfg::format_number(im.hub_height), "a hub below the lid");
+  }
+  for (std::size_t i = 0; i < c.walls.size(); ++i) {
+    const auto& w = c.walls[i];
+    const std::string p = "walls[" + std::to_string(i) + "]";
+    known(p + ".material", w.material);
+    const int kinds = (w.plane ? 1 : 0) + (w.cylinder ? 1 : 0) + (w.mesh ? 1 : 0);
+    if (kinds != 1) d.error(p, std::to_string(kinds) + " wall kinds", "exactly one of plane, cylinder, mesh");
+    if (w.plane && norm(w.plane->normal) == 0) d.error(p + ".plane.normal", "[0, 0, 0]", "a non-zero normal");
+    if (w.cylinder && norm(w.cylinder->axis_direction) == 0) d.error(p + ".cylinder.axis_direction", "[0, 0, 0]", "a non-zero direction");
+    if (w.mesh && w.mesh->rotation && norm(w.mesh->rotation->axis_direction) == 0)
+      d.error(p + ".mesh.rotation.axis_direction", "[0, 0, 0]", "a non-zero direction");
+    if (w.mesh) {
+      namespace fs = std::filesystem;
+      fs::path f = w.mesh->file;
+      if (f.is_relative()) f = fs::path(c.base_dir) / f;
+      if (!fs::exists(f)) d.error(p + ".mesh.file", w.mesh->file, "an existing STL file (looked for " + f.string() + ")");
+    }
+  }
+  for (std::size_t i = 0; i < c.particles.explicit_.size(); ++i)
+    known("particles.explicit[" + std::to_string(i) + "].material", c.particles.explicit_[i].material);
+  for (std::size_t i = 0; i < c.particles.insert.size(); ++i) {
+    const auto& ins = c.particles.insert[i];
+    const std::string p = "particles.insert[" + std::to_string(i) + "]";
+    known(p + ".material", ins.material);
+    const int kinds = (ins.region.box ? 1 : 0) + (ins.region.cylinder ? 1 : 0);
+    if (kinds != 1) d.error(p + ".region", std::to_string(kinds) + " region kinds", "exactly one of box, cylinder");
+    if (ins.region.box) {
+      const auto& b = *ins.region.box;
+      if (!(b.max.x > b.min.x && b.max.y > b.min.y && b.max.z > b.min.z)) d.error(p + ".region.box.max", "", "max > min in every coordinate");
+    }
+    if (ins.region.cylinder && !(ins.region.cylinder->z_max > ins.region.cylinder->z_min))
+      d.error(p + ".region.cylinder.z_max", cfg::format_number(ins.region.cylinder->z_max), "z_max > z_min");
+  }
+  if (c.particles.explicit_.empty() && c.particles.insert.empty()) d.error("particles", "", "at least one explicit or inserted particle");
+  if (c.safety.domain) {
+    const auto& b = *c.safety.domain;
+    if (!(b.max.x > b.min.x && b.max.y > b.min.y && b.max.z > b.min.z)) d.error("safety.domain.max", "", "max > min in every coordinate");
+  }
+  if (c.simulation.timestep && *c.simulation.timestep >= c.simulation.end_time)
+    d.error("simulation.timestep", cfg::format_number(*c.simulation.timestep), "a time step smaller than end_time");
+}
+
+SceneConfig load_scene(const std::string& file) {
+  auto loc = std::make_shared<cfg::Locations>();
+  cfg::Diagnostics diag(file, loc);
+  SceneConfig c = cfg::load_file<SceneConfig>(file, diag);
+  c.base_dir = std::filesystem::path(file).parent_path().string();
+  if (c.base_dir.empty()) c.base_dir = ".";
+  c.source_file = file;
+  c.locations = loc;
+  diag.throw_if_errors();
+  validate_scene(c, diag);
+  diag.throw_if_errors();
+  return c;
+}
+
+}  // namespace granulate::dem

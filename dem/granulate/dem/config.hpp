@@ -1,0 +1,381 @@
+#pragma once
+// Configuration of a DEM scene: one plain struct per component, each listing its keys once in describe()
+// (read, written back by `granulate check`, and documented in docs/config.md from the same list).
+// SI units throughout: m, kg, s, Pa, rad unless a key says otherwise.
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "granulate/config.hpp"
+#include "granulate/vec3.hpp"
+
+namespace granulate::dem {
+
+using cfg::AutoNumber;
+using cfg::Spec;
+
+struct RadiusDistribution {
+  std::string kind = "uniform";
+  double min = 0.0015, max = 0.0025;  // m
+  double median = 0.002, sigma = 0.1;  // lognormal: median radius (m), standard deviation of ln r
+  template <class V>
+  void describe(V& v) {
+    v.choice("kind", kind, {"uniform", "lognormal"}, Spec("Radius distribution: uniform in [min, max] or lognormal truncated to [min, max]."));
+    v.num("min", min, Spec("Smallest radius").unit("m").gt(0));
+    v.num("max", max, Spec("Largest radius").unit("m").gt(0));
+    v.num("median", median, Spec("Lognormal median radius").unit("m").gt(0));
+    v.num("sigma", sigma, Spec("Lognormal standard deviation of ln r").ge(0));
+  }
+};
+
+struct MaterialConfig {
+  std::string name;
+  double density = 1557;        // kg/m^3 (MCC, table 2.4)
+  double shear_modulus = 1e6;   // Pa
+  double poisson_ratio = 0.3;
+  double radius = 0.002;        // m
+  std::optional<RadiusDistribution> radius_distribution;
+  template <class V>
+  void describe(V& v) {
+    v.text("name", name, Spec("Material name, referenced by particles, walls and pair overrides").required());
+    v.num("density", density, Spec("Solid density").unit("kg/m^3").gt(0));
+    v.num("shear_modulus", shear_modulus, Spec("Shear modulus G; Young's modulus is E = 2G(1+nu)").unit("Pa").gt(0));
+    v.num("poisson_ratio", poisson_ratio, Spec("Poisson ratio nu").ge(0).lt(0.5));
+    v.num("radius", radius, Spec("Particle radius used when no distribution is given").unit("m").gt(0));
+    v.optional_section("radius_distribution", radius_distribution, Spec("Size distribution for inserted particles; overrides `radius`"));
+  }
+};
+
+struct PairCoefficients {
+  double restitution = 0.575;      // table 2.4
+  double sliding_friction = 0.176; // table 2.4
+  double rolling_friction = 0.01;  // table 2.4
+  template <class V>
+  void describe(V& v) {
+    v.num("restitution", restitution, Spec("Coefficient of restitution e").gt(0).le(1));
+    v.num("sliding_friction", sliding_friction, Spec("Coulomb sliding friction coefficient mu_s").ge(0));
+    v.num("rolling_friction", rolling_friction, Spec("Rolling friction coefficient mu_r (EDEM type A, constant directional torque)").ge(0));
+  }
+};
+
+struct PairOverride {
+  std::vector<std::string> materials;
+  std::optional<double> restitution, sliding_friction, rolling_friction;
+  template <class V>
+  void describe(V& v) {
+    v.str_list("materials", materials, Spec("The two material names of the pair, e.g. [api, steel]").required());
+    v.opt_num("restitution", restitution, Spec("Restitution of this pair; inherits `interactions.default`").gt(0).le(1));
+    v.opt_num("sliding_friction", sliding_friction, Spec("Sliding friction of this pair").ge(0));
+    v.opt_num("rolling_friction", rolling_friction, Spec("Rolling friction of this pair").ge(0));
+  }
+};
+
+struct InteractionsConfig {
+  PairCoefficients defaults;
+  std::vector<PairOverride> pairs;
+  template <class V>
+  void describe(V& v) {
+    v.section("default", defaults, Spec("Coefficients of every material pair without an override (walls included)"));
+    v.list("pairs", pairs, Spec("Per-pair overrides"));
+  }
+};
+
+struct ContactConfig {
+  std::string normal_model = "hertz";
+  double linear_stiffness = 1e4;       // N/m
+  double tangential_stiffness_ratio = 2.0 / 7.0;
+  template <class V>
+  void describe(V& v) {
+    v.choice("normal_model", normal_model, {"hertz", "linear"},
+             Spec("Contact law: Hertz-Mindlin no-slip with restitution-derived damping (SPEC §2), or linear spring-dashpot"));
+    v.num("linear_stiffness", linear_stiffness, Spec("Normal spring constant of the linear model").unit("N/m").gt(0));
+    v.num("tangential_stiffness_ratio", tangential_stiffness_ratio, Spec("k_t / k_n of the linear model").gt(0));
+  }
+};
+
+struct NeighborConfig {
+  double skin = 0.0006;  // m
+  template <class V>
+  void describe(V& v) {
+    v.num("skin", skin, Spec("Verlet-list skin; the list is rebuilt when a particle has moved skin/2").unit("m").gt(0));
+  }
+};
+
+struct SimulationConfig {
+  double end_time = 1.0;
+  AutoNumber timestep;  // auto
+  double timestep_fraction = 0.25;
+  double stable_fraction = 0.4;
+  std::string timestep_policy = "warn";
+  Vec3 gravity{0, 0, -9.81};
+  int threads = 0;
+  long long seed = 1;
+  template <class V>
+  void describe(V& v) {
+    v.num("end_time", end_time, Spec("Simulated time at which the run ends").unit("s").gt(0));
+    v.auto_num("timestep", timestep, Spec("Time step; `auto` = timestep_fraction x smallest Rayleigh time of the materials present").unit("s").gt(0));
+    v.num("timestep_fraction", timestep_fraction, Spec("Fraction of the smallest Rayleigh time used by `timestep: auto`").gt(0).le(1));
+    v.num("stable_fraction", stable_fraction, Spec("A time step above this fraction of the smallest Rayleigh time counts as unstable").gt(0).le(1));
+    v.choice("timestep_policy", timestep_policy, {"warn", "refuse"}, Spec("What to do when the time step exceeds the stable step"));
+    v.vec3("gravity", gravity, Spec("Gravitational acceleration").unit("m/s^2"));
+    v.integer("threads", threads, Spec("OpenMP threads; 0 = all cores").ge(0));
+    v.integer("seed", seed, Spec("Seed of every random choice (insertion)").ge(0));
+  }
+};
+
+struct RotationConfig {
+  Vec3 axis_point{0, 0, 0};
+  Vec3 axis_direction{0, 0, 1};
+  double rpm = 0;
+  double start_time = 0;
+  template <class V>
+  void describe(V& v) {
+    v.vec3("axis_point", axis_point, Spec("A point on the rotation axis").unit("m"));
+    v.vec3("axis_direction", axis_direction, Spec("Rotation axis direction (right-handed, normalised on load)"));
+    v.num("rpm", rpm, Spec("Rotation speed").unit("1/min"));
+    v.num("start_time", start_time, Spec("The mesh is at rest before this time").unit("s").ge(0));
+  }
+};
+
+struct PlaneWallConfig {
+  Vec3 point{0, 0, 0};
+  Vec3 normal{0, 0, 1};
+  template <class V>
+  void describe(V& v) {
+    v.vec3("point", point, Spec("A point on the plane").unit("m"));
+    v.vec3("normal", normal, Spec("Normal pointing to the side where particles live"));
+  }
+};
+
+struct CylinderWallConfig {
+  Vec3 axis_point{0, 0, 0};
+  Vec3 axis_direction{0, 0, 1};
+  double radius = 0.062;
+  bool inside = true;
+  template <class V>
+  void describe(V& v) {
+    v.vec3("axis_point", axis_point, Spec("A point on the cylinder axis").unit("m"));
+    v.vec3("axis_direction", axis_direction, Spec("Axis direction"));
+    v.num("radius", radius, Spec("Cylinder radius").unit("m").gt(0));
+    v.flag("inside", inside, Spec("Particles are inside the cylinder (a bowl) rather than outside (a shaft)"));
+  }
+};
+
+struct MeshWallConfig {
+  std::string file;
+  double scale = 1.0;
+  Vec3 translate{0, 0, 0};
+  std::optional<RotationConfig> rotation;
+  template <class V>
+  void describe(V& v) {
+    v.text("file", file, Spec("STL file (ASCII or binary), path relative to the configuration file").required());
+    v.num("scale", scale, Spec("Factor applied to the STL coordinates (e.g. 0.001 for mm)").gt(0));
+    v.vec3("translate", translate, Spec("Offset added after scaling").unit("m"));
+    v.optional_section("rotation", rotation, Spec("Prescribed rotation of the mesh"));
+  }
+};
+
+struct WallConfig {
+  std::string name;
+  std::string material = "steel";
+  std::optional<PlaneWallConfig> plane;
+  std::optional<CylinderWallConfig> cylinder;
+  std::optional<MeshWallConfig> mesh;
+  template <class V>
+  void describe(V& v) {
+    v.text("name", name, Spec("Wall name (used in output)"));
+    v.text("material", material, Spec("Wall material; `steel` (G = 7.9e10 Pa, nu = 0.3, SPEC §2) is built in"));
+    v.optional_section("plane", plane, Spec("Infinite plane (give exactly one of plane / cylinder / mesh)"));
+    v.optional_section("cylinder", cylinder, Spec("Infinite cylinder"));
+    v.optional_section("mesh", mesh, Spec("Triangle mesh from an STL file"));
+  }
+};
+
+struct ImpellerConfig {
+  int blades = 3;
+  double tip_radius = 0.05256;
+  double blade_height = 0.012;
+  double blade_thickness = 0.004;
+  double pitch = 45;  // degrees
+  double clearance = 0.008;
+  double hub_radius = 0.012;
+  double hub_height = 0.026;
+  double rpm = 443;
+  double start_time = 0.2;
+  int hub_segments = 24;
+  template <class V>
+  void describe(V& v) {
+    v.integer("blades", blades, Spec("Number of blades").ge(1).le(12));
+    v.num("tip_radius", tip_radius, Spec("Blade tip radius").unit("m").gt(0));
+    v.num("blade_height", blade_height, Spec("Vertical extent of a blade").unit("m").gt(0));
+    v.num("blade_thickness", blade_thickness, Spec("Horizontal thickness of a blade").unit("m").gt(0));
+    v.num("pitch", pitch, Spec("Angle between blade face and floor (90 = vertical blade)").unit("deg").gt(0).le(90));
+    v.num("clearance", clearance, Spec("Gap between floor and blade bottom").unit("m").ge(0));
+    v.num("hub_radius", hub_radius, Spec("Hub radius").unit("m").gt(0));
+    v.num("hub_height", hub_height, Spec("Height of the hub top above the floor").unit("m").gt(0));
+    v.num("rpm", rpm, Spec("Impeller speed (443 rpm: SPEC §6, constant Froude number from 306 rpm)").unit("1/min"));
+    v.num("start_time", start_time, Spec("Impeller starts turning at this time (after settling)").unit("s").ge(0));
+    v.integer("hub_segments", hub_segments, Spec("Facets around the hub").ge(6).le(256));
+  }
+};
+
+struct GranulatorConfig {
+  double bowl_radius = 0.062;
+  double bowl_height = 0.083;
+  bool lid = true;
+  std::string bowl_contact = "analytic";
+  int bowl_segments = 72;
+  std::string material = "steel";
+  bool export_stl = true;
+  ImpellerConfig impeller;
+  template <class V>
+  void describe(V& v) {
+    v.num("bowl_radius", bowl_radius, Spec("Inner radius of the cylindrical bowl (SPEC §6 default, 1.0 L with the height)").unit("m").gt(0));
+    v.num("bowl_height", bowl_height, Spec("Bowl height; the lid sits at this height").unit("m").gt(0));
+    v.flag("lid", lid, Spec("Close the bowl with a lid at its rim (SPEC §6)"));
+    v.choice("bowl_contact", bowl_contact, {"analytic", "mesh"},
+             Spec("Bowl contact: exact analytic cylinder/planes (fast) or the generated triangle mesh"));
+    v.integer("bowl_segments", bowl_segments, Spec("Facets around the bowl mesh (export, and contact when bowl_contact = mesh)").ge(12).le(1024));
+    v.text("material", material, Spec("Material of bowl, lid and impeller"));
+    v.flag("export_stl", export_stl, Spec("Write bowl.stl and impeller.stl into the output folder"));
+    v.section("impeller", impeller, Spec("Three-blade pitched impeller"));
+  }
+};
+
+struct BoxRegion {
+  Vec3 min{0, 0, 0}, max{0, 0, 0};
+  template <class V>
+  void describe(V& v) {
+    v.vec3("min", min, Spec("Lower corner").unit("m"));
+    v.vec3("max", max, Spec("Upper corner").unit("m"));
+  }
+};
+
+struct CylinderRegion {
+  Vec3 center{0, 0, 0};  // axis along z through center, z from z_min to z_max
+  double radius = 0.06, z_min = 0.0, z_max = 0.08;
+  template <class V>
+  void describe(V& v) {
+    v.vec3("center", center, Spec("Point on the (vertical) axis; only x and y are used").unit("m"));
+    v.num("radius", radius, Spec("Radius").unit("m").gt(0));
+    v.num("z_min", z_min, Spec("Bottom").unit("m"));
+    v.num("z_max", z_max, Spec("Top").unit("m"));
+  }
+};
+
+struct RegionConfig {
+  std::optional<BoxRegion> box;
+  std::optional<CylinderRegion> cylinder;
+  template <class V>
+  void describe(V& v) {
+    v.optional_section("box", box, Spec("Axis-aligned box (give exactly one of box / cylinder)"));
+    v.optional_section("cylinder", cylinder, Spec("Vertical cylinder"));
+  }
+};
+
+struct InsertConfig {
+  std::string material;
+  long long count = 0;
+  RegionConfig region;
+  Vec3 velocity{0, 0, 0};
+  long long max_attempts = 200;
+  template <class V>
+  void describe(V& v) {
+    v.text("material", material, Spec("Material of the inserted particles").required());
+    v.integer("count", count, Spec("Number of particles").ge(0));
+    v.section("region", region, Spec("Where the particles are placed (whole sphere inside, no overlap with particles or walls)"));
+    v.vec3("velocity", velocity, Spec("Initial velocity").unit("m/s"));
+    v.integer("max_attempts", max_attempts, Spec("Random tries per particle (x count in total) before giving up").ge(1));
+  }
+};
+
+struct ExplicitParticle {
+  std::string material;
+  Vec3 position, velocity, angular_velocity;
+  std::optional<double> radius;
+  template <class V>
+  void describe(V& v) {
+    v.text("material", material, Spec("Material name").required());
+    v.vec3("position", position, Spec("Centre").unit("m"));
+    v.vec3("velocity", velocity, Spec("Velocity").unit("m/s"));
+    v.vec3("angular_velocity", angular_velocity, Spec("Angular velocity").unit("rad/s"));
+    v.opt_num("radius", radius, Spec("Radius; default the material's radius").unit("m").gt(0));
+  }
+};
+
+struct ParticlesConfig {
+  std::vector<ExplicitParticle> explicit_;
+  std::vector<InsertConfig> insert;
+  template <class V>
+  void describe(V& v) {
+    v.list("explicit", explicit_, Spec("Particles given one by one (verification scenes)"));
+    v.list("insert", insert, Spec("Random non-overlapping insertion, one entry per material and region"));
+  }
+};
+
+struct OutputConfig {
+  double interval = 0.01;
+  double checkpoint_interval = 0;
+  bool snapshots = true;
+  double progress_interval = 2.0;
+  template <class V>
+  void describe(V& v) {
+    v.num("interval", interval, Spec("Simulated time between outputs (time series and snapshots)").unit("s").gt(0));
+    v.num("checkpoint_interval", checkpoint_interval, Spec("Simulated time between checkpoints; 0 = only at the end and on SIGINT/SIGTERM").unit("s").ge(0));
+    v.flag("snapshots", snapshots, Spec("Write particle snapshots (the time series is always written)"));
+    v.num("progress_interval", progress_interval, Spec("Wall-clock seconds between progress lines").unit("s").gt(0));
+  }
+};
+
+struct SafetyConfig {
+  double max_speed = 50;
+  double max_overlap_ratio = 0.5;
+  std::optional<BoxRegion> domain;
+  template <class V>
+  void describe(V& v) {
+    v.num("max_speed", max_speed, Spec("A particle faster than this stops the run (runaway energy)").unit("m/s").gt(0));
+    v.num("max_overlap_ratio", max_overlap_ratio, Spec("An overlap above this fraction of the smaller radius stops the run").gt(0).le(2));
+    v.optional_section("domain", domain, Spec("Particles leaving this box are removed and counted; default: the granulator's bowl plus 10 mm, none without a granulator"));
+  }
+};
+
+struct SceneConfig {
+  SimulationConfig simulation;
+  std::vector<MaterialConfig> materials;
+  InteractionsConfig interactions;
+  ContactConfig contact;
+  NeighborConfig neighbor;
+  std::optional<GranulatorConfig> granulator;
+  std::vector<WallConfig> walls;
+  ParticlesConfig particles;
+  OutputConfig output;
+  SafetyConfig safety;
+  std::string base_dir = ".";  // folder of the configuration file (relative paths), not a key
+  std::string source_file;     // the configuration file itself, for messages, not a key
+  std::shared_ptr<cfg::Locations> locations = std::make_shared<cfg::Locations>();  // line of every key read
+  int line_of(const std::string& path) const { return locations ? locations->line(path) : 0; }
+  template <class V>
+  void describe(V& v) {
+    v.section("simulation", simulation, Spec("Time integration"));
+    v.list("materials", materials, Spec("Particle and wall materials").required());
+    v.section("interactions", interactions, Spec("Pair coefficients"));
+    v.section("contact", contact, Spec("Contact law"));
+    v.section("neighbor", neighbor, Spec("Neighbour search"));
+    v.optional_section("granulator", granulator, Spec("Built-in parametric high-shear granulator (bowl, lid, impeller)"));
+    v.list("walls", walls, Spec("Additional walls"));
+    v.section("particles", particles, Spec("Initial particles"));
+    v.section("output", output, Spec("Output and checkpoints"));
+    v.section("safety", safety, Spec("Instability detection and domain"));
+  }
+};
+
+/// Loads and validates a scene file. Throws cfg::ConfigError listing every problem with its line.
+SceneConfig load_scene(const std::string& file);
+/// Semantic checks (names resolve, exactly one wall kind, ...). Throws cfg::ConfigError.
+void validate_scene(const SceneConfig& c, cfg::Diagnostics& diag);
+
+/// The built-in wall material of SPEC §2.
+MaterialConfig steel_material();
+
+}  // namespace granulate::dem

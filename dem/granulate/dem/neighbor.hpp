@@ -1,0 +1,54 @@
+#pragma once
+// Verlet pair list with a skin, built from a cell grid (cell = largest diameter + skin, correct for any
+// radius distribution). Half list: each pair (i, j), i < j, once, partners of i sorted ascending.
+// Per-pair tangential history lives here and is carried across rebuilds by matching (i, j).
+#include <cstdint>
+#include <vector>
+
+#include "granulate/vec3.hpp"
+
+namespace granulate::dem {
+
+/// Below this many particles the passes run on one thread: thread start-up and barriers would cost more
+/// than the work (verification scenes have one to ten particles). Results do not depend on it.
+inline constexpr std::size_t kMinParallel = 512;
+
+class PairList {
+ public:
+  // CSR: partners of i are j[offset[i] .. offset[i+1]).
+  std::vector<int> offset, j;
+  std::vector<Vec3> xi;  // tangential spring of each pair (zero when not in contact)
+  // Per-step results of the pair loop, gathered per particle in a fixed order (see incidence).
+  std::vector<Vec3> f_i, t_i, t_j;
+  std::vector<std::uint8_t> active;
+  // incidence[inc_offset[k] .. inc_offset[k+1]) lists pair indices touching particle k, encoded
+  // (p << 1) | (k is the second member), ordered by partner index: sums are then independent of the
+  // thread count and of when the list was rebuilt.
+  std::vector<int> inc_offset, incidence;
+  std::vector<Vec3> x_ref;  // positions at the last build
+  double skin = 0;
+  long long builds = 0;
+
+  std::size_t pairs() const { return j.size(); }
+  /// Rebuilds from positions and radii; history of pairs present before is kept.
+  void build(const std::vector<Vec3>& x, const std::vector<double>& r, double skin_);
+  /// True when some particle moved more than skin/2 since the last build.
+  bool needs_rebuild(const std::vector<Vec3>& x) const;
+  /// Renumbers after particle removal (map old -> new, -1 removed); the list must be rebuilt afterwards.
+  void remap(const std::vector<int>& map);
+  /// History as (i, j, xi) triples for checkpoints, and its restoration.
+  struct HistoryEntry {
+    int i, j;
+    Vec3 xi;
+  };
+  std::vector<HistoryEntry> history() const;
+  void set_history(const std::vector<HistoryEntry>& h);
+
+ private:
+  void carry_history(const std::vector<int>& old_offset, const std::vector<int>& old_j, const std::vector<Vec3>& old_xi);
+  void build_incidence(std::size_t n);
+  std::vector<HistoryEntry> pending_;  // history waiting for the next build (after remap / restore)
+  bool has_pending_ = false;
+};
+
+}  // namespace granulate::dem

@@ -1,0 +1,48 @@
+#pragma once
+// HDF5 run file (layout in docs/output.md) plus an XDMF index so ParaView opens the snapshots directly.
+// The file is flushed after every output, so an interrupted run leaves a readable file.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "granulate/dem/system.hpp"
+
+namespace H5 {
+class H5File;
+}
+
+namespace granulate::dem {
+
+class RunWriter {
+ public:
+  /// Creates `dir/run.h5` (or, when resuming, opens it and drops every row and snapshot after resume_step).
+  RunWriter(const std::string& dir, const System& s, const std::string& resolved_config, bool resume, long long resume_step);
+  ~RunWriter();
+  RunWriter(const RunWriter&) = delete;
+  RunWriter& operator=(const RunWriter&) = delete;
+
+  /// Appends one time-series row and, if `snapshot`, a particle snapshot; flushes the file.
+  void write(const System& s, bool snapshot);
+  const std::string& path() const { return h5_path_; }
+  long long snapshots() const { return nsnap_; }
+
+ private:
+  void append_row(const System& s);
+  void write_snapshot(const System& s);
+  void write_xdmf();
+  void truncate_after(long long step);
+
+  std::string dir_, h5_path_, xmf_path_;
+  std::unique_ptr<H5::H5File> file_;
+  long long nrows_ = 0, nsnap_ = 0;
+  std::vector<std::string> mesh_names_;
+  std::vector<long long> mesh_vertices_, mesh_triangles_;
+  struct SnapInfo {
+    std::string group;
+    double time;
+    long long n;
+  };
+  std::vector<SnapInfo> snaps_;
+};
+
+}  // namespace granulate::dem

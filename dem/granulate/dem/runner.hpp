@@ -1,0 +1,21 @@
+#pragma once
+// `granulate run`: the run loop around a System — output folder, log, HDF5/XDMF output, checkpoints,
+// progress, signals and failure reporting.
+#include <string>
+
+namespace granulate::dem {
+
+struct RunOptions {
+  std::string config_path;
+  std::string out_dir;     // default: runs/<config name>
+  std::string resume_dir;  // non-empty: continue the run in this folder from its checkpoint
+  int threads = -1;        // -1: from the configuration
+  bool quiet = false;
+};
+
+/// Exit codes: 0 done, 2 bad configuration or input, 3 unstable run, 4 I/O failure, 130 interrupted.
+int run_scene(const RunOptions& opt);
+/// `granulate check`: validate and print the resolved configuration. Returns the exit code.
+int check_scene(const std::string& config_path);
+
+}  // namespace granulate::dem

@@ -1,0 +1,31 @@
+#pragma once
+// Turns a validated SceneConfig into a ready System: material and pair tables, walls (with the built-in
+// granulator), explicit and randomly inserted particles, the time step, the removal domain.
+#include <string>
+#include <vector>
+
+#include "granulate/dem/config.hpp"
+#include "granulate/dem/system.hpp"
+
+namespace granulate::dem {
+
+struct SetupReport {
+  double dt = 0;
+  double rayleigh_time = 0;  // smallest Rayleigh time of the particles present, s
+  double stable_dt = 0;      // stable_fraction x rayleigh_time
+  std::vector<std::string> warnings;
+  std::vector<std::string> notes;
+};
+
+/// Builds the system. Throws cfg::ConfigError for problems only visible now (an unsafe time step under
+/// timestep_policy = refuse, an insertion region too full), std::runtime_error for unreadable meshes.
+System build_system(const SceneConfig& c, SetupReport& report);
+
+/// The impeller and bowl meshes of the built-in granulator, for export.
+struct NamedMesh {
+  std::string name;
+  TriMesh mesh;
+};
+std::vector<NamedMesh> granulator_meshes(const GranulatorConfig& g);
+
+}  // namespace granulate::dem

@@ -1,0 +1,123 @@
+#pragma once
+// The DEM engine: particle state, walls, pair list and the time step. Contact detection (PairList,
+// wall queries), force evaluation (compute_forces) and integration (kick/drift) are separate passes over
+// flat arrays, so that a domain decomposition or a GPU backend can replace one pass without touching the
+// physics in contact_law.hpp.
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "granulate/dem/contact_law.hpp"
+#include "granulate/dem/neighbor.hpp"
+#include "granulate/dem/particles.hpp"
+#include "granulate/dem/walls.hpp"
+
+namespace granulate::dem {
+
+struct Material {
+  std::string name;
+  double density = 0, G = 0, nu = 0;
+  bool is_wall = false;
+};
+
+enum class NormalModel { Hertz, Linear };
+
+/// Thrown when the simulation becomes unstable; the message says what, where and when.
+class InstabilityError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Wall-clock seconds spent in each phase (for the benchmark's time split).
+struct Timers {
+  double pairs = 0, walls_gather = 0, neighbor = 0, integrate = 0, output = 0;
+};
+
+/// Per-particle tangential history of wall contacts: up to kSlots per particle.
+struct WallHistory {
+  static constexpr int kSlots = 8;
+  std::vector<int> wall;             // -1 = free slot
+  std::vector<std::int64_t> feature;
+  std::vector<Vec3> xi;
+  std::vector<Vec3> force;  // contact force on the particle at the last evaluation (diagnostics)
+  void resize(std::size_t n) {
+    wall.assign(n * kSlots, -1);
+    feature.assign(n * kSlots, 0);
+    xi.assign(n * kSlots, Vec3{});
+    force.assign(n * kSlots, Vec3{});
+  }
+};
+
+struct Diagnostics {
+  double time = 0;
+  long long step = 0;
+  double kinetic_energy = 0, rotational_energy = 0, mean_speed = 0, max_speed = 0;
+  long long particles = 0, pp_contacts = 0, pw_contacts = 0, removed = 0;
+  double max_overlap_ratio = 0;
+};
+
+class System {
+ public:
+  // ---- set-up -----------------------------------------------------------------------------------------
+  std::vector<Material> materials;
+  std::vector<PairParams> pair_params;  // materials.size()^2
+  NormalModel model = NormalModel::Hertz;
+  std::vector<PlaneWall> planes;
+  std::vector<CylinderWall> cylinders;
+  std::vector<MeshWall> meshes;
+  Particles p;
+  Vec3 gravity{0, 0, -9.81};
+  double dt = 1e-6;
+  double skin = 5e-4;
+  double max_speed = 50, max_overlap_ratio = 0.5;
+  bool has_domain = false;
+  Vec3 domain_lo, domain_hi;
+
+  // ---- state ------------------------------------------------------------------------------------------
+  double time = 0;
+  long long step_count = 0;
+  long long removed = 0;
+  std::int64_t next_id = 0;
+  PairList list;
+  WallHistory wall_hist;
+  Timers timers;
+
+  const PairParams& pair(int a, int b) const { return pair_params[std::size_t(a) * materials.size() + b]; }
+  PairParams& pair(int a, int b) { return pair_params[std::size_t(a) * materials.size() + b]; }
+  int wall_count() const { return int(planes.size() + cylinders.size() + meshes.size()); }
+  int material_index(const std::string& name) const;
+
+  /// Call once after particles and walls are set: builds the list and evaluates the initial forces.
+  void initialize();
+  /// Advances one time step (velocity Verlet: kick, drift, forces, kick).
+  void step();
+  /// Advances until time >= t_end (at most the steps needed).
+  void advance_to(double t_end);
+  Diagnostics diagnostics() const;
+  /// Total contact force exerted by the particles on each wall (global wall order: planes, cylinders, meshes).
+  std::vector<Vec3> wall_forces() const;
+  /// Particles whose wall contacts exceeded the history slots (their extra contacts restart their spring).
+  long long wall_slot_overflows() const { return slot_overflows_; }
+  /// Smallest Rayleigh time over the particle materials present (SPEC §2).
+  double min_rayleigh_time() const;
+  /// True after initialize() (or after a checkpoint restore).
+  bool initialized() const { return initialized_; }
+  void mark_initialized() { initialized_ = true; }
+  /// Rebuilds internal structures after external changes to particle arrays (restore, insertion).
+  void resize_wall_history() { wall_hist.resize(p.size()); }
+
+ private:
+  template <class Law>
+  void compute_forces();
+  void compute_forces_dispatch();
+  void set_wall_time(double t);
+  void remove_outside();
+  void check_state();
+  bool initialized_ = false;
+  double last_max_overlap_ = 0;
+  long long last_pp_ = 0, last_pw_ = 0;
+  long long slot_overflows_ = 0;
+};
+
+}  // namespace granulate::dem

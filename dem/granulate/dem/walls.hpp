@@ -1,0 +1,103 @@
+#pragma once
+// Walls: infinite planes, infinite cylinders and triangle meshes with an optional prescribed rotation.
+// Contact detection against a wall returns candidates (normal, overlap, contact point, wall velocity there);
+// the force itself is the same contact law as between particles, with R* = R and m* = m.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "granulate/dem/mesh.hpp"
+#include "granulate/vec3.hpp"
+
+namespace granulate::dem {
+
+/// One particle-wall contact candidate.
+struct WallContact {
+  int wall = -1;            // global wall index
+  std::int64_t feature = 0; // mesh: (kind << 40) | feature id; analytic walls: 0
+  Vec3 normal;              // unit, from the wall towards the particle centre
+  double delta = 0;         // overlap, m (> 0)
+  Vec3 point;               // contact point on the wall surface
+  Vec3 wall_velocity;       // velocity of the wall material at the contact point
+};
+
+/// Fixed-capacity list of candidates for one particle (no allocation in the hot loop).
+struct WallContactList {
+  static constexpr int kCapacity = 16;
+  WallContact items[kCapacity];
+  int n = 0;
+  bool overflow = false;
+  void push(const WallContact& c) {
+    if (n < kCapacity) items[n++] = c; else overflow = true;
+  }
+};
+
+struct PlaneWall {
+  Vec3 point, normal;  // normal unit, towards the particles
+  int material = 0;
+  void contacts(int wall, const Vec3& x, double r, WallContactList& out) const {
+    const double d = dot(x - point, normal);
+    if (d < r) out.push({wall, 0, normal, r - d, x - normal * d, Vec3{}});
+  }
+};
+
+struct CylinderWall {
+  Vec3 axis_point, axis;  // axis unit
+  double radius = 0;
+  bool inside = true;
+  int material = 0;
+  void contacts(int wall, const Vec3& x, double r, WallContactList& out) const {
+    const Vec3 rel = x - axis_point;
+    const Vec3 radial = rel - axis * dot(rel, axis);
+    const double rho = norm(radial);
+    if (rho == 0) return;  // on the axis: no defined normal (and far from the wall for any sane radius)
+    const Vec3 u = radial / rho;
+    if (inside) {
+      const double gap = radius - rho;  // distance from centre to wall
+      if (gap < r) out.push({wall, 0, -u, r - gap, x + u * gap, Vec3{}});
+    } else {
+      const double gap = rho - radius;
+      if (gap < r) out.push({wall, 0, u, r - gap, x - u * gap, Vec3{}});
+    }
+  }
+};
+
+/// Triangle mesh wall with a uniform broad-phase grid built in the mesh's own (body) frame, so a rotating
+/// mesh never needs its grid rebuilt: particle positions are rotated into the body frame instead.
+class MeshWall {
+ public:
+  std::string name;
+  TriMesh mesh;  // body frame (= lab frame at angle 0)
+  int material = 0;
+  bool rotating = false;
+  Vec3 axis_point{0, 0, 0}, axis{0, 0, 1};
+  double omega = 0;       // rad/s
+  double start_time = 0;  // s
+
+  /// Builds topology and the broad-phase grid for particles of radius up to r_max.
+  void prepare(double r_max);
+  /// Sets the pose for time t (angle and angular velocity).
+  void set_time(double t);
+  double angle() const { return angle_; }
+  Vec3 angular_velocity() const { return axis * omega_now_; }
+  /// Contacts of sphere (x, r) with the mesh; a contact on a shared edge or vertex is reported once.
+  void contacts(int wall, const Vec3& x, double r, WallContactList& out) const;
+  /// Current lab-frame vertex positions (for output).
+  std::vector<Vec3> lab_vertices() const;
+  Vec3 to_lab(const Vec3& pb) const { return rotating ? axis_point + rot(pb - axis_point, c_, s_) : pb; }
+  Vec3 to_body(const Vec3& p) const { return rotating ? axis_point + rot(p - axis_point, c_, -s_) : p; }
+
+ private:
+  Vec3 rot(const Vec3& v, double c, double s) const {
+    return v * c + cross(axis, v) * s + axis * (dot(axis, v) * (1 - c));
+  }
+  double angle_ = 0, omega_now_ = 0, c_ = 1, s_ = 0;
+  Vec3 lo_;
+  double cell_ = 1;
+  int nx_ = 0, ny_ = 0, nz_ = 0;
+  std::vector<int> cell_start_, cell_tris_;
+  std::vector<Vec3> tri_n_;      // unit normal of each triangle (body frame)
+  std::vector<double> tri_off_;  // n . a
+};
+
+}  // namespace granulate::dem

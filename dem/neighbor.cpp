@@ -1,0 +1,200 @@
+#include "granulate/dem/neighbor.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <omp.h>
+
+namespace granulate::dem {
+
+void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, double skin_) {
+  skin = skin_;
+  const std::size_t n = x.size();
+  std::vector<int> old_offset = std::move(offset), old_j = std::move(j);
+  std::vector<Vec3> old_xi = std::move(xi);
+  offset.assign(n + 1, 0);
+  j.clear();
+  xi.clear();
+  x_ref = x;
+  ++builds;
+  if (n == 0) {
+    build_incidence(0);
+    return;
+  }
+  double rmax = 0;
+  Vec3 lo = x[0], hi = x[0];
+  for (std::size_t i = 0; i < n; ++i) {
+    rmax = std::max(rmax, r[i]);
+    lo = {std::min(lo.x, x[i].x), std::min(lo.y, x[i].y), std::min(lo.z, x[i].z)};
+    hi = {std::max(hi.x, x[i].x), std::max(hi.y, x[i].y), std::max(hi.z, x[i].z)};
+  }
+  double cell = 2 * rmax + skin;
+  const Vec3 ext = hi - lo;
+  // Bound the grid size when a few particles are far apart (cells only need to be >= the cut-off).
+  while ((ext.x / cell + 1) * (ext.y / cell + 1) * (ext.z / cell + 1) > 8.0 * n + 1000) cell *= 1.5;
+  const int nx = int(ext.x / cell) + 1, ny = int(ext.y / cell) + 1, nz = int(ext.z / cell) + 1;
+  const std::size_t ncell = std::size_t(nx) * ny * nz;
+  std::vector<int> cid(n), start(ncell + 1, 0), sorted(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int cx = std::min(nx - 1, int((x[i].x - lo.x) / cell)), cy = std::min(ny - 1, int((x[i].y - lo.y) / cell)),
+              cz = std::min(nz - 1, int((x[i].z - lo.z) / cell));
+    cid[i] = int((std::size_t(cz) * ny + cy) * nx + cx);
+    ++start[cid[i] + 1];
+  }
+  for (std::size_t c = 0; c < ncell; ++c) start[c + 1] += start[c];
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) sorted[fill[cid[i]]++] = int(i);  // ascending i within a cell
+  }
+
+  // Each thread fills the partner lists of a contiguous block of particles; blocks are concatenated in order,
+  // so the list does not depend on the thread count.
+  const int nthreads = n >= kMinParallel ? omp_get_max_threads() : 1;
+  std::vector<std::vector<int>> part_j(nthreads);
+  std::vector<std::vector<int>> part_count(nthreads);
+  std::vector<std::size_t> block_lo(nthreads + 1);
+  for (int t = 0; t <= nthreads; ++t) block_lo[t] = n * t / nthreads;
+#pragma omp parallel num_threads(nthreads)
+  {
+    const int t = omp_get_thread_num();
+    auto& pj = part_j[t];
+    auto& pc = part_count[t];
+    std::vector<int> cand;
+    for (std::size_t i = block_lo[t]; i < block_lo[t + 1]; ++i) {
+      cand.clear();
+      const int c = cid[i];
+      const int cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
+      for (int dz = -1; dz <= 1; ++dz) {
+        const int z = cz + dz;
+        if (z < 0 || z >= nz) continue;
+        for (int dy = -1; dy <= 1; ++dy) {
+          const int y = cy + dy;
+          if (y < 0 || y >= ny) continue;
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int xx = cx + dx;
+            if (xx < 0 || xx >= nx) continue;
+            const std::size_t cc = (std::size_t(z) * ny + y) * nx + xx;
+            for (int q = start[cc]; q < start[cc + 1]; ++q) {
+              const int k = sorted[q];
+              if (k <= int(i)) continue;
+              const double cut = r[i] + r[k] + skin;
+              if (norm2(x[i] - x[k]) < cut * cut) cand.push_back(k);
+            }
+          }
+        }
+      }
+      std::sort(cand.begin(), cand.end());
+      pc.push_back(int(cand.size()));
+      pj.insert(pj.end(), cand.begin(), cand.end());
+    }
+  }
+  std::size_t total = 0;
+  for (int t = 0; t < nthreads; ++t) total += part_j[t].size();
+  j.reserve(total);
+  std::size_t i = 0;
+  for (int t = 0; t < nthreads; ++t) {
+    for (int cnt : part_count[t]) {
+      offset[i + 1] = offset[i] + cnt;
+      ++i;
+    }
+    j.insert(j.end(), part_j[t].begin(), part_j[t].end());
+  }
+  xi.assign(j.size(), Vec3{});
+  if (has_pending_) {
+    set_history(pending_);
+    pending_.clear();
+    has_pending_ = false;
+  } else if (old_offset.size() == n + 1) {
+    carry_history(old_offset, old_j, old_xi);
+  }
+  f_i.assign(j.size(), Vec3{});
+  t_i.assign(j.size(), Vec3{});
+  t_j.assign(j.size(), Vec3{});
+  active.assign(j.size(), 0);
+  build_incidence(n);
+}
+
+void PairList::carry_history(const std::vector<int>& old_offset, const std::vector<int>& old_j, const std::vector<Vec3>& old_xi) {
+  const std::size_t n = offset.size() - 1;
+#pragma omp parallel for schedule(static) if (n >= kMinParallel)
+  for (std::size_t i = 0; i < n; ++i) {
+    int a = old_offset[i], b = offset[i];
+    const int ae = old_offset[i + 1], be = offset[i + 1];
+    while (a < ae && b < be) {  // both sorted by partner
+      if (old_j[a] == j[b]) { xi[b] = old_xi[a]; ++a; ++b; }
+      else if (old_j[a] < j[b]) ++a;  // pair left the list: it was not in contact (history zero)
+      else ++b;
+    }
+  }
+}
+
+void PairList::build_incidence(std::size_t n) {
+  inc_offset.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int p = offset[i]; p < offset[i + 1]; ++p) {
+      ++inc_offset[i + 1];
+      ++inc_offset[j[p] + 1];
+    }
+  for (std::size_t k = 0; k < n; ++k) inc_offset[k + 1] += inc_offset[k];
+  incidence.assign(inc_offset[n], 0);
+  std::vector<int> fill(inc_offset.begin(), inc_offset.end() - 1);
+  // Pairs in list order: particle k first meets the pairs (i, k) with i < k in ascending i, then its own
+  // block (k, j) in ascending j — i.e. ascending partner index.
+  for (std::size_t i = 0; i < n; ++i)
+    for (int p = offset[i]; p < offset[i + 1]; ++p) {
+      incidence[fill[i]++] = p << 1;
+      incidence[fill[j[p]]++] = (p << 1) | 1;
+    }
+}
+
+bool PairList::needs_rebuild(const std::vector<Vec3>& x) const {
+  if (x.size() != x_ref.size()) return true;
+  const double lim2 = 0.25 * skin * skin;
+  bool need = false;
+  const std::size_t n = x.size();
+#pragma omp parallel for schedule(static) reduction(|| : need) if (n >= kMinParallel)
+  for (std::size_t i = 0; i < n; ++i)
+    if (norm2(x[i] - x_ref[i]) > lim2) need = true;
+  return need;
+}
+
+std::vector<PairList::HistoryEntry> PairList::history() const {
+  std::vector<HistoryEntry> h;
+  if (has_pending_) return pending_;
+  for (std::size_t i = 0; i + 1 < offset.size(); ++i)
+    for (int p = offset[i]; p < offset[i + 1]; ++p)
+      if (norm2(xi[p]) > 0) h.push_back({int(i), j[p], xi[p]});
+  return h;
+}
+
+void PairList::set_history(const std::vector<HistoryEntry>& h) {
+  if (offset.empty()) {  // not built yet: keep for the first build
+    pending_ = h;
+    has_pending_ = true;
+    return;
+  }
+  for (const auto& e : h) {
+    if (e.i < 0 || std::size_t(e.i) + 1 >= offset.size()) continue;
+    auto b = j.begin() + offset[e.i], en = j.begin() + offset[e.i + 1];
+    auto it = std::lower_bound(b, en, e.j);
+    if (it != en && *it == e.j) xi[it - j.begin()] = e.xi;
+  }
+}
+
+void PairList::remap(const std::vector<int>& map) {
+  std::vector<HistoryEntry> h = history();
+  std::vector<HistoryEntry> out;
+  for (auto e : h) {
+    const int a = map[e.i], b = map[e.j];
+    if (a < 0 || b < 0) continue;
+    out.push_back({std::min(a, b), std::max(a, b), e.xi});  // order is preserved by compaction, so a < b
+  }
+  offset.clear();
+  j.clear();
+  xi.clear();
+  x_ref.clear();
+  pending_ = std::move(out);
+  has_pending_ = true;
+}
+
+}  // namespace granulate::dem

@@ -1,0 +1,245 @@
+#include "granulate/dem/output.hpp"
+
+#include <H5Cpp.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "granulate/version.hpp"
+
+namespace granulate::dem {
+
+namespace {
+
+const char* kColumns[] = {"time", "step", "kinetic_energy", "rotational_energy", "mean_speed", "max_speed",
+                          "particle_count", "pp_contacts", "pw_contacts", "removed_total", "max_overlap_ratio"};
+constexpr int kNumColumns = sizeof(kColumns) / sizeof(kColumns[0]);
+
+void write_attr(H5::H5Object& obj, const std::string& name, const std::string& value) {
+  H5::StrType st(H5::PredType::C_S1, value.size() + 1);
+  H5::Attribute a = obj.createAttribute(name, st, H5::DataSpace(H5S_SCALAR));
+  a.write(st, value.c_str());
+}
+void write_attr(H5::H5Object& obj, const std::string& name, double value) {
+  H5::Attribute a = obj.createAttribute(name, H5::PredType::NATIVE_DOUBLE, H5::DataSpace(H5S_SCALAR));
+  a.write(H5::PredType::NATIVE_DOUBLE, &value);
+}
+void write_attr(H5::H5Object& obj, const std::string& name, long long value) {
+  H5::Attribute a = obj.createAttribute(name, H5::PredType::NATIVE_LLONG, H5::DataSpace(H5S_SCALAR));
+  a.write(H5::PredType::NATIVE_LLONG, &value);
+}
+
+template <class T>
+const H5::PredType& h5type();
+template <>
+const H5::PredType& h5type<double>() { return H5::PredType::NATIVE_DOUBLE; }
+template <>
+const H5::PredType& h5type<int>() { return H5::PredType::NATIVE_INT; }
+template <>
+const H5::PredType& h5type<std::int64_t>() { return H5::PredType::NATIVE_INT64; }
+
+template <class T>
+void write_array(H5::Group& g, const std::string& name, const T* data, hsize_t rows, hsize_t cols) {
+  hsize_t dims[2] = {rows, cols};
+  H5::DataSpace sp(cols == 1 ? 1 : 2, dims);
+  H5::DataSet ds = g.createDataSet(name, h5type<T>(), sp);
+  if (rows > 0) ds.write(data, h5type<T>());
+}
+void write_vec3(H5::Group& g, const std::string& name, const std::vector<Vec3>& v) {
+  static_assert(sizeof(Vec3) == 3 * sizeof(double));
+  write_array<double>(g, name, v.empty() ? nullptr : &v[0].x, v.size(), 3);
+}
+
+std::string snap_name(long long k) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "s%06lld", k);
+  return buf;
+}
+
+}  // namespace
+
+RunWriter::RunWriter(const std::string& dir, const System& s, const std::string& resolved_config, bool resume, long long resume_step)
+    : dir_(dir), h5_path_(dir + "/run.h5"), xmf_path_(dir + "/run.xmf") {
+  H5::Exception::dontPrint();
+  for (const auto& m : s.meshes) {
+    mesh_names_.push_back(m.name);
+    mesh_vertices_.push_back((long long)m.mesh.vertices.size());
+    mesh_triangles_.push_back((long long)m.mesh.triangles.size());
+  }
+  if (resume && std::filesystem::exists(h5_path_)) {
+    file_ = std::make_unique<H5::H5File>(h5_path_, H5F_ACC_RDWR);
+    truncate_after(resume_step);
+    write_xdmf();
+    return;
+  }
+  file_ = std::make_unique<H5::H5File>(h5_path_, H5F_ACC_TRUNC);
+  H5::Group root = file_->openGroup("/");
+  write_attr(root, "format", std::string("granulate-dem-run"));
+  write_attr(root, "format_version", 1LL);
+  write_attr(root, "granulate_version", std::string(kVersion));
+  write_attr(root, "config", resolved_config);
+  std::string names;
+  for (const auto& m : s.materials) names += (names.empty() ? "" : ",") + m.name;
+  write_attr(root, "material_names", names);
+  write_attr(root, "timestep", s.dt);
+  // Time series: one extendible 1-D dataset per column.
+  H5::Group ts = file_->createGroup("/timeseries");
+  for (const char* col : kColumns) {
+    hsize_t dims[1] = {0}, maxd[1] = {H5S_UNLIMITED}, chunk[1] = {256};
+    H5::DataSpace sp(1, dims, maxd);
+    H5::DSetCreatPropList pl;
+    pl.setChunk(1, chunk);
+    ts.createDataSet(col, H5::PredType::NATIVE_DOUBLE, sp, pl);
+  }
+  file_->createGroup("/snapshots");
+  H5::Group meshes = file_->createGroup("/meshes");
+  for (const auto& m : s.meshes) {
+    H5::Group g = meshes.createGroup(m.name);
+    write_vec3(g, "vertices_body", m.mesh.vertices);
+    std::vector<int> tri;
+    for (const auto& t : m.mesh.triangles) tri.insert(tri.end(), t.begin(), t.end());
+    write_array<int>(g, "triangles", tri.data(), m.mesh.triangles.size(), 3);
+    write_attr(g, "rotating", (long long)m.rotating);
+  }
+  file_->flush(H5F_SCOPE_GLOBAL);
+}
+
+RunWriter::~RunWriter() {
+  try {
+    if (file_) {
+      file_->flush(H5F_SCOPE_GLOBAL);
+      file_->close();
+    }
+  } catch (...) {
+  }
+}
+
+void RunWriter::truncate_after(long long step) {
+  H5::Group ts = file_->openGroup("/timeseries");
+  H5::DataSet steps = ts.openDataSet("step");
+  hsize_t n = 0;
+  steps.getSpace().getSimpleExtentDims(&n);
+  std::vector<double> st(n);
+  if (n) steps.read(st.data(), H5::PredType::NATIVE_DOUBLE);
+  hsize_t keep = 0;
+  while (keep < n && st[keep] <= double(step)) ++keep;
+  for (const char* col : kColumns) ts.openDataSet(col).extend(&keep);
+  nrows_ = (long long)keep;
+  // Snapshots: keep those at or before the checkpoint.
+  H5::Group sg = file_->openGroup("/snapshots");
+  const hsize_t ng = sg.getNumObjs();
+  std::vector<std::string> names;
+  for (hsize_t i = 0; i < ng; ++i) names.push_back(sg.getObjnameByIdx(i));
+  std::sort(names.begin(), names.end());
+  for (const auto& nm : names) {
+    H5::Group g = sg.openGroup(nm);
+    long long sstep = 0;
+    double t = 0;
+    g.openAttribute("step").read(H5::PredType::NATIVE_LLONG, &sstep);
+    g.openAttribute("time").read(H5::PredType::NATIVE_DOUBLE, &t);
+    hsize_t np = 0;
+    g.openDataSet("id").getSpace().getSimpleExtentDims(&np);
+    g.close();
+    if (sstep > step) {
+      sg.unlink(nm);
+    } else {
+      snaps_.push_back({nm, t, (long long)np});
+      ++nsnap_;
+    }
+  }
+  file_->flush(H5F_SCOPE_GLOBAL);
+}
+
+void RunWriter::append_row(const System& s) {
+  const Diagnostics d = s.diagnostics();
+  const double row[kNumColumns] = {d.time, double(d.step), d.kinetic_energy, d.rotational_energy, d.mean_speed, d.max_speed,
+                                   double(d.particles), double(d.pp_contacts), double(d.pw_contacts), double(d.removed),
+                                   d.max_overlap_ratio};
+  H5::Group ts = file_->openGroup("/timeseries");
+  for (int c = 0; c < kNumColumns; ++c) {
+    H5::DataSet ds = ts.openDataSet(kColumns[c]);
+    hsize_t newsize = hsize_t(nrows_ + 1);
+    ds.extend(&newsize);
+    H5::DataSpace fs = ds.getSpace();
+    hsize_t start = hsize_t(nrows_), count = 1;
+    fs.selectHyperslab(H5S_SELECT_SET, &count, &start);
+    H5::DataSpace ms(1, &count);
+    ds.write(&row[c], H5::PredType::NATIVE_DOUBLE, ms, fs);
+  }
+  ++nrows_;
+}
+
+void RunWriter::write_snapshot(const System& s) {
+  const std::string name = snap_name(nsnap_);
+  H5::Group g = file_->createGroup("/snapshots/" + name);
+  write_attr(g, "time", s.time);
+  write_attr(g, "step", s.step_count);
+  const auto& p = s.p;
+  const hsize_t n = p.size();
+  write_array<std::int64_t>(g, "id", p.id.data(), n, 1);
+  write_array<int>(g, "material", p.mat.data(), n, 1);
+  write_array<double>(g, "radius", p.r.data(), n, 1);
+  write_vec3(g, "position", p.x);
+  write_vec3(g, "velocity", p.v);
+  write_vec3(g, "angular_velocity", p.w);
+  write_array<int>(g, "contacts", p.contacts.data(), n, 1);
+  for (const auto& m : s.meshes) write_vec3(g, "mesh_" + m.name, m.lab_vertices());
+  snaps_.push_back({name, s.time, (long long)n});
+  ++nsnap_;
+}
+
+void RunWriter::write(const System& s, bool snapshot) {
+  append_row(s);
+  if (snapshot) write_snapshot(s);
+  file_->flush(H5F_SCOPE_GLOBAL);
+  if (snapshot) write_xdmf();
+}
+
+void RunWriter::write_xdmf() {
+  std::ostringstream x;
+  x << "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n  <Grid Name=\"run\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+  const std::string h5 = "run.h5";
+  for (const auto& sn : snaps_) {
+    const std::string base = h5 + ":/snapshots/" + sn.group + "/";
+    x << "   <Grid Name=\"" << sn.group << "\" GridType=\"Collection\" CollectionType=\"Spatial\">\n"
+      << "    <Time Value=\"" << sn.time << "\"/>\n"
+      << "    <Grid Name=\"particles\" GridType=\"Uniform\">\n"
+      << "     <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << sn.n << "\"/>\n"
+      << "     <Geometry GeometryType=\"XYZ\"><DataItem Dimensions=\"" << sn.n << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">"
+      << base << "position</DataItem></Geometry>\n";
+    auto attr = [&](const char* name, const char* type, int cols, const char* nt, int prec) {
+      x << "     <Attribute Name=\"" << name << "\" AttributeType=\"" << type << "\" Center=\"Node\"><DataItem Dimensions=\"" << sn.n;
+      if (cols > 1) x << " " << cols;
+      x << "\" NumberType=\"" << nt << "\" Precision=\"" << prec << "\" Format=\"HDF\">" << base << name << "</DataItem></Attribute>\n";
+    };
+    attr("id", "Scalar", 1, "Int", 8);
+    attr("material", "Scalar", 1, "Int", 4);
+    attr("radius", "Scalar", 1, "Float", 8);
+    attr("velocity", "Vector", 3, "Float", 8);
+    attr("angular_velocity", "Vector", 3, "Float", 8);
+    attr("contacts", "Scalar", 1, "Int", 4);
+    x << "    </Grid>\n";
+    for (std::size_t m = 0; m < mesh_names_.size(); ++m) {
+      x << "    <Grid Name=\"" << mesh_names_[m] << "\" GridType=\"Uniform\">\n"
+        << "     <Topology TopologyType=\"Triangle\" NumberOfElements=\"" << mesh_triangles_[m] << "\"><DataItem Dimensions=\""
+        << mesh_triangles_[m] << " 3\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">" << h5 << ":/meshes/" << mesh_names_[m]
+        << "/triangles</DataItem></Topology>\n"
+        << "     <Geometry GeometryType=\"XYZ\"><DataItem Dimensions=\"" << mesh_vertices_[m]
+        << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << base << "mesh_" << mesh_names_[m] << "</DataItem></Geometry>\n"
+        << "    </Grid>\n";
+    }
+    x << "   </Grid>\n";
+  }
+  x << "  </Grid>\n </Domain>\n</Xdmf>\n";
+  const std::string tmp = xmf_path_ + ".tmp";
+  {
+    std::ofstream out(tmp);
+    out << x.str();
+  }
+  std::filesystem::rename(tmp, xmf_path_);
+}
+
+}  // namespace granulate::dem

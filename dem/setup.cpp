@@ -1,0 +1,258 @@
+#include "granulate/dem/setup.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <random>
+#include <sstream>
+#include <unordered_map>
+
+#include "granulate/dem/granulator.hpp"
+
+namespace granulate::dem {
+
+namespace {
+
+/// Uniform double in [0, 1) from a 64-bit engine, independent of the standard library's distributions.
+double uniform01(std::mt19937_64& g) { return double(g() >> 11) * 0x1.0p-53; }
+double normal01(std::mt19937_64& g) {  // Box-Muller
+  const double u1 = 1.0 - uniform01(g), u2 = uniform01(g);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * M_PI * u2);
+}
+
+double sample_radius(const MaterialConfig& m, std::mt19937_64& g) {
+  if (!m.radius_distribution) return m.radius;
+  const auto& d = *m.radius_distribution;
+  if (d.kind == "uniform") return d.min + (d.max - d.min) * uniform01(g);
+  for (int tries = 0; tries < 1000; ++tries) {  // truncated lognormal by rejection
+    const double r = d.median * std::exp(d.sigma * normal01(g));
+    if (r >= d.min && r <= d.max) return r;
+  }
+  return d.median;
+}
+
+double max_radius(const MaterialConfig& m) { return m.radius_distribution ? m.radius_distribution->max : m.radius; }
+
+/// Hash grid of placed spheres for the overlap test during insertion.
+class PlacementGrid {
+ public:
+  explicit PlacementGrid(double cell) : cell_(cell) {}
+  void add(const Vec3& x, double r) {
+    pts_.push_back({x, r});
+    grid_[key(x)].push_back(int(pts_.size()) - 1);
+  }
+  bool overlaps(const Vec3& x, double r) const {
+    const auto c = coords(x);
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          auto it = grid_.find(pack(c[0] + dx, c[1] + dy, c[2] + dz));
+          if (it == grid_.end()) continue;
+          for (int q : it->second) {
+            const double s = r + pts_[q].second;
+            if (norm2(x - pts_[q].first) < s * s) return true;
+          }
+        }
+    return false;
+  }
+
+ private:
+  std::array<long long, 3> coords(const Vec3& x) const {
+    return {(long long)std::floor(x.x / cell_), (long long)std::floor(x.y / cell_), (long long)std::floor(x.z / cell_)};
+  }
+  static long long pack(long long a, long long b, long long c) { return (a & 0x1FFFFF) | ((b & 0x1FFFFF) << 21) | ((c & 0x1FFFFF) << 42); }
+  long long key(const Vec3& x) const {
+    auto c = coords(x);
+    return pack(c[0], c[1], c[2]);
+  }
+  double cell_;
+  std::vector<std::pair<Vec3, double>> pts_;
+  std::unordered_map<long long, std::vector<int>> grid_;
+};
+
+bool touches_wall(const System& s, const Vec3& x, double r) {
+  WallContactList wl;
+  for (std::size_t w = 0; w < s.planes.size(); ++w) s.planes[w].contacts(int(w), x, r, wl);
+  for (std::size_t w = 0; w < s.cylinders.size(); ++w) s.cylinders[w].contacts(int(w), x, r, wl);
+  for (std::size_t w = 0; w < s.meshes.size(); ++w) s.meshes[w].contacts(int(w), x, r, wl);
+  // Only contact with wall surfaces is rejected: an insertion region must not reach inside a closed mesh
+  // (the default scenes insert above the impeller).
+  return wl.n > 0 || wl.overflow;
+}
+
+}  // namespace
+
+std::vector<NamedMesh> granulator_meshes(const GranulatorConfig& g) {
+  return {{"bowl", make_bowl_mesh(g)}, {"impeller", make_impeller_mesh(g.impeller)}};
+}
+
+System build_system(const SceneConfig& c, SetupReport& rep) {
+  System s;
+  // ---- materials and pair table ----------------------------------------------------------------------
+  std::vector<MaterialConfig> mats = c.materials;
+  if (std::none_of(mats.begin(), mats.end(), [](const MaterialConfig& m) { return m.name == "steel"; }))
+    mats.push_back(steel_material());
+  for (const auto& m : mats) s.materials.push_back({m.name, m.density, m.shear_modulus, m.poisson_ratio, false});
+  const std::size_t nm = mats.size();
+  s.model = c.contact.normal_model == "linear" ? NormalModel::Linear : NormalModel::Hertz;
+  s.pair_params.resize(nm * nm);
+  for (std::size_t a = 0; a < nm; ++a)
+    for (std::size_t b = 0; b < nm; ++b) {
+      PairCoefficients pc = c.interactions.defaults;
+      for (const auto& o : c.interactions.pairs) {
+        if (o.materials.size() != 2) continue;
+        const bool match = (o.materials[0] == mats[a].name && o.materials[1] == mats[b].name) ||
+                           (o.materials[1] == mats[a].name && o.materials[0] == mats[b].name);
+        if (!match) continue;
+        if (o.restitution) pc.restitution = *o.restitution;
+        if (o.sliding_friction) pc.sliding_friction = *o.sliding_friction;
+        if (o.rolling_friction) pc.rolling_friction = *o.rolling_friction;
+      }
+      s.pair(int(a), int(b)) = make_pair_params(mats[a].shear_modulus, mats[a].poisson_ratio, mats[b].shear_modulus,
+                                                mats[b].poisson_ratio, pc.restitution, pc.sliding_friction,
+                                                pc.rolling_friction, c.contact.linear_stiffness,
+                                                c.contact.tangential_stiffness_ratio);
+    }
+
+  double rmax = 0;
+  for (const auto& e : c.particles.explicit_)
+    rmax = std::max(rmax, e.radius ? *e.radius : mats[s.material_index(e.material)].radius);
+  for (const auto& ins : c.particles.insert) rmax = std::max(rmax, max_radius(mats[s.material_index(ins.material)]));
+
+  // ---- walls -----------------------------------------------------------------------------------------
+  if (c.granulator) {
+    const auto& g = *c.granulator;
+    const int wm = s.material_index(g.material);
+    s.materials[wm].is_wall = true;
+    if (g.bowl_contact == "analytic") {
+      s.planes.push_back({{0, 0, 0}, {0, 0, 1}, wm});
+      if (g.lid) s.planes.push_back({{0, 0, g.bowl_height}, {0, 0, -1}, wm});
+      s.cylinders.push_back({{0, 0, 0}, {0, 0, 1}, g.bowl_radius, true, wm});
+    } else {
+      MeshWall bowl;
+      bowl.name = "bowl";
+      bowl.mesh = make_bowl_mesh(g);
+      bowl.material = wm;
+      s.meshes.push_back(std::move(bowl));
+    }
+    MeshWall imp;
+    imp.name = "impeller";
+    imp.mesh = make_impeller_mesh(g.impeller);
+    imp.material = wm;
+    imp.rotating = true;
+    imp.axis = {0, 0, 1};
+    imp.omega = g.impeller.rpm * 2 * M_PI / 60.0;
+    imp.start_time = g.impeller.start_time;
+    s.meshes.push_back(std::move(imp));
+    s.has_domain = true;
+    s.domain_lo = {-g.bowl_radius - 0.01, -g.bowl_radius - 0.01, -0.01};
+    s.domain_hi = {g.bowl_radius + 0.01, g.bowl_radius + 0.01, g.bowl_height + 0.01};
+  }
+  for (std::size_t i = 0; i < c.walls.size(); ++i) {
+    const auto& w = c.walls[i];
+    const int wm = s.material_index(w.material);
+    s.materials[wm].is_wall = true;
+    if (w.plane) s.planes.push_back({w.plane->point, normalized(w.plane->normal), wm});
+    if (w.cylinder) s.cylinders.push_back({w.cylinder->axis_point, normalized(w.cylinder->axis_direction), w.cylinder->radius, w.cylinder->inside, wm});
+    if (w.mesh) {
+      namespace fs = std::filesystem;
+      fs::path f = w.mesh->file;
+      if (f.is_relative()) f = fs::path(c.base_dir) / f;
+      MeshWall mw;
+      mw.name = w.name.empty() ? "mesh" + std::to_string(i) : w.name;
+      mw.mesh = read_stl(f.string());
+      for (auto& v : mw.mesh.vertices) v = v * w.mesh->scale + w.mesh->translate;
+      mw.material = wm;
+      if (w.mesh->rotation) {
+        mw.rotating = true;
+        mw.axis_point = w.mesh->rotation->axis_point;
+        mw.axis = normalized(w.mesh->rotation->axis_direction);
+        mw.omega = w.mesh->rotation->rpm * 2 * M_PI / 60.0;
+        mw.start_time = w.mesh->rotation->start_time;
+      }
+      s.meshes.push_back(std::move(mw));
+    }
+  }
+  for (auto& m : s.meshes) m.prepare(std::max(rmax, 1e-6));
+  if (c.safety.domain) {
+    s.has_domain = true;
+    s.domain_lo = c.safety.domain->min;
+    s.domain_hi = c.safety.domain->max;
+  }
+
+  // ---- particles -------------------------------------------------------------------------------------
+  PlacementGrid grid(std::max(2 * rmax, 1e-6));
+  for (const auto& e : c.particles.explicit_) {
+    const int mi = s.material_index(e.material);
+    const double r = e.radius ? *e.radius : mats[mi].radius;
+    s.p.add(s.next_id++, mi, r, mats[mi].density, e.position, e.velocity, e.angular_velocity);
+    grid.add(e.position, r);
+  }
+  std::mt19937_64 rng(static_cast<std::uint64_t>(c.simulation.seed));
+  for (std::size_t k = 0; k < c.particles.insert.size(); ++k) {
+    const auto& ins = c.particles.insert[k];
+    const int mi = s.material_index(ins.material);
+    long long placed = 0, attempts = 0;
+    const long long budget = ins.max_attempts * std::max<long long>(ins.count, 1);
+    while (placed < ins.count && attempts < budget) {
+      ++attempts;
+      const double r = sample_radius(mats[mi], rng);
+      Vec3 x;
+      if (ins.region.box) {
+        const auto& b = *ins.region.box;
+        x = {b.min.x + r + (b.max.x - b.min.x - 2 * r) * uniform01(rng), b.min.y + r + (b.max.y - b.min.y - 2 * r) * uniform01(rng),
+             b.min.z + r + (b.max.z - b.min.z - 2 * r) * uniform01(rng)};
+      } else {
+        const auto& cy = *ins.region.cylinder;
+        const double R = cy.radius - r;
+        if (R <= 0) break;
+        const double rho = R * std::sqrt(uniform01(rng)), phi = 2 * M_PI * uniform01(rng);
+        x = {cy.center.x + rho * std::cos(phi), cy.center.y + rho * std::sin(phi), cy.z_min + r + (cy.z_max - cy.z_min - 2 * r) * uniform01(rng)};
+      }
+      if (grid.overlaps(x, r) || touches_wall(s, x, r)) continue;
+      grid.add(x, r);
+      s.p.add(s.next_id++, mi, r, mats[mi].density, x, ins.velocity, {});
+      ++placed;
+    }
+    if (placed < ins.count) {
+      std::ostringstream os;
+      os << "an insertion region that can hold " << ins.count << " particles without overlap (placed only " << placed
+         << " after " << attempts << " random tries; enlarge the region or raise max_attempts)";
+      throw cfg::ConfigError({cfg::Issue{c.source_file, c.line_of("particles.insert[" + std::to_string(k) + "].count"), "particles.insert[" + std::to_string(k) + "].count", std::to_string(ins.count), os.str()}});
+    }
+  }
+  s.resize_wall_history();
+
+  // ---- time step -------------------------------------------------------------------------------------
+  s.gravity = c.simulation.gravity;
+  s.skin = c.neighbor.skin;
+  s.max_speed = c.safety.max_speed;
+  s.max_overlap_ratio = c.safety.max_overlap_ratio;
+  rep.rayleigh_time = s.min_rayleigh_time();
+  rep.stable_dt = c.simulation.stable_fraction * rep.rayleigh_time;
+  s.dt = c.simulation.timestep ? *c.simulation.timestep : c.simulation.timestep_fraction * rep.rayleigh_time;
+  if (s.model == NormalModel::Linear) {
+    // Linear law: the stable step is set by the spring period, pi sqrt(m*/k), not by the Rayleigh time.
+    double mmin = 1e300;
+    for (std::size_t i = 0; i < s.p.size(); ++i) mmin = std::min(mmin, s.p.m[i]);
+    rep.stable_dt = c.simulation.stable_fraction * M_PI * std::sqrt(0.5 * mmin / c.contact.linear_stiffness);
+    if (!c.simulation.timestep) s.dt = c.simulation.timestep_fraction / c.simulation.stable_fraction * rep.stable_dt;
+  }
+  rep.dt = s.dt;
+  std::ostringstream os;
+  os << "time step " << s.dt << " s = " << s.dt / rep.rayleigh_time << " x the smallest Rayleigh time (" << rep.rayleigh_time
+     << " s); stable step " << rep.stable_dt << " s";
+  rep.notes.push_back(os.str());
+  if (s.dt > rep.stable_dt) {
+    std::ostringstream w;
+    w << "the time step " << s.dt << " s exceeds the stable step " << rep.stable_dt << " s (simulation.stable_fraction = "
+      << c.simulation.stable_fraction << " of the smallest Rayleigh time " << rep.rayleigh_time << " s)";
+    if (c.simulation.timestep_policy == "refuse")
+      throw cfg::ConfigError({cfg::Issue{c.source_file, c.line_of("simulation.timestep"), "simulation.timestep", cfg::format_number(s.dt),
+                                         "a step at most the stable step " + cfg::format_number(rep.stable_dt) + " s (timestep_policy = refuse)"}});
+    rep.warnings.push_back(w.str());
+  }
+  return s;
+}
+
+}  // namespace granulate::dem

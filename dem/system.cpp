@@ -1,0 +1,334 @@
+#include "granulate/dem/system.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <omp.h>
+
+namespace granulate::dem {
+
+int System::material_index(const std::string& name) const {
+  for (std::size_t i = 0; i < materials.size(); ++i)
+    if (materials[i].name == name) return int(i);
+  return -1;
+}
+
+double System::min_rayleigh_time() const {
+  double tr = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const Material& m = materials[p.mat[i]];
+    tr = std::min(tr, rayleigh_time(p.r[i], m.density, m.G, m.nu));
+  }
+  return tr;
+}
+
+void System::set_wall_time(double t) {
+  for (auto& m : meshes) m.set_time(t);
+}
+
+void System::initialize() {
+  if (wall_hist.wall.size() != p.size() * WallHistory::kSlots) wall_hist.resize(p.size());
+  set_wall_time(time);
+  list.build(p.x, p.r, skin);
+  compute_forces_dispatch();
+  initialized_ = true;
+}
+
+void System::compute_forces_dispatch() {
+  if (model == NormalModel::Hertz) compute_forces<HertzMindlin>();
+  else compute_forces<LinearSpringDashpot>();
+}
+
+template <class Law>
+void System::compute_forces() {
+  const std::size_t n = p.size();
+  const bool parallel = n >= kMinParallel;
+  const double t0 = omp_get_wtime();
+  double max_ov = 0;
+  const std::size_t nm = materials.size();
+  // ---- pass 1: every listed pair once (half list), results stored per pair -----------------------------
+#pragma omp parallel for schedule(static) if (parallel) reduction(max : max_ov)
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 xi_ = p.x[i], vi = p.v[i], wi = p.w[i];
+    const double ri = p.r[i], mi = p.m[i];
+    const PairParams* prow = &pair_params[std::size_t(p.mat[i]) * nm];
+    for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) {
+      const int k = list.j[q];
+      const Vec3 d = xi_ - p.x[k];
+      const double rk = p.r[k];
+      const double rs = ri + rk;
+      const double dist2 = norm2(d);
+      if (dist2 >= rs * rs) {
+        list.active[q] = 0;
+        list.xi[q] = Vec3{};  // contact ended: history restarts at the next contact
+        continue;
+      }
+      const double dist = std::sqrt(dist2);
+      const Vec3 nrm = d / dist;
+      const double delta = rs - dist;
+      max_ov = std::max(max_ov, delta / std::min(ri, rk));
+      const Vec3 arm_i = nrm * -(ri - 0.5 * delta), arm_k = nrm * (rk - 0.5 * delta);
+      const Vec3 wk = p.w[k];
+      const Vec3 vrel = vi + cross(wi, arm_i) - p.v[k] - cross(wk, arm_k);
+      const double mk = p.m[k];
+      const PairParams& pp = prow[p.mat[k]];
+      const ContactForce cf = contact_force<Law>(pp, nrm, delta, vrel, ri * rk / rs, mi * mk / (mi + mk), dt, list.xi[q]);
+      Vec3 ti = cross(arm_i, cf.force), tk = cross(arm_k, -cf.force);
+      if (pp.mu_r > 0) {
+        const Vec3 wrel = wi - wk;
+        const double wn = norm(wrel);
+        if (wn > 0) {
+          const double M = rolling_moment(pp.mu_r, cf.fn_elastic, wn, dt, ri * p.inv_I[i], rk * p.inv_I[k]);
+          const Vec3 what = wrel / wn;
+          ti -= what * (M * ri);
+          tk += what * (M * rk);
+        }
+      }
+      list.f_i[q] = cf.force;
+      list.t_i[q] = ti;
+      list.t_j[q] = tk;
+      list.active[q] = 1;
+    }
+  }
+  const double t1 = omp_get_wtime();
+  // ---- pass 2: per particle, gather pair results in fixed order, then walls -----------------------------
+  bool overflow = false;
+  long long pw = 0, slot_over = 0;
+  const int np = int(planes.size()), nc = int(cylinders.size());
+#pragma omp parallel for schedule(static) if (parallel) reduction(max : max_ov) reduction(|| : overflow) reduction(+ : pw, slot_over)
+  for (std::size_t k = 0; k < n; ++k) {
+    Vec3 F = gravity * p.m[k], T{};
+    int contacts = 0;
+    for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) {
+      const int code = list.incidence[e];
+      const int q = code >> 1;
+      if (!list.active[q]) continue;
+      ++contacts;
+      if (code & 1) { F -= list.f_i[q]; T += list.t_j[q]; }
+      else { F += list.f_i[q]; T += list.t_i[q]; }
+    }
+    const Vec3 xk = p.x[k];
+    const double rk = p.r[k];
+    WallContactList wl;
+    for (int w = 0; w < np; ++w) planes[w].contacts(w, xk, rk, wl);
+    for (int w = 0; w < nc; ++w) cylinders[w].contacts(np + w, xk, rk, wl);
+    for (std::size_t w = 0; w < meshes.size(); ++w) meshes[w].contacts(np + nc + int(w), xk, rk, wl);
+    if (wl.overflow) overflow = true;
+    int* hw = &wall_hist.wall[k * WallHistory::kSlots];
+    std::int64_t* hf = &wall_hist.feature[k * WallHistory::kSlots];
+    Vec3* hx = &wall_hist.xi[k * WallHistory::kSlots];
+    int new_w[WallHistory::kSlots];
+    std::int64_t new_f[WallHistory::kSlots];
+    Vec3 new_x[WallHistory::kSlots];
+    Vec3 new_fc[WallHistory::kSlots];
+    int nslots = 0;
+    for (int c = 0; c < wl.n; ++c) {
+      const WallContact& wc = wl.items[c];
+      Vec3 xi{};
+      for (int s = 0; s < WallHistory::kSlots && hw[s] >= 0; ++s)
+        if (hw[s] == wc.wall && hf[s] == wc.feature) { xi = hx[s]; break; }
+      const int wmat = wc.wall < np ? planes[wc.wall].material
+                       : wc.wall < np + nc ? cylinders[wc.wall - np].material
+                                           : meshes[wc.wall - np - nc].material;
+      const Vec3 wwall = wc.wall >= np + nc ? meshes[wc.wall - np - nc].angular_velocity() : Vec3{};
+      const PairParams& pp = pair_params[std::size_t(p.mat[k]) * nm + wmat];
+      const Vec3 arm = wc.point - xk;
+      const Vec3 vrel = p.v[k] + cross(p.w[k], arm) - wc.wall_velocity;
+      max_ov = std::max(max_ov, wc.delta / rk);
+      const ContactForce cf = contact_force<Law>(pp, wc.normal, wc.delta, vrel, rk, p.m[k], dt, xi);
+      F += cf.force;
+      T += cross(arm, cf.force);
+      if (pp.mu_r > 0) {
+        const Vec3 wrel = p.w[k] - wwall;
+        const double wn = norm(wrel);
+        if (wn > 0) {
+          const double M = rolling_moment(pp.mu_r, cf.fn_elastic, wn, dt, rk * p.inv_I[k], 0.0);
+          T -= wrel * (M * rk / wn);
+        }
+      }
+      if (nslots < WallHistory::kSlots) {
+        new_w[nslots] = wc.wall;
+        new_f[nslots] = wc.feature;
+        new_x[nslots] = xi;
+        new_fc[nslots] = cf.force;
+        ++nslots;
+      } else {
+        ++slot_over;
+      }
+      ++contacts;
+      ++pw;
+    }
+    for (int s = 0; s < WallHistory::kSlots; ++s) {
+      hw[s] = s < nslots ? new_w[s] : -1;
+      hf[s] = s < nslots ? new_f[s] : 0;
+      hx[s] = s < nslots ? new_x[s] : Vec3{};
+      wall_hist.force[k * WallHistory::kSlots + s] = s < nslots ? new_fc[s] : Vec3{};
+    }
+    p.f[k] = F;
+    p.t[k] = T;
+    p.contacts[k] = contacts;
+  }
+  timers.pairs += t1 - t0;
+  timers.walls_gather += omp_get_wtime() - t1;
+  last_max_overlap_ = max_ov;
+  last_pw_ = pw;
+  slot_overflows_ += slot_over;
+  if (overflow)
+    throw InstabilityError("a particle touches more than " + std::to_string(WallContactList::kCapacity) +
+                           " wall features at once at step " + std::to_string(step_count) + ", t = " + std::to_string(time) +
+                           " s: the mesh is much finer than the particles or the particle is deep inside a wall");
+}
+
+void System::remove_outside() {
+  if (!has_domain) return;
+  const std::size_t n = p.size();
+  const bool parallel = n >= kMinParallel;
+  bool any = false;
+#pragma omp parallel for schedule(static) if (parallel) reduction(|| : any)
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3& x = p.x[i];
+    if (x.x < domain_lo.x || x.y < domain_lo.y || x.z < domain_lo.z || x.x > domain_hi.x || x.y > domain_hi.y || x.z > domain_hi.z)
+      any = true;
+  }
+  if (!any) return;
+  std::vector<char> keep(n, 1);
+  long long gone = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3& x = p.x[i];
+    if (x.x < domain_lo.x || x.y < domain_lo.y || x.z < domain_lo.z || x.x > domain_hi.x || x.y > domain_hi.y || x.z > domain_hi.z) {
+      keep[i] = 0;
+      ++gone;
+    }
+  }
+  const std::vector<int> map = p.compact(keep);
+  list.remap(map);
+  // Compact the wall history the same way.
+  const int S = WallHistory::kSlots;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (map[i] < 0 || std::size_t(map[i]) == i) continue;
+    for (int s = 0; s < S; ++s) {
+      wall_hist.wall[map[i] * S + s] = wall_hist.wall[i * S + s];
+      wall_hist.feature[map[i] * S + s] = wall_hist.feature[i * S + s];
+      wall_hist.xi[map[i] * S + s] = wall_hist.xi[i * S + s];
+    }
+  }
+  wall_hist.wall.resize(p.size() * S);
+  wall_hist.feature.resize(p.size() * S);
+  wall_hist.xi.resize(p.size() * S);
+  removed += gone;
+}
+
+static std::string where(double t, long long step) {
+  std::ostringstream os;
+  os << "at step " << step << ", t = " << t << " s";
+  return os.str();
+}
+
+void System::check_state() {
+  if (last_max_overlap_ > max_overlap_ratio) {
+    // Rare path: find the offending contact to name it.
+    std::ostringstream os;
+    os << "overlap of " << last_max_overlap_ << " x the smaller radius exceeds safety.max_overlap_ratio = " << max_overlap_ratio
+       << " " << where(time, step_count);
+    for (std::size_t i = 0; i < p.size(); ++i)
+      for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) {
+        const int k = list.j[q];
+        const double delta = p.r[i] + p.r[k] - norm(p.x[i] - p.x[k]);
+        if (delta / std::min(p.r[i], p.r[k]) >= last_max_overlap_ * (1 - 1e-12)) {
+          os << " between particles " << p.id[i] << " and " << p.id[k];
+          i = p.size() - 1;
+          break;
+        }
+      }
+    os << " (the time step is too large for the impact speeds, or the contact law is too soft)";
+    throw InstabilityError(os.str());
+  }
+}
+
+void System::step() {
+  if (!initialized_) initialize();
+  const std::size_t n0 = p.size();
+  bool parallel = n0 >= kMinParallel;
+  double ta = omp_get_wtime();
+  const double h = 0.5 * dt;
+#pragma omp parallel for schedule(static) if (parallel)
+  for (std::size_t i = 0; i < n0; ++i) {
+    p.v[i] += p.f[i] * (h * p.inv_m[i]);
+    p.w[i] += p.t[i] * (h * p.inv_I[i]);
+    p.x[i] += p.v[i] * dt;
+  }
+  time += dt;
+  ++step_count;
+  set_wall_time(time);
+  remove_outside();
+  double tb = omp_get_wtime();
+  timers.integrate += tb - ta;
+  if (list.needs_rebuild(p.x)) list.build(p.x, p.r, skin);
+  ta = omp_get_wtime();
+  timers.neighbor += ta - tb;
+  compute_forces_dispatch();
+  tb = omp_get_wtime();
+  const std::size_t n = p.size();
+  parallel = n >= kMinParallel;
+  long long bad = std::numeric_limits<long long>::max();
+  const double vmax2 = max_speed * max_speed;
+#pragma omp parallel for schedule(static) if (parallel) reduction(min : bad)
+  for (std::size_t i = 0; i < n; ++i) {
+    p.v[i] += p.f[i] * (h * p.inv_m[i]);
+    p.w[i] += p.t[i] * (h * p.inv_I[i]);
+    const double v2 = norm2(p.v[i]);
+    // !(v2 <= vmax2) is also true for NaN.
+    if (!(v2 <= vmax2) || !isfinite(p.x[i]) || !isfinite(p.w[i])) bad = std::min(bad, (long long)i);
+  }
+  timers.integrate += omp_get_wtime() - tb;
+  if (bad != std::numeric_limits<long long>::max()) {
+    std::ostringstream os;
+    const Vec3 x = p.x[bad], v = p.v[bad];
+    const bool finite = isfinite(x) && isfinite(v) && isfinite(p.w[bad]);
+    os << (finite ? "runaway kinetic energy: particle " : "non-finite state: particle ") << p.id[bad] << " "
+       << where(time, step_count) << " has position (" << x.x << ", " << x.y << ", " << x.z << ") m and velocity ("
+       << v.x << ", " << v.y << ", " << v.z << ") m/s";
+    if (finite) os << ", speed " << norm(v) << " m/s > safety.max_speed = " << max_speed << " m/s";
+    throw InstabilityError(os.str());
+  }
+  check_state();
+}
+
+void System::advance_to(double t_end) {
+  while (time < t_end - 0.5 * dt) step();
+}
+
+std::vector<Vec3> System::wall_forces() const {
+  std::vector<Vec3> out(wall_count());
+  for (std::size_t q = 0; q < wall_hist.wall.size(); ++q)
+    if (wall_hist.wall[q] >= 0) out[wall_hist.wall[q]] -= wall_hist.force[q];  // reaction on the wall
+  return out;
+}
+
+Diagnostics System::diagnostics() const {
+  Diagnostics d;
+  d.time = time;
+  d.step = step_count;
+  d.particles = (long long)p.size();
+  d.removed = removed;
+  double speed_sum = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double v2 = norm2(p.v[i]);
+    d.kinetic_energy += 0.5 * p.m[i] * v2;
+    d.rotational_energy += 0.5 * norm2(p.w[i]) / p.inv_I[i];
+    const double s = std::sqrt(v2);
+    speed_sum += s;
+    d.max_speed = std::max(d.max_speed, s);
+  }
+  d.mean_speed = p.size() ? speed_sum / double(p.size()) : 0.0;
+  long long pp = 0;
+  for (auto a : list.active) pp += a;
+  d.pp_contacts = pp;
+  d.pw_contacts = last_pw_;
+  d.max_overlap_ratio = last_max_overlap_;
+  return d;
+}
+
+}  // namespace granulate::dem

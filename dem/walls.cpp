@@ -1,0 +1,144 @@
+#include "granulate/dem/walls.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace granulate::dem {
+
+void MeshWall::prepare(double r_max) {
+  mesh.build_topology();
+  if (mesh.triangles.empty()) throw std::runtime_error("mesh wall '" + name + "' has no triangles");
+  // A triangle is registered in every cell its bounding box, grown by r_max, touches; a particle then only
+  // tests the triangles of its own cell.
+  const Vec3 lo = mesh.bbox_min(), hi = mesh.bbox_max();
+  const double pad = r_max * 1.01;
+  lo_ = lo - Vec3{pad, pad, pad};
+  const Vec3 ext = hi - lo + Vec3{2 * pad, 2 * pad, 2 * pad};
+  cell_ = std::max(2.0 * r_max, 1e-9);
+  // Keep the grid to a sane size for huge meshes relative to the particles.
+  while ((ext.x / cell_ + 1) * (ext.y / cell_ + 1) * (ext.z / cell_ + 1) > 4e6) cell_ *= 1.5;
+  nx_ = static_cast<int>(ext.x / cell_) + 1;
+  ny_ = static_cast<int>(ext.y / cell_) + 1;
+  nz_ = static_cast<int>(ext.z / cell_) + 1;
+  std::vector<std::vector<int>> bins(static_cast<std::size_t>(nx_) * ny_ * nz_);
+  tri_n_.resize(mesh.triangles.size());
+  tri_off_.resize(mesh.triangles.size());
+  const double half_diag = 0.5 * std::sqrt(3.0) * cell_;
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& tr = mesh.triangles[t];
+    tri_n_[t] = normalized(cross(mesh.vertices[tr[1]] - mesh.vertices[tr[0]], mesh.vertices[tr[2]] - mesh.vertices[tr[0]]));
+    tri_off_[t] = dot(tri_n_[t], mesh.vertices[tr[0]]);
+  }
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    Vec3 a{1e300, 1e300, 1e300}, b{-1e300, -1e300, -1e300};
+    for (int k = 0; k < 3; ++k) {
+      const Vec3& v = mesh.vertices[mesh.triangles[t][k]];
+      a = {std::min(a.x, v.x), std::min(a.y, v.y), std::min(a.z, v.z)};
+      b = {std::max(b.x, v.x), std::max(b.y, v.y), std::max(b.z, v.z)};
+    }
+    const int i0 = std::max(0, int((a.x - pad - lo_.x) / cell_)), i1 = std::min(nx_ - 1, int((b.x + pad - lo_.x) / cell_));
+    const int j0 = std::max(0, int((a.y - pad - lo_.y) / cell_)), j1 = std::min(ny_ - 1, int((b.y + pad - lo_.y) / cell_));
+    const int k0 = std::max(0, int((a.z - pad - lo_.z) / cell_)), k1 = std::min(nz_ - 1, int((b.z + pad - lo_.z) / cell_));
+    for (int k = k0; k <= k1; ++k)
+      for (int j = j0; j <= j1; ++j)
+        for (int i = i0; i <= i1; ++i) {
+          // Skip cells whose every point is farther than r_max from the triangle's plane.
+          const Vec3 centre = lo_ + Vec3{(i + 0.5) * cell_, (j + 0.5) * cell_, (k + 0.5) * cell_};
+          if (std::fabs(dot(tri_n_[t], centre) - tri_off_[t]) > half_diag + pad) continue;
+          bins[(static_cast<std::size_t>(k) * ny_ + j) * nx_ + i].push_back(static_cast<int>(t));
+        }
+  }
+  cell_start_.assign(bins.size() + 1, 0);
+  cell_tris_.clear();
+  for (std::size_t c = 0; c < bins.size(); ++c) {
+    cell_start_[c] = static_cast<int>(cell_tris_.size());
+    cell_tris_.insert(cell_tris_.end(), bins[c].begin(), bins[c].end());
+  }
+  cell_start_[bins.size()] = static_cast<int>(cell_tris_.size());
+  axis = normalized(axis);
+  set_time(0);
+}
+
+void MeshWall::set_time(double t) {
+  if (!rotating) return;
+  const double run = t > start_time ? t - start_time : 0.0;
+  angle_ = omega * run;
+  omega_now_ = t > start_time ? omega : 0.0;
+  c_ = std::cos(angle_);
+  s_ = std::sin(angle_);
+}
+
+std::vector<Vec3> MeshWall::lab_vertices() const {
+  std::vector<Vec3> out(mesh.vertices.size());
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = to_lab(mesh.vertices[i]);
+  return out;
+}
+
+void MeshWall::contacts(int wall, const Vec3& x, double r, WallContactList& out) const {
+  const Vec3 p = to_body(x);
+  const int i = int(std::floor((p.x - lo_.x) / cell_)), j = int(std::floor((p.y - lo_.y) / cell_)),
+            k = int(std::floor((p.z - lo_.z) / cell_));
+  if (i < 0 || j < 0 || k < 0 || i >= nx_ || j >= ny_ || k >= nz_) return;
+  const std::size_t c = (static_cast<std::size_t>(k) * ny_ + j) * nx_ + i;
+
+  // Narrow phase: closest feature of every nearby triangle.
+  struct Hit {
+    std::int64_t key;
+    Vec3 cp;
+    double d2;
+  };
+  constexpr int kMaxHits = 64;
+  Hit hits[kMaxHits];
+  int nh = 0;
+  const double r2 = r * r;
+  for (int q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
+    const int t = cell_tris_[q];
+    const double dn = dot(tri_n_[t], p) - tri_off_[t];
+    if (dn * dn >= r2) continue;  // farther than r from the triangle's plane
+    const auto& tri = mesh.triangles[t];
+    const ClosestPoint cp = closest_point_on_triangle(p, mesh.vertices[tri[0]], mesh.vertices[tri[1]], mesh.vertices[tri[2]]);
+    const double d2 = norm2(p - cp.point);
+    if (d2 >= r2) continue;
+    std::int64_t id = 0;
+    switch (cp.feature) {
+      case Feature::Face: id = t; break;
+      case Feature::Edge: id = mesh.tri_edges[t][cp.index]; break;
+      case Feature::Vertex: id = tri[cp.index]; break;
+    }
+    const std::int64_t key = (static_cast<std::int64_t>(cp.feature) << 40) | id;
+    if (nh < kMaxHits) hits[nh++] = {key, cp.point, d2};
+    else out.overflow = true;
+  }
+  // A contact on an edge or vertex is genuine only if every triangle sharing that feature sees its closest
+  // point on it (each such triangle is within range whenever the feature is). Otherwise a neighbouring face
+  // or edge is closer and carries the contact. Duplicates of one feature are reported once.
+  for (int a = 0; a < nh; ++a) {
+    const std::int64_t key = hits[a].key;
+    bool first = true;
+    int same = 0;
+    for (int b = 0; b < nh; ++b)
+      if (hits[b].key == key) {
+        if (b < a) first = false;
+        ++same;
+      }
+    if (!first) continue;
+    const auto kind = static_cast<Feature>(key >> 40);
+    const int id = static_cast<int>(key & ((std::int64_t(1) << 40) - 1));
+    if (kind == Feature::Edge && same != mesh.edge_tri_count[id]) continue;
+    if (kind == Feature::Vertex && same != mesh.vertex_tri_count[id]) continue;
+    const double d = std::sqrt(hits[a].d2);
+    if (d <= 0) continue;  // centre on the surface: normal undefined (overlap of a full radius, caught as unstable)
+    const Vec3 nb = (p - hits[a].cp) / d;
+    WallContact wc;
+    wc.wall = wall;
+    wc.feature = key;
+    wc.delta = r - d;
+    wc.point = to_lab(hits[a].cp);
+    wc.normal = rotating ? rot(nb, c_, s_) : nb;
+    wc.wall_velocity = rotating ? cross(axis * omega_now_, wc.point - axis_point) : Vec3{};
+    out.push(wc);
+  }
+}
+
+}  // namespace granulate::dem

@@ -1,0 +1,2 @@
+// The population balance solver lands here (see docs/architecture.md). Intentionally empty for now.
+namespace granulate::pbm {}

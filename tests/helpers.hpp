@@ -1,0 +1,64 @@
+#pragma once
+// Scenes for the verification tests, built in code through the same config structs and build_system()
+// that the YAML path uses.
+#include <cmath>
+
+#include "granulate/dem/config.hpp"
+#include "granulate/dem/setup.hpp"
+#include "granulate/dem/system.hpp"
+
+namespace granulate::dem::test {
+
+/// A stiff glass-like test material: r = 1 mm, rho = 2500 kg/m^3, G = 1e8 Pa, nu = 0.3.
+inline SceneConfig basic_scene(double e = 0.9, double mu_s = 0.0, double mu_r = 0.0) {
+  SceneConfig c;
+  MaterialConfig m;
+  m.name = "glass";
+  m.density = 2500;
+  m.shear_modulus = 1e8;
+  m.poisson_ratio = 0.3;
+  m.radius = 1e-3;
+  c.materials.push_back(m);
+  MaterialConfig w = steel_material();
+  c.materials.push_back(w);
+  c.interactions.defaults.restitution = e;
+  c.interactions.defaults.sliding_friction = mu_s;
+  c.interactions.defaults.rolling_friction = mu_r;
+  c.simulation.gravity = {0, 0, 0};
+  c.simulation.end_time = 1;
+  c.neighbor.skin = 2e-4;
+  return c;
+}
+
+inline void add_particle(SceneConfig& c, const Vec3& x, const Vec3& v, const Vec3& w = {}, std::optional<double> r = {},
+                         const std::string& mat = "glass") {
+  ExplicitParticle p;
+  p.material = mat;
+  p.position = x;
+  p.velocity = v;
+  p.angular_velocity = w;
+  p.radius = r;
+  c.particles.explicit_.push_back(p);
+}
+
+inline void add_floor(SceneConfig& c, double z = 0) {
+  WallConfig w;
+  w.name = "floor";
+  w.plane = PlaneWallConfig{{0, 0, z}, {0, 0, 1}};
+  c.walls.push_back(w);
+}
+
+/// Builds the system with a time step of `fraction` x the Rayleigh time (or dt if given). The default
+/// 0.02 resolves a 1 m/s impact of the test material with ~140 steps.
+inline System build(SceneConfig c, std::optional<double> dt = {}, double fraction = 0.02) {
+  c.simulation.timestep = dt;
+  c.simulation.timestep_fraction = fraction;
+  SetupReport rep;
+  System s = build_system(c, rep);
+  s.initialize();
+  return s;
+}
+
+inline bool in_contact(const System& s, std::size_t i) { return s.p.contacts[i] > 0; }
+
+}  // namespace granulate::dem::test

@@ -1,0 +1,204 @@
+// Triangle-mesh walls: STL round trip, face / edge / vertex contact equal to the analytic plane, line and
+// point, no double counting on shared edges and vertices, and a rotating mesh that carries a particle.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "granulate/dem/granulator.hpp"
+#include "granulate/dem/mesh.hpp"
+#include "helpers.hpp"
+
+using namespace granulate;
+using namespace granulate::dem;
+using namespace granulate::dem::test;
+
+namespace {
+
+/// Flat square [-L, L]^2 at z = 0 split into a fan of 8 triangles around the centre plus edge midpoints,
+/// so that it has interior edges and an interior vertex of valence 8 at the origin.
+TriMesh flat_fan(double L) {
+  TriMesh m;
+  m.vertices.push_back({0, 0, 0});
+  const Vec3 ring[8] = {{L, 0, 0}, {L, L, 0}, {0, L, 0}, {-L, L, 0}, {-L, 0, 0}, {-L, -L, 0}, {0, -L, 0}, {L, -L, 0}};
+  for (const auto& v : ring) m.vertices.push_back(v);
+  for (int k = 0; k < 8; ++k) m.triangles.push_back({0, 1 + k, 1 + (k + 1) % 8});
+  return m;
+}
+
+/// Roof: two faces meeting at a ridge along the x axis (z = h at y = 0, falling to z = 0 at |y| = W).
+TriMesh roof(double L, double W, double h) {
+  TriMesh m;
+  m.vertices = {{-L, 0, h}, {L, 0, h}, {L, W, 0}, {-L, W, 0}, {L, -W, 0}, {-L, -W, 0}};
+  m.triangles = {{0, 1, 2}, {0, 2, 3}, {1, 0, 5}, {1, 5, 4}};
+  return m;
+}
+
+/// Square pyramid with apex at (0, 0, h).
+TriMesh pyramid(double L, double h) {
+  TriMesh m;
+  m.vertices = {{0, 0, h}, {L, L, 0}, {-L, L, 0}, {-L, -L, 0}, {L, -L, 0}};
+  m.triangles = {{0, 1, 2}, {0, 2, 3}, {0, 3, 4}, {0, 4, 1}};
+  return m;
+}
+
+/// Static force on a resting sphere (no gravity, no velocity) from a single mesh wall.
+Vec3 mesh_force(const TriMesh& mesh, const Vec3& x, double r) {
+  SceneConfig c = basic_scene(0.9, 0.3);
+  add_particle(c, x, {0, 0, 0}, {}, r);
+  SetupReport rep;
+  System s = build_system(c, rep);
+  MeshWall w;
+  w.name = "m";
+  w.mesh = mesh;
+  w.material = s.material_index("steel");
+  s.meshes.push_back(w);
+  s.meshes.back().prepare(r);
+  s.dt = 1e-7;
+  s.initialize();
+  return s.p.f[0];
+}
+
+double hertz_wall_force(double delta, double r) {
+  const auto pp = make_pair_params(1e8, 0.3, 7.9e10, 0.3, 0.9, 0.3, 0);
+  return 4.0 / 3.0 * pp.E_star * std::sqrt(r) * std::pow(delta, 1.5);
+}
+
+}  // namespace
+
+TEST(Mesh, StlRoundTripAsciiAndBinary) {
+  const TriMesh m = make_impeller_mesh(ImpellerConfig{});
+  const std::string dir = testing::TempDir();
+  write_stl_binary(dir + "/imp.stl", m);
+  TriMesh b = read_stl(dir + "/imp.stl");
+  b.build_topology();
+  EXPECT_EQ(b.triangles.size(), m.triangles.size());
+  EXPECT_EQ(b.vertices.size(), m.vertices.size());
+  std::ofstream a(dir + "/tri.stl");
+  a << "solid t\nfacet normal 0 0 1\n outer loop\n  vertex 0 0 0\n  vertex 1 0 0\n  vertex 0 1 0\n endloop\nendfacet\nendsolid t\n";
+  a.close();
+  const TriMesh t = read_stl(dir + "/tri.stl");
+  ASSERT_EQ(t.triangles.size(), 1u);
+  EXPECT_EQ(t.vertices[1].x, 1.0);
+  std::ofstream bad(dir + "/bad.stl");
+  bad << "not an stl";
+  bad.close();
+  EXPECT_THROW(read_stl(dir + "/bad.stl"), std::runtime_error);
+}
+
+TEST(Mesh, ImpellerMeshIsClosed) {
+  // Every edge of the generated blades is shared by exactly two triangles (watertight prisms); the hub is
+  // open at the floor only.
+  const TriMesh m = make_impeller_mesh(ImpellerConfig{});
+  int boundary = 0;
+  for (int c : m.edge_tri_count) {
+    EXPECT_LE(c, 2);
+    boundary += (c == 1);
+  }
+  EXPECT_EQ(boundary, ImpellerConfig{}.hub_segments);  // the hub's bottom rim
+}
+
+TEST(Mesh, FaceEdgeAndVertexOfAFlatMeshFeelThePlaneForce) {
+  const double r = 1e-3, delta = 2e-6;
+  const TriMesh m = flat_fan(0.01);
+  const double F = hertz_wall_force(delta, r);
+  // Over a face interior, over an interior edge (the x axis), over the valence-8 vertex at the origin.
+  for (const Vec3 xy : {Vec3{0.003, 0.001, 0}, Vec3{0.004, 0, 0}, Vec3{0, 0, 0}}) {
+    const Vec3 f = mesh_force(m, xy + Vec3{0, 0, r - delta}, r);
+    EXPECT_NEAR(f.z, F, 1e-9 * F) << xy.x << "," << xy.y;
+    EXPECT_NEAR(f.x, 0, 1e-9 * F);
+    EXPECT_NEAR(f.y, 0, 1e-9 * F);
+  }
+}
+
+TEST(Mesh, LargeSphereOnSmallTrianglesFeelsOnlyThePlane) {
+  // Triangles much smaller than the sphere: neighbouring triangles' edges lie within the radius but must
+  // not add contacts.
+  const double r = 1e-3, delta = 1e-5;
+  const TriMesh m = flat_fan(2e-4);
+  const Vec3 f = mesh_force(m, {3e-5, 1e-5, r - delta}, r);
+  EXPECT_NEAR(f.z, hertz_wall_force(delta, r), 1e-9 * f.z);
+}
+
+TEST(Mesh, ConvexEdgeActsAsALine) {
+  // Sphere above the ridge line of a roof: one contact with the line, force along the line's normal.
+  const double r = 1e-3, h = 2e-3, delta = 3e-6;
+  const TriMesh m = roof(0.01, 0.01, h);
+  const Vec3 dir = normalized(Vec3{0, 0.1, 1});  // 5.7 deg off vertical: inside the ridge normal cone (faces tilt 11.3 deg)
+  const Vec3 x = Vec3{0.001, 0, h} + dir * (r - delta);
+  const Vec3 f = mesh_force(m, x, r);
+  const double F = hertz_wall_force(delta, r);
+  EXPECT_NEAR(norm(f), F, 1e-9 * F);
+  EXPECT_NEAR(dot(normalized(f), dir), 1.0, 1e-12);
+}
+
+TEST(Mesh, ConvexVertexActsAsAPoint) {
+  const double r = 1e-3, h = 1e-3, delta = 3e-6;
+  const TriMesh m = pyramid(0.002, h);
+  const Vec3 dir = normalized(Vec3{0.1, -0.15, 1});
+  const Vec3 f = mesh_force(m, Vec3{0, 0, h} + dir * (r - delta), r);
+  const double F = hertz_wall_force(delta, r);
+  EXPECT_NEAR(norm(f), F, 1e-9 * F);
+  EXPECT_NEAR(dot(normalized(f), dir), 1.0, 1e-12);
+}
+
+TEST(Mesh, MeshFloorGivesTheSameTrajectoryAsAnalyticPlane) {
+  // A bouncing, rolling sphere on a mesh floor and on the analytic plane: identical to round-off, with
+  // the sphere crossing shared edges of the mesh.
+  auto run = [](bool mesh) {
+    SceneConfig c = basic_scene(0.575, 0.3, 0.01);
+    c.simulation.gravity = {0, 0, -9.81};
+    add_particle(c, {-0.004, -0.001, 0.003}, {0.2, 0.05, -0.1}, {1, 2, 3});
+    if (!mesh) add_floor(c);
+    SetupReport rep;
+    System s = build_system(c, rep);
+    if (mesh) {
+      MeshWall w;
+      w.name = "floor";
+      w.mesh = flat_fan(0.01);
+      w.material = s.material_index("steel");
+      s.meshes.push_back(w);
+      s.meshes.back().prepare(1e-3);
+    }
+    s.dt = 0.05 * s.min_rayleigh_time();
+    s.initialize();
+    s.advance_to(0.05);
+    return s.p;
+  };
+  const Particles a = run(false), b = run(true);
+  EXPECT_NEAR(a.x[0].x, b.x[0].x, 1e-12);
+  EXPECT_NEAR(a.x[0].y, b.x[0].y, 1e-12);
+  EXPECT_NEAR(a.x[0].z, b.x[0].z, 1e-12);
+  EXPECT_NEAR(a.w[0].z, b.w[0].z, 1e-9);
+  EXPECT_GT(a.x[0].x, 0.002);  // it crossed the fan's centre, over shared edges and the valence-8 vertex
+}
+
+TEST(Mesh, RotatingPlateCarriesRestingParticleAtSurfaceVelocity) {
+  // A horizontal square plate rotating at 60 rpm about z; a sphere resting 4 mm off the axis is dragged by
+  // friction until it moves with the plate: |v| = omega * rho within 1 %. Rolling resistance is needed:
+  // without it a ball rolls on a turntable in circles at 2/7 of the turntable's rate instead of co-rotating.
+  SceneConfig c = basic_scene(0.3, 0.8, 0.1);
+  c.materials[0].shear_modulus = 1e6;  // soft (as the API of table 2.4): a 10x longer stable step
+  c.simulation.gravity = {0, 0, -9.81};
+  const double r = 1e-3;
+  add_particle(c, {0.004, 0, r - 1e-5}, {0, 0, 0});
+  SetupReport rep;
+  System s = build_system(c, rep);
+  MeshWall w;
+  w.name = "plate";
+  w.mesh = flat_fan(0.01);
+  w.material = s.material_index("steel");
+  w.rotating = true;
+  w.omega = 2 * M_PI;  // 60 rpm
+  w.start_time = 0.002;
+  s.meshes.push_back(w);
+  s.meshes.back().prepare(r);
+  s.dt = 0.05 * s.min_rayleigh_time();
+  s.initialize();
+  s.advance_to(0.3);
+  const Vec3 x = s.p.x[0], v = s.p.v[0];
+  const double rho = std::hypot(x.x, x.y);
+  const Vec3 vwall = cross(Vec3{0, 0, 2 * M_PI}, Vec3{x.x, x.y, 0});
+  EXPECT_NEAR(norm(v - vwall), 0.0, 0.01 * 2 * M_PI * rho);
+  EXPECT_NEAR(rho, 0.004, 2e-4);  // friction holds it (centripetal a = 0.16 m/s^2 << mu g)
+}
