@@ -39,6 +39,7 @@ add_subdirectory(dem)
 add_subdirectory(pbm)
 add_subdirectory(coupling)
 add_subdirectory(app)
+add_subdirectory(bench)
 
 if(GRANULATE_TESTS)
   enable_testing()

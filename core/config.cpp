@@ -13,6 +13,12 @@ std::string format_number(double v) {
   return std::string(buf, r.ptr);
 }
 
+std::string format_vec3(const Vec3& v) {
+  std::string s("[");
+  s.append(format_number(v.x)).append(", ").append(format_number(v.y)).append(", ").append(format_number(v.z)).append("]");
+  return s;
+}
+
 std::string Range::describe() const {
   const bool has_lo = !std::isinf(lo), has_hi = !std::isinf(hi);
   if (has_lo && has_hi)

@@ -119,10 +119,16 @@ void System::compute_forces() {
     int* hw = &wall_hist.wall[k * WallHistory::kSlots];
     std::int64_t* hf = &wall_hist.feature[k * WallHistory::kSlots];
     Vec3* hx = &wall_hist.xi[k * WallHistory::kSlots];
-    int new_w[WallHistory::kSlots];
-    std::int64_t new_f[WallHistory::kSlots];
-    Vec3 new_x[WallHistory::kSlots];
-    Vec3 new_fc[WallHistory::kSlots];
+    // New slot contents (only the first nslots entries are used; left uninitialised on purpose).
+    struct Slot {
+      int wall;
+      std::int64_t feature;
+      double xi[3], fc[3];
+    };
+    union SlotStore {
+      Slot s[WallHistory::kSlots];
+      SlotStore() {}
+    } ns;
     int nslots = 0;
     for (int c = 0; c < wl.n; ++c) {
       const WallContact& wc = wl.items[c];
@@ -149,10 +155,7 @@ void System::compute_forces() {
         }
       }
       if (nslots < WallHistory::kSlots) {
-        new_w[nslots] = wc.wall;
-        new_f[nslots] = wc.feature;
-        new_x[nslots] = xi;
-        new_fc[nslots] = cf.force;
+        ns.s[nslots] = Slot{wc.wall, wc.feature, {xi.x, xi.y, xi.z}, {cf.force.x, cf.force.y, cf.force.z}};
         ++nslots;
       } else {
         ++slot_over;
@@ -160,11 +163,18 @@ void System::compute_forces() {
       ++contacts;
       ++pw;
     }
-    for (int s = 0; s < WallHistory::kSlots; ++s) {
-      hw[s] = s < nslots ? new_w[s] : -1;
-      hf[s] = s < nslots ? new_f[s] : 0;
-      hx[s] = s < nslots ? new_x[s] : Vec3{};
-      wall_hist.force[k * WallHistory::kSlots + s] = s < nslots ? new_fc[s] : Vec3{};
+    Vec3* hfc = &wall_hist.force[k * WallHistory::kSlots];
+    for (int s = 0; s < nslots; ++s) {
+      hw[s] = ns.s[s].wall;
+      hf[s] = ns.s[s].feature;
+      hx[s] = {ns.s[s].xi[0], ns.s[s].xi[1], ns.s[s].xi[2]};
+      hfc[s] = {ns.s[s].fc[0], ns.s[s].fc[1], ns.s[s].fc[2]};
+    }
+    for (int s = nslots; s < WallHistory::kSlots && hw[s] >= 0; ++s) {  // clear slots that were in use
+      hw[s] = -1;
+      hf[s] = 0;
+      hx[s] = Vec3{};
+      hfc[s] = Vec3{};
     }
     p.f[k] = F;
     p.t[k] = T;

@@ -104,6 +104,7 @@ class Diagnostics {
 
 std::string join_path(const std::string& parent, const std::string& key);
 std::string format_number(double v);  // shortest round-trip representation
+std::string format_vec3(const Vec3& v); // "[x, y, z]"
 
 // ---------------------------------------------------------------------------------------------------------
 // Reader
@@ -273,9 +274,7 @@ class DocWriter {
   void flag(const char* key, bool& x, const Spec& s) { row(key, "bool", x ? "true" : "false", s); }
   void text(const char* key, std::string& x, const Spec& s) { row(key, "string", x.empty() ? "" : "`" + x + "`", s); }
   void choice(const char* key, std::string& x, const std::vector<std::string>& options, const Spec& s);
-  void vec3(const char* key, Vec3& x, const Spec& s) {
-    row(key, "[x, y, z]", "[" + format_number(x.x) + ", " + format_number(x.y) + ", " + format_number(x.z) + "]", s);
-  }
+  void vec3(const char* key, Vec3& x, const Spec& s) { row(key, "[x, y, z]", format_vec3(x), s); }
   void num_list(const char* key, std::vector<double>&, const Spec& s) { row(key, "list of numbers", "", s); }
   void opt_num(const char* key, std::optional<double>& x, const Spec& s) {
     row(key, "number", x ? format_number(*x) : "inherited", s);

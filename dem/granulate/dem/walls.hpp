@@ -3,6 +3,7 @@
 // Contact detection against a wall returns candidates (normal, overlap, contact point, wall velocity there);
 // the force itself is the same contact law as between particles, with R* = R and m* = m.
 #include <cstdint>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -22,13 +23,19 @@ struct WallContact {
 };
 
 /// Fixed-capacity list of candidates for one particle (no allocation in the hot loop).
+/// The storage is left uninitialised: the list is created once per particle per step, and zeroing 16
+/// entries there cost more than all wall tests together (measured: bench/dem-dry.sh).
 struct WallContactList {
   static constexpr int kCapacity = 16;
-  WallContact items[kCapacity];
+  union {
+    WallContact items[kCapacity];
+  };
   int n = 0;
   bool overflow = false;
+  WallContactList() {}
   void push(const WallContact& c) {
-    if (n < kCapacity) items[n++] = c; else overflow = true;
+    if (n < kCapacity) new (&items[n++]) WallContact(c);
+    else overflow = true;
   }
 };
 

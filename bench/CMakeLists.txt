@@ -1,0 +1,2 @@
+add_executable(granulate_bench_dem dem_dry.cpp)
+target_link_libraries(granulate_bench_dem PRIVATE granulate_dem)

@@ -1,0 +1,138 @@
+// End-to-end checks of the `granulate` program: exit codes, the output files, and an interrupted run
+// (SIGINT) resumed to the same final state as an uninterrupted one.
+#include <gtest/gtest.h>
+#include <H5Cpp.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+extern char** environ;
+namespace fs = std::filesystem;
+
+namespace {
+const std::string kBin = GRANULATE_BINARY;
+
+// 600 particles falling into a box onto each other: enough work to interrupt half way.
+const char* kScene = R"(simulation:
+  end_time: 0.12
+  timestep: 2.0e-5
+  seed: 5
+materials:
+  - name: grain
+    shear_modulus: 1.0e6
+    radius: 0.002
+walls:
+  - plane: {point: [0, 0, 0], normal: [0, 0, 1]}
+  - plane: {point: [0, 0, 0], normal: [1, 0, 0]}
+  - plane: {point: [0.05, 0, 0], normal: [-1, 0, 0]}
+  - plane: {point: [0, 0, 0], normal: [0, 1, 0]}
+  - plane: {point: [0, 0.05, 0], normal: [0, -1, 0]}
+particles:
+  insert:
+    - material: grain
+      count: 600
+      region: {box: {min: [0, 0, 0.0], max: [0.05, 0.05, 0.08]}}
+output:
+  interval: 0.01
+  progress_interval: 0.01
+)";
+
+std::string tmpdir(const std::string& name) {
+  const std::string d = testing::TempDir() + "/cli_" + name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string write(const std::string& path, const std::string& text) {
+  std::ofstream(path) << text;
+  return path;
+}
+
+pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
+  std::vector<char*> argv;
+  argv.push_back(const_cast<char*>(kBin.c_str()));
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  pid_t pid = 0;
+  EXPECT_EQ(posix_spawn(&pid, kBin.c_str(), &fa, nullptr, argv.data(), environ), 0);
+  posix_spawn_file_actions_destroy(&fa);
+  return pid;
+}
+
+int wait_exit(pid_t pid) {
+  int st = 0;
+  waitpid(pid, &st, 0);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+int run(const std::vector<std::string>& args, const std::string& log) { return wait_exit(spawn(args, log)); }
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+hsize_t rows(const std::string& h5) {
+  H5::H5File f(h5, H5F_ACC_RDONLY);
+  hsize_t n = 0;
+  f.openDataSet("/timeseries/time").getSpace().getSimpleExtentDims(&n);
+  return n;
+}
+}  // namespace
+
+TEST(Cli, BadConfigurationExitsTwoAndWritesNothing) {
+  const std::string d = tmpdir("bad");
+  std::string text = kScene;
+  text.replace(text.find("    radius: 0.002"), 17, "    radius: -0.002");
+  const std::string cfg = write(d + "/bad.yaml", text);
+  EXPECT_EQ(run({"run", cfg, "--out", d + "/out"}, d + "/log.txt"), 2);
+  const std::string log = slurp(d + "/log.txt");
+  EXPECT_NE(log.find("bad.yaml:8"), std::string::npos) << log;
+  EXPECT_NE(log.find("materials[0].radius"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(d + "/out"));
+  EXPECT_EQ(run({"check", cfg}, d + "/log2.txt"), 2);
+  EXPECT_EQ(run({"run"}, d + "/log3.txt"), 2);
+  EXPECT_EQ(run({"run", "--help"}, d + "/log4.txt"), 0);
+}
+
+TEST(Cli, InterruptedRunResumesToTheSameState) {
+  const std::string d = tmpdir("resume");
+  const std::string cfg = write(d + "/box.yaml", kScene);
+  // Uninterrupted reference.
+  ASSERT_EQ(run({"run", cfg, "--out", d + "/full", "--quiet"}, d + "/full.txt"), 0) << slurp(d + "/full.txt");
+  EXPECT_EQ(rows(d + "/full/run.h5"), 13u);  // t = 0, 0.01, ..., 0.12
+  EXPECT_TRUE(fs::exists(d + "/full/run.xmf"));
+
+  // Interrupted once progress shows, then resumed.
+  const pid_t pid = spawn({"run", cfg, "--out", d + "/part"}, d + "/part.txt");
+  bool sent = false;
+  for (int k = 0; k < 20000 && !sent; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    if (slurp(d + "/part/run.log").find("steps/s") != std::string::npos) {  // a progress line: the run is under way
+      kill(pid, SIGINT);
+      sent = true;
+    }
+  }
+  const int code = wait_exit(pid);
+  if (code == 0) GTEST_SKIP() << "the run finished before it could be interrupted";
+  ASSERT_EQ(code, 130) << slurp(d + "/part.txt");
+  ASSERT_TRUE(fs::exists(d + "/part/checkpoint.bin"));
+  EXPECT_NE(slurp(d + "/part.txt").find("--resume"), std::string::npos);
+  EXPECT_GE(rows(d + "/part/run.h5"), 1u);  // readable after the interruption
+  ASSERT_EQ(run({"run", cfg, "--resume", d + "/part", "--quiet"}, d + "/resume.txt"), 0) << slurp(d + "/resume.txt");
+  EXPECT_EQ(rows(d + "/part/run.h5"), 13u);
+  EXPECT_TRUE(slurp(d + "/part/checkpoint.bin") == slurp(d + "/full/checkpoint.bin")) << "final states differ";
+}
