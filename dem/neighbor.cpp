@@ -107,10 +107,15 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
   } else if (old_offset.size() == n + 1) {
     carry_history(old_offset, old_j, old_xi);
   }
-  f_i.assign(j.size(), Vec3{});
-  t_i.assign(j.size(), Vec3{});
-  t_j.assign(j.size(), Vec3{});
+  // Per-pair results are written by the force pass before they are read (only for pairs in contact), so
+  // they need no clearing here; resize keeps the old storage.
+  f_i.resize(j.size());
+  t_i.resize(j.size());
+  t_j.resize(j.size());
+  // A pair with a stored spring was in contact: flag it, so the force pass clears the spring if the
+  // contact has just ended (the pass only clears flagged pairs).
   active.assign(j.size(), 0);
+  for (std::size_t q = 0; q < j.size(); ++q) active[q] = norm2(xi[q]) > 0 ? 1 : 0;
   build_incidence(n);
 }
 

@@ -61,8 +61,12 @@ void System::compute_forces() {
       const double rs = ri + rk;
       const double dist2 = norm2(d);
       if (dist2 >= rs * rs) {
-        list.active[q] = 0;
-        list.xi[q] = Vec3{};  // contact ended: history restarts at the next contact
+        // Contact ended: history restarts at the next contact. Test before writing: most listed pairs are
+        // not in contact, and rewriting their zeros every step costs memory bandwidth.
+        if (list.active[q]) {
+          list.active[q] = 0;
+          list.xi[q] = Vec3{};
+        }
         continue;
       }
       const double dist = std::sqrt(dist2);

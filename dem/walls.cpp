@@ -89,7 +89,11 @@ void MeshWall::contacts(int wall, const Vec3& x, double r, WallContactList& out)
     double d2;
   };
   constexpr int kMaxHits = 64;
-  Hit hits[kMaxHits];
+  union HitStore {  // uninitialised on purpose: zeroing 64 entries per call cost more than the tests
+    Hit h[kMaxHits];
+    HitStore() {}
+  } store;
+  Hit* hits = store.h;
   int nh = 0;
   const double r2 = r * r;
   for (int q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {

@@ -2,6 +2,8 @@
 // reaction balances its weight.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "helpers.hpp"
 
 using namespace granulate;
@@ -60,6 +62,7 @@ TEST(Energy, ElasticFrictionlessBouncingConservesEnergy) {
     }
     if (s.step_count % 50 == 0) worst = std::max(worst, std::fabs(total_energy(s, g) - e0) / e0);
   }
+  std::printf("measured: %lld impacts, largest relative energy error %.2e\n", impacts, worst);
   EXPECT_GT(impacts, 50);
   EXPECT_LT(worst, 1e-4);
 }
@@ -79,6 +82,7 @@ TEST(Energy, SettledColumnWallReactionBalancesWeight) {
   const Vec3 F = s.wall_forces()[0];  // force of the particles on the floor: the weight, downwards
   double W = 0;
   for (std::size_t i = 0; i < s.p.size(); ++i) W += s.p.m[i] * g;
+  std::printf("measured: floor force / weight - 1 = %.2e\n", -F.z / W - 1);
   EXPECT_NEAR(-F.z, W, 1e-6 * W);
   EXPECT_LT(s.diagnostics().max_speed, 1e-5);
   const double mg = s.p.m[0] * g;

@@ -2,6 +2,8 @@
 // point), the 5/7 rolling transition and rolling resistance (SPEC §2).
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "helpers.hpp"
 
 using namespace granulate;
@@ -43,6 +45,8 @@ TEST(ObliqueImpact, SlidingRegimeMatchesCoulombImpulse) {
     if (ang < limit + 5) continue;  // keep clear of the transition
     const Oblique o = oblique_impact(ang, e, mu);
     const double dvt = mu * (1 + o.vn_out / o.vn_in) * o.vn_in;  // use the realised e
+    std::printf("measured: %2.0f deg: dv_t = %.6f m/s (Coulomb %.6f, error %.2e), w = %.4f rad/s (error %.2e)\n", ang,
+                o.vt_in - o.vt_out, dvt, (o.vt_in - o.vt_out) / dvt - 1, o.w_out, o.w_out / (5 * dvt / (2 * R)) - 1);
     EXPECT_NEAR(o.vt_in - o.vt_out, dvt, 0.01 * dvt) << ang << " deg";
     // Spin about +y for motion along +x: w_y = 5 dv_t / (2 R) (rolling direction).
     EXPECT_NEAR(o.w_out, 5 * dvt / (2 * R), 0.01 * 5 * dvt / (2 * R)) << ang << " deg";
@@ -81,6 +85,7 @@ TEST(Rolling, SlidingSphereReachesFiveSeventhsOfInitialSpeed) {
   s.p.w[0] = {0, 0, 0};
   // Sliding lasts 2 v0 / (7 mu g) = 0.049 s; run well past it.
   s.advance_to(0.01 + 0.1);
+  std::printf("measured: rolling speed / v0 = %.6f (5/7 = %.6f)\n", s.p.v[0].x / v0, 5.0 / 7.0);
   EXPECT_NEAR(s.p.v[0].x, 5.0 / 7.0 * v0, 0.01 * 5.0 / 7.0 * v0);
   EXPECT_NEAR(s.p.w[0].y * R, s.p.v[0].x, 0.01 * s.p.v[0].x);  // rolling: v = w R
 }
@@ -102,6 +107,7 @@ TEST(Rolling, RollingFrictionDeceleratesAtAnalyticRate) {
   s.advance_to(t0 + 0.05);
   const double a = (s.p.v[0].x - v0) / (s.time - t0);
   const double expected = -5.0 / 7.0 * mu_r * g;
+  std::printf("measured: rolling deceleration %.6f m/s^2 (5/7 mu_r g = %.6f)\n", -a, -expected);
   EXPECT_NEAR(a, expected, 0.02 * std::fabs(expected));
   // The guard: once stopped, rolling friction does not drive it backwards.
   s.advance_to(t0 + 0.7);

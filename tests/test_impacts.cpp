@@ -2,6 +2,8 @@
 // Hertz-Mindlin law equals the input e, and an elastic impact lasts and peaks as Hertz predicts.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "helpers.hpp"
 
 using namespace granulate;
@@ -62,6 +64,7 @@ TEST_P(Restitution, SpherePlaneMatchesInputWithinOnePercent) {
   const double e = GetParam();
   for (double v : {0.1, 1.0}) {  // velocity-independent for the Hertz + sqrt(S_n) damping law
     const ImpactResult r = sphere_plane(e, v);
+    std::printf("measured: sphere-plane e_in = %g, v = %g m/s: e_out = %.6f (error %.2e)\n", e, v, r.restitution, r.restitution / e - 1);
     EXPECT_NEAR(r.restitution, e, 0.01 * e) << "v = " << v;
   }
 }
@@ -69,6 +72,7 @@ TEST_P(Restitution, SpherePlaneMatchesInputWithinOnePercent) {
 TEST_P(Restitution, SphereSphereMatchesInputWithinOnePercent) {
   const double e = GetParam();
   const ImpactResult r = sphere_sphere(e, 1.0);
+  std::printf("measured: sphere-sphere e_in = %g: e_out = %.6f (error %.2e)\n", e, r.restitution, r.restitution / e - 1);
   EXPECT_NEAR(r.restitution, e, 0.01 * e);
 }
 
@@ -88,6 +92,8 @@ TEST(HertzImpact, ElasticSpherePlaneDurationAndPeakForce) {
   const double tc = hertz_contact_time(pp.E_star, 1e-3, m, v);
   const double fmax = hertz_peak_force(pp.E_star, 1e-3, m, v);
   EXPECT_NEAR(r.restitution, 1.0, 1e-3);
+  std::printf("measured: sphere-plane elastic: t_c = %.5g s (Hertz %.5g, error %.2e), F_max = %.5g N (Hertz %.5g, error %.2e)\n",
+              r.duration, tc, r.duration / tc - 1, r.peak_force, fmax, r.peak_force / fmax - 1);
   EXPECT_NEAR(r.duration, tc, 0.02 * tc);
   EXPECT_NEAR(r.peak_force, fmax, 0.02 * fmax);
 }
@@ -99,6 +105,8 @@ TEST(HertzImpact, ElasticSphereSphereDurationAndPeakForce) {
   const double m = 2500 * 4.0 / 3.0 * M_PI * 1e-9;
   const double tc = hertz_contact_time(pp.E_star, 0.5e-3, 0.5 * m, v);
   const double fmax = hertz_peak_force(pp.E_star, 0.5e-3, 0.5 * m, v);
+  std::printf("measured: sphere-sphere elastic: t_c = %.5g s (Hertz %.5g, error %.2e), F_max = %.5g N (Hertz %.5g, error %.2e)\n",
+              r.duration, tc, r.duration / tc - 1, r.peak_force, fmax, r.peak_force / fmax - 1);
   EXPECT_NEAR(r.duration, tc, 0.02 * tc);
   EXPECT_NEAR(r.peak_force, fmax, 0.02 * fmax);
 }
