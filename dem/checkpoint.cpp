@@ -9,7 +9,7 @@ namespace granulate::dem {
 
 namespace {
 constexpr char kMagic[8] = {'G', 'R', 'N', 'L', 'C', 'K', 'P', 'T'};
-constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kVersion = 2;
 
 class Out {
  public:
@@ -59,6 +59,24 @@ std::uint64_t fnv1a(const std::string& text) {
   return h;
 }
 
+/// The checkpoint's fields, in file order: one list for writing (Out, const system) and reading (In).
+template <class IO, class Sys, class Counters, class History>
+void state_fields(IO& io, Sys& s, Counters& rc, History& history) {
+  io.pod(s.time);
+  io.pod(s.step_count);
+  io.pod(s.removed);
+  io.pod(s.next_id);
+  io.pod(s.dt);
+  io.pod(rc.outputs_written);
+  io.pod(rc.checkpoints_written);
+  auto& p = s.p;
+  io.vec(p.x); io.vec(p.v); io.vec(p.w); io.vec(p.f); io.vec(p.t);
+  io.vec(p.r); io.vec(p.m); io.vec(p.inv_m); io.vec(p.inv_I);
+  io.vec(p.mat); io.vec(p.id); io.vec(p.contacts);
+  io.vec(history);
+  io.vec(s.wall_hist.wall); io.vec(s.wall_hist.feature); io.vec(s.wall_hist.xi); io.vec(s.wall_hist.force);
+}
+
 void save_checkpoint(const std::string& path, const System& s, const RunCounters& rc, std::uint64_t config_hash) {
   const std::string tmp = path + ".tmp";
   {
@@ -68,19 +86,8 @@ void save_checkpoint(const std::string& path, const System& s, const RunCounters
     o.write(kMagic, 8);
     w.pod(kVersion);
     w.pod(config_hash);
-    w.pod(s.time);
-    w.pod(s.step_count);
-    w.pod(s.removed);
-    w.pod(s.next_id);
-    w.pod(s.dt);
-    w.pod(rc.outputs_written);
-    w.pod(rc.checkpoints_written);
-    const auto& p = s.p;
-    w.vec(p.x); w.vec(p.v); w.vec(p.w); w.vec(p.f); w.vec(p.t);
-    w.vec(p.r); w.vec(p.m); w.vec(p.inv_m); w.vec(p.inv_I);
-    w.vec(p.mat); w.vec(p.id); w.vec(p.contacts);
-    w.vec(s.list.history());
-    w.vec(s.wall_hist.wall); w.vec(s.wall_hist.feature); w.vec(s.wall_hist.xi);
+    const std::vector<PairList::HistoryEntry> h = s.list.history();
+    state_fields(w, s, rc, h);
     o.write(kMagic, 8);  // trailer: a complete file ends with the magic again
     if (!o) throw std::runtime_error(tmp + ": error while writing checkpoint");
   }
@@ -102,25 +109,18 @@ void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::u
   if (hash != config_hash)
     throw std::runtime_error(path + ": checkpoint was written for a different configuration (resolved configuration differs); "
                                     "resume with the configuration of the original run");
-  r.pod(s.time);
-  r.pod(s.step_count);
-  r.pod(s.removed);
-  r.pod(s.next_id);
-  r.pod(s.dt);
-  r.pod(rc.outputs_written);
-  r.pod(rc.checkpoints_written);
-  auto& p = s.p;
-  r.vec(p.x); r.vec(p.v); r.vec(p.w); r.vec(p.f); r.vec(p.t);
-  r.vec(p.r); r.vec(p.m); r.vec(p.inv_m); r.vec(p.inv_I);
-  r.vec(p.mat); r.vec(p.id); r.vec(p.contacts);
   std::vector<PairList::HistoryEntry> h;
-  r.vec(h);
-  r.vec(s.wall_hist.wall); r.vec(s.wall_hist.feature); r.vec(s.wall_hist.xi);
+  state_fields(r, s, rc, h);
   i.read(magic, 8);
   if (!i || std::memcmp(magic, kMagic, 8) != 0) throw std::runtime_error(path + ": checkpoint is truncated (no trailer)");
-  const std::size_t n = p.x.size();
-  if (p.v.size() != n || p.r.size() != n || p.id.size() != n || s.wall_hist.wall.size() != n * WallHistory::kSlots)
+  const auto& p = s.p;
+  const std::size_t n = p.x.size(), ns = n * WallHistory::kSlots;
+  if (p.v.size() != n || p.w.size() != n || p.f.size() != n || p.t.size() != n || p.r.size() != n || p.m.size() != n ||
+      p.inv_m.size() != n || p.inv_I.size() != n || p.mat.size() != n || p.id.size() != n || p.contacts.size() != n ||
+      s.wall_hist.wall.size() != ns || s.wall_hist.feature.size() != ns || s.wall_hist.xi.size() != ns || s.wall_hist.force.size() != ns)
     throw std::runtime_error(path + ": checkpoint is inconsistent (array sizes differ)");
+  for (int m : p.mat)
+    if (m < 0 || std::size_t(m) >= s.materials.size()) throw std::runtime_error(path + ": checkpoint is inconsistent (material index)");
   s.list = PairList{};
   s.list.set_history(h);  // applied at the first list build
   for (auto& m : s.meshes) m.set_time(s.time);

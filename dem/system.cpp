@@ -226,11 +226,13 @@ void System::remove_outside() {
       wall_hist.wall[map[i] * S + s] = wall_hist.wall[i * S + s];
       wall_hist.feature[map[i] * S + s] = wall_hist.feature[i * S + s];
       wall_hist.xi[map[i] * S + s] = wall_hist.xi[i * S + s];
+      wall_hist.force[map[i] * S + s] = wall_hist.force[i * S + s];
     }
   }
   wall_hist.wall.resize(p.size() * S);
   wall_hist.feature.resize(p.size() * S);
   wall_hist.xi.resize(p.size() * S);
+  wall_hist.force.resize(p.size() * S);
   removed += gone;
 }
 
