@@ -69,6 +69,63 @@ TEST(ObliqueImpact, AngularMomentumAboutContactPointConservedAtAllAngles) {
   }
 }
 
+namespace {
+/// Independent reference for an oblique sphere-wall impact: the planar rigid-body equations (z, v_z, v_x,
+/// w_y) with the contact law re-implemented here from SPEC §2 (not calling contact_law.hpp), integrated with
+/// a step 200x finer than the engine's. Covers the sticking regime, where no closed form exists for a
+/// compliant (Mindlin) contact.
+Oblique reference_impact(double angle_deg, double e, double mu, double v) {
+  const double R = 1e-3, rho = 2500, m = rho * 4.0 / 3.0 * M_PI * R * R * R, I = 0.4 * m * R * R;
+  const double E1 = 2 * 1e8 * 1.3, E2 = 2 * 7.9e10 * 1.3, nu = 0.3;
+  const double Es = 1 / ((1 - nu * nu) / E1 + (1 - nu * nu) / E2);
+  const double Gs = 1 / (2 * (2 - nu) * (1 + nu) / E1 + 2 * (2 - nu) * (1 + nu) / E2);
+  const double beta = std::log(e) / std::sqrt(std::log(e) * std::log(e) + M_PI * M_PI);
+  const double a = angle_deg * M_PI / 180;
+  double z = R, vz = -v * std::cos(a), vx = v * std::sin(a), w = 0, xi = 0;
+  const double vx0 = vx, vz0 = -vz;
+  const double dt = 0.02 * M_PI * R * std::sqrt(rho / 1e8) / (0.1631 * nu + 0.8766) / 200;
+  while (true) {
+    const double d = R - z;
+    if (d <= 0 && vz > 0) break;
+    double fz = 0, fx = 0;
+    if (d > 0) {
+      const double an = std::sqrt(R * d), Sn = 2 * Es * an, St = 8 * Gs * an;
+      const double fel = 4.0 / 3.0 * Es * an * d;
+      fz = fel + 2 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(Sn * m) * vz;  // beta < 0: opposes v_z
+      const double slip = vx - w * (R - d);  // velocity of the contact point
+      xi += slip * dt;
+      fx = -St * xi + 2 * std::sqrt(5.0 / 6.0) * beta * std::sqrt(St * m) * slip;
+      if (std::fabs(fx) > mu * fel) {
+        fx = std::copysign(mu * fel, fx);
+        xi = -fx / St;
+      }
+    } else {
+      xi = 0;
+    }
+    vz += fz / m * dt;
+    z += vz * dt;
+    vx += fx / m * dt;
+    w += -fx * (R - std::max(d, 0.0)) / I * dt;  // torque of F_x at the contact point about y
+  }
+  return {vx0, vz0, vx, vz, w};
+}
+}  // namespace
+
+TEST(ObliqueImpact, AllRegimesMatchAnIndependentIntegration) {
+  const double e = 0.575, mu = 0.176, v = 0.1;
+  for (double ang = 5; ang <= 85; ang += 10) {
+    const Oblique o = oblique_impact(ang, e, mu, v);
+    const Oblique r = reference_impact(ang, e, mu, v);
+    std::printf("measured: %2.0f deg: v_t out %.6f m/s (reference %.6f), w out %.4f rad/s (reference %.4f)\n", ang, o.vt_out,
+                r.vt_out, o.w_out, r.w_out);
+    // 1 % of the incident tangential speed (and of the matching spin scale v_t/R): rebound v_t can be near
+    // zero or negative in the sticking regime, so a relative tolerance on it would be meaningless.
+    EXPECT_NEAR(o.vt_out, r.vt_out, 0.01 * o.vt_in) << ang << " deg";
+    EXPECT_NEAR(o.w_out, r.w_out, 0.01 * o.vt_in / 1e-3) << ang << " deg";
+    EXPECT_NEAR(o.vn_out, r.vn_out, 0.01 * o.vn_in) << ang << " deg";
+  }
+}
+
 TEST(Rolling, SlidingSphereReachesFiveSeventhsOfInitialSpeed) {
   // Sphere resting on the floor, launched sliding at v0 with no spin: friction brings it to pure rolling
   // at v = 5/7 v0 (I = 2/5 m R^2).
