@@ -1,4 +1,5 @@
-# Population balance model (issue: PBM solver). Empty library until that work lands; it will use SUNDIALS CVODE.
-add_library(granulate_pbm pbm.cpp)
+# Population balance model: sectional 1-D solver on CVODE (multi-compartment, 2-D and the CLI: next steps).
+add_library(granulate_pbm mechanisms.cpp cvode.cpp model.cpp)
 target_include_directories(granulate_pbm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(granulate_pbm PUBLIC granulate_core SUNDIALS::cvode_shared Eigen3::Eigen)
+target_link_libraries(granulate_pbm PUBLIC granulate_core SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
+  SUNDIALS::sunlinsoldense_shared SUNDIALS::sunlinsolspgmr_shared SUNDIALS::sunmatrixdense_shared Eigen3::Eigen)

@@ -1,0 +1,39 @@
+#pragma once
+// Geometric grid over granule solid volume: class i spans [edge[i], edge[i+1]) with pivot x[i] at the
+// geometric mean of its edges, edge[i+1] = ratio * edge[i].
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+namespace granulate::pbm {
+
+struct Grid {
+  std::vector<double> x;     // pivots, m^3
+  std::vector<double> edge;  // size() + 1 edges, m^3
+
+  std::size_t size() const { return x.size(); }
+  /// n classes from v_min (lower edge of class 0) with edge ratio r > 1.
+  static Grid geometric(double v_min, double ratio, std::size_t n) {
+    if (!(v_min > 0) || !(ratio > 1) || n < 2) throw std::invalid_argument("grid needs v_min > 0, ratio > 1 and >= 2 classes");
+    Grid g;
+    g.edge.resize(n + 1);
+    g.x.resize(n);
+    for (std::size_t i = 0; i <= n; ++i) g.edge[i] = v_min * std::pow(ratio, double(i));
+    for (std::size_t i = 0; i < n; ++i) g.x[i] = std::sqrt(g.edge[i] * g.edge[i + 1]);
+    return g;
+  }
+  /// Class whose interval holds v, or -1 below the grid, or size() above it.
+  long locate(double v) const {
+    if (v < edge.front()) return -1;
+    if (v >= edge.back()) return long(size());
+    // Geometric grid: direct index, corrected for round-off.
+    const double r = edge[1] / edge[0];
+    long i = long(std::floor(std::log(v / edge[0]) / std::log(r)));
+    i = std::max(0L, std::min(i, long(size()) - 1));
+    while (i > 0 && v < edge[i]) --i;
+    while (i + 1 < long(size()) && v >= edge[i + 1]) ++i;
+    return i;
+  }
+};
+
+}  // namespace granulate::pbm

@@ -1,0 +1,48 @@
+#pragma once
+// Sectional discretisations on a 1-D volume grid. Each precomputes its pair tables once, so a right-hand
+// side evaluation is O(N^2) (aggregation) or O(N^2) (breakage) with no allocation.
+#include <vector>
+
+#include "granulate/pbm/grid.hpp"
+#include "granulate/pbm/kernels.hpp"
+
+namespace granulate::pbm {
+
+enum class AggregationMethod { CellAverage, FixedPivot };
+
+/// Aggregation: cell average technique (Kumar, Peglow, Warnecke, Heinrich, Tsotsas 2006) or fixed pivot
+/// (Kumar & Ramkrishna 1996). Both conserve number and volume for every birth that stays on the grid; a
+/// pair whose combined volume lies beyond the last edge leaves the grid and its volume is returned as a
+/// loss rate.
+class Aggregation {
+ public:
+  Aggregation(const Grid& g, const Kernel& k, AggregationMethod m);
+  /// Adds dN/dt (N: number per class) to dndt, scratch of size 2n; returns the volume loss rate.
+  double add_rhs(const double* N, double* dndt, double* scratch) const;
+  void set_kernel(const Kernel& k);
+
+ private:
+  const Grid* g_;
+  AggregationMethod method_;
+  std::size_t n_;
+  std::vector<double> beta_;  // n*n, row j, column k <= j
+  std::vector<long> target_;  // CA: class of x_j + x_k; FP: lower pivot index; n = off grid
+  std::vector<double> frac_;  // FP: share of the lower pivot
+};
+
+/// Breakage with selection S(x) = S0 x^alpha and a binary daughter distribution, discretised by the fixed
+/// pivot technique (number and volume conserving). Daughters: `uniform` b(v|x) = 2/x, or `parabolic`
+/// b(v|x) = 12 v (x - v) / x^3 (Diemer & Olson family, fragments near x/2).
+enum class Daughter { Uniform, Parabolic };
+class Breakage {
+ public:
+  Breakage(const Grid& g, double S0, double alpha, Daughter d);
+  void add_rhs(const double* N, double* dndt) const;
+
+ private:
+  std::size_t n_;
+  std::vector<double> S_;    // selection rate of each class, 1/s
+  std::vector<double> nik_;  // n*n: fragments of class k assigned to pivot i (i <= k)
+};
+
+}  // namespace granulate::pbm
