@@ -1,2 +1,4 @@
 add_executable(granulate_bench_dem dem_dry.cpp)
 target_link_libraries(granulate_bench_dem PRIVATE granulate_dem)
+add_executable(granulate_bench_pbm pbm_bench.cpp)
+target_link_libraries(granulate_bench_pbm PRIVATE granulate_pbm)

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "granulate/pbm/analytic.hpp"
 #include "granulate/pbm/model.hpp"
 
 using namespace granulate::pbm;
@@ -12,51 +13,11 @@ namespace {
 /// Grid over [v0 * lo, v0 * hi] with n classes.
 Grid grid(double lo, double hi, std::size_t n) { return Grid::geometric(lo, std::pow(hi / lo, 1.0 / double(n)), n); }
 
-struct Errors {
-  double m0, m1, m2, density;
-};
-
-/// Relative errors at the end against exact moments, and the density error as the mass-weighted L1 norm
-/// sum_i |N_i - N_i,exact| x_i / sum_i N_i,exact x_i, with N_i,exact the exact density integrated over the
-/// class (Simpson, 64 panels).
-template <class Exact>
-Errors errors(const Grid& g, const std::vector<double>& N, double M0, double M1, double M2, Exact n_exact) {
-  const Moments m = moments(g, N);
-  double num = 0, den = 0;
-  for (std::size_t i = 0; i < g.size(); ++i) {
-    const double a = g.edge[i], b = g.edge[i + 1];
-    double s = 0;
-    const int K = 64;
-    for (int k = 0; k <= K; ++k) {
-      const double v = a + (b - a) * k / K;
-      s += (k == 0 || k == K ? 1 : (k % 2 ? 4 : 2)) * n_exact(v);
-    }
-    const double exact = s * (b - a) / (3 * K);
-    num += std::fabs(N[i] - exact) * g.x[i];
-    den += exact * g.x[i];
-  }
-  return {std::fabs(m.m0 / M0 - 1), std::fabs(m.m1 / M1 - 1), std::fabs(m.m2 / M2 - 1), num / den};
-}
+using analytic::Errors;
+using analytic::errors;
 
 Errors constant_kernel(AggregationMethod method, std::size_t n, double tau, double rtol = 1e-8) {
-  const double N0 = 1, v0 = 1, beta0 = 1;
-  const Grid g = grid(1e-4, 1e4, n);
-  Kernel k;
-  k.kind = KernelKind::Constant;
-  k.beta0 = beta0;
-  Compartment1D c(g, Aggregation(g, k, method), std::nullopt);
-  SolverOptions o;
-  o.rtol = rtol;
-  const auto Ni = exponential_classes(g, N0, v0);
-  const auto s = integrate(c, Ni, {0.0, tau}, o);
-  // Moments: the exact moment equations (dM0/dt = -beta0 M0^2/2, dM1/dt = 0, dM2/dt = beta0 M1^2) from the
-  // discrete initial moments, so that the error is the method's, not the projection of the initial
-  // exponential onto the pivots. Density: the continuous Scott solution.
-  const Moments d = moments(g, Ni);
-  const double t = tau / (beta0 * N0);
-  const double M0 = 2 * d.m0 / (2 + beta0 * d.m0 * t), M1 = d.m1, M2 = d.m2 + beta0 * d.m1 * d.m1 * t;
-  const double lam = v0 * (tau + 2) / 2, A = 4 * N0 / (v0 * (tau + 2) * (tau + 2));
-  return errors(g, s.N.back(), M0, M1, M2, [&](double v) { return A * std::exp(-v / lam); });
+  return analytic::constant_kernel(method, n, tau, rtol).err;
 }
 }  // namespace
 
