@@ -96,6 +96,7 @@ void Cvode::init(double t0, const std::vector<double>& y0) {
 }
 
 void Cvode::tolerances(double rtol, const std::vector<double>& atol) {
+  if (atol.size() != p_->n) throw CvodeError("Cvode::tolerances: one absolute tolerance per component expected");
   std::memcpy(N_VGetArrayPointer(p_->atol), atol.data(), atol.size() * sizeof(double));
   check(CVodeSVtolerances(p_->mem, rtol, p_->atol), "CVodeSVtolerances");
 }

@@ -19,6 +19,23 @@ using analytic::errors;
 Errors constant_kernel(AggregationMethod method, std::size_t n, double tau, double rtol = 1e-8) {
   return analytic::constant_kernel(method, n, tau, rtol).err;
 }
+
+/// Aggregation only (cell average), exponential start N0 = v0 = 1, integrated to t: initial and final numbers.
+struct AggRun {
+  std::vector<double> initial, final_;
+};
+AggRun aggregate(const Grid& g, KernelKind kind, double beta0, double t) {
+  Kernel k;
+  k.kind = kind;
+  k.beta0 = beta0;
+  Compartment1D c(g, Aggregation(g, k, AggregationMethod::CellAverage), std::nullopt);
+  SolverOptions o;
+  o.rtol = 1e-8;
+  AggRun r;
+  r.initial = exponential_classes(g, 1, 1);
+  r.final_ = integrate(c, r.initial, {0.0, t}, o).N.back();
+  return r;
+}
 }  // namespace
 
 TEST(PbmGrid, GeometricGridAndLocate) {
@@ -78,16 +95,9 @@ TEST(PbmAggregation, GridRefinementOrder) {
 TEST(PbmAggregation, SumKernelGolovinSolution) {
   const double N0 = 1, v0 = 1, beta0 = 1, t = 2;
   const Grid g = grid(1e-4, 1e6, 60);
-  Kernel k;
-  k.kind = KernelKind::Sum;
-  k.beta0 = beta0;
-  Compartment1D c(g, Aggregation(g, k, AggregationMethod::CellAverage), std::nullopt);
-  SolverOptions o;
-  o.rtol = 1e-8;
-  const auto Ni = exponential_classes(g, N0, v0);
-  const auto s = integrate(c, Ni, {0.0, t}, o);
+  const AggRun run = aggregate(g, KernelKind::Sum, beta0, t);
   // Exact moment equations from the discrete initial moments: M0 = M0(0) e^{-beta0 M1 t}, M2 = M2(0) e^{2 beta0 M1 t}.
-  const Moments d = moments(g, Ni);
+  const Moments d = moments(g, run.initial);
   const double M1 = d.m1, M0 = d.m0 * std::exp(-beta0 * M1 * t), M2 = d.m2 * std::exp(2 * beta0 * M1 * t);
   const double T = 1 - std::exp(-beta0 * N0 * v0 * t);
   auto exact = [&](double v) {  // n = N0 (1-T) e^{-(1+T)v/v0} I1(2 v sqrt(T)/v0) / (v sqrt(T)), overflow-safe
@@ -96,7 +106,7 @@ TEST(PbmAggregation, SumKernelGolovinSolution) {
                                      : (1 - 3 / (8 * xarg)) / std::sqrt(2 * M_PI * xarg);
     return N0 / v0 * (1 - T) * std::exp(-(1 + T) * v / v0 + xarg) * scaled / (v / v0 * std::sqrt(T));
   };
-  const Errors e = errors(g, s.N.back(), M0, M1, M2, exact);
+  const Errors e = errors(g, run.final_, M0, M1, M2, exact);
   std::printf("measured: sum kernel N=60 t=2: M0 %.2e, M2 %.2e, density %.2e\n", e.m0, e.m2, e.density);
   EXPECT_LT(e.m0, 1e-3);
   EXPECT_LT(e.m2, 3e-2);
@@ -105,18 +115,10 @@ TEST(PbmAggregation, SumKernelGolovinSolution) {
 
 TEST(PbmAggregation, ProductKernelBeforeGelation) {
   // dM0/dt = -beta0 M1^2 / 2, dM2/dt = beta0 M2^2: M2 = M2(0) / (1 - beta0 M2(0) t), gelation at 1/(beta0 M2(0)) = 0.5.
-  const double N0 = 1, v0 = 1, beta0 = 1, t = 0.3;
+  const double beta0 = 1, t = 0.3;
   const Grid g = grid(1e-4, 1e5, 60);
-  Kernel k;
-  k.kind = KernelKind::Product;
-  k.beta0 = beta0;
-  Compartment1D c(g, Aggregation(g, k, AggregationMethod::CellAverage), std::nullopt);
-  SolverOptions o;
-  o.rtol = 1e-8;
-  const auto N0v = exponential_classes(g, N0, v0);
-  const Moments m0 = moments(g, N0v);
-  const auto s = integrate(c, N0v, {0.0, t}, o);
-  const Moments m = moments(g, s.N.back());
+  const AggRun run = aggregate(g, KernelKind::Product, beta0, t);
+  const Moments m0 = moments(g, run.initial), m = moments(g, run.final_);
   // Compare with the exact moment equations started from the discrete initial moments.
   const double M0 = m0.m0 - beta0 * m0.m1 * m0.m1 * t / 2, M2 = m0.m2 / (1 - beta0 * m0.m2 * t);
   std::printf("measured: product kernel t=0.3: M0 %.2e, M2 %.2e\n", m.m0 / M0 - 1, m.m2 / M2 - 1);
