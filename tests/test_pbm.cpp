@@ -206,3 +206,113 @@ TEST(PbmAggregationBreakage, TanhApproachToSteadyState) {
     EXPECT_NEAR(got / exact, 1, 1e-2) << "t = " << times[q];
   }
 }
+
+TEST(PbmCompartments, ExchangeOnlyConservesEveryMomentToRoundOff) {
+  const Grid g = grid(1e-3, 1e3, 30);
+  std::vector<Network::Compartment> comps(3);
+  const std::vector<std::vector<double>> E{{0, 0.7, 0.1}, {0.2, 0, 0.5}, {0.3, 0.05, 0}};
+  std::vector<double> scale(g.size());
+  for (std::size_t i = 0; i < g.size(); ++i) scale[i] = 1.0 + 0.01 * double(i);  // per-class exchange
+  const Network net(g, comps, E, scale);
+  std::vector<double> N0(3 * g.size(), 0.0);
+  const auto e = exponential_classes(g, 1, 1);
+  std::copy(e.begin(), e.end(), N0.begin());  // everything starts in compartment 0
+  const auto s = integrate(net, N0, {0.0, 1.0, 5.0}, SolverOptions{});
+  const Moments m0 = moments(g, e);
+  for (const auto& N : s.N) {
+    Moments tot;
+    for (int c = 0; c < 3; ++c) {
+      const std::vector<double> part(N.begin() + c * g.size(), N.begin() + (c + 1) * g.size());
+      const Moments m = moments(g, part);
+      tot.m0 += m.m0;
+      tot.m1 += m.m1;
+      tot.m2 += m.m2;
+    }
+    // The exchange terms cancel exactly in every right-hand side (checked below to 1e-16); over the
+    // integration the totals drift only by the round-off of CVODE's Newton/LU solves (~1e-12 per step).
+    EXPECT_NEAR(tot.m0, m0.m0, 1e-10 * m0.m0);
+    EXPECT_NEAR(tot.m1, m0.m1, 1e-10 * m0.m1);
+    EXPECT_NEAR(tot.m2, m0.m2, 1e-10 * m0.m2);
+  }
+  // And the right-hand side itself sums to zero per class.
+  std::vector<double> dn(N0.size());
+  net.rhs(s.N.back().data(), dn.data(), nullptr);
+  for (std::size_t i = 0; i < g.size(); ++i) EXPECT_NEAR(dn[i] + dn[g.size() + i] + dn[2 * g.size() + i], 0.0, 1e-16);
+}
+
+TEST(PbmCompartments, AggregationInOneCompartmentMatchesReferenceIntegration) {
+  // Constant kernel in compartment A only, exchange A <-> B. The zeroth moments obey the closed system
+  // dA/dt = -beta A^2/2 - kab A + kba B, dB/dt = kab A - kba B, integrated here independently with RK4.
+  const double beta0 = 1, kab = 0.5, kba = 0.2, T = 10;
+  const Grid g = grid(1e-4, 1e5, 50);
+  Kernel k;
+  k.beta0 = beta0;
+  std::vector<Network::Compartment> comps(2);
+  comps[0].agg = Aggregation(g, k, AggregationMethod::CellAverage);
+  const Network net(g, comps, {{0, kab}, {kba, 0}});
+  std::vector<double> N0(2 * g.size(), 0.0);
+  const auto e = exponential_classes(g, 1, 1);
+  std::copy(e.begin(), e.end(), N0.begin());
+  SolverOptions o;
+  o.rtol = 1e-9;
+  o.atol_scale = 1e-13;
+  const auto s = integrate(net, N0, {0.0, T}, o);
+  double A = moments(g, e).m0, B = 0;
+  auto fa = [&](double a, double b) { return -beta0 * a * a / 2 - kab * a + kba * b; };
+  auto fb = [&](double a, double b) { return kab * a - kba * b; };
+  const int K = 100000;
+  const double h = T / K;
+  for (int q = 0; q < K; ++q) {
+    const double a1 = fa(A, B), b1 = fb(A, B);
+    const double a2 = fa(A + h / 2 * a1, B + h / 2 * b1), b2 = fb(A + h / 2 * a1, B + h / 2 * b1);
+    const double a3 = fa(A + h / 2 * a2, B + h / 2 * b2), b3 = fb(A + h / 2 * a2, B + h / 2 * b2);
+    const double a4 = fa(A + h * a3, B + h * b3), b4 = fb(A + h * a3, B + h * b3);
+    A += h / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
+    B += h / 6 * (b1 + 2 * b2 + 2 * b3 + b4);
+  }
+  const auto& N = s.N.back();
+  double gotA = 0, gotB = 0;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    gotA += N[i];
+    gotB += N[g.size() + i];
+  }
+  std::printf("measured: two compartments t=10: M0 A %.8f (ref %.8f), B %.8f (ref %.8f)\n", gotA, A, gotB, B);
+  EXPECT_NEAR(gotA / A, 1, 1e-6);
+  EXPECT_NEAR(gotB / B, 1, 1e-6);
+}
+
+TEST(PbmTriggers, MeanSizeTriggerFiresAtTheExactTimes) {
+  // Constant kernel: v_mean(t) = v_mean(0) (1 + a t), a = beta0 M0(0) / 2, so a 10 % trigger re-armed at each
+  // firing fires at t_k with 1 + a t_k = 1.1 (1 + a t_{k-1}).
+  const Grid g = grid(1e-4, 1e4, 40);
+  Kernel k;
+  const Network net(g, Aggregation(g, k, AggregationMethod::CellAverage), std::nullopt);
+  const auto e = exponential_classes(g, 1, 1);
+  Triggers tr;
+  tr.mean_size_change = 0.1;
+  SolverOptions o;
+  o.rtol = 1e-10;
+  o.atol_scale = 1e-14;
+  const auto s = integrate(net, e, {0.0, 3.0}, o, tr);
+  const double a = moments(g, e).m0 / 2;
+  double tk = 0;
+  ASSERT_GE(s.trigger_times.size(), 5u);
+  for (std::size_t q = 0; q < 5; ++q) {
+    tk = (1.1 * (1 + a * tk) - 1) / a;
+    EXPECT_NEAR(s.trigger_times[q], tk, 1e-6 * tk) << "trigger " << q;
+  }
+  std::printf("measured: %zu mean-size triggers in 3 s, first at %.8f s (exact %.8f)\n", s.trigger_times.size(), s.trigger_times[0],
+              (1.1 - 1) / a);
+}
+
+TEST(PbmCompartments, BadInputIsRejected) {
+  const Grid g = grid(1e-3, 1e3, 10);
+  std::vector<Network::Compartment> comps(2);
+  EXPECT_THROW(Network(g, comps, {{0, -1.0}, {0.1, 0}}), std::invalid_argument);  // negative rate
+  EXPECT_THROW(Network(g, comps, {{0, 1.0}}), std::invalid_argument);            // wrong shape
+  const Network net(g, comps);
+  std::vector<double> N0(2 * g.size(), 0.0);
+  EXPECT_THROW(integrate(net, N0, {0.0, 1.0}, SolverOptions{}), CvodeError);  // empty
+  N0[3] = -1;
+  EXPECT_THROW(integrate(net, N0, {0.0, 1.0}, SolverOptions{}), CvodeError);  // negative
+}

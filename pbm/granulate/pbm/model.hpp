@@ -30,32 +30,59 @@ std::vector<double> exponential_classes(const Grid& g, double N0, double v0);
 struct SolverOptions {
   double rtol = 1e-6;
   double atol_scale = 1e-10;  // absolute tolerance relative to the reference number
-  LinearSolver linear = LinearSolver::Dense;
+  std::optional<LinearSolver> linear;  // default: dense up to 200 unknowns, matrix-free SPGMR above
   long max_steps = 100000;
 };
 
-class Compartment1D {
+/// Conditions that stop the integration so the caller can refresh the kernels (the coupling asks for a new
+/// DEM window there). Each is a relative change since the last trigger; 0 switches it off. Found exactly by
+/// CVODE root finding.
+struct Triggers {
+  double mean_size_change = 0;    // |v_mean / v_mean,ref - 1| over all compartments (v_mean = M1 / M0)
+  double class_number_change = 0;  // max over classes and compartments of |N - N_ref| / (N_ref + 1e-6 N_tot,ref)
+  bool active() const { return mean_size_change > 0 || class_number_change > 0; }
+};
+
+/// N well-mixed compartments on one 1-D grid, each with its own aggregation (kernel) and breakage, linked
+/// by exchange rates: exchange[a][b] (1/s) moves particles of every class from a to b, optionally scaled
+/// per class. Every exchange flux is subtracted from a and added to b as the same number, so exchange
+/// conserves every moment to round-off.
+class Network {
  public:
-  Compartment1D(Grid g, std::optional<Aggregation> agg, std::optional<Breakage> brk);
+  struct Compartment {
+    std::optional<Aggregation> agg;
+    std::optional<Breakage> brk;
+  };
+  Network(Grid g, std::vector<Compartment> comps, std::vector<std::vector<double>> exchange = {},
+          std::vector<double> class_scale = {});
+  /// One compartment, no exchange.
+  Network(Grid g, std::optional<Aggregation> agg, std::optional<Breakage> brk);
   const Grid& grid() const { return grid_; }
-  /// dN/dt for numbers N (unscaled); returns the rate at which volume leaves the grid.
-  double rhs(const std::vector<double>& N, std::vector<double>& dndt) const;
+  std::size_t compartments() const { return comps_.size(); }
+  /// dN/dt for N (compartment-major, nc x n); writes the volume loss rate of each compartment into lost
+  /// (may be null); returns the total loss rate.
+  double rhs(const double* N, double* dndt, double* lost) const;
+  /// Single-compartment convenience form.
+  double rhs(const std::vector<double>& N, std::vector<double>& dndt) const { return rhs(N.data(), dndt.data(), nullptr); }
 
  private:
   Grid grid_;
-  std::optional<Aggregation> agg_;
-  std::optional<Breakage> brk_;
+  std::vector<Compartment> comps_;
+  std::vector<std::vector<double>> exchange_;
+  std::vector<double> class_scale_;
   mutable std::vector<double> scratch_;
 };
+using Compartment1D = Network;
 
-/// Integrates from N0 (numbers per class) over the given output times; returns the numbers at each time,
-/// the lost volume in `lost` and the solver statistics.
+/// Integrates from N0 (numbers per class, compartment-major) over the given output times.
 struct Solution {
   std::vector<double> times;
-  std::vector<std::vector<double>> N;
-  std::vector<double> lost_volume;
+  std::vector<std::vector<double>> N;  // at each output time, nc x n
+  std::vector<double> lost_volume;     // total volume that left the grid, at each output time
+  std::vector<double> trigger_times;   // times at which a trigger fired
   CvodeStats stats;
 };
-Solution integrate(const Compartment1D& c, const std::vector<double>& N0, const std::vector<double>& times, const SolverOptions& opt);
+Solution integrate(const Network& c, const std::vector<double>& N0, const std::vector<double>& times, const SolverOptions& opt,
+                   const Triggers& triggers = {});
 
 }  // namespace granulate::pbm
