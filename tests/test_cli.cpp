@@ -1,6 +1,8 @@
 // End-to-end checks of the `granulate` program: exit codes, the output files, and an interrupted run
 // (SIGINT) resumed to the same final state as an uninterrupted one.
 #include <gtest/gtest.h>
+
+#include "tmpdir.hpp"
 #include <H5Cpp.h>
 #include <fcntl.h>
 #include <signal.h>
@@ -46,7 +48,7 @@ output:
 )";
 
 std::string tmpdir(const std::string& name) {
-  const std::string d = testing::TempDir() + "/cli_" + name;
+  const std::string d = granulate::test::temp_dir() + "/cli_" + name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;

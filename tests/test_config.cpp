@@ -1,6 +1,8 @@
 // Configuration errors name the file, the key path, the value, the expectation and the line.
 #include <gtest/gtest.h>
 
+#include "tmpdir.hpp"
+
 #include <fstream>
 
 #include "granulate/dem/config.hpp"
@@ -22,7 +24,7 @@ particles:
 )";
 
 std::string write(const std::string& name, const std::string& text) {
-  const std::string path = testing::TempDir() + "/" + name;
+  const std::string path = granulate::test::temp_dir() + "/" + name;
   std::ofstream(path) << text;
   return path;
 }

@@ -2,6 +2,8 @@
 // skin (pair results are summed per particle in a fixed order), and a run resumed from a checkpoint is
 // bit-identical to one never interrupted.
 #include <gtest/gtest.h>
+
+#include "tmpdir.hpp"
 #include <omp.h>
 
 #include <cstring>
@@ -76,7 +78,7 @@ TEST(Checkpoint, ResumedRunIsBitIdentical) {
 
   System first = build(c, 2e-5);
   first.advance_to(0.03);
-  const std::string path = testing::TempDir() + "/ck.bin";
+  const std::string path = granulate::test::temp_dir() + "/ck.bin";
   RunCounters rc{3, 1};
   save_checkpoint(path, first, rc, 42);
 

@@ -2,6 +2,8 @@
 // point, no double counting on shared edges and vertices, and a rotating mesh that carries a particle.
 #include <gtest/gtest.h>
 
+#include "tmpdir.hpp"
+
 #include <filesystem>
 #include <fstream>
 
@@ -68,7 +70,7 @@ double hertz_wall_force(double delta, double r) {
 
 TEST(Mesh, StlRoundTripAsciiAndBinary) {
   const TriMesh m = make_impeller_mesh(ImpellerConfig{});
-  const std::string dir = testing::TempDir();
+  const std::string dir = granulate::test::temp_dir();
   write_stl_binary(dir + "/imp.stl", m);
   TriMesh b = read_stl(dir + "/imp.stl");
   b.build_topology();
