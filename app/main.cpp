@@ -7,6 +7,8 @@
 #include "granulate/config.hpp"
 #include "granulate/dem/config.hpp"
 #include "granulate/dem/runner.hpp"
+#include "granulate/pbm/config.hpp"
+#include "granulate/pbm/run.hpp"
 #include "granulate/version.hpp"
 
 namespace {
@@ -18,7 +20,9 @@ usage: granulate <command> [options]
 commands:
   run CONFIG      run a DEM scene (see `granulate run --help`)
   check CONFIG    validate a scene and print the resolved configuration
-  config-docs     print the reference of every configuration key (Markdown, docs/config.md)
+  pbm CONFIG      run a standalone population balance (see `granulate pbm --help`)
+  config-docs     print the reference of every configuration key (Markdown, docs/config.md);
+                  `config-docs pbm` for the population balance keys
 
 options:
   --help          this help
@@ -48,6 +52,17 @@ const char* kCheckHelp = R"(usage: granulate check CONFIG
 
 Validates CONFIG (unknown keys, types, ranges, names) and prints the resolved configuration with every
 default filled in, the particle count, the time step and its stability margin. Exit code 2 on errors.
+)";
+
+const char* kPbmHelp = R"(usage: granulate pbm CONFIG [--out DIR]
+
+Runs a standalone population balance (keys: `granulate config-docs pbm`, docs/config.md): N well-mixed
+compartments on a geometric volume grid with aggregation (cell average or fixed pivot), breakage and
+exchange, integrated with CVODE. Writes DIR/pbm.h5 (number per class and compartment at the output
+times, moments, mean volume, d10/d50/d90, volume balance, trigger times, solver statistics; see
+docs/output.md) and DIR/pbm.log. Default DIR: runs/<config name>.
+
+exit codes: 0 done, 2 bad configuration, 3 solver failure, 4 I/O error
 )";
 
 bool has_help(const std::vector<std::string>& a) {
@@ -109,12 +124,29 @@ int main(int argc, char** argv) {
     if (rest.size() != 1) return usage_error("check needs exactly one CONFIG file", kCheckHelp);
     return granulate::dem::check_scene(rest[0]);
   }
+  if (cmd == "pbm") {
+    if (has_help(rest)) { std::cout << kPbmHelp; return 0; }
+    std::string config, out;
+    for (std::size_t i = 0; i < rest.size(); ++i) {
+      if (rest[i] == "--out" && i + 1 < rest.size()) out = rest[++i];
+      else if (!rest[i].empty() && rest[i][0] == '-') return usage_error("unknown option " + rest[i], kPbmHelp);
+      else if (config.empty()) config = rest[i];
+      else return usage_error("more than one CONFIG given", kPbmHelp);
+    }
+    if (config.empty()) return usage_error("pbm needs a CONFIG file", kPbmHelp);
+    return granulate::pbm::run_pbm(config, out);
+  }
   if (cmd == "config-docs") {
-    if (has_help(rest)) { std::cout << "usage: granulate config-docs\n\nPrints the configuration reference (Markdown).\n"; return 0; }
-    granulate::dem::SceneConfig c;
+    if (has_help(rest)) { std::cout << "usage: granulate config-docs [dem|pbm]\n\nPrints the configuration reference (Markdown).\n"; return 0; }
     std::cout << "| key | type | unit | default | range | meaning |\n|---|---|---|---|---|---|\n";
     granulate::cfg::DocWriter w(std::cout);
-    c.describe(w);
+    if (!rest.empty() && rest[0] == "pbm") {
+      granulate::pbm::PbmConfig c;
+      c.describe(w);
+    } else {
+      granulate::dem::SceneConfig c;
+      c.describe(w);
+    }
     return 0;
   }
   return usage_error("unknown command '" + cmd + "'", kMainHelp);

@@ -56,6 +56,18 @@ double Network::rhs(const double* N, double* dndt, double* lost) const {
   return total;
 }
 
+namespace {
+void accumulate(CvodeStats& a, const CvodeStats& b) {
+  a.steps += b.steps;
+  a.rhs_evals += b.rhs_evals;
+  a.jac_evals += b.jac_evals;
+  a.lin_iters += b.lin_iters;
+  a.err_test_fails += b.err_test_fails;
+  a.nonlin_fails += b.nonlin_fails;
+  a.roots_found += b.roots_found;
+}
+}  // namespace
+
 Solution integrate(const Network& c, const std::vector<double>& N0, const std::vector<double>& times, const SolverOptions& opt,
                    const Triggers& trig) {
   const std::size_t n = c.grid().size(), nc = c.compartments(), ns = n * nc;
@@ -112,6 +124,14 @@ Solution integrate(const Network& c, const std::vector<double>& N0, const std::v
       t = cv.advance(tout, y);
       if (cv.root_found()) {
         sol.trigger_times.push_back(t);
+        // The state at a root is interpolated and may hold round-off negatives (|y| ~ atol); the restart
+        // must satisfy the constraints, so those are set to zero. Anything larger is an error.
+        for (std::size_t q = 0; q <= ns; ++q) {
+          if (y[q] < -100 * opt.atol_scale)
+            throw CvodeError("state component " + std::to_string(q) + " = " + std::to_string(y[q] * Nref) + " < 0 at t = " + std::to_string(t));
+          if (y[q] < 0) y[q] = 0;
+        }
+        accumulate(sol.stats, cv.stats());  // CVodeReInit restarts the counters
         yref = y;  // a caller would refresh kernels here; standalone: re-arm and restart cleanly
         ref_mean = mean_size(yref.data());
         ref_total = 0;
@@ -125,7 +145,7 @@ Solution integrate(const Network& c, const std::vector<double>& N0, const std::v
     sol.N.push_back(std::move(N));
     sol.lost_volume.push_back(y[ns] * Vref);
   }
-  sol.stats = cv.stats();
+  accumulate(sol.stats, cv.stats());
   return sol;
 }
 

@@ -6,6 +6,14 @@ cd "$(dirname "$0")/.."
 bin="${1:-build/app/granulate}"
 {
   cat docs/config.header.md
-  "$bin" config-docs
+  echo "### DEM scenes (\`granulate run\`, \`granulate check\`)"
+  echo
+  "$bin" config-docs dem
+  echo
+  echo "### Population balance runs (\`granulate pbm\`)"
+  echo
+  echo "Kernel file formats: [kernels.md](kernels.md)."
+  echo
+  "$bin" config-docs pbm
 } > docs/config.md
 echo "wrote docs/config.md"

@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -137,4 +138,60 @@ TEST(Cli, InterruptedRunResumesToTheSameState) {
   ASSERT_EQ(run({"run", cfg, "--resume", d + "/part", "--quiet"}, d + "/resume.txt"), 0) << slurp(d + "/resume.txt");
   EXPECT_EQ(rows(d + "/part/run.h5"), 13u);
   EXPECT_TRUE(slurp(d + "/part/checkpoint.bin") == slurp(d + "/full/checkpoint.bin")) << "final states differ";
+}
+
+TEST(Cli, PbmRunWritesItsFileAndRejectsBadInput) {
+  const std::string d = tmpdir("pbm");
+  const char* good = R"(grid: {v_min: 1.0e-4, ratio: 1.5, classes: 40}
+compartments:
+  - name: a
+    kernel: {type: table, file: kernel.csv}
+    initial: {distribution: exponential, number: 1, mean_volume: 1}
+  - name: b
+    aggregation: false
+    initial: {distribution: exponential, number: 1, mean_volume: 1}
+exchange:
+  - {from: a, to: b, rate: 0.5}
+  - {from: b, to: a, rate: 0.5}
+end_time: 2
+output_interval: 0.5
+)";
+  {
+    std::ofstream k(d + "/kernel.csv");
+    k << "# constant kernel 1 as a table\n";
+    for (int i = 0; i < 40; ++i)
+      for (int j = 0; j < 40; ++j) k << "1.0" << (j + 1 < 40 ? "," : "\n");
+  }
+  const std::string cfg = write(d + "/two.yaml", good);
+  ASSERT_EQ(run({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt"), 0) << slurp(d + "/log.txt");
+  H5::H5File f(d + "/out/pbm.h5", H5F_ACC_RDONLY);
+  hsize_t dims[3] = {0, 0, 0};
+  f.openDataSet("/number").getSpace().getSimpleExtentDims(dims);
+  EXPECT_EQ(dims[0], 5u);  // t = 0, 0.5, 1, 1.5, 2
+  EXPECT_EQ(dims[1], 2u);
+  EXPECT_EQ(dims[2], 40u);
+  std::vector<double> err(5);
+  f.openDataSet("/mass_balance/relative_error").read(err.data(), H5::PredType::NATIVE_DOUBLE);
+  EXPECT_LT(std::fabs(err.back()), 1e-9);
+
+  // A kernel file with a negative entry: a named error, exit 2 (a table of the wrong size is checked too:
+  // see the grid case below, where the table would no longer fit).
+  {
+    std::ofstream k(d + "/kernel.csv");
+    for (int i = 0; i < 40; ++i)
+      for (int j = 0; j < 40; ++j) k << (i == 3 && j == 3 ? "-1" : "1") << (j + 1 < 40 ? "," : "\n");
+  }
+  EXPECT_EQ(run({"pbm", cfg, "--out", d + "/out2"}, d + "/log2.txt"), 2);
+  EXPECT_NE(slurp(d + "/log2.txt").find(">= 0"), std::string::npos) << slurp(d + "/log2.txt");
+  // An exchange naming an unknown compartment.
+  std::string bad = good;
+  bad.replace(bad.find("to: b, rate"), 5, "to: c");
+  EXPECT_EQ(run({"pbm", write(d + "/bad.yaml", bad), "--out", d + "/out3"}, d + "/log3.txt"), 2);
+  EXPECT_NE(slurp(d + "/log3.txt").find("exchange[0].to"), std::string::npos) << slurp(d + "/log3.txt");
+  // A grid too small for the initial distribution.
+  std::string small = good;
+  small.replace(small.find("classes: 40"), 11, "classes: 10");
+  small.replace(small.find("{type: table, file: kernel.csv}"), 31, "{type: constant, beta0: 1}");
+  EXPECT_EQ(run({"pbm", write(d + "/small.yaml", small), "--out", d + "/out4"}, d + "/log4.txt"), 2);
+  EXPECT_NE(slurp(d + "/log4.txt").find("holds the initial distribution"), std::string::npos) << slurp(d + "/log4.txt");
 }

@@ -1,0 +1,22 @@
+#pragma once
+// `granulate pbm CONFIG [--out DIR]`: a standalone population balance run with HDF5 output
+// (layout in docs/output.md).
+#include <string>
+#include <vector>
+
+#include "granulate/pbm/config.hpp"
+#include "granulate/pbm/grid.hpp"
+
+namespace granulate::pbm {
+
+/// Reads a collision-frequency matrix (CSV or HDF5, docs/kernels.md) for a grid of n classes. Throws
+/// std::runtime_error naming the file, the line or dataset and what is wrong.
+std::vector<double> read_kernel_table(const std::string& path, std::size_t n);
+
+/// Volume-based percentile diameters (equivalent spheres) of a class distribution, p in (0, 1).
+double percentile_diameter(const Grid& g, const double* N, double p);
+
+/// Exit codes: 0 done, 2 bad configuration, 3 solver failure, 4 I/O error.
+int run_pbm(const std::string& config_path, const std::string& out_dir);
+
+}  // namespace granulate::pbm

@@ -1,0 +1,326 @@
+#include "granulate/pbm/run.hpp"
+
+#include <H5Cpp.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "granulate/log.hpp"
+#include "granulate/pbm/model.hpp"
+#include "granulate/version.hpp"
+
+namespace granulate::pbm {
+
+namespace fs = std::filesystem;
+
+PbmConfig load_pbm_config(const std::string& file) {
+  auto loc = std::make_shared<cfg::Locations>();
+  cfg::Diagnostics d(file, loc);
+  PbmConfig c = cfg::load_file<PbmConfig>(file, d);
+  d.throw_if_errors();
+  c.source_file = file;
+  c.locations = loc;
+  c.base_dir = fs::path(file).parent_path().string();
+  if (c.base_dir.empty()) c.base_dir = ".";
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < c.compartments.size(); ++i) {
+    const auto& cc = c.compartments[i];
+    const std::string p = "compartments[" + std::to_string(i) + "]";
+    if (!names.insert(cc.name).second) d.error(p + ".name", cc.name, "a compartment name not used before");
+    if (cc.kernel.type == "table") {
+      fs::path f = cc.kernel.file;
+      if (f.is_relative()) f = fs::path(c.base_dir) / f;
+      if (cc.kernel.file.empty() || !fs::exists(f)) d.error(p + ".kernel.file", cc.kernel.file, "an existing kernel file for type = table");
+    }
+    if (cc.stokes && !(cc.stokes->asperity < cc.stokes->layer))
+      d.error(p + ".stokes.asperity", cfg::format_number(cc.stokes->asperity), "an asperity height below the liquid layer");
+  }
+  double total = 0;
+  for (const auto& cc : c.compartments) total += cc.initial.distribution == "none" ? 0.0 : cc.initial.number;
+  if (!(total > 0)) d.error("compartments", "", "at least one compartment with an initial distribution and number > 0");
+  for (std::size_t i = 0; i < c.exchange.size(); ++i) {
+    const auto& e = c.exchange[i];
+    const std::string p = "exchange[" + std::to_string(i) + "]";
+    if (!names.count(e.from)) d.error(p + ".from", e.from, "a compartment name");
+    if (!names.count(e.to)) d.error(p + ".to", e.to, "a compartment name");
+    if (e.from == e.to) d.error(p + ".to", e.to, "a compartment other than `from` (self-exchange changes nothing)");
+  }
+  if (c.output_interval > c.end_time) d.error("output_interval", cfg::format_number(c.output_interval), "an interval <= end_time");
+  d.throw_if_errors();
+  return c;
+}
+
+std::vector<double> read_kernel_table(const std::string& path, std::size_t n) {
+  std::vector<double> t;
+  const std::string ext = fs::path(path).extension().string();
+  if (ext == ".h5" || ext == ".hdf5") {
+    try {
+      H5::Exception::dontPrint();
+      H5::H5File f(path, H5F_ACC_RDONLY);
+      H5::DataSet ds = f.openDataSet("/collision_frequency");
+      hsize_t dims[2] = {0, 0};
+      if (ds.getSpace().getSimpleExtentNdims() != 2) throw std::runtime_error(path + ": /collision_frequency must be 2-D");
+      ds.getSpace().getSimpleExtentDims(dims);
+      if (dims[0] != n || dims[1] != n)
+        throw std::runtime_error(path + ": /collision_frequency is " + std::to_string(dims[0]) + " x " + std::to_string(dims[1]) +
+                                 ", the grid has " + std::to_string(n) + " classes");
+      t.resize(n * n);
+      ds.read(t.data(), H5::PredType::NATIVE_DOUBLE);
+    } catch (const H5::Exception& e) {
+      throw std::runtime_error(path + ": cannot read /collision_frequency (" + e.getDetailMsg() + ")");
+    }
+  } else {
+    std::ifstream in(path);
+    if (!in) throw std::runtime_error(path + ": cannot open kernel file");
+    std::string line;
+    int lineno = 0;
+    while (std::getline(in, line)) {
+      ++lineno;
+      if (line.empty() || line[0] == '#') continue;
+      std::stringstream ss(line);
+      std::string cell;
+      std::size_t cols = 0;
+      while (std::getline(ss, cell, ',')) {
+        char* end = nullptr;
+        const double v = std::strtod(cell.c_str(), &end);
+        if (end == cell.c_str()) throw std::runtime_error(path + ":" + std::to_string(lineno) + ": not a number: '" + cell + "'");
+        t.push_back(v);
+        ++cols;
+      }
+      if (cols != n)
+        throw std::runtime_error(path + ":" + std::to_string(lineno) + ": " + std::to_string(cols) + " values, expected " +
+                                 std::to_string(n) + " (one per size class)");
+    }
+    if (t.size() != n * n)
+      throw std::runtime_error(path + ": " + std::to_string(t.size() / n) + " rows, expected " + std::to_string(n));
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j) {
+      const double a = t[i * n + j], b = t[j * n + i];
+      if (!(a >= 0) || !std::isfinite(a))
+        throw std::runtime_error(path + ": entry (" + std::to_string(i) + ", " + std::to_string(j) + ") = " + std::to_string(a) +
+                                 ": collision frequencies must be finite and >= 0");
+      if (std::fabs(a - b) > 1e-9 * std::max(std::fabs(a), std::fabs(b)))
+        throw std::runtime_error(path + ": the matrix is not symmetric at (" + std::to_string(i) + ", " + std::to_string(j) + ")");
+    }
+  return t;
+}
+
+double percentile_diameter(const Grid& g, const double* N, double p) {
+  double total = 0;
+  for (std::size_t i = 0; i < g.size(); ++i) total += N[i] * g.x[i];
+  if (!(total > 0)) return 0;
+  auto diam = [](double v) { return std::cbrt(6 * v / M_PI); };
+  double cum = 0;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const double f = N[i] * g.x[i] / total;
+    if (cum + f >= p && f > 0) {
+      // Linear in log(diameter) across the class.
+      const double w = (p - cum) / f;
+      return std::exp(std::log(diam(g.edge[i])) + w * (std::log(diam(g.edge[i + 1])) - std::log(diam(g.edge[i]))));
+    }
+    cum += f;
+  }
+  return diam(g.edge.back());
+}
+
+namespace {
+void attr(H5::H5Object& o, const std::string& k, const std::string& v) {
+  H5::StrType st(H5::PredType::C_S1, v.size() + 1);
+  o.createAttribute(k, st, H5::DataSpace(H5S_SCALAR)).write(st, v.c_str());
+}
+void attr(H5::H5Object& o, const std::string& k, long long v) {
+  o.createAttribute(k, H5::PredType::NATIVE_LLONG, H5::DataSpace(H5S_SCALAR)).write(H5::PredType::NATIVE_LLONG, &v);
+}
+void dataset(H5::Group& g, const std::string& name, const std::vector<double>& data, std::vector<hsize_t> dims) {
+  H5::DataSpace sp(int(dims.size()), dims.data());
+  H5::DataSet ds = g.createDataSet(name, H5::PredType::NATIVE_DOUBLE, sp);
+  if (!data.empty()) ds.write(data.data(), H5::PredType::NATIVE_DOUBLE);
+}
+}  // namespace
+
+int run_pbm(const std::string& config_path, const std::string& out_dir) {
+  Log& log = Log::get();
+  PbmConfig c;
+  Grid grid;
+  std::vector<Network::Compartment> comps;
+  std::vector<double> N0;
+  try {
+    c = load_pbm_config(config_path);
+    grid = Grid::geometric(c.grid.v_min, c.grid.ratio, std::size_t(c.grid.classes));
+    const std::size_t n = grid.size();
+    const auto method = c.method == "fixed_pivot" ? AggregationMethod::FixedPivot : AggregationMethod::CellAverage;
+    for (const auto& cc : c.compartments) {
+      Network::Compartment comp;
+      if (cc.aggregation) {
+        Kernel k;
+        k.beta0 = cc.kernel.beta0;
+        if (cc.kernel.type == "sum") k.kind = KernelKind::Sum;
+        else if (cc.kernel.type == "product") k.kind = KernelKind::Product;
+        else if (cc.kernel.type == "table") {
+          fs::path f = cc.kernel.file;
+          if (f.is_relative()) f = fs::path(c.base_dir) / f;
+          k.kind = KernelKind::Tabulated;
+          k.n = n;
+          k.table = read_kernel_table(f.string(), n);
+        }
+        if (cc.stokes) {  // kernel x coalescence efficiency, as a table
+          Kernel t;
+          t.kind = KernelKind::Tabulated;
+          t.n = n;
+          t.table.resize(n * n);
+          const auto& s = *cc.stokes;
+          for (std::size_t i = 0; i < n; ++i)
+            for (std::size_t j = 0; j < n; ++j) {
+              const double ri = std::cbrt(3 * grid.x[i] / (4 * M_PI)), rj = std::cbrt(3 * grid.x[j] / (4 * M_PI));
+              t.table[i * n + j] = k(i, j, grid.x[i], grid.x[j]) *
+                                   stokes_efficiency(s.density, s.velocity, ri, rj, s.viscosity, s.restitution, s.layer, s.asperity);
+            }
+          k = t;
+        }
+        comp.agg = Aggregation(grid, k, method);
+      }
+      if (cc.breakage && cc.breakage->selection_rate > 0)
+        comp.brk = Breakage(grid, cc.breakage->selection_rate, cc.breakage->exponent,
+                            cc.breakage->daughter == "parabolic" ? Daughter::Parabolic : Daughter::Uniform);
+      comps.push_back(std::move(comp));
+      std::vector<double> init(n, 0.0);
+      if (cc.initial.distribution == "exponential") init = exponential_classes(grid, cc.initial.number, cc.initial.mean_volume);
+      if (cc.initial.distribution == "monodisperse") {
+        const long i = grid.locate(cc.initial.mean_volume);
+        if (i < 0 || i >= long(n))
+          throw cfg::ConfigError({cfg::Issue{config_path, c.locations->line("compartments"), "compartments[].initial.mean_volume", cfg::format_number(cc.initial.mean_volume),
+                                             "a volume inside the grid [" + cfg::format_number(grid.edge.front()) + ", " +
+                                                 cfg::format_number(grid.edge.back()) + ") m^3"}});
+        init[std::size_t(i)] = cc.initial.number;
+      }
+      // The grid must hold the initial distribution: less than 1e-6 of its volume may fall outside.
+      if (cc.initial.distribution == "exponential") {
+        const double v0 = cc.initial.mean_volume;
+        const double outside = std::exp(-grid.edge.back() / v0) * (grid.edge.back() / v0 + 1) + (1 - std::exp(-grid.edge.front() / v0) * (grid.edge.front() / v0 + 1));
+        if (outside > 1e-6)
+          throw cfg::ConfigError({cfg::Issue{config_path, c.locations->line("grid"), "grid", "", "a grid that holds the initial distribution of '" + cc.name + "' (" +
+                                                                            cfg::format_number(outside) + " of its volume lies outside [" +
+                                                                            cfg::format_number(grid.edge.front()) + ", " +
+                                                                            cfg::format_number(grid.edge.back()) + "] m^3)"}});
+      }
+      N0.insert(N0.end(), init.begin(), init.end());
+    }
+  } catch (const cfg::ConfigError& e) {
+    log.error(e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    log.error(config_path + ": " + e.what());
+    return 2;
+  }
+  const std::size_t n = grid.size(), nc = comps.size();
+  std::vector<std::vector<double>> E(nc, std::vector<double>(nc, 0.0));
+  auto index = [&](const std::string& name) {
+    for (std::size_t i = 0; i < nc; ++i)
+      if (c.compartments[i].name == name) return i;
+    return std::size_t(0);
+  };
+  for (const auto& e : c.exchange) E[index(e.from)][index(e.to)] += e.rate;
+  const Network net(grid, comps, E);
+  std::vector<double> times;
+  for (long long k = 0;; ++k) {
+    const double t = std::min(double(k) * c.output_interval, c.end_time);
+    times.push_back(t);
+    if (t >= c.end_time) break;
+  }
+  SolverOptions opt;
+  opt.rtol = c.solver.rtol;
+  opt.atol_scale = c.solver.atol;
+  opt.max_steps = c.solver.max_steps;
+  if (c.solver.linear == "dense") opt.linear = LinearSolver::Dense;
+  if (c.solver.linear == "spgmr") opt.linear = LinearSolver::Spgmr;
+  Triggers tr{c.triggers.mean_size_change, c.triggers.class_number_change};
+
+  const std::string dir = out_dir.empty() ? "runs/" + fs::path(config_path).stem().string() : out_dir;
+  fs::create_directories(dir);
+  log.open_file(dir + "/pbm.log", false);
+  log.info("granulate pbm " + config_path + " -> " + dir + ": " + std::to_string(nc) + " compartments x " + std::to_string(n) +
+           " classes, " + c.method);
+  Solution sol;
+  const auto w0 = std::chrono::steady_clock::now();
+  try {
+    sol = integrate(net, N0, times, opt, tr);
+  } catch (const CvodeError& e) {
+    log.error(std::string("solver failure: ") + e.what() + " (try a smaller solver.rtol, more solver.max_steps, or check the kernel scale)");
+    return 3;
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+
+  try {
+    H5::Exception::dontPrint();
+    H5::H5File f(dir + "/pbm.h5", H5F_ACC_TRUNC);
+    H5::Group root = f.openGroup("/");
+    attr(root, "format", "granulate-pbm-run");
+    attr(root, "format_version", 1LL);
+    attr(root, "granulate_version", kVersion);
+    PbmConfig copy = c;
+    attr(root, "config", cfg::to_yaml(copy));
+    std::string names;
+    for (const auto& cc : c.compartments) names += (names.empty() ? "" : ",") + cc.name;
+    attr(root, "compartment_names", names);
+    H5::Group g = f.createGroup("/grid");
+    dataset(g, "pivots", grid.x, {n});
+    dataset(g, "edges", grid.edge, {n + 1});
+    const std::size_t nt = sol.times.size();
+    std::vector<double> number, mom, mean, d10, d50, d90, solid, lost, err;
+    double solid0 = 0;
+    for (std::size_t q = 0; q < n * nc; ++q) solid0 += N0[q] * grid.x[q % n];
+    for (std::size_t t = 0; t < nt; ++t) {
+      double sv = 0;
+      for (std::size_t cc = 0; cc < nc; ++cc) {
+        const double* N = sol.N[t].data() + cc * n;
+        number.insert(number.end(), N, N + n);
+        const Moments m = moments(grid, std::vector<double>(N, N + n));
+        mom.insert(mom.end(), {m.m0, m.m1, m.m2});
+        mean.push_back(m.m0 > 0 ? m.m1 / m.m0 : 0.0);
+        d10.push_back(percentile_diameter(grid, N, 0.1));
+        d50.push_back(percentile_diameter(grid, N, 0.5));
+        d90.push_back(percentile_diameter(grid, N, 0.9));
+        sv += m.m1;
+      }
+      solid.push_back(sv);
+      lost.push_back(sol.lost_volume[t]);
+      err.push_back((sv + sol.lost_volume[t]) / solid0 - 1);
+    }
+    H5::Group r = f.openGroup("/");
+    dataset(r, "times", sol.times, {nt});
+    dataset(r, "number", number, {nt, nc, n});
+    dataset(r, "moments", mom, {nt, nc, 3});
+    dataset(r, "mean_volume", mean, {nt, nc});
+    dataset(r, "d10", d10, {nt, nc});
+    dataset(r, "d50", d50, {nt, nc});
+    dataset(r, "d90", d90, {nt, nc});
+    H5::Group mb = f.createGroup("/mass_balance");
+    dataset(mb, "solid_volume", solid, {nt});
+    dataset(mb, "lost_volume", lost, {nt});
+    dataset(mb, "relative_error", err, {nt});
+    dataset(r, "trigger_times", sol.trigger_times, {sol.trigger_times.size()});
+    H5::Group st = f.createGroup("/solver");
+    attr(st, "steps", (long long)sol.stats.steps);
+    attr(st, "rhs_evals", (long long)sol.stats.rhs_evals);
+    attr(st, "jac_evals", (long long)sol.stats.jac_evals);
+    attr(st, "linear_iterations", (long long)sol.stats.lin_iters);
+    attr(st, "error_test_failures", (long long)sol.stats.err_test_fails);
+    attr(st, "nonlinear_failures", (long long)sol.stats.nonlin_fails);
+    std::ostringstream os;
+    os << "done in " << wall << " s: " << sol.stats.steps << " steps, " << sol.stats.rhs_evals << " RHS evaluations, "
+       << sol.trigger_times.size() << " triggers; volume balance error " << err.back() << ", lost volume " << lost.back()
+       << " m^3; output " << dir << "/pbm.h5";
+    log.info(os.str());
+  } catch (const H5::Exception& e) {
+    log.error("cannot write " + dir + "/pbm.h5: " + e.getDetailMsg());
+    return 4;
+  }
+  return 0;
+}
+
+}  // namespace granulate::pbm
