@@ -1,5 +1,7 @@
 #include "granulate/pbm/model.hpp"
 
+#include "granulate/pbm/integrate.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -56,97 +58,9 @@ double Network::rhs(const double* N, double* dndt, double* lost) const {
   return total;
 }
 
-namespace {
-void accumulate(CvodeStats& a, const CvodeStats& b) {
-  a.steps += b.steps;
-  a.rhs_evals += b.rhs_evals;
-  a.jac_evals += b.jac_evals;
-  a.lin_iters += b.lin_iters;
-  a.err_test_fails += b.err_test_fails;
-  a.nonlin_fails += b.nonlin_fails;
-  a.roots_found += b.roots_found;
-}
-}  // namespace
-
 Solution integrate(const Network& c, const std::vector<double>& N0, const std::vector<double>& times, const SolverOptions& opt,
                    const Triggers& trig) {
-  const std::size_t n = c.grid().size(), nc = c.compartments(), ns = n * nc;
-  if (N0.size() != ns) throw CvodeError("initial state: " + std::to_string(ns) + " values expected, got " + std::to_string(N0.size()));
-  double Nref = 0, Vref = 0;
-  for (std::size_t q = 0; q < ns; ++q) {
-    if (!(N0[q] >= 0)) throw CvodeError("initial state: negative or non-finite number in class " + std::to_string(q % n));
-    Nref += N0[q];
-    Vref += N0[q] * c.grid().x[q % n];
-  }
-  if (!(Nref > 0)) throw CvodeError("initial distribution is empty");
-  // State: y_q = N_q / Nref, y_ns = lost volume / Vref.
-  std::vector<double> Nw(ns), dn(ns);
-  auto f = [&](double, const double* y, double* yd) {
-    for (std::size_t q = 0; q < ns; ++q) Nw[q] = y[q] * Nref;
-    const double lost = c.rhs(Nw.data(), dn.data(), nullptr);
-    for (std::size_t q = 0; q < ns; ++q) yd[q] = dn[q] / Nref;
-    yd[ns] = lost / Vref;
-  };
-  const LinearSolver ls = opt.linear ? *opt.linear : (ns + 1 <= 200 ? LinearSolver::Dense : LinearSolver::Spgmr);
-  Cvode cv(ns + 1, f, ls);
-  std::vector<double> y(ns + 1, 0.0);
-  for (std::size_t q = 0; q < ns; ++q) y[q] = N0[q] / Nref;
-  const double t0 = times.empty() ? 0.0 : std::min(0.0, times.front());
-  cv.init(t0, y);
-  cv.tolerances(opt.rtol, std::vector<double>(ns + 1, opt.atol_scale));
-  cv.nonnegative();
-  cv.set_max_steps(opt.max_steps);
-  // Triggers as root functions of the scaled state against a reference state.
-  std::vector<double> yref = y;
-  auto mean_size = [&](const double* s) {
-    double m0 = 0, m1 = 0;
-    for (std::size_t q = 0; q < ns; ++q) {
-      m0 += s[q];
-      m1 += s[q] * c.grid().x[q % n];
-    }
-    return m0 > 0 ? m1 / m0 : 0.0;
-  };
-  double ref_mean = mean_size(yref.data()), ref_total = 0;
-  for (std::size_t q = 0; q < ns; ++q) ref_total += yref[q];
-  if (trig.active()) {
-    cv.set_roots(2, [&](double, const double* s, double* g) {
-      g[0] = trig.mean_size_change > 0 ? std::fabs(mean_size(s) / ref_mean - 1) - trig.mean_size_change : -1.0;
-      double worst = 0;
-      if (trig.class_number_change > 0)
-        for (std::size_t q = 0; q < ns; ++q) worst = std::max(worst, std::fabs(s[q] - yref[q]) / (yref[q] + 1e-6 * ref_total));
-      g[1] = trig.class_number_change > 0 ? worst - trig.class_number_change : -1.0;
-    });
-  }
-  Solution sol;
-  double t = t0;
-  for (double tout : times) {
-    while (tout > t) {
-      t = cv.advance(tout, y);
-      if (cv.root_found()) {
-        sol.trigger_times.push_back(t);
-        // The state at a root is interpolated and may hold round-off negatives (|y| ~ atol); the restart
-        // must satisfy the constraints, so those are set to zero. Anything larger is an error.
-        for (std::size_t q = 0; q <= ns; ++q) {
-          if (y[q] < -100 * opt.atol_scale)
-            throw CvodeError("state component " + std::to_string(q) + " = " + std::to_string(y[q] * Nref) + " < 0 at t = " + std::to_string(t));
-          if (y[q] < 0) y[q] = 0;
-        }
-        accumulate(sol.stats, cv.stats());  // CVodeReInit restarts the counters
-        yref = y;  // a caller would refresh kernels here; standalone: re-arm and restart cleanly
-        ref_mean = mean_size(yref.data());
-        ref_total = 0;
-        for (std::size_t q = 0; q < ns; ++q) ref_total += yref[q];
-        cv.init(t, y);
-      }
-    }
-    sol.times.push_back(tout);
-    std::vector<double> N(ns);
-    for (std::size_t q = 0; q < ns; ++q) N[q] = y[q] * Nref;
-    sol.N.push_back(std::move(N));
-    sol.lost_volume.push_back(y[ns] * Vref);
-  }
-  accumulate(sol.stats, cv.stats());
-  return sol;
+  return integrate_model(c, N0, times, opt, trig);
 }
 
 }  // namespace granulate::pbm

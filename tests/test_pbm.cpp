@@ -1,10 +1,13 @@
 // Population balance solver against exact solutions of the Smoluchowski and breakage equations.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 
 #include "granulate/pbm/analytic.hpp"
+#include "granulate/pbm/integrate.hpp"
+#include "granulate/pbm/liquid.hpp"
 #include "granulate/pbm/model.hpp"
 
 using namespace granulate::pbm;
@@ -315,4 +318,91 @@ TEST(PbmCompartments, BadInputIsRejected) {
   EXPECT_THROW(integrate(net, N0, {0.0, 1.0}, SolverOptions{}), CvodeError);  // empty
   N0[3] = -1;
   EXPECT_THROW(integrate(net, N0, {0.0, 1.0}, SolverOptions{}), CvodeError);  // negative
+}
+
+namespace {
+/// Sums over the 2-D state: number, solid volume, liquid volume.
+struct Totals2D {
+  double number = 0, solid = 0, liquid = 0;
+};
+Totals2D totals(const Network2D& net, const std::vector<double>& N) {
+  Totals2D t;
+  for (std::size_t q = 0; q < N.size(); ++q) {
+    t.number += N[q];
+    t.solid += N[q] * net.solid_volume(q);
+    t.liquid += N[q] * net.liquid_volume(q);
+  }
+  return t;
+}
+/// Exponential solid distribution, all dry, in compartment 0.
+std::vector<double> dry_exponential(const Network2D& net) {
+  std::vector<double> N(net.state_size(), 0.0);
+  const auto e = exponential_classes(net.grid(), 1, 1);
+  for (std::size_t i = 0; i < e.size(); ++i) N[i * net.liquid_grid().size()] = e[i];
+  return N;
+}
+}  // namespace
+
+TEST(PbmLiquid, SprayedLiquidEqualsLiquidAddedToGranules) {
+  // Spray into compartment 0 of two exchanging compartments, no aggregation: the liquid in the granules plus
+  // what overflowed the liquid grid equals the liquid sprayed, to round-off, and granules move up in y.
+  const Grid g = grid(1e-4, 1e4, 20);
+  const LiquidGrid l = LiquidGrid::make(1e-3, 2.0, 12);
+  std::vector<Network2D::Compartment> comps(2);
+  comps[0].spray_rate = 0.05;
+  const Network2D net(g, l, comps, {{0, 0.3}, {0.1, 0}});
+  SolverOptions o;
+  o.rtol = 1e-9;
+  o.atol_scale = 1e-13;
+  const auto s = integrate_model(net, dry_exponential(net), {0.0, 2.0, 10.0}, o, Triggers{});
+  for (std::size_t t = 0; t < s.times.size(); ++t) {
+    const Totals2D tot = totals(net, s.N[t]);
+    const double sprayed = s.extras[t][3], overflow = s.extras[t][2];
+    EXPECT_NEAR(sprayed, 0.05 * s.times[t], 1e-9 * (0.05 * s.times[t] + 1e-30));
+    EXPECT_NEAR(tot.liquid + overflow, sprayed, 1e-9 * (sprayed + 1e-30)) << "t = " << s.times[t];
+    EXPECT_NEAR(tot.number, moments(g, exponential_classes(g, 1, 1)).m0, 1e-9);  // spray moves, never creates
+    if (t == 2) std::printf("measured: spray t=10: sprayed %.10f, in granules %.10f, overflow %.3e\n", sprayed, tot.liquid, overflow);
+  }
+}
+
+TEST(PbmLiquid, TwoDimensionalAggregationConservesAndMatchesTheSolidMarginal) {
+  // Constant kernel on an (x, y) grid with spray: number follows the exact M0 (constant kernel is blind to
+  // liquid), solid volume is conserved, and liquid in granules + lost + overflow = sprayed.
+  const Grid g = grid(1e-4, 1e4, 24);
+  const LiquidGrid l = LiquidGrid::make(1e-2, 2.0, 10);
+  std::vector<Network2D::Compartment> comps(1);
+  comps[0].kernel = Kernel{};
+  comps[0].spray_rate = 0.02;
+  const Network2D net(g, l, comps);
+  const auto N0 = dry_exponential(net);
+  SolverOptions o;
+  o.rtol = 1e-9;
+  o.atol_scale = 1e-13;
+  const double T = 5;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto s = integrate_model(net, N0, {0.0, T}, o, Triggers{});
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const Totals2D a = totals(net, N0), b = totals(net, s.N.back());
+  const double M0 = 2 * a.number / (2 + a.number * T);
+  const auto& ex = s.extras.back();
+  std::printf("measured: 2-D %zux%zu: M0 %.3e rel. error, solid balance %.2e, liquid balance %.2e, %.3f s, %ld RHS (%.2e s each)\n", g.size(),
+              l.size(), b.number / M0 - 1, (b.solid + ex[0]) / a.solid - 1, (b.liquid + ex[1] + ex[2]) / ex[3] - 1, secs, s.stats.rhs_evals,
+              secs / double(s.stats.rhs_evals));
+  EXPECT_NEAR(b.number / M0, 1, 1e-6);
+  // Integrated balances: limited by CVODE's Newton iterations with a difference-quotient Jacobian (the
+  // invariants are linear, but the approximate Jacobian does not keep them exactly), hence 1e-6.
+  EXPECT_NEAR((b.solid + ex[0]) / a.solid, 1, 1e-6);
+  EXPECT_NEAR((b.liquid + ex[1] + ex[2]) / ex[3], 1, 1e-6);
+  // The right-hand side itself keeps both balances to round-off, for any state (here a wet one).
+  std::vector<double> N = s.N.back(), d(N.size());
+  double e4[4];
+  net.model_rhs(N.data(), d.data(), e4);
+  double ds = 0, dl = 0, scale = 0;
+  for (std::size_t q = 0; q < N.size(); ++q) {
+    ds += d[q] * net.solid_volume(q);
+    dl += d[q] * net.liquid_volume(q);
+    scale += std::fabs(d[q] * net.solid_volume(q));
+  }
+  EXPECT_NEAR(ds + e4[0], 0.0, 1e-13 * scale);
+  EXPECT_NEAR(dl + e4[1] + e4[2] - e4[3], 0.0, 1e-13 * (scale + e4[3]));
 }

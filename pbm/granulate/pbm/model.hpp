@@ -65,6 +65,13 @@ class Network {
   /// Single-compartment convenience form.
   double rhs(const std::vector<double>& N, std::vector<double>& dndt) const { return rhs(N.data(), dndt.data(), nullptr); }
 
+  // Model interface of integrate_model(): states, one extra integrated rate (the lost volume), the solid
+  // volume carried by each state, and the right-hand side.
+  std::size_t state_size() const { return grid_.size() * comps_.size(); }
+  std::size_t extra_size() const { return 1; }
+  double solid_volume(std::size_t q) const { return grid_.x[q % grid_.size()]; }
+  void model_rhs(const double* N, double* dndt, double* extra) const { extra[0] = rhs(N, dndt, nullptr); }
+
  private:
   Grid grid_;
   std::vector<Compartment> comps_;
@@ -78,7 +85,8 @@ using Compartment1D = Network;
 struct Solution {
   std::vector<double> times;
   std::vector<std::vector<double>> N;  // at each output time, nc x n
-  std::vector<double> lost_volume;     // total volume that left the grid, at each output time
+  std::vector<double> lost_volume;     // total volume that left the grid, at each output time (= extras[.][0])
+  std::vector<std::vector<double>> extras;  // every extra integrated quantity of the model, at each output time
   std::vector<double> trigger_times;   // times at which a trigger fired
   CvodeStats stats;
 };

@@ -1,0 +1,116 @@
+#pragma once
+// The CVODE driver shared by every population balance model. A Model provides
+//   std::size_t state_size(), std::size_t extra_size(), double solid_volume(q),
+//   void model_rhs(const double* N, double* dNdt, double* extra_rates)
+// where extras are integrated quantities such as volume leaving the grid or liquid overflow. The state is
+// scaled by the initial number (extras by the initial solid volume) so that absolute tolerances mean the
+// same for every run.
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "granulate/pbm/cvode.hpp"
+#include "granulate/pbm/model.hpp"
+
+namespace granulate::pbm {
+
+inline void accumulate(CvodeStats& a, const CvodeStats& b) {
+  a.steps += b.steps;
+  a.rhs_evals += b.rhs_evals;
+  a.jac_evals += b.jac_evals;
+  a.lin_iters += b.lin_iters;
+  a.err_test_fails += b.err_test_fails;
+  a.nonlin_fails += b.nonlin_fails;
+  a.roots_found += b.roots_found;
+}
+
+template <class Model>
+Solution integrate_model(const Model& c, const std::vector<double>& N0, const std::vector<double>& times, const SolverOptions& opt,
+                         const Triggers& trig) {
+  const std::size_t ns = c.state_size(), ne = c.extra_size();
+  if (N0.size() != ns) throw CvodeError("initial state: " + std::to_string(ns) + " values expected, got " + std::to_string(N0.size()));
+  double Nref = 0, Vref = 0;
+  for (std::size_t q = 0; q < ns; ++q) {
+    if (!(N0[q] >= 0)) throw CvodeError("initial state: negative or non-finite number in state " + std::to_string(q));
+    Nref += N0[q];
+    Vref += N0[q] * c.solid_volume(q);
+  }
+  if (!(Nref > 0)) throw CvodeError("initial distribution is empty");
+  std::vector<double> Nw(ns), dn(ns), ex(ne);
+  auto f = [&](double, const double* y, double* yd) {
+    for (std::size_t q = 0; q < ns; ++q) Nw[q] = y[q] * Nref;
+    c.model_rhs(Nw.data(), dn.data(), ex.data());
+    for (std::size_t q = 0; q < ns; ++q) yd[q] = dn[q] / Nref;
+    for (std::size_t e = 0; e < ne; ++e) yd[ns + e] = ex[e] / Vref;
+  };
+  const std::size_t nt = ns + ne;
+  const LinearSolver ls = opt.linear ? *opt.linear : (nt <= 200 ? LinearSolver::Dense : LinearSolver::Spgmr);
+  Cvode cv(nt, f, ls);
+  std::vector<double> y(nt, 0.0);
+  for (std::size_t q = 0; q < ns; ++q) y[q] = N0[q] / Nref;
+  const double t0 = times.empty() ? 0.0 : std::min(0.0, times.front());
+  cv.init(t0, y);
+  cv.tolerances(opt.rtol, std::vector<double>(nt, opt.atol_scale));
+  cv.nonnegative();
+  cv.set_max_steps(opt.max_steps);
+  // Triggers: root functions of the scaled state against a reference state, re-armed at each firing.
+  std::vector<double> yref = y;
+  auto mean_size = [&](const double* s) {
+    double m0 = 0, m1 = 0;
+    for (std::size_t q = 0; q < ns; ++q) {
+      m0 += s[q];
+      m1 += s[q] * c.solid_volume(q);
+    }
+    return m0 > 0 ? m1 / m0 : 0.0;
+  };
+  double ref_mean = 0, ref_total = 0;
+  auto rearm = [&] {
+    ref_mean = mean_size(yref.data());
+    ref_total = 0;
+    for (std::size_t q = 0; q < ns; ++q) ref_total += yref[q];
+  };
+  rearm();
+  if (trig.active()) {
+    cv.set_roots(2, [&](double, const double* s, double* g) {
+      g[0] = trig.mean_size_change > 0 ? std::fabs(mean_size(s) / ref_mean - 1) - trig.mean_size_change : -1.0;
+      double worst = 0;
+      if (trig.class_number_change > 0)
+        for (std::size_t q = 0; q < ns; ++q) worst = std::max(worst, std::fabs(s[q] - yref[q]) / (yref[q] + 1e-6 * ref_total));
+      g[1] = trig.class_number_change > 0 ? worst - trig.class_number_change : -1.0;
+    });
+  }
+  Solution sol;
+  double t = t0;
+  for (double tout : times) {
+    while (tout > t) {
+      t = cv.advance(tout, y);
+      if (cv.root_found()) {
+        sol.trigger_times.push_back(t);
+        // The state at a root is interpolated and may hold round-off negatives (|y| ~ atol); the restart
+        // must satisfy the constraints, so those are set to zero. Anything larger is an error.
+        for (std::size_t q = 0; q < nt; ++q) {
+          if (y[q] < -100 * opt.atol_scale)
+            throw CvodeError("state component " + std::to_string(q) + " = " + std::to_string(y[q]) + " (scaled) < 0 at t = " + std::to_string(t));
+          if (y[q] < 0) y[q] = 0;
+        }
+        accumulate(sol.stats, cv.stats());  // CVodeReInit restarts the counters
+        yref = y;  // a caller would refresh kernels here; standalone: re-arm and restart cleanly
+        rearm();
+        cv.init(t, y);
+      }
+    }
+    sol.times.push_back(tout);
+    std::vector<double> N(ns);
+    for (std::size_t q = 0; q < ns; ++q) N[q] = y[q] * Nref;
+    sol.N.push_back(std::move(N));
+    std::vector<double> e(ne);
+    for (std::size_t k = 0; k < ne; ++k) e[k] = y[ns + k] * Vref;
+    sol.lost_volume.push_back(ne ? e[0] : 0.0);
+    sol.extras.push_back(std::move(e));
+  }
+  accumulate(sol.stats, cv.stats());
+  return sol;
+}
+
+}  // namespace granulate::pbm

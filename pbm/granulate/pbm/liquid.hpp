@@ -1,0 +1,55 @@
+#pragma once
+// Two internal coordinates: granule solid volume x (geometric grid) and liquid volume y (class 0 = dry,
+// y = 0; then a geometric grid), as in the Ramachandran group's granulation PBMs. Aggregation is
+// discretised with the fixed pivot technique in both coordinates (a tensor-product split over four pivots),
+// which conserves number, solid and liquid volume; spray adds liquid by an upwind flux along y that adds
+// exactly the sprayed volume.
+#include <optional>
+#include <vector>
+
+#include "granulate/pbm/grid.hpp"
+#include "granulate/pbm/kernels.hpp"
+
+namespace granulate::pbm {
+
+struct LiquidGrid {
+  std::vector<double> y;     // pivots, m^3: y[0] = 0 (dry), y[k] geometric mean of its edges
+  std::vector<double> edge;  // size() + 1 edges: 0, l_min, l_min r, ...
+  std::size_t size() const { return y.size(); }
+  static LiquidGrid make(double l_min, double ratio, std::size_t n);
+};
+
+/// N compartments on an (x, y) grid. State index ((c n_x + i) n_y + k). Extras (integrated rates, in this
+/// order): solid volume leaving the x grid, liquid leaving with it, liquid overflowing the top y class,
+/// liquid sprayed.
+class Network2D {
+ public:
+  struct Compartment {
+    std::optional<Kernel> kernel;  // aggregation kernel on solid classes (none: no aggregation)
+    double spray_rate = 0;         // liquid volume per second sprayed into this compartment, m^3/s
+  };
+  Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::vector<std::vector<double>> exchange = {});
+
+  const Grid& grid() const { return g_; }
+  const LiquidGrid& liquid_grid() const { return l_; }
+  std::size_t compartments() const { return comps_.size(); }
+  std::size_t state_size() const { return comps_.size() * g_.size() * l_.size(); }
+  std::size_t extra_size() const { return 4; }
+  double solid_volume(std::size_t q) const { return g_.x[(q / l_.size()) % g_.size()]; }
+  double liquid_volume(std::size_t q) const { return l_.y[q % l_.size()]; }
+  void model_rhs(const double* N, double* dndt, double* extra) const;
+
+ private:
+  Grid g_;
+  LiquidGrid l_;
+  std::vector<Compartment> comps_;
+  std::vector<std::vector<double>> exchange_;
+  std::vector<std::vector<double>> beta_;  // per compartment, n_x * n_x
+  std::vector<long> s_lo_;                 // solid target (lower pivot) for (i, j); n_x = off the grid
+  std::vector<double> s_a_;                // share of the lower solid pivot
+  std::vector<long> l_lo_;                 // liquid target (lower pivot) for (k, m); n_y - 1 = top class
+  std::vector<double> l_a_;                // share of the lower liquid pivot
+  std::vector<double> surface_;            // x^(2/3): spray is shared in proportion to granule surface
+};
+
+}  // namespace granulate::pbm

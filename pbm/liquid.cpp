@@ -1,0 +1,150 @@
+#include "granulate/pbm/liquid.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace granulate::pbm {
+
+LiquidGrid LiquidGrid::make(double l_min, double ratio, std::size_t n) {
+  if (!(l_min > 0) || !(ratio > 1) || n < 2) throw std::invalid_argument("liquid grid needs l_min > 0, ratio > 1 and >= 2 classes");
+  LiquidGrid l;
+  l.edge.resize(n + 1);
+  l.y.resize(n);
+  l.edge[0] = 0;
+  for (std::size_t k = 1; k <= n; ++k) l.edge[k] = l_min * std::pow(ratio, double(k - 1));
+  l.y[0] = 0;
+  for (std::size_t k = 1; k < n; ++k) l.y[k] = std::sqrt(l.edge[k] * l.edge[k + 1]);
+  return l;
+}
+
+Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::vector<std::vector<double>> exchange)
+    : g_(std::move(g)), l_(std::move(l)), comps_(std::move(comps)), exchange_(std::move(exchange)) {
+  const std::size_t n = g_.size(), m = l_.size();
+  if (comps_.empty()) throw std::invalid_argument("a population balance needs at least one compartment");
+  if (!exchange_.empty() && exchange_.size() != comps_.size()) throw std::invalid_argument("exchange matrix: one row per compartment expected");
+  for (const auto& row : exchange_) {
+    if (row.size() != comps_.size()) throw std::invalid_argument("exchange matrix: one column per compartment expected");
+    for (double r : row)
+      if (!(r >= 0)) throw std::invalid_argument("exchange matrix: rates must be >= 0");
+  }
+  for (const auto& c : comps_)
+    if (!(c.spray_rate >= 0)) throw std::invalid_argument("spray rate must be >= 0");
+  s_lo_.assign(n * n, long(n));
+  s_a_.assign(n * n, 0.0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j) {
+      const double v = g_.x[i] + g_.x[j];
+      long lo = g_.locate(v);
+      if (lo >= long(n)) continue;  // off the grid
+      if (v < g_.x[lo]) --lo;
+      // Beyond the last pivot the aggregate leaves the grid (counted with its liquid): a volume-keeping
+      // weight there, as in 1-D, would not keep the liquid volume too.
+      if (lo + 1 >= long(n)) continue;
+      s_lo_[i * n + j] = lo;
+      s_a_[i * n + j] = (g_.x[lo + 1] - v) / (g_.x[lo + 1] - g_.x[lo]);
+    }
+  l_lo_.assign(m * m, long(m) - 1);
+  l_a_.assign(m * m, 1.0);
+  for (std::size_t k = 0; k < m; ++k)
+    for (std::size_t q = 0; q < m; ++q) {
+      const double y = l_.y[k] + l_.y[q];
+      std::size_t lo = 0;
+      while (lo + 1 < m && l_.y[lo + 1] <= y) ++lo;
+      if (lo + 1 >= m) continue;  // at or beyond the top pivot: top class, excess counted as overflow
+      l_lo_[k * m + q] = long(lo);
+      l_a_[k * m + q] = (l_.y[lo + 1] - y) / (l_.y[lo + 1] - l_.y[lo]);
+    }
+  beta_.resize(comps_.size());
+  for (std::size_t c = 0; c < comps_.size(); ++c) {
+    if (!comps_[c].kernel) continue;
+    beta_[c].resize(n * n);
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = 0; j < n; ++j) beta_[c][i * n + j] = (*comps_[c].kernel)(i, j, g_.x[i], g_.x[j]);
+  }
+  surface_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) surface_[i] = std::pow(g_.x[i], 2.0 / 3.0);
+}
+
+void Network2D::model_rhs(const double* N, double* dndt, double* extra) const {
+  const std::size_t n = g_.size(), m = l_.size(), per = n * m, nc = comps_.size();
+  std::fill(dndt, dndt + per * nc, 0.0);
+  double lost_s = 0, lost_l = 0, overflow = 0, sprayed = 0;
+  const double ytop = l_.y[m - 1];
+  for (std::size_t c = 0; c < nc; ++c) {
+    const double* Nc = N + c * per;
+    double* dc = dndt + c * per;
+    // Aggregation over unordered pairs of (x, y) classes: O((n m)^2) per compartment.
+    if (comps_[c].kernel) {
+      const double* beta = beta_[c].data();
+      for (std::size_t p = 0; p < per; ++p) {
+        if (Nc[p] == 0) continue;
+        const std::size_t i = p / m, k = p % m;
+        for (std::size_t q = 0; q <= p; ++q) {
+          if (Nc[q] == 0) continue;
+          const std::size_t j = q / m, kk = q % m;
+          const double w = (p == q ? 0.5 : 1.0) * beta[i * n + j] * Nc[p] * Nc[q];
+          if (w == 0) continue;
+          dc[p] -= w;
+          dc[q] -= w;
+          const long slo = s_lo_[i * n + j];
+          if (slo >= long(n)) {
+            lost_s += w * (g_.x[i] + g_.x[j]);
+            lost_l += w * (l_.y[k] + l_.y[kk]);
+            continue;
+          }
+          const double as = s_a_[i * n + j];
+          const long llo = l_lo_[k * m + kk];
+          const double al = l_a_[k * m + kk];
+          if (llo == long(m) - 1) overflow += w * (l_.y[k] + l_.y[kk] - ytop);
+          const bool s_two = std::size_t(slo) + 1 < n, l_two = std::size_t(llo) + 1 < m;
+          dc[slo * m + llo] += w * as * (l_two ? al : 1.0);
+          if (l_two) dc[slo * m + llo + 1] += w * as * (1 - al);
+          if (s_two) {
+            dc[(slo + 1) * m + llo] += w * (1 - as) * (l_two ? al : 1.0);
+            if (l_two) dc[(slo + 1) * m + llo + 1] += w * (1 - as) * (1 - al);
+          }
+        }
+      }
+    }
+    // Spray: each granule of solid class i receives Q x_i^(2/3) / sum(x^(2/3) N) per second; upwind flux
+    // along y moves it up one liquid class, which adds exactly N g liquid volume per second.
+    const double Q = comps_[c].spray_rate;
+    if (Q > 0) {
+      sprayed += Q;
+      double W = 0;
+      for (std::size_t p = 0; p < per; ++p) W += surface_[p / m] * Nc[p];
+      if (W <= 0) {
+        overflow += Q;  // nothing to land on
+      } else {
+        for (std::size_t p = 0; p < per; ++p) {
+          if (Nc[p] == 0) continue;
+          const std::size_t i = p / m, k = p % m;
+          const double gN = Q * surface_[i] / W * Nc[p];  // liquid per second onto this class
+          if (k + 1 < m) {
+            const double F = gN / (l_.y[k + 1] - l_.y[k]);
+            dc[p] -= F;
+            dc[p + 1] += F;
+          } else {
+            overflow += gN;
+          }
+        }
+      }
+    }
+  }
+  for (std::size_t a = 0; a < exchange_.size(); ++a)
+    for (std::size_t b = 0; b < nc; ++b) {
+      const double rate = exchange_[a][b];
+      if (a == b || rate == 0) continue;
+      for (std::size_t p = 0; p < per; ++p) {
+        const double f = rate * N[a * per + p];
+        dndt[a * per + p] -= f;
+        dndt[b * per + p] += f;
+      }
+    }
+  extra[0] = lost_s;
+  extra[1] = lost_l;
+  extra[2] = overflow;
+  extra[3] = sprayed;
+}
+
+}  // namespace granulate::pbm
