@@ -10,6 +10,8 @@
 #include <sstream>
 
 #include "granulate/log.hpp"
+#include "granulate/pbm/integrate.hpp"
+#include "granulate/pbm/liquid.hpp"
 #include "granulate/pbm/model.hpp"
 #include "granulate/version.hpp"
 
@@ -50,6 +52,13 @@ PbmConfig load_pbm_config(const std::string& file) {
     if (e.from == e.to) d.error(p + ".to", e.to, "a compartment other than `from` (self-exchange changes nothing)");
   }
   if (c.output_interval > c.end_time) d.error("output_interval", cfg::format_number(c.output_interval), "an interval <= end_time");
+  for (std::size_t i = 0; i < c.compartments.size(); ++i) {
+    const auto& cc = c.compartments[i];
+    const std::string p = "compartments[" + std::to_string(i) + "]";
+    if (cc.spray_rate > 0 && !c.liquid_grid) d.error(p + ".spray_rate", cfg::format_number(cc.spray_rate), "a liquid_grid section (spray needs the liquid coordinate)");
+    if (c.liquid_grid && cc.breakage && cc.breakage->selection_rate > 0)
+      d.error(p + ".breakage", "", "no breakage with a liquid_grid (not implemented for the 2-D grid yet)");
+  }
   d.throw_if_errors();
   return c;
 }
@@ -148,6 +157,7 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
   PbmConfig c;
   Grid grid;
   std::vector<Network::Compartment> comps;
+  std::vector<std::optional<Kernel>> kernels;  // per compartment, for the 2-D model
   std::vector<double> N0;
   try {
     c = load_pbm_config(config_path);
@@ -183,6 +193,9 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
           k = t;
         }
         comp.agg = Aggregation(grid, k, method);
+        kernels.push_back(k);
+      } else {
+        kernels.push_back(std::nullopt);
       }
       if (cc.breakage && cc.breakage->selection_rate > 0)
         comp.brk = Breakage(grid, cc.breakage->selection_rate, cc.breakage->exponent,
@@ -225,7 +238,25 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
     return std::size_t(0);
   };
   for (const auto& e : c.exchange) E[index(e.from)][index(e.to)] += e.rate;
-  const Network net(grid, comps, E);
+  const bool two_d = bool(c.liquid_grid);
+  std::optional<Network> net1;
+  std::optional<Network2D> net2;
+  std::size_t nl = 1;
+  if (two_d) {
+    const LiquidGrid lg = LiquidGrid::make(c.liquid_grid->l_min, c.liquid_grid->ratio, std::size_t(c.liquid_grid->classes));
+    nl = lg.size();
+    std::vector<Network2D::Compartment> c2(nc);
+    for (std::size_t q = 0; q < nc; ++q) {
+      c2[q].kernel = kernels[q];
+      c2[q].spray_rate = c.compartments[q].spray_rate;
+    }
+    net2.emplace(grid, lg, c2, E);
+    std::vector<double> dry(nc * n * nl, 0.0);  // granules start dry
+    for (std::size_t q = 0; q < nc * n; ++q) dry[q * nl] = N0[q];
+    N0 = std::move(dry);
+  } else {
+    net1.emplace(grid, comps, E);
+  }
   std::vector<double> times;
   for (long long k = 0;; ++k) {
     const double t = std::min(double(k) * c.output_interval, c.end_time);
@@ -244,11 +275,11 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
   fs::create_directories(dir);
   log.open_file(dir + "/pbm.log", false);
   log.info("granulate pbm " + config_path + " -> " + dir + ": " + std::to_string(nc) + " compartments x " + std::to_string(n) +
-           " classes, " + c.method);
+           " classes" + (two_d ? " x " + std::to_string(nl) + " liquid classes, fixed pivot" : ", " + c.method));
   Solution sol;
   const auto w0 = std::chrono::steady_clock::now();
   try {
-    sol = integrate(net, N0, times, opt, tr);
+    sol = two_d ? integrate_model(*net2, N0, times, opt, tr) : integrate(*net1, N0, times, opt, tr);
   } catch (const CvodeError& e) {
     log.error(std::string("solver failure: ") + e.what() + " (try a smaller solver.rtol, more solver.max_steps, or check the kernel scale)");
     return 3;
@@ -271,13 +302,38 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
     dataset(g, "pivots", grid.x, {n});
     dataset(g, "edges", grid.edge, {n + 1});
     const std::size_t nt = sol.times.size();
-    std::vector<double> number, mom, mean, d10, d50, d90, solid, lost, err;
+    std::vector<double> number, mom, mean, d10, d50, d90, solid, lost, err, liquid, sprayed, overflow, lerr;
     double solid0 = 0;
-    for (std::size_t q = 0; q < n * nc; ++q) solid0 += N0[q] * grid.x[q % n];
+    for (std::size_t q = 0; q < n * nc * nl; ++q) solid0 += N0[q] * grid.x[(q / nl) % n];
+    if (two_d) {
+      H5::Group lgg = f.createGroup("/liquid_grid");
+      dataset(lgg, "pivots", net2->liquid_grid().y, {nl});
+      dataset(lgg, "edges", net2->liquid_grid().edge, {nl + 1});
+    }
+    std::vector<double> number2;  // 2-D: the full (x, y) numbers
     for (std::size_t t = 0; t < nt; ++t) {
+      // Solid marginal per compartment (the 1-D numbers themselves without a liquid grid).
+      std::vector<double> marg(nc * n, 0.0);
+      double lv = 0;
+      for (std::size_t q = 0; q < nc * n * nl; ++q) {
+        marg[q / nl] += sol.N[t][q];
+        if (two_d) lv += sol.N[t][q] * net2->liquid_volume(q);
+      }
+      if (two_d) {
+        number2.insert(number2.end(), sol.N[t].begin(), sol.N[t].end());
+        for (std::size_t cc = 0; cc < nc; ++cc) {
+          double lc = 0;
+          for (std::size_t q = cc * n * nl; q < (cc + 1) * n * nl; ++q) lc += sol.N[t][q] * net2->liquid_volume(q);
+          liquid.push_back(lc);
+        }
+        const auto& ex = sol.extras[t];
+        sprayed.push_back(ex[3]);
+        overflow.push_back(ex[2]);
+        lerr.push_back(ex[3] > 0 ? (lv + ex[1] + ex[2]) / ex[3] - 1 : 0.0);
+      }
       double sv = 0;
       for (std::size_t cc = 0; cc < nc; ++cc) {
-        const double* N = sol.N[t].data() + cc * n;
+        const double* N = marg.data() + cc * n;
         number.insert(number.end(), N, N + n);
         const Moments m = moments(grid, std::vector<double>(N, N + n));
         mom.insert(mom.end(), {m.m0, m.m1, m.m2});
@@ -303,6 +359,13 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
     dataset(mb, "solid_volume", solid, {nt});
     dataset(mb, "lost_volume", lost, {nt});
     dataset(mb, "relative_error", err, {nt});
+    if (two_d) {
+      dataset(r, "number_solid_liquid", number2, {nt, nc, n, nl});
+      dataset(r, "liquid_volume", liquid, {nt, nc});
+      dataset(mb, "liquid_sprayed", sprayed, {nt});
+      dataset(mb, "liquid_overflow", overflow, {nt});
+      dataset(mb, "liquid_relative_error", lerr, {nt});
+    }
     dataset(r, "trigger_times", sol.trigger_times, {sol.trigger_times.size()});
     H5::Group st = f.createGroup("/solver");
     attr(st, "steps", (long long)sol.stats.steps);

@@ -195,3 +195,42 @@ output_interval: 0.5
   EXPECT_EQ(run({"pbm", write(d + "/small.yaml", small), "--out", d + "/out4"}, d + "/log4.txt"), 2);
   EXPECT_NE(slurp(d + "/log4.txt").find("holds the initial distribution"), std::string::npos) << slurp(d + "/log4.txt");
 }
+
+TEST(Cli, PbmSolidLiquidRunKeepsTheLiquidBalance) {
+  const std::string d = tmpdir("pbm2d");
+  const std::string cfg = write(d + "/wet.yaml", R"(grid: {v_min: 1.0e-4, ratio: 2.0, classes: 20}
+liquid_grid: {l_min: 1.0e-2, ratio: 2.0, classes: 8}
+compartments:
+  - name: spray
+    spray_rate: 0.05
+    kernel: {type: constant, beta0: 1}
+    initial: {distribution: exponential, number: 1, mean_volume: 1}
+  - name: bulk
+    aggregation: false
+    initial: {distribution: exponential, number: 1, mean_volume: 1}
+exchange:
+  - {from: spray, to: bulk, rate: 1}
+  - {from: bulk, to: spray, rate: 1}
+solver: {rtol: 1.0e-9, atol: 1.0e-13}
+end_time: 4
+output_interval: 1
+)");
+  ASSERT_EQ(run({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt"), 0) << slurp(d + "/log.txt");
+  H5::H5File f(d + "/out/pbm.h5", H5F_ACC_RDONLY);
+  hsize_t dims[4] = {0, 0, 0, 0};
+  f.openDataSet("/number_solid_liquid").getSpace().getSimpleExtentDims(dims);
+  EXPECT_EQ(dims[0], 5u);
+  EXPECT_EQ(dims[1], 2u);
+  EXPECT_EQ(dims[2], 20u);
+  EXPECT_EQ(dims[3], 8u);
+  std::vector<double> lerr(5), sprayed(5);
+  f.openDataSet("/mass_balance/liquid_relative_error").read(lerr.data(), H5::PredType::NATIVE_DOUBLE);
+  f.openDataSet("/mass_balance/liquid_sprayed").read(sprayed.data(), H5::PredType::NATIVE_DOUBLE);
+  EXPECT_NEAR(sprayed.back(), 0.2, 1e-9);
+  EXPECT_LT(std::fabs(lerr.back()), 1e-6);
+  // Spray without a liquid grid is a configuration error.
+  std::string text = slurp(cfg);
+  text.erase(text.find("liquid_grid"), text.find("compartments") - text.find("liquid_grid"));
+  EXPECT_EQ(run({"pbm", write(d + "/nolg.yaml", text), "--out", d + "/out2"}, d + "/log2.txt"), 2);
+  EXPECT_NE(slurp(d + "/log2.txt").find("compartments[0].spray_rate"), std::string::npos) << slurp(d + "/log2.txt");
+}

@@ -75,9 +75,22 @@ struct InitialConfig {
   }
 };
 
+struct LiquidGridConfig {
+  double l_min = 1e-12;  // m^3
+  double ratio = 2.0;
+  int classes = 12;
+  template <class V>
+  void describe(V& v) {
+    v.num("l_min", l_min, Spec("Upper edge of the dry class = lower edge of the first wet class (liquid volume per granule)").unit("m^3").gt(0));
+    v.num("ratio", ratio, Spec("Edge ratio of the liquid grid").gt(1).le(10));
+    v.integer("classes", classes, Spec("Liquid classes, the dry class included").ge(2).le(200));
+  }
+};
+
 struct CompartmentConfig {
   std::string name;
   bool aggregation = true;
+  double spray_rate = 0;  // m^3/s
   KernelConfig kernel;
   std::optional<StokesConfig> stokes;
   std::optional<BreakageConfig> breakage;
@@ -86,6 +99,7 @@ struct CompartmentConfig {
   void describe(V& v) {
     v.text("name", name, Spec("Compartment name").required());
     v.flag("aggregation", aggregation, Spec("Aggregation on in this compartment"));
+    v.num("spray_rate", spray_rate, Spec("Liquid sprayed into this compartment (needs liquid_grid)").unit("m^3/s").ge(0));
     v.section("kernel", kernel, Spec("Collision frequency / aggregation kernel"));
     v.optional_section("stokes", stokes, Spec("Multiply the kernel by the viscous Stokes coalescence efficiency (0 or 1 per class pair)"));
     v.optional_section("breakage", breakage, Spec("Breakage in this compartment"));
@@ -128,6 +142,7 @@ struct TriggerConfig {
 
 struct PbmConfig {
   GridConfig grid;
+  std::optional<LiquidGridConfig> liquid_grid;
   std::string method = "cell_average";
   std::vector<CompartmentConfig> compartments;
   std::vector<ExchangeConfig> exchange;
@@ -140,6 +155,8 @@ struct PbmConfig {
   template <class V>
   void describe(V& v) {
     v.section("grid", grid, Spec("Size grid"));
+    v.optional_section("liquid_grid", liquid_grid,
+                       Spec("Second internal coordinate, liquid volume per granule (2-D solid x liquid PBM; fixed pivot aggregation, no breakage yet)"));
     v.choice("method", method, {"cell_average", "fixed_pivot"}, Spec("Aggregation discretisation"));
     v.list("compartments", compartments, Spec("Well-mixed compartments").required());
     v.list("exchange", exchange, Spec("Exchange rates between compartments"));
