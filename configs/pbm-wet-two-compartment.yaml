@@ -8,12 +8,15 @@ compartments:
   - name: spray_zone
     spray_rate: 4.567e-6
     kernel: {type: constant, beta0: 1.0e-4}
+    consolidation: {porosity: 0.35, minimum: 0.15, rate: 0.05}
     initial: {distribution: exponential, number: 1550, mean_volume: 3.35e-8}
   - name: bulk
     kernel: {type: constant, beta0: 1.0e-5}
+    consolidation: {porosity: 0.35, minimum: 0.15, rate: 0.05}
     initial: {distribution: exponential, number: 3630, mean_volume: 3.35e-8}
 exchange:
   - {from: spray_zone, to: bulk, rate: 0.5}
   - {from: bulk, to: spray_zone, rate: 0.2}
+triggers: {liquid_content_change: 0.25}
 end_time: 42
 output_interval: 2

@@ -27,8 +27,12 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
     for (double r : row)
       if (!(r >= 0)) throw std::invalid_argument("exchange matrix: rates must be >= 0");
   }
-  for (const auto& c : comps_)
+  for (const auto& c : comps_) {
     if (!(c.spray_rate >= 0)) throw std::invalid_argument("spray rate must be >= 0");
+    if (!(c.porosity >= 0 && c.porosity < 1 && c.porosity_min >= 0 && c.porosity_min <= c.porosity && c.consolidation_rate >= 0))
+      throw std::invalid_argument("porosity must satisfy 0 <= porosity_min <= porosity < 1 and consolidation_rate >= 0");
+  }
+  vol_scratch_.resize(comps_.size());
   s_lo_.assign(n * n, long(n));
   s_a_.assign(n * n, 0.0);
   for (std::size_t i = 0; i < n; ++i)
@@ -65,7 +69,7 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
   for (std::size_t i = 0; i < n; ++i) surface_[i] = std::pow(g_.x[i], 2.0 / 3.0);
 }
 
-void Network2D::model_rhs(const double* N, double* dndt, double* extra) const {
+void Network2D::model_rhs(const double* N, double* dndt, const double* extras, double* extra) const {
   const std::size_t n = g_.size(), m = l_.size(), per = n * m, nc = comps_.size();
   std::fill(dndt, dndt + per * nc, 0.0);
   double lost_s = 0, lost_l = 0, overflow = 0, sprayed = 0;
@@ -145,6 +149,21 @@ void Network2D::model_rhs(const double* N, double* dndt, double* extra) const {
   extra[1] = lost_l;
   extra[2] = overflow;
   extra[3] = sprayed;
+  // Consolidation and porosity mixing: the porosity of a receives the solid volume flowing in from b with
+  // b's porosity, d(eps_a)/dt += sum_b E_ba V_b (eps_b - eps_a) / V_a.
+  std::vector<double>& V = vol_scratch_;
+  for (std::size_t c = 0; c < nc; ++c) {
+    V[c] = 0;
+    for (std::size_t p = 0; p < per; ++p) V[c] += N[c * per + p] * g_.x[p / m];
+  }
+  for (std::size_t a = 0; a < nc; ++a) {
+    const double eps = extras[4 + a];
+    double r = -comps_[a].consolidation_rate * (eps - comps_[a].porosity_min);
+    if (V[a] > 0)
+      for (std::size_t b = 0; b < exchange_.size(); ++b)
+        if (b != a && exchange_[b][a] > 0) r += exchange_[b][a] * V[b] * (extras[4 + b] - eps) / V[a];
+    extra[4 + a] = r;
+  }
 }
 
 }  // namespace granulate::pbm

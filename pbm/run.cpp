@@ -52,10 +52,15 @@ PbmConfig load_pbm_config(const std::string& file) {
     if (e.from == e.to) d.error(p + ".to", e.to, "a compartment other than `from` (self-exchange changes nothing)");
   }
   if (c.output_interval > c.end_time) d.error("output_interval", cfg::format_number(c.output_interval), "an interval <= end_time");
+  if (c.triggers.liquid_content_change > 0 && !c.liquid_grid)
+    d.error("triggers.liquid_content_change", cfg::format_number(c.triggers.liquid_content_change), "a liquid_grid section");
   for (std::size_t i = 0; i < c.compartments.size(); ++i) {
     const auto& cc = c.compartments[i];
     const std::string p = "compartments[" + std::to_string(i) + "]";
     if (cc.spray_rate > 0 && !c.liquid_grid) d.error(p + ".spray_rate", cfg::format_number(cc.spray_rate), "a liquid_grid section (spray needs the liquid coordinate)");
+    if (cc.consolidation && !c.liquid_grid) d.error(p + ".consolidation", "", "a liquid_grid section (consolidation acts on the 2-D model)");
+    if (cc.consolidation && cc.consolidation->minimum > cc.consolidation->porosity)
+      d.error(p + ".consolidation.minimum", cfg::format_number(cc.consolidation->minimum), "a minimum <= the initial porosity");
     if (c.liquid_grid && cc.breakage && cc.breakage->selection_rate > 0)
       d.error(p + ".breakage", "", "no breakage with a liquid_grid (not implemented for the 2-D grid yet)");
   }
@@ -249,6 +254,11 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
     for (std::size_t q = 0; q < nc; ++q) {
       c2[q].kernel = kernels[q];
       c2[q].spray_rate = c.compartments[q].spray_rate;
+      if (const auto& cons = c.compartments[q].consolidation) {
+        c2[q].porosity = cons->porosity;
+        c2[q].porosity_min = cons->minimum;
+        c2[q].consolidation_rate = cons->rate;
+      }
     }
     net2.emplace(grid, lg, c2, E);
     std::vector<double> dry(nc * n * nl, 0.0);  // granules start dry
@@ -269,7 +279,7 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
   opt.max_steps = c.solver.max_steps;
   if (c.solver.linear == "dense") opt.linear = LinearSolver::Dense;
   if (c.solver.linear == "spgmr") opt.linear = LinearSolver::Spgmr;
-  Triggers tr{c.triggers.mean_size_change, c.triggers.class_number_change};
+  Triggers tr{c.triggers.mean_size_change, c.triggers.class_number_change, c.triggers.liquid_content_change};
 
   const std::string dir = out_dir.empty() ? "runs/" + fs::path(config_path).stem().string() : out_dir;
   fs::create_directories(dir);
@@ -310,7 +320,7 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
       dataset(lgg, "pivots", net2->liquid_grid().y, {nl});
       dataset(lgg, "edges", net2->liquid_grid().edge, {nl + 1});
     }
-    std::vector<double> number2;  // 2-D: the full (x, y) numbers
+    std::vector<double> number2, porosity;  // 2-D: the full (x, y) numbers, porosity per compartment
     for (std::size_t t = 0; t < nt; ++t) {
       // Solid marginal per compartment (the 1-D numbers themselves without a liquid grid).
       std::vector<double> marg(nc * n, 0.0);
@@ -327,6 +337,7 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
           liquid.push_back(lc);
         }
         const auto& ex = sol.extras[t];
+        for (std::size_t cc = 0; cc < nc; ++cc) porosity.push_back(ex[4 + cc]);
         sprayed.push_back(ex[3]);
         overflow.push_back(ex[2]);
         lerr.push_back(ex[3] > 0 ? (lv + ex[1] + ex[2]) / ex[3] - 1 : 0.0);
@@ -362,6 +373,7 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
     if (two_d) {
       dataset(r, "number_solid_liquid", number2, {nt, nc, n, nl});
       dataset(r, "liquid_volume", liquid, {nt, nc});
+      dataset(r, "porosity", porosity, {nt, nc});
       dataset(mb, "liquid_sprayed", sprayed, {nt});
       dataset(mb, "liquid_overflow", overflow, {nt});
       dataset(mb, "liquid_relative_error", lerr, {nt});

@@ -395,8 +395,8 @@ TEST(PbmLiquid, TwoDimensionalAggregationConservesAndMatchesTheSolidMarginal) {
   EXPECT_NEAR((b.liquid + ex[1] + ex[2]) / ex[3], 1, 1e-6);
   // The right-hand side itself keeps both balances to round-off, for any state (here a wet one).
   std::vector<double> N = s.N.back(), d(N.size());
-  double e4[4];
-  net.model_rhs(N.data(), d.data(), e4);
+  std::vector<double> ex0(net.extra_size(), 0.3), e4(net.extra_size());
+  net.model_rhs(N.data(), d.data(), ex0.data(), e4.data());
   double ds = 0, dl = 0, scale = 0;
   for (std::size_t q = 0; q < N.size(); ++q) {
     ds += d[q] * net.solid_volume(q);
@@ -405,4 +405,62 @@ TEST(PbmLiquid, TwoDimensionalAggregationConservesAndMatchesTheSolidMarginal) {
   }
   EXPECT_NEAR(ds + e4[0], 0.0, 1e-13 * scale);
   EXPECT_NEAR(dl + e4[1] + e4[2] - e4[3], 0.0, 1e-13 * (scale + e4[3]));
+}
+
+TEST(PbmLiquid, ConsolidationDecaysPorosityAndExchangeMixesIt) {
+  // Two compartments with equal solid volume and symmetric exchange k: the mean porosity decays as
+  // eps_min + (eps0 - eps_min) e^{-rate t} in each consolidating compartment, and the difference between the
+  // compartments (same rate) decays at rate + 2 k (exact for equal volumes).
+  const Grid g = grid(1e-3, 1e3, 12);
+  const LiquidGrid l = LiquidGrid::make(1e-2, 2.0, 4);
+  std::vector<Network2D::Compartment> comps(2);
+  comps[0].porosity = 0.5;
+  comps[1].porosity = 0.3;
+  for (auto& c : comps) {
+    c.porosity_min = 0.1;
+    c.consolidation_rate = 0.2;
+  }
+  const double k = 0.4, T = 3;
+  const Network2D net(g, l, comps, {{0, k}, {k, 0}});
+  std::vector<double> N0(net.state_size(), 0.0);
+  const auto e = exponential_classes(g, 1, 1);
+  for (std::size_t c = 0; c < 2; ++c)
+    for (std::size_t i = 0; i < g.size(); ++i) N0[(c * g.size() + i) * l.size()] = e[i];
+  SolverOptions o;
+  o.rtol = 1e-10;
+  o.atol_scale = 1e-14;
+  const auto s = integrate_model(net, N0, {0.0, T}, o, Triggers{});
+  const double ea = s.extras.back()[4], eb = s.extras.back()[5];
+  const double mean = 0.1 + (0.4 - 0.1) * std::exp(-0.2 * T), diff = 0.2 * std::exp(-(0.2 + 2 * k) * T);
+  std::printf("measured: porosity after %.0f s: %.8f / %.8f (exact %.8f / %.8f)\n", T, ea, eb, mean + diff / 2, mean - diff / 2);
+  EXPECT_NEAR(0.5 * (ea + eb), mean, 1e-7);
+  EXPECT_NEAR(ea - eb, diff, 1e-7);
+}
+
+TEST(PbmLiquid, LiquidContentTriggerFires) {
+  // Constant spray Q onto N granules, no aggregation: liquid L(t) = Q t; from dry the first trigger fires when
+  // L reaches 5 % of the solid volume, then each time L grows by 5 % of itself.
+  const Grid g = grid(1e-3, 1e3, 10);
+  const LiquidGrid l = LiquidGrid::make(1e-3, 1.5, 40);
+  std::vector<Network2D::Compartment> comps(1);
+  comps[0].spray_rate = 0.01;
+  const Network2D net(g, l, comps);
+  std::vector<double> N0(net.state_size(), 0.0);
+  const auto e = exponential_classes(g, 1, 1);
+  double V = 0;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    N0[i * l.size()] = e[i];
+    V += e[i] * g.x[i];
+  }
+  Triggers tr;
+  tr.liquid_content_change = 0.05;
+  SolverOptions o;
+  o.rtol = 1e-10;
+  o.atol_scale = 1e-14;
+  const auto s = integrate_model(net, N0, {0.0, 12.0}, o, tr);
+  ASSERT_GE(s.trigger_times.size(), 3u);
+  const double t1 = 0.05 * V / 0.01;
+  EXPECT_NEAR(s.trigger_times[0], t1, 1e-6 * t1);
+  EXPECT_NEAR(s.trigger_times[1], 1.05 * t1, 1e-6 * t1);
+  EXPECT_NEAR(s.trigger_times[2], 1.05 * 1.05 * t1, 1e-6 * t1);
 }

@@ -87,6 +87,16 @@ struct LiquidGridConfig {
   }
 };
 
+struct ConsolidationConfig {
+  double porosity = 0.3, minimum = 0.1, rate = 0.0;
+  template <class V>
+  void describe(V& v) {
+    v.num("porosity", porosity, Spec("Initial intragranular porosity").ge(0).lt(1));
+    v.num("minimum", minimum, Spec("Porosity reached after full consolidation").ge(0).lt(1));
+    v.num("rate", rate, Spec("Consolidation rate k: d(eps)/dt = -k (eps - minimum)").unit("1/s").ge(0));
+  }
+};
+
 struct CompartmentConfig {
   std::string name;
   bool aggregation = true;
@@ -94,6 +104,7 @@ struct CompartmentConfig {
   KernelConfig kernel;
   std::optional<StokesConfig> stokes;
   std::optional<BreakageConfig> breakage;
+  std::optional<ConsolidationConfig> consolidation;
   InitialConfig initial;
   template <class V>
   void describe(V& v) {
@@ -103,6 +114,8 @@ struct CompartmentConfig {
     v.section("kernel", kernel, Spec("Collision frequency / aggregation kernel"));
     v.optional_section("stokes", stokes, Spec("Multiply the kernel by the viscous Stokes coalescence efficiency (0 or 1 per class pair)"));
     v.optional_section("breakage", breakage, Spec("Breakage in this compartment"));
+    v.optional_section("consolidation", consolidation,
+                       Spec("Porosity decay (needs liquid_grid): one porosity per compartment, mixed by the exchanged solid volume"));
     v.section("initial", initial, Spec("Initial distribution"));
   }
 };
@@ -132,11 +145,13 @@ struct SolverConfig {
 };
 
 struct TriggerConfig {
-  double mean_size_change = 0, class_number_change = 0;
+  double mean_size_change = 0, class_number_change = 0, liquid_content_change = 0;
   template <class V>
   void describe(V& v) {
     v.num("mean_size_change", mean_size_change, Spec("Relative change of the mean volume that fires a trigger; 0 = off").ge(0));
     v.num("class_number_change", class_number_change, Spec("Relative change of any class's number that fires a trigger; 0 = off").ge(0));
+    v.num("liquid_content_change", liquid_content_change,
+          Spec("Relative change of the liquid held by the granules (from dry: relative to the solid volume); 0 = off; needs liquid_grid").ge(0));
   }
 };
 

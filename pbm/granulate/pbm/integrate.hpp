@@ -37,18 +37,21 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
     Vref += N0[q] * c.solid_volume(q);
   }
   if (!(Nref > 0)) throw CvodeError("initial distribution is empty");
-  std::vector<double> Nw(ns), dn(ns), ex(ne);
+  std::vector<double> Nw(ns), dn(ns), ex(ne), exv(ne), escale(ne);
+  for (std::size_t e = 0; e < ne; ++e) escale[e] = c.extra_scale(e, Vref);
   auto f = [&](double, const double* y, double* yd) {
     for (std::size_t q = 0; q < ns; ++q) Nw[q] = y[q] * Nref;
-    c.model_rhs(Nw.data(), dn.data(), ex.data());
+    for (std::size_t e = 0; e < ne; ++e) exv[e] = y[ns + e] * escale[e];
+    c.model_rhs(Nw.data(), dn.data(), exv.data(), ex.data());
     for (std::size_t q = 0; q < ns; ++q) yd[q] = dn[q] / Nref;
-    for (std::size_t e = 0; e < ne; ++e) yd[ns + e] = ex[e] / Vref;
+    for (std::size_t e = 0; e < ne; ++e) yd[ns + e] = ex[e] / escale[e];
   };
   const std::size_t nt = ns + ne;
   const LinearSolver ls = opt.linear ? *opt.linear : (nt <= 200 ? LinearSolver::Dense : LinearSolver::Spgmr);
   Cvode cv(nt, f, ls);
   std::vector<double> y(nt, 0.0);
   for (std::size_t q = 0; q < ns; ++q) y[q] = N0[q] / Nref;
+  for (std::size_t e = 0; e < ne; ++e) y[ns + e] = c.extra_initial(e) / escale[e];
   const double t0 = times.empty() ? 0.0 : std::min(0.0, times.front());
   cv.init(t0, y);
   cv.tolerances(opt.rtol, std::vector<double>(nt, opt.atol_scale));
@@ -65,14 +68,24 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
     return m0 > 0 ? m1 / m0 : 0.0;
   };
   double ref_mean = 0, ref_total = 0;
+  auto liquid = [&](const double* s) {
+    double l = 0;
+    for (std::size_t q = 0; q < ns; ++q) l += s[q] * c.liquid_volume(q);
+    return l;
+  };
+  double ref_liquid = 0;
   auto rearm = [&] {
+    ref_liquid = liquid(yref.data());
     ref_mean = mean_size(yref.data());
     ref_total = 0;
     for (std::size_t q = 0; q < ns; ++q) ref_total += yref[q];
   };
   rearm();
   if (trig.active()) {
-    cv.set_roots(2, [&](double, const double* s, double* g) {
+    cv.set_roots(3, [&](double, const double* s, double* g) {
+      // Liquid: relative to the reference content, or (from dry) to the solid volume as a liquid/solid ratio.
+      const double lref = ref_liquid > 0 ? ref_liquid : mean_size(s) * ref_total;
+      g[2] = trig.liquid_content_change > 0 && lref > 0 ? std::fabs(liquid(s) - ref_liquid) / lref - trig.liquid_content_change : -1.0;
       g[0] = trig.mean_size_change > 0 ? std::fabs(mean_size(s) / ref_mean - 1) - trig.mean_size_change : -1.0;
       double worst = 0;
       if (trig.class_number_change > 0)
@@ -105,7 +118,7 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
     for (std::size_t q = 0; q < ns; ++q) N[q] = y[q] * Nref;
     sol.N.push_back(std::move(N));
     std::vector<double> e(ne);
-    for (std::size_t k = 0; k < ne; ++k) e[k] = y[ns + k] * Vref;
+    for (std::size_t k = 0; k < ne; ++k) e[k] = y[ns + k] * escale[k];
     sol.lost_volume.push_back(ne ? e[0] : 0.0);
     sol.extras.push_back(std::move(e));
   }

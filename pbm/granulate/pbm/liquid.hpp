@@ -19,14 +19,17 @@ struct LiquidGrid {
   static LiquidGrid make(double l_min, double ratio, std::size_t n);
 };
 
-/// N compartments on an (x, y) grid. State index ((c n_x + i) n_y + k). Extras (integrated rates, in this
-/// order): solid volume leaving the x grid, liquid leaving with it, liquid overflowing the top y class,
-/// liquid sprayed.
+/// N compartments on an (x, y) grid. State index ((c n_x + i) n_y + k). Extras, in this order: solid volume
+/// leaving the x grid, liquid leaving with it, liquid overflowing the top y class, liquid sprayed, then the
+/// porosity of each compartment.
 class Network2D {
  public:
   struct Compartment {
     std::optional<Kernel> kernel;  // aggregation kernel on solid classes (none: no aggregation)
     double spray_rate = 0;         // liquid volume per second sprayed into this compartment, m^3/s
+    // Consolidation: one intragranular porosity per compartment, d(eps)/dt = -rate (eps - eps_min), mixed
+    // between compartments by the solid volume that the exchange carries.
+    double porosity = 0.3, porosity_min = 0.3, consolidation_rate = 0;
   };
   Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::vector<std::vector<double>> exchange = {});
 
@@ -34,10 +37,12 @@ class Network2D {
   const LiquidGrid& liquid_grid() const { return l_; }
   std::size_t compartments() const { return comps_.size(); }
   std::size_t state_size() const { return comps_.size() * g_.size() * l_.size(); }
-  std::size_t extra_size() const { return 4; }
+  std::size_t extra_size() const { return 4 + comps_.size(); }
   double solid_volume(std::size_t q) const { return g_.x[(q / l_.size()) % g_.size()]; }
   double liquid_volume(std::size_t q) const { return l_.y[q % l_.size()]; }
-  void model_rhs(const double* N, double* dndt, double* extra) const;
+  double extra_initial(std::size_t e) const { return e < 4 ? 0.0 : comps_[e - 4].porosity; }
+  double extra_scale(std::size_t e, double v_ref) const { return e < 4 ? v_ref : 1.0; }
+  void model_rhs(const double* N, double* dndt, const double* extras, double* extra_rates) const;
 
  private:
   Grid g_;
@@ -50,6 +55,7 @@ class Network2D {
   std::vector<long> l_lo_;                 // liquid target (lower pivot) for (k, m); n_y - 1 = top class
   std::vector<double> l_a_;                // share of the lower liquid pivot
   std::vector<double> surface_;            // x^(2/3): spray is shared in proportion to granule surface
+  mutable std::vector<double> vol_scratch_;
 };
 
 }  // namespace granulate::pbm

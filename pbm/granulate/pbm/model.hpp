@@ -40,7 +40,8 @@ struct SolverOptions {
 struct Triggers {
   double mean_size_change = 0;    // |v_mean / v_mean,ref - 1| over all compartments (v_mean = M1 / M0)
   double class_number_change = 0;  // max over classes and compartments of |N - N_ref| / (N_ref + 1e-6 N_tot,ref)
-  bool active() const { return mean_size_change > 0 || class_number_change > 0; }
+  double liquid_content_change = 0;  // |L - L_ref| / L_ref (from dry: relative to the solid volume)
+  bool active() const { return mean_size_change > 0 || class_number_change > 0 || liquid_content_change > 0; }
 };
 
 /// N well-mixed compartments on one 1-D grid, each with its own aggregation (kernel) and breakage, linked
@@ -70,7 +71,10 @@ class Network {
   std::size_t state_size() const { return grid_.size() * comps_.size(); }
   std::size_t extra_size() const { return 1; }
   double solid_volume(std::size_t q) const { return grid_.x[q % grid_.size()]; }
-  void model_rhs(const double* N, double* dndt, double* extra) const { extra[0] = rhs(N, dndt, nullptr); }
+  double liquid_volume(std::size_t) const { return 0; }
+  double extra_initial(std::size_t) const { return 0; }
+  double extra_scale(std::size_t, double v_ref) const { return v_ref; }
+  void model_rhs(const double* N, double* dndt, const double*, double* extra) const { extra[0] = rhs(N, dndt, nullptr); }
 
  private:
   Grid grid_;
