@@ -25,6 +25,8 @@ struct Cvode::Impl {
   Rhs f;
   Roots g;
   int nroot = 0;
+  PrecSetup psetup;
+  PrecSolve psolve;
   LinearSolver ls_kind;
   SUNContext ctx = nullptr;
   void* mem = nullptr;
@@ -42,6 +44,27 @@ struct Cvode::Impl {
     } catch (...) {
       self->error = std::current_exception();
       return -1;  // unrecoverable
+    }
+  }
+  static int prec_setup(sunrealtype t, N_Vector y, N_Vector, sunbooleantype, sunbooleantype* jcur, sunrealtype gamma, void* user) {
+    auto* self = static_cast<Impl*>(user);
+    try {
+      self->psetup(t, N_VGetArrayPointer(y), gamma);
+      *jcur = SUNTRUE;
+      return 0;
+    } catch (...) {
+      self->error = std::current_exception();
+      return -1;
+    }
+  }
+  static int prec_solve(sunrealtype, N_Vector, N_Vector, N_Vector r, N_Vector z, sunrealtype, sunrealtype, int, void* user) {
+    auto* self = static_cast<Impl*>(user);
+    try {
+      self->psolve(N_VGetArrayPointer(r), N_VGetArrayPointer(z));
+      return 0;
+    } catch (...) {
+      self->error = std::current_exception();
+      return -1;
     }
   }
   static int roots(sunrealtype t, N_Vector y, sunrealtype* gout, void* user) {
@@ -105,6 +128,14 @@ void Cvode::nonnegative() {
   if (!p_->cons) p_->cons = N_VNew_Serial(sunindextype(p_->n), p_->ctx);
   N_VConst(1.0, p_->cons);  // 1: y_i >= 0
   check(CVodeSetConstraints(p_->mem, p_->cons), "CVodeSetConstraints");
+}
+
+void Cvode::set_preconditioner(PrecSetup setup, PrecSolve solve) {
+  if (p_->ls_kind != LinearSolver::Spgmr) return;  // only the iterative solver uses a preconditioner
+  p_->psetup = std::move(setup);
+  p_->psolve = std::move(solve);
+  check(SUNLinSol_SPGMRSetPrecType(p_->LS, SUN_PREC_LEFT), "SUNLinSol_SPGMRSetPrecType");
+  check(CVodeSetPreconditioner(p_->mem, Impl::prec_setup, Impl::prec_solve), "CVodeSetPreconditioner");
 }
 
 void Cvode::set_max_steps(long n) { check(CVodeSetMaxNumSteps(p_->mem, n), "CVodeSetMaxNumSteps"); }

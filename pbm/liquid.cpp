@@ -166,4 +166,61 @@ void Network2D::model_rhs(const double* N, double* dndt, const double* extras, d
   }
 }
 
+void Network2D::jacobian_block(std::size_t c, const double* N, double* J) const {
+  const std::size_t n = g_.size(), m = l_.size(), per = n * m;
+  std::fill(J, J + per * per, 0.0);
+  const double* Nc = N + c * per;
+  auto add = [&](std::size_t row, std::size_t col, double v) { J[row * per + col] += v; };
+  if (comps_[c].kernel) {
+    const double* beta = beta_[c].data();
+    for (std::size_t p = 0; p < per; ++p)
+      for (std::size_t q = 0; q <= p; ++q) {
+        const std::size_t i = p / m, k = p % m, j = q / m, kk = q % m;
+        const double b = beta[i * n + j];
+        if (b == 0 || (Nc[p] == 0 && Nc[q] == 0)) continue;
+        // w = f b N_p N_q: derivatives with respect to N_p and N_q.
+        double dwp, dwq;
+        if (p == q) { dwp = b * Nc[p]; dwq = 0; }
+        else { dwp = b * Nc[q]; dwq = b * Nc[p]; }
+        // Losses from p and q.
+        add(p, p, -dwp); add(q, p, -dwp);
+        if (p != q) { add(p, q, -dwq); add(q, q, -dwq); }
+        const long slo = s_lo_[i * n + j];
+        if (slo >= long(n)) continue;
+        const double as = s_a_[i * n + j];
+        const long llo = l_lo_[k * m + kk];
+        const double al = l_a_[k * m + kk];
+        const bool s_two = std::size_t(slo) + 1 < n, l_two = std::size_t(llo) + 1 < m;
+        const std::size_t t[4] = {std::size_t(slo * m + llo), std::size_t(slo * m + llo + 1), std::size_t((slo + 1) * m + llo),
+                                  std::size_t((slo + 1) * m + llo + 1)};
+        const double w[4] = {as * (l_two ? al : 1.0), l_two ? as * (1 - al) : 0.0, s_two ? (1 - as) * (l_two ? al : 1.0) : 0.0,
+                             s_two && l_two ? (1 - as) * (1 - al) : 0.0};
+        for (int z = 0; z < 4; ++z) {
+          if (w[z] == 0) continue;
+          add(t[z], p, w[z] * dwp);
+          if (p != q) add(t[z], q, w[z] * dwq);
+        }
+      }
+  }
+  const double Q = comps_[c].spray_rate;
+  if (Q > 0) {
+    double W = 0;
+    for (std::size_t p = 0; p < per; ++p) W += surface_[p / m] * Nc[p];
+    if (W > 0)
+      for (std::size_t p = 0; p < per; ++p) {
+        const std::size_t k = p % m;
+        if (k + 1 >= m) continue;
+        const double d = Q * surface_[p / m] / W / (l_.y[k + 1] - l_.y[k]);
+        add(p, p, -d);
+        add(p + 1, p, d);
+      }
+  }
+  if (c < exchange_.size()) {
+    double out = 0;
+    for (std::size_t b = 0; b < exchange_[c].size(); ++b)
+      if (b != c) out += exchange_[c][b];
+    for (std::size_t p = 0; p < per; ++p) add(p, p, -out);
+  }
+}
+
 }  // namespace granulate::pbm

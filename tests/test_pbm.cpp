@@ -464,3 +464,47 @@ TEST(PbmLiquid, LiquidContentTriggerFires) {
   EXPECT_NEAR(s.trigger_times[1], 1.05 * t1, 1e-6 * t1);
   EXPECT_NEAR(s.trigger_times[2], 1.05 * 1.05 * t1, 1e-6 * t1);
 }
+
+TEST(PbmSolver, BlockPreconditionerAgreesWithDenseAndCutsIterations) {
+  // Two wet compartments, 24 x 10 classes (482 unknowns): dense Newton, SPGMR without and with the
+  // compartment-block preconditioner. Same answer; the preconditioner cuts linear iterations and time.
+  const Grid g = grid(1e-4, 1e4, 24);
+  const LiquidGrid l = LiquidGrid::make(1e-2, 2.0, 10);
+  std::vector<Network2D::Compartment> comps(2);
+  comps[0].kernel = Kernel{};
+  comps[0].spray_rate = 0.05;
+  comps[1].kernel = Kernel{};
+  comps[1].kernel->beta0 = 0.2;
+  const Network2D net(g, l, comps, {{0, 0.5}, {0.2, 0}});
+  std::vector<double> N0(net.state_size(), 0.0);
+  const auto e = exponential_classes(g, 1, 1);
+  for (std::size_t c = 0; c < 2; ++c)
+    for (std::size_t i = 0; i < g.size(); ++i) N0[(c * g.size() + i) * l.size()] = e[i];
+  struct Run {
+    Solution s;
+    double secs;
+  };
+  auto run = [&](LinearSolver ls, bool prec) {
+    SolverOptions o;
+    o.rtol = 1e-7;
+    o.atol_scale = 1e-11;
+    o.linear = ls;
+    o.preconditioner = prec;
+    const auto t0 = std::chrono::steady_clock::now();
+    Run r{integrate_model(net, N0, {0.0, 5.0}, o, Triggers{}), 0};
+    r.secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  };
+  const Run dense = run(LinearSolver::Dense, false), plain = run(LinearSolver::Spgmr, false), prec = run(LinearSolver::Spgmr, true);
+  for (const Run* r : {&dense, &plain, &prec})
+    std::printf("measured: %s: %.3f s, %ld steps, %ld RHS, %ld linear iterations\n",
+                r == &dense ? "dense" : (r == &plain ? "SPGMR" : "SPGMR + block precond."), r->secs, r->s.stats.steps,
+                r->s.stats.rhs_evals, r->s.stats.lin_iters);
+  double worst = 0, total = 0;
+  for (std::size_t q = 0; q < N0.size(); ++q) {
+    worst = std::max({worst, std::fabs(prec.s.N.back()[q] - dense.s.N.back()[q]), std::fabs(plain.s.N.back()[q] - dense.s.N.back()[q])});
+    total += dense.s.N.back()[q];
+  }
+  EXPECT_LT(worst, 1e-5 * total);
+  EXPECT_LT(prec.s.stats.lin_iters, plain.s.stats.lin_iters);
+}

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Dense>
+
 #include "granulate/pbm/cvode.hpp"
 #include "granulate/pbm/model.hpp"
 
@@ -57,6 +59,33 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
   cv.tolerances(opt.rtol, std::vector<double>(nt, opt.atol_scale));
   cv.nonnegative();
   cv.set_max_steps(opt.max_steps);
+  // Compartment-block Jacobi preconditioner for the iterative solver, where the model provides the blocks.
+  std::vector<Eigen::PartialPivLU<Eigen::MatrixXd>> lus;
+  if constexpr (requires(std::size_t b, const double* N, double* J) { c.jacobian_block(b, N, J); c.block_size(); }) {
+    if (ls == LinearSolver::Spgmr && opt.preconditioner) {
+      const std::size_t bs = c.block_size(), nb = ns / bs;
+      lus.resize(nb);
+      cv.set_preconditioner(
+          [&, bs, nb](double, const double* yy, double gamma) {
+            std::vector<double> Nn(ns);
+            for (std::size_t q = 0; q < ns; ++q) Nn[q] = yy[q] * Nref;
+            Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> J(bs, bs);
+            for (std::size_t b = 0; b < nb; ++b) {
+              c.jacobian_block(b, Nn.data(), J.data());  // d f / d N = d f_scaled / d y (same scaling)
+              Eigen::MatrixXd P = Eigen::MatrixXd::Identity(Eigen::Index(bs), Eigen::Index(bs)) - gamma * J;
+              lus[b].compute(P);
+            }
+          },
+          [&, bs, nb](const double* r, double* z) {
+            for (std::size_t b = 0; b < nb; ++b) {
+              Eigen::Map<const Eigen::VectorXd> rb(r + b * bs, Eigen::Index(bs));
+              Eigen::Map<Eigen::VectorXd> zb(z + b * bs, Eigen::Index(bs));
+              zb = lus[b].solve(rb);
+            }
+            for (std::size_t q = ns; q < nt; ++q) z[q] = r[q];  // extras: identity
+          });
+    }
+  }
   // Triggers: root functions of the scaled state against a reference state, re-armed at each firing.
   std::vector<double> yref = y;
   auto mean_size = [&](const double* s) {

@@ -43,6 +43,11 @@ class Network2D {
   double extra_initial(std::size_t e) const { return e < 4 ? 0.0 : comps_[e - 4].porosity; }
   double extra_scale(std::size_t e, double v_ref) const { return e < 4 ? v_ref : 1.0; }
   void model_rhs(const double* N, double* dndt, const double* extras, double* extra_rates) const;
+  /// Preconditioner blocks: one per compartment, of size block_size(), the Jacobian of that compartment's
+  /// aggregation, spray (at fixed total surface) and exchange outflow with respect to its own numbers
+  /// (row-major). Coupling between compartments and the extras is left out (block Jacobi).
+  std::size_t block_size() const { return g_.size() * l_.size(); }
+  void jacobian_block(std::size_t c, const double* N, double* J) const;
 
  private:
   Grid g_;
