@@ -9,6 +9,11 @@
 #include "granulate/pbm/integrate.hpp"
 #include "granulate/pbm/liquid.hpp"
 #include "granulate/pbm/model.hpp"
+#include "granulate/pbm/run.hpp"
+#include "tmpdir.hpp"
+
+#include <H5Cpp.h>
+#include <fstream>
 
 using namespace granulate::pbm;
 
@@ -507,4 +512,36 @@ TEST(PbmSolver, BlockPreconditionerAgreesWithDenseAndCutsIterations) {
   }
   EXPECT_LT(worst, 1e-5 * total);
   EXPECT_LT(prec.s.stats.lin_iters, plain.s.stats.lin_iters);
+}
+
+TEST(PbmKernels, TableFilesCsvAndHdf5AreReadAndChecked) {
+  const std::string dir = granulate::test::temp_dir();
+  const std::size_t n = 4;
+  {
+    std::ofstream f(dir + "/k.csv");
+    f << "# granulate kernel v1\n";
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = 0; j < n; ++j) f << double(i + j) << (j + 1 < n ? "," : "\n");
+  }
+  const auto t = read_kernel_table(dir + "/k.csv", n);
+  EXPECT_DOUBLE_EQ(t[1 * n + 2], 3.0);
+  {
+    H5::H5File f(dir + "/k.h5", H5F_ACC_TRUNC);
+    hsize_t dims[2] = {n, n};
+    H5::DataSet ds = f.createDataSet("/collision_frequency", H5::PredType::NATIVE_DOUBLE, H5::DataSpace(2, dims));
+    ds.write(t.data(), H5::PredType::NATIVE_DOUBLE);
+  }
+  EXPECT_EQ(read_kernel_table(dir + "/k.h5", n), t);
+  EXPECT_THROW(read_kernel_table(dir + "/k.h5", n + 1), std::runtime_error);  // wrong size
+  {
+    std::ofstream f(dir + "/bad.csv");
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = 0; j < n; ++j) f << (i == 0 && j == 1 ? 5.0 : 1.0) << (j + 1 < n ? "," : "\n");
+  }
+  try {
+    read_kernel_table(dir + "/bad.csv", n);
+    FAIL() << "accepted a non-symmetric matrix";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("not symmetric"), std::string::npos) << e.what();
+  }
 }
