@@ -46,11 +46,11 @@ struct Cvode::Impl {
       return -1;  // unrecoverable
     }
   }
-  static int prec_setup(sunrealtype t, N_Vector y, N_Vector, sunbooleantype, sunbooleantype* jcur, sunrealtype gamma, void* user) {
+  static int prec_setup(sunrealtype t, N_Vector y, N_Vector, sunbooleantype jok, sunbooleantype* jcur, sunrealtype gamma, void* user) {
     auto* self = static_cast<Impl*>(user);
     try {
-      self->psetup(t, N_VGetArrayPointer(y), gamma);
-      *jcur = SUNTRUE;
+      self->psetup(t, N_VGetArrayPointer(y), gamma, jok == SUNTRUE);
+      *jcur = jok ? SUNFALSE : SUNTRUE;
       return 0;
     } catch (...) {
       self->error = std::current_exception();

@@ -67,6 +67,24 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
   }
   surface_.resize(n);
   for (std::size_t i = 0; i < n; ++i) surface_[i] = std::pow(g_.x[i], 2.0 / 3.0);
+  break_.resize(comps_.size());
+  for (std::size_t c = 0; c < comps_.size(); ++c) {
+    const auto& br = comps_[c].breakage;
+    if (!br) continue;
+    break_[c].assign(n * m * n, BreakTarget{});
+    for (std::size_t k = 0; k < n; ++k)
+      for (std::size_t ll = 0; ll < m; ++ll)
+        for (std::size_t i = 0; i <= k; ++i) {
+          BreakTarget& t = break_[c][(k * m + ll) * n + i];
+          t.number = br->fragments(i, k);
+          if (t.number <= 0) continue;
+          const double yd = l_.y[ll] * br->volume_share(i, k) / t.number;  // <= y_l: fragments are smaller
+          std::size_t lo = 0;
+          while (lo + 1 < m && l_.y[lo + 1] <= yd) ++lo;
+          t.lo = lo;
+          t.a = lo + 1 < m ? (l_.y[lo + 1] - yd) / (l_.y[lo + 1] - l_.y[lo]) : 1.0;
+        }
+  }
 }
 
 void Network2D::model_rhs(const double* N, double* dndt, const double* extras, double* extra) const {
@@ -106,6 +124,27 @@ void Network2D::model_rhs(const double* N, double* dndt, const double* extras, d
           if (s_two) {
             dc[(slo + 1) * m + llo] += w * (1 - as) * (l_two ? al : 1.0);
             if (l_two) dc[(slo + 1) * m + llo + 1] += w * (1 - as) * (1 - al);
+          }
+        }
+      }
+    }
+    // Breakage: a parent (k, l) breaks at S_k; its fragments on solid pivot i number n_ik and carry the
+    // liquid share L_ik y_l, i.e. y_l L_ik / n_ik each, split between the two liquid pivots around it
+    // (targets precomputed in break_).
+    if (const auto& br = comps_[c].breakage) {
+      const BreakTarget* bt = break_[c].data();
+      for (std::size_t k = 0; k < n; ++k) {
+        const double S = br->selection(k);
+        if (S == 0) continue;
+        for (std::size_t ll = 0; ll < m; ++ll) {
+          const double rate = S * Nc[k * m + ll];
+          if (rate == 0) continue;
+          dc[k * m + ll] -= rate;
+          for (std::size_t i = 0; i <= k; ++i) {
+            const BreakTarget& t = bt[(k * m + ll) * n + i];
+            if (t.number <= 0) continue;
+            dc[i * m + t.lo] += rate * t.number * t.a;
+            if (t.a < 1) dc[i * m + t.lo + 1] += rate * t.number * (1 - t.a);
           }
         }
       }
@@ -199,6 +238,21 @@ void Network2D::jacobian_block(std::size_t c, const double* N, double* J) const 
           if (w[z] == 0) continue;
           add(t[z], p, w[z] * dwp);
           if (p != q) add(t[z], q, w[z] * dwq);
+        }
+      }
+  }
+  if (const auto& br = comps_[c].breakage) {  // linear in N: exact
+    const BreakTarget* bt = break_[c].data();
+    for (std::size_t k = 0; k < n; ++k)
+      for (std::size_t ll = 0; ll < m; ++ll) {
+        const double S = br->selection(k);
+        const std::size_t col = k * m + ll;
+        add(col, col, -S);
+        for (std::size_t i = 0; i <= k; ++i) {
+          const BreakTarget& t = bt[col * n + i];
+          if (t.number <= 0) continue;
+          add(i * m + t.lo, col, S * t.number * t.a);
+          if (t.a < 1) add(i * m + t.lo + 1, col, S * t.number * (1 - t.a));
         }
       }
   }

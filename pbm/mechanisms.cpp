@@ -133,6 +133,32 @@ Breakage::Breakage(const Grid& g, double S0, double alpha, Daughter d) : n_(g.si
       }
       nik_[i * n_ + k] = v;
     }
+  // Volume shares: int hat_i(v) v b(v|x_k) dv / x_k by Simpson's rule on each linear piece (the integrand is
+  // a polynomial of degree <= 4), normalised so that the shares of each parent sum to 1 exactly.
+  lik_.assign(n_ * n_, 0.0);
+  auto b = [&](double v, double xk) { return d == Daughter::Uniform ? 2.0 / xk : 12.0 * v * (xk - v) / (xk * xk * xk); };
+  auto simpson = [&](double a, double c, auto&& f) {
+    if (c <= a) return 0.0;
+    const int K = 16;
+    double acc = 0;
+    for (int q = 0; q <= K; ++q) acc += (q == 0 || q == K ? 1 : (q % 2 ? 4 : 2)) * f(a + (c - a) * q / K);
+    return acc * (c - a) / (3 * K);
+  };
+  for (std::size_t k = 0; k < n_; ++k) {
+    double total = 0;
+    for (std::size_t i = 0; i <= k; ++i) {
+      double share = 0;
+      if (i == 0) share += simpson(0.0, x[0], [&](double v) { return (v / x[0]) * v * b(v, x[k]); });
+      else share += simpson(x[i - 1], x[i], [&](double v) { return (v - x[i - 1]) / (x[i] - x[i - 1]) * v * b(v, x[k]); });
+      if (i < k) {
+        const double hi = std::min(x[i + 1], x[k]);
+        share += simpson(x[i], hi, [&](double v) { return (x[i + 1] - v) / (x[i + 1] - x[i]) * v * b(v, x[k]); });
+      }
+      lik_[i * n_ + k] = share;
+      total += share;
+    }
+    for (std::size_t i = 0; i <= k; ++i) lik_[i * n_ + k] /= total;
+  }
 }
 
 void Breakage::add_rhs(const double* N, double* dndt) const {

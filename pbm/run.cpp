@@ -61,8 +61,6 @@ PbmConfig load_pbm_config(const std::string& file) {
     if (cc.consolidation && !c.liquid_grid) d.error(p + ".consolidation", "", "a liquid_grid section (consolidation acts on the 2-D model)");
     if (cc.consolidation && cc.consolidation->minimum > cc.consolidation->porosity)
       d.error(p + ".consolidation.minimum", cfg::format_number(cc.consolidation->minimum), "a minimum <= the initial porosity");
-    if (c.liquid_grid && cc.breakage && cc.breakage->selection_rate > 0)
-      d.error(p + ".breakage", "", "no breakage with a liquid_grid (not implemented for the 2-D grid yet)");
   }
   d.throw_if_errors();
   return c;
@@ -254,6 +252,7 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
     for (std::size_t q = 0; q < nc; ++q) {
       c2[q].kernel = kernels[q];
       c2[q].spray_rate = c.compartments[q].spray_rate;
+      c2[q].breakage = comps[q].brk;
       if (const auto& cons = c.compartments[q].consolidation) {
         c2[q].porosity = cons->porosity;
         c2[q].porosity_min = cons->minimum;

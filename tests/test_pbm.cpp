@@ -545,3 +545,36 @@ TEST(PbmKernels, TableFilesCsvAndHdf5AreReadAndChecked) {
     EXPECT_NE(std::string(e.what()).find("not symmetric"), std::string::npos) << e.what();
   }
 }
+
+TEST(PbmLiquid, BreakageOnTheSolidLiquidGridMatches1DAndKeepsTheLiquid) {
+  // Linear selection, uniform binary fragments, wet start (all granules in liquid class 5): the solid
+  // marginal equals the 1-D solution on the same solid grid, and the liquid is conserved (fragments carry
+  // liquid in proportion to their solid volume).
+  const Grid g = grid(1e-6, 1e2, 30);
+  const LiquidGrid l = LiquidGrid::make(1e-3, 2.0, 8);
+  std::vector<Network2D::Compartment> comps(1);
+  comps[0].breakage = Breakage(g, 1.0, 1.0, Daughter::Uniform);
+  const Network2D net(g, l, comps);
+  const Network one(g, std::nullopt, Breakage(g, 1.0, 1.0, Daughter::Uniform));
+  const auto e = exponential_classes(g, 1, 1);
+  std::vector<double> N0(net.state_size(), 0.0);
+  for (std::size_t i = 0; i < g.size(); ++i) N0[i * l.size() + 5] = e[i];
+  SolverOptions o;
+  o.rtol = 1e-10;
+  o.atol_scale = 1e-14;
+  const auto s2 = integrate_model(net, N0, {0.0, 3.0}, o, Triggers{});
+  const auto s1 = integrate(one, e, {0.0, 3.0}, o);
+  std::vector<double> marg(g.size(), 0.0);
+  for (std::size_t q = 0; q < N0.size(); ++q) marg[q / l.size()] += s2.N.back()[q];
+  const Moments a = moments(g, marg), b = moments(g, s1.N.back());
+  EXPECT_NEAR(a.m0 / b.m0, 1, 1e-7);
+  EXPECT_NEAR(a.m2 / b.m2, 1, 1e-7);
+  double L0 = 0, L1 = 0;
+  for (std::size_t q = 0; q < N0.size(); ++q) {
+    L0 += N0[q] * net.liquid_volume(q);
+    L1 += s2.N.back()[q] * net.liquid_volume(q);
+  }
+  const auto& ex = s2.extras.back();
+  std::printf("measured: 2-D breakage: M0 %.6f (1-D %.6f), liquid balance %.2e\n", a.m0, b.m0, (L1 + ex[1] + ex[2]) / L0 - 1);
+  EXPECT_NEAR((L1 + ex[1] + ex[2]) / L0, 1, 1e-7);
+}

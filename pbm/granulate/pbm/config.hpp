@@ -171,7 +171,7 @@ struct PbmConfig {
   void describe(V& v) {
     v.section("grid", grid, Spec("Size grid"));
     v.optional_section("liquid_grid", liquid_grid,
-                       Spec("Second internal coordinate, liquid volume per granule (2-D solid x liquid PBM; fixed pivot aggregation, no breakage yet)"));
+                       Spec("Second internal coordinate, liquid volume per granule (2-D solid x liquid PBM; fixed pivot aggregation and breakage)"));
     v.choice("method", method, {"cell_average", "fixed_pivot"}, Spec("Aggregation discretisation"));
     v.list("compartments", compartments, Spec("Well-mixed compartments").required());
     v.list("exchange", exchange, Spec("Exchange rates between compartments"));

@@ -38,8 +38,9 @@ class Cvode {
   void nonnegative();  // CVodeSetConstraints: every component >= 0
   void set_max_steps(long n);
   void set_roots(int nroot, Roots g);
-  /// Left preconditioner for SPGMR: setup(t, y, gamma) prepares P ~ I - gamma J, solve(r, z) gives z = P^-1 r.
-  using PrecSetup = std::function<void(double, const double*, double)>;
+  /// Left preconditioner for SPGMR: setup(t, y, gamma, jacobian_ok) prepares P ~ I - gamma J (reusing the
+  /// stored J when jacobian_ok), solve(r, z) gives z = P^-1 r.
+  using PrecSetup = std::function<void(double, const double*, double, bool)>;
   using PrecSolve = std::function<void(const double*, double*)>;
   void set_preconditioner(PrecSetup setup, PrecSolve solve);
   /// Integrates to tout; returns the time reached (< tout when a root was found, then root_found() is true).

@@ -61,20 +61,29 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
   cv.set_max_steps(opt.max_steps);
   // Compartment-block Jacobi preconditioner for the iterative solver, where the model provides the blocks.
   std::vector<Eigen::PartialPivLU<Eigen::MatrixXd>> lus;
+  std::vector<Eigen::MatrixXd> jac;
   if constexpr (requires(std::size_t b, const double* N, double* J) { c.jacobian_block(b, N, J); c.block_size(); }) {
-    if (ls == LinearSolver::Spgmr && opt.preconditioner) {
-      const std::size_t bs = c.block_size(), nb = ns / bs;
+    const std::size_t bs = c.block_size(), nb = ns / bs;
+    // Where it helps: with several compartments the blocks are much smaller than the system. With one
+    // compartment the "block" is the whole dense Jacobian and its factorisation costs more than it saves
+    // (measured: 1.56 s against 0.21 s without, 10 x 40 classes).
+    const bool use = opt.preconditioner ? *opt.preconditioner : nb >= 2;
+    if (ls == LinearSolver::Spgmr && use) {
       lus.resize(nb);
+      jac.assign(nb, Eigen::MatrixXd());
       cv.set_preconditioner(
-          [&, bs, nb](double, const double* yy, double gamma) {
-            std::vector<double> Nn(ns);
-            for (std::size_t q = 0; q < ns; ++q) Nn[q] = yy[q] * Nref;
-            Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> J(bs, bs);
-            for (std::size_t b = 0; b < nb; ++b) {
-              c.jacobian_block(b, Nn.data(), J.data());  // d f / d N = d f_scaled / d y (same scaling)
-              Eigen::MatrixXd P = Eigen::MatrixXd::Identity(Eigen::Index(bs), Eigen::Index(bs)) - gamma * J;
-              lus[b].compute(P);
+          [&, bs, nb](double, const double* yy, double gamma, bool jok) {
+            if (!jok || jac[0].size() == 0) {
+              std::vector<double> Nn(ns);
+              for (std::size_t q = 0; q < ns; ++q) Nn[q] = yy[q] * Nref;
+              Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> J(bs, bs);
+              for (std::size_t b = 0; b < nb; ++b) {
+                c.jacobian_block(b, Nn.data(), J.data());  // d f / d N = d f_scaled / d y (same scaling)
+                jac[b] = J;
+              }
             }
+            for (std::size_t b = 0; b < nb; ++b)
+              lus[b].compute(Eigen::MatrixXd::Identity(Eigen::Index(bs), Eigen::Index(bs)) - gamma * jac[b]);
           },
           [&, bs, nb](const double* r, double* z) {
             for (std::size_t b = 0; b < nb; ++b) {

@@ -9,6 +9,7 @@
 
 #include "granulate/pbm/grid.hpp"
 #include "granulate/pbm/kernels.hpp"
+#include "granulate/pbm/mechanisms.hpp"
 
 namespace granulate::pbm {
 
@@ -30,6 +31,9 @@ class Network2D {
     // Consolidation: one intragranular porosity per compartment, d(eps)/dt = -rate (eps - eps_min), mixed
     // between compartments by the solid volume that the exchange carries.
     double porosity = 0.3, porosity_min = 0.3, consolidation_rate = 0;
+    // Breakage: fixed pivot in x as in 1-D; each fragment carries liquid in proportion to its solid
+    // volume, placed on the liquid pivots by the fixed pivot split (number, solid and liquid conserved).
+    std::optional<Breakage> breakage;
   };
   Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::vector<std::vector<double>> exchange = {});
 
@@ -61,6 +65,12 @@ class Network2D {
   std::vector<double> l_a_;                // share of the lower liquid pivot
   std::vector<double> surface_;            // x^(2/3): spray is shared in proportion to granule surface
   mutable std::vector<double> vol_scratch_;
+  struct BreakTarget {
+    double number = 0;  // fragments per parent on this solid pivot
+    std::size_t lo = 0; // lower liquid pivot of their liquid content
+    double a = 1;       // number share of the lower liquid pivot
+  };
+  std::vector<std::vector<BreakTarget>> break_;  // per compartment: (parent k, l) x fragment pivot i
 };
 
 }  // namespace granulate::pbm

@@ -38,11 +38,17 @@ class Breakage {
  public:
   Breakage(const Grid& g, double S0, double alpha, Daughter d);
   void add_rhs(const double* N, double* dndt) const;
+  /// For the solid x liquid grid: selection rate of class k, fragments of one class-k parent assigned to
+  /// pivot i, and the share of the parent's volume they carry (sum over i = 1; the liquid follows it).
+  double selection(std::size_t k) const { return S_[k]; }
+  double fragments(std::size_t i, std::size_t k) const { return nik_[i * n_ + k]; }
+  double volume_share(std::size_t i, std::size_t k) const { return lik_[i * n_ + k]; }
 
  private:
   std::size_t n_;
   std::vector<double> S_;    // selection rate of each class, 1/s
   std::vector<double> nik_;  // n*n: fragments of class k assigned to pivot i (i <= k)
+  std::vector<double> lik_;  // n*n: share of the parent's volume carried by them
 };
 
 }  // namespace granulate::pbm

@@ -32,7 +32,7 @@ struct SolverOptions {
   double atol_scale = 1e-10;  // absolute tolerance relative to the reference number
   std::optional<LinearSolver> linear;  // default: dense up to 200 unknowns, matrix-free SPGMR above
   long max_steps = 100000;
-  bool preconditioner = true;  // compartment-block Jacobi for SPGMR, where the model provides blocks
+  std::optional<bool> preconditioner;  // compartment-block Jacobi for SPGMR; default: with >= 2 compartments
 };
 
 /// Conditions that stop the integration so the caller can refresh the kernels (the coupling asks for a new
