@@ -129,9 +129,26 @@ TEST(PbmAggregation, ProductKernelBeforeGelation) {
   const Moments m0 = moments(g, run.initial), m = moments(g, run.final_);
   // Compare with the exact moment equations started from the discrete initial moments.
   const double M0 = m0.m0 - beta0 * m0.m1 * m0.m1 * t / 2, M2 = m0.m2 / (1 - beta0 * m0.m2 * t);
-  std::printf("measured: product kernel t=0.3: M0 %.2e, M2 %.2e\n", m.m0 / M0 - 1, m.m2 / M2 - 1);
+  // Density: n(v, t) = e^{-(1+t) v} sum_k t^k v^{3k} / ((k+1)! (2k+1)!)  (N0 = v0 = beta0 = 1; its moments
+  // were checked by quadrature: M0 = 1 - t/2, M1 = 1, M2 = 1/(1/2 - t)), summed in log space.
+  auto exact = [&](double v) {
+    if (v > 1500) return 0.0;  // below 1e-20 of the peak at t = 0.3
+    const int K = std::max(60, int(2 * v) + 60);
+    double mx = -1e300;
+    std::vector<double> lt(K);
+    for (int k = 0; k < K; ++k) {
+      lt[k] = k * std::log(t) + 3 * k * std::log(v) - std::lgamma(k + 2.0) - std::lgamma(2 * k + 2.0);
+      mx = std::max(mx, lt[k]);
+    }
+    double sum = 0;
+    for (int k = 0; k < K; ++k) sum += std::exp(lt[k] - mx);
+    return std::exp(-(1 + t) * v + mx) * sum;
+  };
+  const Errors e = errors(g, run.final_, M0, m0.m1, M2, exact);
+  std::printf("measured: product kernel t=0.3: M0 %.2e, M2 %.2e, density %.2e\n", m.m0 / M0 - 1, m.m2 / M2 - 1, e.density);
   EXPECT_NEAR(m.m0 / M0, 1, 1e-3);
   EXPECT_NEAR(m.m2 / M2, 1, 3e-2);
+  EXPECT_LT(e.density, 0.05);
 }
 
 TEST(PbmBreakage, ZiffMcGradyLinearAndQuadraticSelection) {
