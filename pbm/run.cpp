@@ -286,115 +286,132 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
   log.info("granulate pbm " + config_path + " -> " + dir + ": " + std::to_string(nc) + " compartments x " + std::to_string(n) +
            " classes" + (two_d ? " x " + std::to_string(nl) + " liquid classes, fixed pivot" : ", " + c.method));
   Solution sol;
+  std::string status = "complete";
+  int code = 0;
   const auto w0 = std::chrono::steady_clock::now();
   try {
     sol = two_d ? integrate_model(*net2, N0, times, opt, tr) : integrate(*net1, N0, times, opt, tr);
+  } catch (const IntegrationFailure& e) {
+    log.error(std::string("solver failure: ") + e.what() + " (try a smaller solver.rtol, more solver.max_steps, or check the kernel scale); " +
+              "the outputs up to t = " + (e.partial().times.empty() ? std::string("(none)") : std::to_string(e.partial().times.back())) +
+              " s are written");
+    sol = e.partial();
+    status = std::string("failed: ") + e.what();
+    code = 3;
   } catch (const CvodeError& e) {
-    log.error(std::string("solver failure: ") + e.what() + " (try a smaller solver.rtol, more solver.max_steps, or check the kernel scale)");
+    log.error(std::string("solver failure: ") + e.what());
     return 3;
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-
   try {
-    H5::Exception::dontPrint();
-    H5::H5File f(dir + "/pbm.h5", H5F_ACC_TRUNC);
-    H5::Group root = f.openGroup("/");
-    attr(root, "format", "granulate-pbm-run");
-    attr(root, "format_version", 1LL);
-    attr(root, "granulate_version", kVersion);
-    PbmConfig copy = c;
-    attr(root, "config", cfg::to_yaml(copy));
-    std::string names;
-    for (const auto& cc : c.compartments) names += (names.empty() ? "" : ",") + cc.name;
-    attr(root, "compartment_names", names);
-    H5::Group g = f.createGroup("/grid");
-    dataset(g, "pivots", grid.x, {n});
-    dataset(g, "edges", grid.edge, {n + 1});
-    const std::size_t nt = sol.times.size();
-    std::vector<double> number, mom, mean, d10, d50, d90, solid, lost, err, liquid, sprayed, overflow, lerr;
-    double solid0 = 0;
-    for (std::size_t q = 0; q < n * nc * nl; ++q) solid0 += N0[q] * grid.x[(q / nl) % n];
-    if (two_d) {
-      H5::Group lgg = f.createGroup("/liquid_grid");
-      dataset(lgg, "pivots", net2->liquid_grid().y, {nl});
-      dataset(lgg, "edges", net2->liquid_grid().edge, {nl + 1});
-    }
-    std::vector<double> number2, porosity;  // 2-D: the full (x, y) numbers, porosity per compartment
-    for (std::size_t t = 0; t < nt; ++t) {
-      // Solid marginal per compartment (the 1-D numbers themselves without a liquid grid).
-      std::vector<double> marg(nc * n, 0.0);
-      double lv = 0;
-      for (std::size_t q = 0; q < nc * n * nl; ++q) {
-        marg[q / nl] += sol.N[t][q];
-        if (two_d) lv += sol.N[t][q] * net2->liquid_volume(q);
-      }
-      if (two_d) {
-        number2.insert(number2.end(), sol.N[t].begin(), sol.N[t].end());
-        for (std::size_t cc = 0; cc < nc; ++cc) {
-          double lc = 0;
-          for (std::size_t q = cc * n * nl; q < (cc + 1) * n * nl; ++q) lc += sol.N[t][q] * net2->liquid_volume(q);
-          liquid.push_back(lc);
-        }
-        const auto& ex = sol.extras[t];
-        for (std::size_t cc = 0; cc < nc; ++cc) porosity.push_back(ex[4 + cc]);
-        sprayed.push_back(ex[3]);
-        overflow.push_back(ex[2]);
-        lerr.push_back(ex[3] > 0 ? (lv + ex[1] + ex[2]) / ex[3] - 1 : 0.0);
-      }
-      double sv = 0;
-      for (std::size_t cc = 0; cc < nc; ++cc) {
-        const double* N = marg.data() + cc * n;
-        number.insert(number.end(), N, N + n);
-        const Moments m = moments(grid, std::vector<double>(N, N + n));
-        mom.insert(mom.end(), {m.m0, m.m1, m.m2});
-        mean.push_back(m.m0 > 0 ? m.m1 / m.m0 : 0.0);
-        d10.push_back(percentile_diameter(grid, N, 0.1));
-        d50.push_back(percentile_diameter(grid, N, 0.5));
-        d90.push_back(percentile_diameter(grid, N, 0.9));
-        sv += m.m1;
-      }
-      solid.push_back(sv);
-      lost.push_back(sol.lost_volume[t]);
-      err.push_back((sv + sol.lost_volume[t]) / solid0 - 1);
-    }
-    H5::Group r = f.openGroup("/");
-    dataset(r, "times", sol.times, {nt});
-    dataset(r, "number", number, {nt, nc, n});
-    dataset(r, "moments", mom, {nt, nc, 3});
-    dataset(r, "mean_volume", mean, {nt, nc});
-    dataset(r, "d10", d10, {nt, nc});
-    dataset(r, "d50", d50, {nt, nc});
-    dataset(r, "d90", d90, {nt, nc});
-    H5::Group mb = f.createGroup("/mass_balance");
-    dataset(mb, "solid_volume", solid, {nt});
-    dataset(mb, "lost_volume", lost, {nt});
-    dataset(mb, "relative_error", err, {nt});
-    if (two_d) {
-      dataset(r, "number_solid_liquid", number2, {nt, nc, n, nl});
-      dataset(r, "liquid_volume", liquid, {nt, nc});
-      dataset(r, "porosity", porosity, {nt, nc});
-      dataset(mb, "liquid_sprayed", sprayed, {nt});
-      dataset(mb, "liquid_overflow", overflow, {nt});
-      dataset(mb, "liquid_relative_error", lerr, {nt});
-    }
-    dataset(r, "trigger_times", sol.trigger_times, {sol.trigger_times.size()});
-    H5::Group st = f.createGroup("/solver");
-    attr(st, "steps", (long long)sol.stats.steps);
-    attr(st, "rhs_evals", (long long)sol.stats.rhs_evals);
-    attr(st, "jac_evals", (long long)sol.stats.jac_evals);
-    attr(st, "linear_iterations", (long long)sol.stats.lin_iters);
-    attr(st, "error_test_failures", (long long)sol.stats.err_test_fails);
-    attr(st, "nonlinear_failures", (long long)sol.stats.nonlin_fails);
+    const double err = write_pbm_file(dir + "/pbm.h5", c, grid, two_d ? &net2->liquid_grid() : nullptr, N0, sol, status);
     std::ostringstream os;
-    os << "done in " << wall << " s: " << sol.stats.steps << " steps, " << sol.stats.rhs_evals << " RHS evaluations, "
-       << sol.trigger_times.size() << " triggers; volume balance error " << err.back() << ", lost volume " << lost.back()
-       << " m^3; output " << dir << "/pbm.h5";
+    os << (code ? "stopped after " : "done in ") << wall << " s: " << sol.stats.steps << " steps, " << sol.stats.rhs_evals
+       << " RHS evaluations, " << sol.trigger_times.size() << " triggers; volume balance error " << err << ", lost volume "
+       << (sol.lost_volume.empty() ? 0.0 : sol.lost_volume.back()) << " m^3; output " << dir << "/pbm.h5";
     log.info(os.str());
   } catch (const H5::Exception& e) {
     log.error("cannot write " + dir + "/pbm.h5: " + e.getDetailMsg());
     return 4;
   }
-  return 0;
+  return code;
+}
+
+double write_pbm_file(const std::string& path, const PbmConfig& c, const Grid& grid, const LiquidGrid* lgrid, const std::vector<double>& N0,
+                      const Solution& sol, const std::string& status) {
+  const std::size_t n = grid.size(), nc = c.compartments.size(), nl = lgrid ? lgrid->size() : 1;
+  const bool two_d = lgrid != nullptr;
+  auto liquid_of = [&](std::size_t q) { return two_d ? lgrid->y[q % nl] : 0.0; };
+  H5::Exception::dontPrint();
+  H5::H5File f(path, H5F_ACC_TRUNC);
+  H5::Group root = f.openGroup("/");
+  attr(root, "format", "granulate-pbm-run");
+  attr(root, "format_version", 1LL);
+  attr(root, "granulate_version", kVersion);
+  attr(root, "status", status);
+  PbmConfig copy = c;
+  attr(root, "config", cfg::to_yaml(copy));
+  std::string names;
+  for (const auto& cc : c.compartments) names += (names.empty() ? "" : ",") + cc.name;
+  attr(root, "compartment_names", names);
+  H5::Group g = f.createGroup("/grid");
+  dataset(g, "pivots", grid.x, {n});
+  dataset(g, "edges", grid.edge, {n + 1});
+  const std::size_t nt = sol.times.size();
+  std::vector<double> number, mom, mean, d10, d50, d90, solid, lost, err, liquid, sprayed, overflow, lerr;
+  double solid0 = 0;
+  for (std::size_t q = 0; q < n * nc * nl; ++q) solid0 += N0[q] * grid.x[(q / nl) % n];
+  if (two_d) {
+    H5::Group lgg = f.createGroup("/liquid_grid");
+    dataset(lgg, "pivots", lgrid->y, {nl});
+    dataset(lgg, "edges", lgrid->edge, {nl + 1});
+  }
+  std::vector<double> number2, porosity;  // 2-D: the full (x, y) numbers, porosity per compartment
+  for (std::size_t t = 0; t < nt; ++t) {
+    // Solid marginal per compartment (the 1-D numbers themselves without a liquid grid).
+    std::vector<double> marg(nc * n, 0.0);
+    double lv = 0;
+    for (std::size_t q = 0; q < nc * n * nl; ++q) {
+      marg[q / nl] += sol.N[t][q];
+      lv += sol.N[t][q] * liquid_of(q);
+    }
+    if (two_d) {
+      number2.insert(number2.end(), sol.N[t].begin(), sol.N[t].end());
+      for (std::size_t cc = 0; cc < nc; ++cc) {
+        double lc = 0;
+        for (std::size_t q = cc * n * nl; q < (cc + 1) * n * nl; ++q) lc += sol.N[t][q] * liquid_of(q);
+        liquid.push_back(lc);
+      }
+      const auto& ex = sol.extras[t];
+      for (std::size_t cc = 0; cc < nc; ++cc) porosity.push_back(ex[4 + cc]);
+      sprayed.push_back(ex[3]);
+      overflow.push_back(ex[2]);
+      lerr.push_back(ex[3] > 0 ? (lv + ex[1] + ex[2]) / ex[3] - 1 : 0.0);
+    }
+    double sv = 0;
+    for (std::size_t cc = 0; cc < nc; ++cc) {
+      const double* N = marg.data() + cc * n;
+      number.insert(number.end(), N, N + n);
+      const Moments m = moments(grid, std::vector<double>(N, N + n));
+      mom.insert(mom.end(), {m.m0, m.m1, m.m2});
+      mean.push_back(m.m0 > 0 ? m.m1 / m.m0 : 0.0);
+      d10.push_back(percentile_diameter(grid, N, 0.1));
+      d50.push_back(percentile_diameter(grid, N, 0.5));
+      d90.push_back(percentile_diameter(grid, N, 0.9));
+      sv += m.m1;
+    }
+    solid.push_back(sv);
+    lost.push_back(sol.lost_volume[t]);
+    err.push_back((sv + sol.lost_volume[t]) / solid0 - 1);
+  }
+  dataset(root, "times", sol.times, {nt});
+  dataset(root, "number", number, {nt, nc, n});
+  dataset(root, "moments", mom, {nt, nc, 3});
+  dataset(root, "mean_volume", mean, {nt, nc});
+  dataset(root, "d10", d10, {nt, nc});
+  dataset(root, "d50", d50, {nt, nc});
+  dataset(root, "d90", d90, {nt, nc});
+  H5::Group mb = f.createGroup("/mass_balance");
+  dataset(mb, "solid_volume", solid, {nt});
+  dataset(mb, "lost_volume", lost, {nt});
+  dataset(mb, "relative_error", err, {nt});
+  if (two_d) {
+    dataset(root, "number_solid_liquid", number2, {nt, nc, n, nl});
+    dataset(root, "liquid_volume", liquid, {nt, nc});
+    dataset(root, "porosity", porosity, {nt, nc});
+    dataset(mb, "liquid_sprayed", sprayed, {nt});
+    dataset(mb, "liquid_overflow", overflow, {nt});
+    dataset(mb, "liquid_relative_error", lerr, {nt});
+  }
+  dataset(root, "trigger_times", sol.trigger_times, {sol.trigger_times.size()});
+  H5::Group st = f.createGroup("/solver");
+  attr(st, "steps", (long long)sol.stats.steps);
+  attr(st, "rhs_evals", (long long)sol.stats.rhs_evals);
+  attr(st, "jac_evals", (long long)sol.stats.jac_evals);
+  attr(st, "linear_iterations", (long long)sol.stats.lin_iters);
+  attr(st, "error_test_failures", (long long)sol.stats.err_test_fails);
+  attr(st, "nonlinear_failures", (long long)sol.stats.nonlin_fails);
+  return err.empty() ? 0.0 : err.back();
 }
 
 }  // namespace granulate::pbm

@@ -234,3 +234,31 @@ output_interval: 1
   EXPECT_EQ(run({"pbm", write(d + "/nolg.yaml", text), "--out", d + "/out2"}, d + "/log2.txt"), 2);
   EXPECT_NE(slurp(d + "/log2.txt").find("compartments[0].spray_rate"), std::string::npos) << slurp(d + "/log2.txt");
 }
+
+TEST(Cli, PbmSolverFailureKeepsTheOutputsReached) {
+  // A step budget (solver.max_steps per output interval) too small for the product kernel's growth: CVODE
+  // gives up part-way (CV_TOO_MUCH_WORK after the t = 0.1 output); the run stops with exit code 3 and pbm.h5
+  // holds the outputs reached, marked failed.
+  const std::string d = tmpdir("pbmfail");
+  const std::string cfg = write(d + "/gel.yaml", R"(grid: {v_min: 1.0e-4, ratio: 1.5, classes: 40}
+compartments:
+  - name: a
+    kernel: {type: product, beta0: 1}
+    initial: {distribution: exponential, number: 1, mean_volume: 1}
+solver: {max_steps: 50}
+end_time: 5
+output_interval: 0.1
+)");
+  const int code = run({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt");
+  ASSERT_EQ(code, 3) << slurp(d + "/log.txt");
+  EXPECT_NE(slurp(d + "/log.txt").find("solver failure"), std::string::npos);
+  H5::H5File f(d + "/out/pbm.h5", H5F_ACC_RDONLY);
+  hsize_t nt = 0;
+  f.openDataSet("/times").getSpace().getSimpleExtentDims(&nt);
+  EXPECT_GE(nt, 2u);
+  EXPECT_LT(nt, 51u);
+  std::string status(256, '\0');
+  H5::Attribute a = f.openAttribute("status");
+  a.read(a.getStrType(), status);
+  EXPECT_EQ(status.rfind("failed", 0), 0u) << status;
+}

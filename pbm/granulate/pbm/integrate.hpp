@@ -133,6 +133,7 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
   }
   Solution sol;
   double t = t0;
+  try {
   for (double tout : times) {
     while (tout > t) {
       t = cv.advance(tout, y);
@@ -159,6 +160,10 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
     for (std::size_t k = 0; k < ne; ++k) e[k] = y[ns + k] * escale[k];
     sol.lost_volume.push_back(ne ? e[0] : 0.0);
     sol.extras.push_back(std::move(e));
+  }
+  } catch (const CvodeError& err) {
+    accumulate(sol.stats, cv.stats());
+    throw IntegrationFailure(err.what(), std::move(sol));  // keep every output reached
   }
   accumulate(sol.stats, cv.stats());
   return sol;

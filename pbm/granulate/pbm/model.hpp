@@ -98,4 +98,14 @@ struct Solution {
 Solution integrate(const Network& c, const std::vector<double>& N0, const std::vector<double>& times, const SolverOptions& opt,
                    const Triggers& triggers = {});
 
+/// A solver failure part-way: the message of the failing CVODE call, and every output reached before it.
+class IntegrationFailure : public CvodeError {
+ public:
+  IntegrationFailure(const std::string& what, Solution partial) : CvodeError(what), partial_(std::move(partial)) {}
+  const Solution& partial() const { return partial_; }
+
+ private:
+  Solution partial_;
+};
+
 }  // namespace granulate::pbm
