@@ -17,16 +17,13 @@ LiquidGrid LiquidGrid::make(double l_min, double ratio, std::size_t n) {
   return l;
 }
 
-Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::vector<std::vector<double>> exchange)
-    : g_(std::move(g)), l_(std::move(l)), comps_(std::move(comps)), exchange_(std::move(exchange)) {
+Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::vector<std::vector<double>> exchange,
+                     std::vector<double> class_scale)
+    : g_(std::move(g)), l_(std::move(l)), comps_(std::move(comps)), exchange_(std::move(exchange)), class_scale_(std::move(class_scale)) {
   const std::size_t n = g_.size(), m = l_.size();
   if (comps_.empty()) throw std::invalid_argument("a population balance needs at least one compartment");
-  if (!exchange_.empty() && exchange_.size() != comps_.size()) throw std::invalid_argument("exchange matrix: one row per compartment expected");
-  for (const auto& row : exchange_) {
-    if (row.size() != comps_.size()) throw std::invalid_argument("exchange matrix: one column per compartment expected");
-    for (double r : row)
-      if (!(r >= 0)) throw std::invalid_argument("exchange matrix: rates must be >= 0");
-  }
+  validate_exchange(exchange_, comps_.size());
+  if (!class_scale_.empty() && class_scale_.size() != n) throw std::invalid_argument("exchange class scale: one factor per size class expected");
   for (const auto& c : comps_) {
     if (!(c.spray_rate >= 0)) throw std::invalid_argument("spray rate must be >= 0");
     if (!(c.porosity >= 0 && c.porosity < 1 && c.porosity_min >= 0 && c.porosity_min <= c.porosity && c.consolidation_rate >= 0))
@@ -174,16 +171,7 @@ void Network2D::model_rhs(const double* N, double* dndt, const double* extras, d
       }
     }
   }
-  for (std::size_t a = 0; a < exchange_.size(); ++a)
-    for (std::size_t b = 0; b < nc; ++b) {
-      const double rate = exchange_[a][b];
-      if (a == b || rate == 0) continue;
-      for (std::size_t p = 0; p < per; ++p) {
-        const double f = rate * N[a * per + p];
-        dndt[a * per + p] -= f;
-        dndt[b * per + p] += f;
-      }
-    }
+  add_exchange(exchange_, class_scale_, per, m, N, dndt);
   extra[0] = lost_s;
   extra[1] = lost_l;
   extra[2] = overflow;
@@ -273,7 +261,7 @@ void Network2D::jacobian_block(std::size_t c, const double* N, double* J) const 
     double out = 0;
     for (std::size_t b = 0; b < exchange_[c].size(); ++b)
       if (b != c) out += exchange_[c][b];
-    for (std::size_t p = 0; p < per; ++p) add(p, p, -out);
+    for (std::size_t p = 0; p < per; ++p) add(p, p, -out * (class_scale_.empty() ? 1.0 : class_scale_[p / m]));
   }
 }
 

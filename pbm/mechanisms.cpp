@@ -1,6 +1,7 @@
 #include "granulate/pbm/mechanisms.hpp"
 
 #include <cmath>
+#include <stdexcept>
 
 namespace granulate::pbm {
 
@@ -166,6 +167,31 @@ void Breakage::add_rhs(const double* N, double* dndt) const {
     double b = 0;
     for (std::size_t k = i; k < n_; ++k) b += nik_[i * n_ + k] * S_[k] * N[k];
     dndt[i] += b - S_[i] * N[i];
+  }
+}
+
+void add_exchange(const std::vector<std::vector<double>>& E, const std::vector<double>& class_scale, std::size_t per,
+                  std::size_t stride, const double* N, double* dndt) {
+  const std::size_t nc = E.size();
+  for (std::size_t a = 0; a < nc; ++a)
+    for (std::size_t b = 0; b < nc; ++b) {
+      const double rate = E[a][b];
+      if (a == b || rate == 0) continue;
+      for (std::size_t p = 0; p < per; ++p) {
+        const double f = rate * (class_scale.empty() ? 1.0 : class_scale[p / stride]) * N[a * per + p];
+        dndt[a * per + p] -= f;
+        dndt[b * per + p] += f;
+      }
+    }
+}
+
+void validate_exchange(const std::vector<std::vector<double>>& E, std::size_t nc) {
+  if (E.empty()) return;
+  if (E.size() != nc) throw std::invalid_argument("exchange matrix: one row per compartment expected");
+  for (std::size_t a = 0; a < nc; ++a) {
+    if (E[a].size() != nc) throw std::invalid_argument("exchange matrix: one column per compartment expected");
+    for (std::size_t b = 0; b < nc; ++b)
+      if (a != b && !(E[a][b] >= 0)) throw std::invalid_argument("exchange matrix: rates must be >= 0");
   }
 }
 

@@ -19,14 +19,7 @@ Network::Network(Grid g, std::vector<Compartment> comps, std::vector<std::vector
       scratch_(2 * grid_.size()) {
   const std::size_t nc = comps_.size();
   if (nc == 0) throw std::invalid_argument("a population balance needs at least one compartment");
-  if (!exchange_.empty()) {
-    if (exchange_.size() != nc) throw std::invalid_argument("exchange matrix: one row per compartment expected");
-    for (std::size_t a = 0; a < nc; ++a) {
-      if (exchange_[a].size() != nc) throw std::invalid_argument("exchange matrix: one column per compartment expected");
-      for (std::size_t b = 0; b < nc; ++b)
-        if (a != b && !(exchange_[a][b] >= 0)) throw std::invalid_argument("exchange matrix: rates must be >= 0");
-    }
-  }
+  validate_exchange(exchange_, nc);
   if (!class_scale_.empty() && class_scale_.size() != grid_.size())
     throw std::invalid_argument("exchange class scale: one factor per size class expected");
 }
@@ -45,16 +38,7 @@ double Network::rhs(const double* N, double* dndt, double* lost) const {
     if (lost) lost[c] = l;
     total += l;
   }
-  for (std::size_t a = 0; a < exchange_.size(); ++a)
-    for (std::size_t b = 0; b < nc; ++b) {
-      const double rate = exchange_[a][b];
-      if (a == b || rate == 0) continue;
-      for (std::size_t i = 0; i < n; ++i) {
-        const double f = rate * (class_scale_.empty() ? 1.0 : class_scale_[i]) * N[a * n + i];
-        dndt[a * n + i] -= f;
-        dndt[b * n + i] += f;
-      }
-    }
+  add_exchange(exchange_, class_scale_, n, 1, N, dndt);
   return total;
 }
 

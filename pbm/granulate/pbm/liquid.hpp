@@ -35,7 +35,8 @@ class Network2D {
     // volume, placed on the liquid pivots by the fixed pivot split (number, solid and liquid conserved).
     std::optional<Breakage> breakage;
   };
-  Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::vector<std::vector<double>> exchange = {});
+  Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::vector<std::vector<double>> exchange = {},
+            std::vector<double> class_scale = {});
 
   const Grid& grid() const { return g_; }
   const LiquidGrid& liquid_grid() const { return l_; }
@@ -58,6 +59,7 @@ class Network2D {
   LiquidGrid l_;
   std::vector<Compartment> comps_;
   std::vector<std::vector<double>> exchange_;
+  std::vector<double> class_scale_;          // per solid class exchange factor (empty = 1)
   std::vector<std::vector<double>> beta_;  // per compartment, n_x * n_x
   std::vector<long> s_lo_;                 // solid target (lower pivot) for (i, j); n_x = off the grid
   std::vector<double> s_a_;                // share of the lower solid pivot

@@ -51,4 +51,12 @@ class Breakage {
   std::vector<double> lik_;  // n*n: share of the parent's volume carried by them
 };
 
+/// Exchange between compartments: E[a][b] (1/s) moves particles from a to b, scaled per solid class by
+/// class_scale (empty = 1). The state holds `per` entries per compartment; entry p belongs to solid class
+/// p / stride. Each flux is subtracted and added as the same number, so every moment is kept exactly.
+void add_exchange(const std::vector<std::vector<double>>& E, const std::vector<double>& class_scale, std::size_t per,
+                  std::size_t stride, const double* N, double* dndt);
+/// Throws std::invalid_argument unless E is empty or nc x nc with rates >= 0 off the diagonal.
+void validate_exchange(const std::vector<std::vector<double>>& E, std::size_t nc);
+
 }  // namespace granulate::pbm
