@@ -9,7 +9,7 @@ namespace granulate::dem {
 
 namespace {
 constexpr char kMagic[8] = {'G', 'R', 'N', 'L', 'C', 'K', 'P', 'T'};
-constexpr std::uint32_t kVersion = 2;
+constexpr std::uint32_t kVersion = 3;
 
 class Out {
  public:
@@ -75,6 +75,7 @@ void state_fields(IO& io, Sys& s, Counters& rc, History& history) {
   io.vec(p.mat); io.vec(p.id); io.vec(p.contacts);
   io.vec(history);
   io.vec(s.wall_hist.wall); io.vec(s.wall_hist.feature); io.vec(s.wall_hist.xi); io.vec(s.wall_hist.force);
+  io.vec(s.wall_hist.torque);
 }
 
 void save_checkpoint(const std::string& path, const System& s, const RunCounters& rc, std::uint64_t config_hash) {
@@ -117,7 +118,8 @@ void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::u
   const std::size_t n = p.x.size(), ns = n * WallHistory::kSlots;
   if (p.v.size() != n || p.w.size() != n || p.f.size() != n || p.t.size() != n || p.r.size() != n || p.m.size() != n ||
       p.inv_m.size() != n || p.inv_I.size() != n || p.mat.size() != n || p.id.size() != n || p.contacts.size() != n ||
-      s.wall_hist.wall.size() != ns || s.wall_hist.feature.size() != ns || s.wall_hist.xi.size() != ns || s.wall_hist.force.size() != ns)
+      s.wall_hist.wall.size() != ns || s.wall_hist.feature.size() != ns || s.wall_hist.xi.size() != ns || s.wall_hist.force.size() != ns ||
+      s.wall_hist.torque.size() != ns)
     throw std::runtime_error(path + ": checkpoint is inconsistent (array sizes differ)");
   for (int m : p.mat)
     if (m < 0 || std::size_t(m) >= s.materials.size()) throw std::runtime_error(path + ": checkpoint is inconsistent (material index)");

@@ -15,7 +15,8 @@ namespace granulate::dem {
 namespace {
 
 const char* kColumns[] = {"time", "step", "kinetic_energy", "rotational_energy", "mean_speed", "max_speed",
-                          "particle_count", "pp_contacts", "pw_contacts", "removed_total", "max_overlap_ratio"};
+                          "particle_count", "pp_contacts", "pw_contacts", "removed_total", "max_overlap_ratio",
+                          "impeller_torque", "impeller_power"};
 constexpr int kNumColumns = sizeof(kColumns) / sizeof(kColumns[0]);
 
 void write_attr(H5::H5Object& obj, const std::string& name, const std::string& value) {
@@ -157,7 +158,7 @@ void RunWriter::append_row(const System& s) {
   const Diagnostics d = s.diagnostics();
   const double row[kNumColumns] = {d.time, double(d.step), d.kinetic_energy, d.rotational_energy, d.mean_speed, d.max_speed,
                                    double(d.particles), double(d.pp_contacts), double(d.pw_contacts), double(d.removed),
-                                   d.max_overlap_ratio};
+                                   d.max_overlap_ratio, d.impeller_torque, d.impeller_power};
   H5::Group ts = file_->openGroup("/timeseries");
   for (int c = 0; c < kNumColumns; ++c) {
     H5::DataSet ds = ts.openDataSet(kColumns[c]);

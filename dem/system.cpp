@@ -127,7 +127,7 @@ void System::compute_forces() {
     struct Slot {
       int wall;
       std::int64_t feature;
-      double xi[3], fc[3];
+      double xi[3], fc[3], tq;
     };
     union SlotStore {
       Slot s[WallHistory::kSlots];
@@ -159,7 +159,13 @@ void System::compute_forces() {
         }
       }
       if (nslots < WallHistory::kSlots) {
-        ns.s[nslots] = Slot{wc.wall, wc.feature, {xi.x, xi.y, xi.z}, {cf.force.x, cf.force.y, cf.force.z}};
+        // Torque of this contact on a mesh about its axis (diagnostic: impeller torque and power).
+        double tq = 0;
+        if (wc.wall >= np + nc) {
+          const MeshWall& mw = meshes[wc.wall - np - nc];
+          tq = dot(cross(wc.point - mw.axis_point, -cf.force), mw.axis);
+        }
+        ns.s[nslots] = Slot{wc.wall, wc.feature, {xi.x, xi.y, xi.z}, {cf.force.x, cf.force.y, cf.force.z}, tq};
         ++nslots;
       } else {
         ++slot_over;
@@ -168,17 +174,20 @@ void System::compute_forces() {
       ++pw;
     }
     Vec3* hfc = &wall_hist.force[k * WallHistory::kSlots];
+    double* htq = &wall_hist.torque[k * WallHistory::kSlots];
     for (int s = 0; s < nslots; ++s) {
       hw[s] = ns.s[s].wall;
       hf[s] = ns.s[s].feature;
       hx[s] = {ns.s[s].xi[0], ns.s[s].xi[1], ns.s[s].xi[2]};
       hfc[s] = {ns.s[s].fc[0], ns.s[s].fc[1], ns.s[s].fc[2]};
+      htq[s] = ns.s[s].tq;
     }
     for (int s = nslots; s < WallHistory::kSlots && hw[s] >= 0; ++s) {  // clear slots that were in use
       hw[s] = -1;
       hf[s] = 0;
       hx[s] = Vec3{};
       hfc[s] = Vec3{};
+      htq[s] = 0;
     }
     p.f[k] = F;
     p.t[k] = T;
@@ -227,12 +236,14 @@ void System::remove_outside() {
       wall_hist.feature[map[i] * S + s] = wall_hist.feature[i * S + s];
       wall_hist.xi[map[i] * S + s] = wall_hist.xi[i * S + s];
       wall_hist.force[map[i] * S + s] = wall_hist.force[i * S + s];
+      wall_hist.torque[map[i] * S + s] = wall_hist.torque[i * S + s];
     }
   }
   wall_hist.wall.resize(p.size() * S);
   wall_hist.feature.resize(p.size() * S);
   wall_hist.xi.resize(p.size() * S);
   wall_hist.force.resize(p.size() * S);
+  wall_hist.torque.resize(p.size() * S);
   removed += gone;
 }
 
@@ -325,6 +336,15 @@ std::vector<Vec3> System::wall_forces() const {
 
 Diagnostics System::diagnostics() const {
   Diagnostics d;
+  // Impeller: torque the particles exert on the rotating meshes about their axes, and the power the drive
+  // supplies to keep them turning (minus that torque times the angular velocity), summed in a fixed order.
+  const int base = int(planes.size() + cylinders.size());
+  for (std::size_t q = 0; q < wall_hist.wall.size(); ++q) {
+    const int w = wall_hist.wall[q] - base;
+    if (w < 0 || !meshes[w].rotating) continue;
+    d.impeller_torque += wall_hist.torque[q];
+    d.impeller_power -= wall_hist.torque[q] * dot(meshes[w].angular_velocity(), meshes[w].axis);
+  }
   d.time = time;
   d.step = step_count;
   d.particles = (long long)p.size();

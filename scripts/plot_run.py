@@ -35,7 +35,7 @@ def main():
         names = f.attrs.get("material_names", "")
         names = names.decode() if isinstance(names, bytes) else str(names)
     t = ts["time"]
-    fig, ax = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+    fig, ax = plt.subplots(3, 2, figsize=(11, 10), sharex=True)
     ax[0, 0].plot(t, ts["kinetic_energy"], label="translational")
     ax[0, 0].plot(t, ts["rotational_energy"], label="rotational")
     ax[0, 0].set_ylabel("kinetic energy (J)")
@@ -50,7 +50,12 @@ def main():
     ax[1, 0].legend()
     ax[1, 1].plot(t, ts["max_overlap_ratio"])
     ax[1, 1].set_ylabel("max overlap / radius")
-    for x in ax[1]:
+    if "impeller_power" in ts:
+        ax[2, 0].plot(t, ts["impeller_torque"])
+        ax[2, 0].set_ylabel("impeller torque (N m)")
+        ax[2, 1].plot(t, ts["impeller_power"])
+        ax[2, 1].set_ylabel("impeller drive power (W)")
+    for x in ax[2]:
         x.set_xlabel("time (s)")
     fig.suptitle(os.path.basename(os.path.dirname(os.path.abspath(a.run))))
     fig.tight_layout()

@@ -197,7 +197,16 @@ TEST(Mesh, RotatingPlateCarriesRestingParticleAtSurfaceVelocity) {
   s.meshes.back().prepare(r);
   s.dt = 0.05 * s.min_rayleigh_time();
   s.initialize();
-  s.advance_to(0.3);
+  // The drive's work on the particle (integral of impeller_power) must at least supply the kinetic energy
+  // the particle gains; the rest is dissipated by friction while it slips.
+  double work = 0;
+  while (s.time < 0.3) {
+    s.step();
+    work += s.diagnostics().impeller_power * s.dt;
+  }
+  const Diagnostics d = s.diagnostics();
+  EXPECT_GE(work, d.kinetic_energy + d.rotational_energy);
+  EXPECT_GT(d.kinetic_energy, 0);
   const Vec3 x = s.p.x[0], v = s.p.v[0];
   const double rho = std::hypot(x.x, x.y);
   const Vec3 vwall = cross(Vec3{0, 0, 2 * M_PI}, Vec3{x.x, x.y, 0});

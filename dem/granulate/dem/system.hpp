@@ -40,8 +40,10 @@ struct WallHistory {
   std::vector<int> wall;             // -1 = free slot
   std::vector<std::int64_t> feature;
   std::vector<Vec3> xi;
-  std::vector<Vec3> force;  // contact force on the particle at the last evaluation (diagnostics)
+  std::vector<Vec3> force;     // contact force on the particle at the last evaluation (diagnostics)
+  std::vector<double> torque;  // torque of that force on a mesh about the mesh's axis, N m (diagnostics)
   void resize(std::size_t n) {
+    torque.assign(n * kSlots, 0.0);
     wall.assign(n * kSlots, -1);
     feature.assign(n * kSlots, 0);
     xi.assign(n * kSlots, Vec3{});
@@ -55,6 +57,8 @@ struct Diagnostics {
   double kinetic_energy = 0, rotational_energy = 0, mean_speed = 0, max_speed = 0;
   long long particles = 0, pp_contacts = 0, pw_contacts = 0, removed = 0;
   double max_overlap_ratio = 0;
+  double impeller_torque = 0;  // N m, on the rotating meshes about their axes (resisting the rotation: < 0)
+  double impeller_power = 0;   // W, drive power needed against the particles
 };
 
 class System {
