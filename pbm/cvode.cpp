@@ -7,6 +7,7 @@
 #include <sunlinsol/sunlinsol_spgmr.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 
@@ -14,9 +15,11 @@ namespace granulate::pbm {
 
 namespace {
 void check(int flag, const char* fn, double t = 0) {
-  if (flag < 0)
-    throw CvodeError(std::string(fn) + " failed with code " + std::to_string(flag) + " (" + CVodeGetReturnFlagName(flag) +
-                     ") at t = " + std::to_string(t) + " s");
+  if (flag >= 0) return;
+  char* name = CVodeGetReturnFlagName(flag);  // malloc'ed by SUNDIALS: the caller frees it
+  const std::string flag_name = name ? name : "?";
+  std::free(name);
+  throw CvodeError(std::string(fn) + " failed with code " + std::to_string(flag) + " (" + flag_name + ") at t = " + std::to_string(t) + " s");
 }
 }  // namespace
 
