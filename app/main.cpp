@@ -51,7 +51,8 @@ exit codes: 0 done, 2 bad configuration or input, 3 unstable run, 4 I/O error, 1
 const char* kCheckHelp = R"(usage: granulate check CONFIG
 
 Validates CONFIG (unknown keys, types, ranges, names) and prints the resolved configuration with every
-default filled in, the particle count, the time step and its stability margin. Exit code 2 on errors.
+default filled in; for a DEM scene also the particle count, the time step and its stability margin. A
+population balance configuration (one with a `compartments` list) is checked as such. Exit code 2 on errors.
 )";
 
 const char* kPbmHelp = R"(usage: granulate pbm CONFIG [--out DIR]
@@ -122,7 +123,24 @@ int main(int argc, char** argv) {
   if (cmd == "check") {
     if (has_help(rest)) { std::cout << kCheckHelp; return 0; }
     if (rest.size() != 1) return usage_error("check needs exactly one CONFIG file", kCheckHelp);
-    return granulate::dem::check_scene(rest[0]);
+    // A population balance configuration is recognised by its `compartments` list.
+    bool is_pbm = false;
+    try {
+      const YAML::Node root = granulate::cfg::parse_yaml_file(rest[0]);
+      is_pbm = root.IsMap() && root["compartments"];
+    } catch (const granulate::cfg::ConfigError&) {
+      // reported by the DEM check below, with the file and line
+    }
+    if (!is_pbm) return granulate::dem::check_scene(rest[0]);
+    try {
+      granulate::pbm::PbmConfig c = granulate::pbm::load_pbm_config(rest[0]);
+      std::cout << "# " << rest[0] << ": valid population balance configuration. Resolved (defaults filled in):\n"
+                << granulate::cfg::to_yaml(c) << "\n";
+      return 0;
+    } catch (const std::exception& e) {
+      std::cerr << "error: " << e.what() << "\n";
+      return 2;
+    }
   }
   if (cmd == "pbm") {
     if (has_help(rest)) { std::cout << kPbmHelp; return 0; }
