@@ -5,7 +5,7 @@
 
 namespace granulate::pbm {
 
-Aggregation::Aggregation(const Grid& g, const Kernel& k, AggregationMethod m) : g_(&g), method_(m), n_(g.size()) {
+Aggregation::Aggregation(const Grid& g, const Kernel& k, AggregationMethod m) : x_(g.x), method_(m), n_(g.size()) {
   target_.assign(n_ * n_, long(n_));
   frac_.assign(n_ * n_, 0.0);
   for (std::size_t j = 0; j < n_; ++j)
@@ -33,11 +33,11 @@ Aggregation::Aggregation(const Grid& g, const Kernel& k, AggregationMethod m) : 
 void Aggregation::set_kernel(const Kernel& k) {
   beta_.assign(n_ * n_, 0.0);
   for (std::size_t j = 0; j < n_; ++j)
-    for (std::size_t q = 0; q <= j; ++q) beta_[j * n_ + q] = k(j, q, g_->x[j], g_->x[q]);
+    for (std::size_t q = 0; q <= j; ++q) beta_[j * n_ + q] = k(j, q, x_[j], x_[q]);
 }
 
 double Aggregation::add_rhs(const double* N, double* dndt, double* scratch) const {
-  const std::vector<double>& x = g_->x;
+  const std::vector<double>& x = x_;
   double lost = 0;
   if (method_ == AggregationMethod::FixedPivot) {
     for (std::size_t j = 0; j < n_; ++j) {

@@ -595,3 +595,36 @@ TEST(PbmLiquid, BreakageOnTheSolidLiquidGridMatches1DAndKeepsTheLiquid) {
   std::printf("measured: 2-D breakage: M0 %.6f (1-D %.6f), liquid balance %.2e\n", a.m0, b.m0, (L1 + ex[1] + ex[2]) / L0 - 1);
   EXPECT_NEAR((L1 + ex[1] + ex[2]) / L0, 1, 1e-7);
 }
+
+TEST(PbmTriggers, KernelUpdateAtATriggerRestartsCleanly) {
+  // Constant kernel beta1 until the mean volume has grown 20 %, then the hook switches to beta2 (as the
+  // coupling will after a new DEM window). Exact: M0 = 2 M0(0) / (2 + beta1 M0(0) t) up to the trigger t1,
+  // then M0 = 2 M0(t1) / (2 + beta2 M0(t1) (t - t1)).
+  const double beta1 = 1.0, beta2 = 0.25, T = 4;
+  const Grid g = grid(1e-4, 1e4, 40);
+  Kernel k;
+  k.beta0 = beta1;
+  Network net(g, Aggregation(g, k, AggregationMethod::CellAverage), std::nullopt);
+  const auto e = exponential_classes(g, 1, 1);
+  Triggers tr;
+  tr.mean_size_change = 0.2;
+  SolverOptions o;
+  o.rtol = 1e-10;
+  o.atol_scale = 1e-14;
+  int switches = 0;
+  const auto s = integrate_model(net, e, {0.0, T}, o, tr, [&](double, const std::vector<double>&) {
+    if (switches++ == 0) {
+      Kernel k2;
+      k2.beta0 = beta2;
+      net.set_kernel(0, k2);
+    }
+  });
+  ASSERT_GE(s.trigger_times.size(), 1u);
+  const double M00 = moments(g, e).m0, t1 = s.trigger_times[0];
+  const double M0t1 = 2 * M00 / (2 + beta1 * M00 * t1);
+  EXPECT_NEAR(t1, 0.2 / (beta1 * M00 / 2), 1e-6 * t1);  // mean grows as 1 + beta1 M0(0) t / 2
+  const double exact = 2 * M0t1 / (2 + beta2 * M0t1 * (T - t1));
+  const double got = moments(g, s.N.back()).m0;
+  std::printf("measured: kernel switched at t = %.6f s: M0(T) %.8f (exact %.8f)\n", t1, got, exact);
+  EXPECT_NEAR(got / exact, 1, 1e-6);
+}

@@ -1,12 +1,18 @@
 #pragma once
 // The CVODE driver shared by every population balance model. A Model provides
-//   std::size_t state_size(), std::size_t extra_size(), double solid_volume(q),
-//   void model_rhs(const double* N, double* dNdt, double* extra_rates)
-// where extras are integrated quantities such as volume leaving the grid or liquid overflow. The state is
-// scaled by the initial number (extras by the initial solid volume) so that absolute tolerances mean the
-// same for every run.
+//   std::size_t state_size(), std::size_t extra_size(), double solid_volume(q), double liquid_volume(q),
+//   double extra_initial(e), double extra_scale(e, v_ref),
+//   void model_rhs(const double* N, double* dNdt, const double* extras, double* extra_rates)
+// where extras are further integrated quantities (volume leaving the grid, liquid overflow, porosity).
+// The state is scaled by the initial number and each extra by its own scale, so that absolute tolerances
+// mean the same for every run.
+//
+// At every trigger the optional hook runs with the time and the numbers reached, before the integrator is
+// re-initialised there: this is where the coupling updates the model's kernels from a new DEM window
+// (through its own non-const reference to the model), and the restart picks the change up cleanly.
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -27,9 +33,11 @@ inline void accumulate(CvodeStats& a, const CvodeStats& b) {
   a.roots_found += b.roots_found;
 }
 
+using TriggerHook = std::function<void(double t, const std::vector<double>& N)>;
+
 template <class Model>
 Solution integrate_model(const Model& c, const std::vector<double>& N0, const std::vector<double>& times, const SolverOptions& opt,
-                         const Triggers& trig) {
+                         const Triggers& trig, const TriggerHook& on_trigger = {}) {
   const std::size_t ns = c.state_size(), ne = c.extra_size();
   if (N0.size() != ns) throw CvodeError("initial state: " + std::to_string(ns) + " values expected, got " + std::to_string(N0.size()));
   double Nref = 0, Vref = 0;
@@ -147,6 +155,11 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
           if (y[q] < 0) y[q] = 0;
         }
         accumulate(sol.stats, cv.stats());  // CVodeReInit restarts the counters
+        if (on_trigger) {
+          std::vector<double> Nt(ns);
+          for (std::size_t q = 0; q < ns; ++q) Nt[q] = y[q] * Nref;
+          on_trigger(t, Nt);  // the caller may change the model's kernels here
+        }
         yref = y;  // a caller would refresh kernels here; standalone: re-arm and restart cleanly
         rearm();
         cv.init(t, y);

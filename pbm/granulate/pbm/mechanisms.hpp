@@ -22,7 +22,7 @@ class Aggregation {
   void set_kernel(const Kernel& k);
 
  private:
-  const Grid* g_;
+  std::vector<double> x_;  // pivots (a copy: the aggregation does not depend on the grid object living on)
   AggregationMethod method_;
   std::size_t n_;
   std::vector<double> beta_;  // n*n, row j, column k <= j

@@ -3,6 +3,7 @@
 // with CVODE. The state is the number per class scaled by a reference number (so that absolute
 // tolerances are meaningful), plus the volume that has left the top of the grid.
 #include <optional>
+#include <stdexcept>
 #include <vector>
 
 #include "granulate/pbm/cvode.hpp"
@@ -61,6 +62,12 @@ class Network {
   Network(Grid g, std::optional<Aggregation> agg, std::optional<Breakage> brk);
   const Grid& grid() const { return grid_; }
   std::size_t compartments() const { return comps_.size(); }
+  /// Replaces the aggregation kernel of compartment c (e.g. from a new DEM window); the caller re-initialises
+  /// the integrator (integrate_model does so after its trigger hook). Throws if c has no aggregation.
+  void set_kernel(std::size_t c, const Kernel& k) {
+    if (c >= comps_.size() || !comps_[c].agg) throw std::invalid_argument("set_kernel: compartment without aggregation");
+    comps_[c].agg->set_kernel(k);
+  }
   /// dN/dt for N (compartment-major, nc x n); writes the volume loss rate of each compartment into lost
   /// (may be null); returns the total loss rate.
   double rhs(const double* N, double* dndt, double* lost) const;
