@@ -56,12 +56,8 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
       l_a_[k * m + q] = (l_.y[lo + 1] - y) / (l_.y[lo + 1] - l_.y[lo]);
     }
   beta_.resize(comps_.size());
-  for (std::size_t c = 0; c < comps_.size(); ++c) {
-    if (!comps_[c].kernel) continue;
-    beta_[c].resize(n * n);
-    for (std::size_t i = 0; i < n; ++i)
-      for (std::size_t j = 0; j < n; ++j) beta_[c][i * n + j] = (*comps_[c].kernel)(i, j, g_.x[i], g_.x[j]);
-  }
+  for (std::size_t c = 0; c < comps_.size(); ++c)
+    if (comps_[c].kernel) set_kernel(c, *comps_[c].kernel);
   surface_.resize(n);
   for (std::size_t i = 0; i < n; ++i) surface_[i] = std::pow(g_.x[i], 2.0 / 3.0);
   break_.resize(comps_.size());
@@ -82,6 +78,15 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
           t.a = lo + 1 < m ? (l_.y[lo + 1] - yd) / (l_.y[lo + 1] - l_.y[lo]) : 1.0;
         }
   }
+}
+
+void Network2D::set_kernel(std::size_t c, const Kernel& k) {
+  if (c >= comps_.size()) throw std::invalid_argument("set_kernel: no such compartment");
+  const std::size_t n = g_.size();
+  comps_[c].kernel = k;
+  beta_[c].resize(n * n);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j) beta_[c][i * n + j] = k(i, j, g_.x[i], g_.x[j]);
 }
 
 void Network2D::model_rhs(const double* N, double* dndt, const double* extras, double* extra) const {
