@@ -22,8 +22,7 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
     : g_(std::move(g)), l_(std::move(l)), comps_(std::move(comps)), exchange_(std::move(exchange)), class_scale_(std::move(class_scale)) {
   const std::size_t n = g_.size(), m = l_.size();
   if (comps_.empty()) throw std::invalid_argument("a population balance needs at least one compartment");
-  validate_exchange(exchange_, comps_.size());
-  if (!class_scale_.empty() && class_scale_.size() != n) throw std::invalid_argument("exchange class scale: one factor per size class expected");
+  validate_exchange(exchange_, comps_.size(), class_scale_, n);
   for (const auto& c : comps_) {
     if (!(c.spray_rate >= 0)) throw std::invalid_argument("spray rate must be >= 0");
     if (!(c.porosity >= 0 && c.porosity < 1 && c.porosity_min >= 0 && c.porosity_min <= c.porosity && c.consolidation_rate >= 0))
@@ -80,6 +79,25 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
   }
 }
 
+bool Network2D::split(std::size_t i, std::size_t j, std::size_t k, std::size_t kk, std::size_t t[4], double w[4]) const {
+  const std::size_t n = g_.size(), m = l_.size();
+  const long slo = s_lo_[i * n + j];
+  if (slo >= long(n)) return false;
+  const double as = s_a_[i * n + j];
+  const long llo = l_lo_[k * m + kk];
+  const double al = l_a_[k * m + kk];
+  const bool s_two = std::size_t(slo) + 1 < n, l_two = std::size_t(llo) + 1 < m;
+  t[0] = std::size_t(slo) * m + std::size_t(llo);
+  t[1] = t[0] + 1;
+  t[2] = t[0] + m;
+  t[3] = t[0] + m + 1;
+  w[0] = as * (l_two ? al : 1.0);
+  w[1] = l_two ? as * (1 - al) : 0.0;
+  w[2] = s_two ? (1 - as) * (l_two ? al : 1.0) : 0.0;
+  w[3] = s_two && l_two ? (1 - as) * (1 - al) : 0.0;
+  return true;
+}
+
 void Network2D::set_kernel(std::size_t c, const Kernel& k) {
   if (c >= comps_.size()) throw std::invalid_argument("set_kernel: no such compartment");
   const std::size_t n = g_.size();
@@ -110,23 +128,16 @@ void Network2D::model_rhs(const double* N, double* dndt, const double* extras, d
           if (w == 0) continue;
           dc[p] -= w;
           dc[q] -= w;
-          const long slo = s_lo_[i * n + j];
-          if (slo >= long(n)) {
+          std::size_t t[4];
+          double share[4];
+          if (!split(i, j, k, kk, t, share)) {  // off the solid grid: counted, with its liquid
             lost_s += w * (g_.x[i] + g_.x[j]);
             lost_l += w * (l_.y[k] + l_.y[kk]);
             continue;
           }
-          const double as = s_a_[i * n + j];
-          const long llo = l_lo_[k * m + kk];
-          const double al = l_a_[k * m + kk];
-          if (llo == long(m) - 1) overflow += w * (l_.y[k] + l_.y[kk] - ytop);
-          const bool s_two = std::size_t(slo) + 1 < n, l_two = std::size_t(llo) + 1 < m;
-          dc[slo * m + llo] += w * as * (l_two ? al : 1.0);
-          if (l_two) dc[slo * m + llo + 1] += w * as * (1 - al);
-          if (s_two) {
-            dc[(slo + 1) * m + llo] += w * (1 - as) * (l_two ? al : 1.0);
-            if (l_two) dc[(slo + 1) * m + llo + 1] += w * (1 - as) * (1 - al);
-          }
+          if (l_lo_[k * m + kk] == long(m) - 1) overflow += w * (l_.y[k] + l_.y[kk] - ytop);
+          for (int z = 0; z < 4; ++z)
+            if (share[z] != 0) dc[t[z]] += w * share[z];
         }
       }
     }
@@ -217,16 +228,9 @@ void Network2D::jacobian_block(std::size_t c, const double* N, double* J) const 
         // Losses from p and q.
         add(p, p, -dwp); add(q, p, -dwp);
         if (p != q) { add(p, q, -dwq); add(q, q, -dwq); }
-        const long slo = s_lo_[i * n + j];
-        if (slo >= long(n)) continue;
-        const double as = s_a_[i * n + j];
-        const long llo = l_lo_[k * m + kk];
-        const double al = l_a_[k * m + kk];
-        const bool s_two = std::size_t(slo) + 1 < n, l_two = std::size_t(llo) + 1 < m;
-        const std::size_t t[4] = {std::size_t(slo * m + llo), std::size_t(slo * m + llo + 1), std::size_t((slo + 1) * m + llo),
-                                  std::size_t((slo + 1) * m + llo + 1)};
-        const double w[4] = {as * (l_two ? al : 1.0), l_two ? as * (1 - al) : 0.0, s_two ? (1 - as) * (l_two ? al : 1.0) : 0.0,
-                             s_two && l_two ? (1 - as) * (1 - al) : 0.0};
+        std::size_t t[4];
+        double w[4];
+        if (!split(i, j, k, kk, t, w)) continue;
         for (int z = 0; z < 4; ++z) {
           if (w[z] == 0) continue;
           add(t[z], p, w[z] * dwp);

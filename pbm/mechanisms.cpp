@@ -185,7 +185,10 @@ void add_exchange(const std::vector<std::vector<double>>& E, const std::vector<d
     }
 }
 
-void validate_exchange(const std::vector<std::vector<double>>& E, std::size_t nc) {
+void validate_exchange(const std::vector<std::vector<double>>& E, std::size_t nc, const std::vector<double>& class_scale,
+                       std::size_t n) {
+  if (!class_scale.empty() && class_scale.size() != n)
+    throw std::invalid_argument("exchange class scale: one factor per size class expected");
   if (E.empty()) return;
   if (E.size() != nc) throw std::invalid_argument("exchange matrix: one row per compartment expected");
   for (std::size_t a = 0; a < nc; ++a) {

@@ -19,9 +19,7 @@ Network::Network(Grid g, std::vector<Compartment> comps, std::vector<std::vector
       scratch_(2 * grid_.size()) {
   const std::size_t nc = comps_.size();
   if (nc == 0) throw std::invalid_argument("a population balance needs at least one compartment");
-  validate_exchange(exchange_, nc);
-  if (!class_scale_.empty() && class_scale_.size() != grid_.size())
-    throw std::invalid_argument("exchange class scale: one factor per size class expected");
+  validate_exchange(exchange_, nc, class_scale_, grid_.size());
 }
 
 Network::Network(Grid g, std::optional<Aggregation> agg, std::optional<Breakage> brk)

@@ -308,7 +308,7 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
     std::ostringstream os;
     os << (code ? "stopped after " : "done in ") << wall << " s: " << sol.stats.steps << " steps, " << sol.stats.rhs_evals
        << " RHS evaluations, " << sol.trigger_times.size() << " triggers; volume balance error " << err << ", lost volume "
-       << (sol.lost_volume.empty() ? 0.0 : sol.lost_volume.back()) << " m^3; output " << dir << "/pbm.h5";
+       << (sol.times.empty() ? 0.0 : sol.lost_volume(sol.times.size() - 1)) << " m^3; output " << dir << "/pbm.h5";
     log.info(os.str());
   } catch (const H5::Exception& e) {
     log.error("cannot write " + dir + "/pbm.h5: " + e.getDetailMsg());
@@ -381,8 +381,8 @@ double write_pbm_file(const std::string& path, const PbmConfig& c, const Grid& g
       sv += m.m1;
     }
     solid.push_back(sv);
-    lost.push_back(sol.lost_volume[t]);
-    err.push_back((sv + sol.lost_volume[t]) / solid0 - 1);
+    lost.push_back(sol.lost_volume(t));
+    err.push_back((sv + sol.lost_volume(t)) / solid0 - 1);
   }
   dataset(root, "times", sol.times, {nt});
   dataset(root, "number", number, {nt, nc, n});

@@ -19,7 +19,7 @@ using namespace granulate::pbm;
 
 namespace {
 /// Grid over [v0 * lo, v0 * hi] with n classes.
-Grid grid(double lo, double hi, std::size_t n) { return Grid::geometric(lo, std::pow(hi / lo, 1.0 / double(n)), n); }
+Grid grid(double lo, double hi, std::size_t n) { return Grid::spanning(lo, hi, n); }
 
 using analytic::Errors;
 using analytic::errors;
@@ -81,7 +81,7 @@ TEST(PbmAggregation, ConstantKernelAccuracyAndConservation) {
   o.rtol = 1e-10;
   o.atol_scale = 1e-14;
   const auto s = integrate(c, N0, {0.0, 100.0}, o);
-  EXPECT_NEAR(moments(g, s.N.back()).m1 + s.lost_volume.back(), moments(g, N0).m1, 1e-8 * moments(g, N0).m1);
+  EXPECT_NEAR(moments(g, s.N.back()).m1 + s.lost_volume(s.N.size() - 1), moments(g, N0).m1, 1e-8 * moments(g, N0).m1);
 }
 
 TEST(PbmAggregation, GridRefinementOrder) {
@@ -356,11 +356,12 @@ Totals2D totals(const Network2D& net, const std::vector<double>& N) {
   }
   return t;
 }
-/// Exponential solid distribution, all dry, in compartment 0.
-std::vector<double> dry_exponential(const Network2D& net) {
+/// Exponential solid distribution (N0 = v0 = 1), all dry, in the first `compartments` compartments.
+std::vector<double> dry_exponential(const Network2D& net, std::size_t compartments = 1) {
   std::vector<double> N(net.state_size(), 0.0);
   const auto e = exponential_classes(net.grid(), 1, 1);
-  for (std::size_t i = 0; i < e.size(); ++i) N[i * net.liquid_grid().size()] = e[i];
+  for (std::size_t c = 0; c < compartments; ++c)
+    for (std::size_t i = 0; i < e.size(); ++i) N[(c * e.size() + i) * net.liquid_grid().size()] = e[i];
   return N;
 }
 }  // namespace
@@ -444,10 +445,7 @@ TEST(PbmLiquid, ConsolidationDecaysPorosityAndExchangeMixesIt) {
   }
   const double k = 0.4, T = 3;
   const Network2D net(g, l, comps, {{0, k}, {k, 0}});
-  std::vector<double> N0(net.state_size(), 0.0);
-  const auto e = exponential_classes(g, 1, 1);
-  for (std::size_t c = 0; c < 2; ++c)
-    for (std::size_t i = 0; i < g.size(); ++i) N0[(c * g.size() + i) * l.size()] = e[i];
+  const auto N0 = dry_exponential(net, 2);
   SolverOptions o;
   o.rtol = 1e-10;
   o.atol_scale = 1e-14;
@@ -467,13 +465,8 @@ TEST(PbmLiquid, LiquidContentTriggerFires) {
   std::vector<Network2D::Compartment> comps(1);
   comps[0].spray_rate = 0.01;
   const Network2D net(g, l, comps);
-  std::vector<double> N0(net.state_size(), 0.0);
-  const auto e = exponential_classes(g, 1, 1);
-  double V = 0;
-  for (std::size_t i = 0; i < g.size(); ++i) {
-    N0[i * l.size()] = e[i];
-    V += e[i] * g.x[i];
-  }
+  const auto N0 = dry_exponential(net);
+  const double V = totals(net, N0).solid;
   Triggers tr;
   tr.liquid_content_change = 0.05;
   SolverOptions o;
@@ -498,10 +491,7 @@ TEST(PbmSolver, BlockPreconditionerAgreesWithDenseAndCutsIterations) {
   comps[1].kernel = Kernel{};
   comps[1].kernel->beta0 = 0.2;
   const Network2D net(g, l, comps, {{0, 0.5}, {0.2, 0}});
-  std::vector<double> N0(net.state_size(), 0.0);
-  const auto e = exponential_classes(g, 1, 1);
-  for (std::size_t c = 0; c < 2; ++c)
-    for (std::size_t i = 0; i < g.size(); ++i) N0[(c * g.size() + i) * l.size()] = e[i];
+  const auto N0 = dry_exponential(net, 2);
   struct Run {
     Solution s;
     double secs;

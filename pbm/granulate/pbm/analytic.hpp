@@ -45,7 +45,7 @@ struct ConstantKernelRun {
 inline ConstantKernelRun constant_kernel(AggregationMethod method, std::size_t n, double tau, double rtol,
                                          LinearSolver ls = LinearSolver::Dense) {
   const double N0 = 1, v0 = 1, beta0 = 1;
-  const Grid g = Grid::geometric(1e-4, std::pow(1e8, 1.0 / double(n)), n);
+  const Grid g = Grid::spanning(1e-4, 1e4, n);
   Kernel k;
   k.kind = KernelKind::Constant;
   k.beta0 = beta0;

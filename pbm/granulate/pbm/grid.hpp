@@ -22,6 +22,11 @@ struct Grid {
     for (std::size_t i = 0; i < n; ++i) g.x[i] = std::sqrt(g.edge[i] * g.edge[i + 1]);
     return g;
   }
+  /// n classes spanning [v_lo, v_hi] exactly.
+  static Grid spanning(double v_lo, double v_hi, std::size_t n) {
+    if (!(v_hi > v_lo)) throw std::invalid_argument("grid needs v_hi > v_lo");
+    return geometric(v_lo, std::pow(v_hi / v_lo, 1.0 / double(n)), n);
+  }
   /// Class whose interval holds v, or -1 below the grid, or size() above it.
   long locate(double v) const {
     if (v < edge.front()) return -1;

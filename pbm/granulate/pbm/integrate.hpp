@@ -171,7 +171,6 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
     sol.N.push_back(std::move(N));
     std::vector<double> e(ne);
     for (std::size_t k = 0; k < ne; ++k) e[k] = y[ns + k] * escale[k];
-    sol.lost_volume.push_back(ne ? e[0] : 0.0);
     sol.extras.push_back(std::move(e));
   }
   } catch (const CvodeError& err) {

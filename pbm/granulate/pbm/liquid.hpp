@@ -57,6 +57,11 @@ class Network2D {
   void jacobian_block(std::size_t c, const double* N, double* J) const;
 
  private:
+  /// The four pivots (solid x liquid) receiving an aggregate of classes (i, k) and (j, kk), and each one's
+  /// share of it (shares of absent pivots are 0); false when the aggregate leaves the solid grid. Shared by
+  /// the right-hand side and the preconditioner's Jacobian.
+  bool split(std::size_t i, std::size_t j, std::size_t k, std::size_t kk, std::size_t t[4], double w[4]) const;
+
   Grid g_;
   LiquidGrid l_;
   std::vector<Compartment> comps_;

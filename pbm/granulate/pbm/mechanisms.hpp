@@ -56,7 +56,9 @@ class Breakage {
 /// p / stride. Each flux is subtracted and added as the same number, so every moment is kept exactly.
 void add_exchange(const std::vector<std::vector<double>>& E, const std::vector<double>& class_scale, std::size_t per,
                   std::size_t stride, const double* N, double* dndt);
-/// Throws std::invalid_argument unless E is empty or nc x nc with rates >= 0 off the diagonal.
-void validate_exchange(const std::vector<std::vector<double>>& E, std::size_t nc);
+/// Throws std::invalid_argument unless E is empty or nc x nc with rates >= 0 off the diagonal, and
+/// class_scale is empty or holds one factor per solid class (n).
+void validate_exchange(const std::vector<std::vector<double>>& E, std::size_t nc, const std::vector<double>& class_scale,
+                       std::size_t n);
 
 }  // namespace granulate::pbm

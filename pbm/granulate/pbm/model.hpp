@@ -97,8 +97,9 @@ using Compartment1D = Network;
 struct Solution {
   std::vector<double> times;
   std::vector<std::vector<double>> N;  // at each output time, nc x n
-  std::vector<double> lost_volume;     // total volume that left the grid, at each output time (= extras[.][0])
   std::vector<std::vector<double>> extras;  // every extra integrated quantity of the model, at each output time
+  /// Volume that has left the grid by output t (the first extra of every model).
+  double lost_volume(std::size_t t) const { return extras[t].empty() ? 0.0 : extras[t][0]; }
   std::vector<double> trigger_times;   // times at which a trigger fired
   CvodeStats stats;
 };
