@@ -208,42 +208,25 @@ void System::remove_outside() {
   if (!has_domain) return;
   const std::size_t n = p.size();
   const bool parallel = n >= kMinParallel;
+  auto outside = [&](const Vec3& x) {
+    return x.x < domain_lo.x || x.y < domain_lo.y || x.z < domain_lo.z || x.x > domain_hi.x || x.y > domain_hi.y || x.z > domain_hi.z;
+  };
   bool any = false;
 #pragma omp parallel for schedule(static) if (parallel) reduction(|| : any)
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec3& x = p.x[i];
-    if (x.x < domain_lo.x || x.y < domain_lo.y || x.z < domain_lo.z || x.x > domain_hi.x || x.y > domain_hi.y || x.z > domain_hi.z)
-      any = true;
-  }
+  for (std::size_t i = 0; i < n; ++i)
+    if (outside(p.x[i])) any = true;
   if (!any) return;
+  // Rare path: compact particles, pair history and wall history with one old-to-new map.
   std::vector<char> keep(n, 1);
   long long gone = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec3& x = p.x[i];
-    if (x.x < domain_lo.x || x.y < domain_lo.y || x.z < domain_lo.z || x.x > domain_hi.x || x.y > domain_hi.y || x.z > domain_hi.z) {
+  for (std::size_t i = 0; i < n; ++i)
+    if (outside(p.x[i])) {
       keep[i] = 0;
       ++gone;
     }
-  }
   const std::vector<int> map = p.compact(keep);
   list.remap(map);
-  // Compact the wall history the same way.
-  const int S = WallHistory::kSlots;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (map[i] < 0 || std::size_t(map[i]) == i) continue;
-    for (int s = 0; s < S; ++s) {
-      wall_hist.wall[map[i] * S + s] = wall_hist.wall[i * S + s];
-      wall_hist.feature[map[i] * S + s] = wall_hist.feature[i * S + s];
-      wall_hist.xi[map[i] * S + s] = wall_hist.xi[i * S + s];
-      wall_hist.force[map[i] * S + s] = wall_hist.force[i * S + s];
-      wall_hist.torque[map[i] * S + s] = wall_hist.torque[i * S + s];
-    }
-  }
-  wall_hist.wall.resize(p.size() * S);
-  wall_hist.feature.resize(p.size() * S);
-  wall_hist.xi.resize(p.size() * S);
-  wall_hist.force.resize(p.size() * S);
-  wall_hist.torque.resize(p.size() * S);
+  wall_hist.compact(map, p.size());
   removed += gone;
 }
 

@@ -49,6 +49,25 @@ struct WallHistory {
     xi.assign(n * kSlots, Vec3{});
     force.assign(n * kSlots, Vec3{});
   }
+  /// Moves particle i's slots to map[i] (map from Particles::compact; -1 = removed) and shrinks to n.
+  void compact(const std::vector<int>& map, std::size_t n) {
+    for (std::size_t i = 0; i < map.size(); ++i) {
+      if (map[i] < 0 || std::size_t(map[i]) == i) continue;
+      for (int s = 0; s < kSlots; ++s) {
+        const std::size_t from = i * kSlots + s, to = std::size_t(map[i]) * kSlots + s;
+        wall[to] = wall[from];
+        feature[to] = feature[from];
+        xi[to] = xi[from];
+        force[to] = force[from];
+        torque[to] = torque[from];
+      }
+    }
+    wall.resize(n * kSlots);
+    feature.resize(n * kSlots);
+    xi.resize(n * kSlots);
+    force.resize(n * kSlots);
+    torque.resize(n * kSlots);
+  }
 };
 
 struct Diagnostics {
