@@ -70,10 +70,11 @@ int run_scene(const RunOptions& opt) {
     log.error(opt.config_path + ": " + e.what());
     return 2;
   }
-  SimulationConfig sim_for_hash = c.simulation;
-  c.simulation.threads = 0;  // the thread count does not change results: keep it out of the hash
+  // The thread count does not change results: keep it out of the configuration hash (and the run file).
+  const int threads = c.simulation.threads;
+  c.simulation.threads = 0;
   const std::string resolved = cfg::to_yaml(c);
-  c.simulation = sim_for_hash;
+  c.simulation.threads = threads;
   const std::uint64_t hash = fnv1a(resolved);
 
   const bool resume = !opt.resume_dir.empty();
