@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "granulate/h5.hpp"
 #include "granulate/version.hpp"
 
 namespace granulate::dem {
@@ -18,20 +19,6 @@ const char* kColumns[] = {"time", "step", "kinetic_energy", "rotational_energy",
                           "particle_count", "pp_contacts", "pw_contacts", "removed_total", "max_overlap_ratio",
                           "impeller_torque", "impeller_power"};
 constexpr int kNumColumns = sizeof(kColumns) / sizeof(kColumns[0]);
-
-void write_attr(H5::H5Object& obj, const std::string& name, const std::string& value) {
-  H5::StrType st(H5::PredType::C_S1, value.size() + 1);
-  H5::Attribute a = obj.createAttribute(name, st, H5::DataSpace(H5S_SCALAR));
-  a.write(st, value.c_str());
-}
-void write_attr(H5::H5Object& obj, const std::string& name, double value) {
-  H5::Attribute a = obj.createAttribute(name, H5::PredType::NATIVE_DOUBLE, H5::DataSpace(H5S_SCALAR));
-  a.write(H5::PredType::NATIVE_DOUBLE, &value);
-}
-void write_attr(H5::H5Object& obj, const std::string& name, long long value) {
-  H5::Attribute a = obj.createAttribute(name, H5::PredType::NATIVE_LLONG, H5::DataSpace(H5S_SCALAR));
-  a.write(H5::PredType::NATIVE_LLONG, &value);
-}
 
 template <class T>
 const H5::PredType& h5type();
@@ -78,14 +65,14 @@ RunWriter::RunWriter(const std::string& dir, const System& s, const std::string&
   }
   file_ = std::make_unique<H5::H5File>(h5_path_, H5F_ACC_TRUNC);
   H5::Group root = file_->openGroup("/");
-  write_attr(root, "format", std::string("granulate-dem-run"));
-  write_attr(root, "format_version", 1LL);
-  write_attr(root, "granulate_version", std::string(kVersion));
-  write_attr(root, "config", resolved_config);
+  h5::attr(root, "format", std::string("granulate-dem-run"));
+  h5::attr(root, "format_version", 1LL);
+  h5::attr(root, "granulate_version", std::string(kVersion));
+  h5::attr(root, "config", resolved_config);
   std::string names;
   for (const auto& m : s.materials) names += (names.empty() ? "" : ",") + m.name;
-  write_attr(root, "material_names", names);
-  write_attr(root, "timestep", s.dt);
+  h5::attr(root, "material_names", names);
+  h5::attr(root, "timestep", s.dt);
   // Time series: one extendible 1-D dataset per column.
   H5::Group ts = file_->createGroup("/timeseries");
   for (const char* col : kColumns) {
@@ -103,7 +90,7 @@ RunWriter::RunWriter(const std::string& dir, const System& s, const std::string&
     std::vector<int> tri;
     for (const auto& t : m.mesh.triangles) tri.insert(tri.end(), t.begin(), t.end());
     write_array<int>(g, "triangles", tri.data(), m.mesh.triangles.size(), 3);
-    write_attr(g, "rotating", (long long)m.rotating);
+    h5::attr(g, "rotating", (long long)m.rotating);
   }
   file_->flush(H5F_SCOPE_GLOBAL);
 }
@@ -176,8 +163,8 @@ void RunWriter::append_row(const System& s) {
 void RunWriter::write_snapshot(const System& s) {
   const std::string name = snap_name(nsnap_);
   H5::Group g = file_->createGroup("/snapshots/" + name);
-  write_attr(g, "time", s.time);
-  write_attr(g, "step", s.step_count);
+  h5::attr(g, "time", s.time);
+  h5::attr(g, "step", s.step_count);
   const auto& p = s.p;
   const hsize_t n = p.size();
   write_array<std::int64_t>(g, "id", p.id.data(), n, 1);

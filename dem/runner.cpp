@@ -2,9 +2,7 @@
 
 #include <omp.h>
 
-#include <atomic>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -15,23 +13,12 @@
 #include "granulate/dem/output.hpp"
 #include "granulate/dem/setup.hpp"
 #include "granulate/log.hpp"
+#include "granulate/stop.hpp"
 
 namespace granulate::dem {
 
 namespace fs = std::filesystem;
 
-namespace {
-std::atomic<int> g_signal{0};
-extern "C" void on_signal(int sig) { g_signal.store(sig); }
-
-std::string human_seconds(double s) {
-  char buf[64];
-  if (s < 60) std::snprintf(buf, sizeof buf, "%.0fs", s);
-  else if (s < 3600) std::snprintf(buf, sizeof buf, "%dm%02ds", int(s) / 60, int(s) % 60);
-  else std::snprintf(buf, sizeof buf, "%dh%02dm", int(s) / 3600, (int(s) % 3600) / 60);
-  return buf;
-}
-}  // namespace
 
 int check_scene(const std::string& config_path) {
   try {
@@ -115,9 +102,7 @@ int run_scene(const RunOptions& opt) {
     return 4;
   }
 
-  g_signal.store(0);
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  install_stop_handlers();
   const double out_dt = c.output.interval, ck_dt = c.output.checkpoint_interval, t_end = c.simulation.end_time;
   auto wall0 = std::chrono::steady_clock::now();
   auto last_progress = wall0;
@@ -143,9 +128,9 @@ int run_scene(const RunOptions& opt) {
         ++rc.checkpoints_written;
         save_checkpoint(ckpt, s, rc, hash);
       }
-      if (g_signal.load() != 0) {
+      if (stop_signal() != 0) {
         save_checkpoint(ckpt, s, rc, hash);
-        log.warn("interrupted by signal " + std::to_string(g_signal.load()) + " at step " + std::to_string(s.step_count) +
+        log.warn("interrupted by signal " + std::to_string(stop_signal()) + " at step " + std::to_string(s.step_count) +
                  ", t = " + std::to_string(s.time) + " s; checkpoint written. Continue with: granulate run " + opt.config_path +
                  " --resume " + dir);
         code = 130;

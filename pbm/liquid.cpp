@@ -5,21 +5,14 @@
 
 namespace granulate::pbm {
 
-LiquidGrid LiquidGrid::make(double l_min, double ratio, std::size_t n) {
-  if (!(l_min > 0) || !(ratio > 1) || n < 2) throw std::invalid_argument("liquid grid needs l_min > 0, ratio > 1 and >= 2 classes");
-  LiquidGrid l;
-  l.edge.resize(n + 1);
-  l.y.resize(n);
-  l.edge[0] = 0;
-  for (std::size_t k = 1; k <= n; ++k) l.edge[k] = l_min * std::pow(ratio, double(k - 1));
-  l.y[0] = 0;
-  for (std::size_t k = 1; k < n; ++k) l.y[k] = std::sqrt(l.edge[k] * l.edge[k + 1]);
-  return l;
-}
-
 Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::vector<std::vector<double>> exchange,
-                     std::vector<double> class_scale)
-    : g_(std::move(g)), l_(std::move(l)), comps_(std::move(comps)), exchange_(std::move(exchange)), class_scale_(std::move(class_scale)) {
+                     std::vector<double> class_scale, AggregationMethod method)
+    : g_(std::move(g)),
+      l_(std::move(l)),
+      comps_(std::move(comps)),
+      exchange_(std::move(exchange)),
+      class_scale_(std::move(class_scale)),
+      agg_(g_, l_, method) {
   const std::size_t n = g_.size(), m = l_.size();
   if (comps_.empty()) throw std::invalid_argument("a population balance needs at least one compartment");
   validate_exchange(exchange_, comps_.size(), class_scale_, n);
@@ -29,31 +22,6 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
       throw std::invalid_argument("porosity must satisfy 0 <= porosity_min <= porosity < 1 and consolidation_rate >= 0");
   }
   vol_scratch_.resize(comps_.size());
-  s_lo_.assign(n * n, long(n));
-  s_a_.assign(n * n, 0.0);
-  for (std::size_t i = 0; i < n; ++i)
-    for (std::size_t j = 0; j < n; ++j) {
-      const double v = g_.x[i] + g_.x[j];
-      long lo = g_.locate(v);
-      if (lo >= long(n)) continue;  // off the grid
-      if (v < g_.x[lo]) --lo;
-      // Beyond the last pivot the aggregate leaves the grid (counted with its liquid): a volume-keeping
-      // weight there, as in 1-D, would not keep the liquid volume too.
-      if (lo + 1 >= long(n)) continue;
-      s_lo_[i * n + j] = lo;
-      s_a_[i * n + j] = (g_.x[lo + 1] - v) / (g_.x[lo + 1] - g_.x[lo]);
-    }
-  l_lo_.assign(m * m, long(m) - 1);
-  l_a_.assign(m * m, 1.0);
-  for (std::size_t k = 0; k < m; ++k)
-    for (std::size_t q = 0; q < m; ++q) {
-      const double y = l_.y[k] + l_.y[q];
-      std::size_t lo = 0;
-      while (lo + 1 < m && l_.y[lo + 1] <= y) ++lo;
-      if (lo + 1 >= m) continue;  // at or beyond the top pivot: top class, excess counted as overflow
-      l_lo_[k * m + q] = long(lo);
-      l_a_[k * m + q] = (l_.y[lo + 1] - y) / (l_.y[lo + 1] - l_.y[lo]);
-    }
   beta_.resize(comps_.size());
   for (std::size_t c = 0; c < comps_.size(); ++c)
     if (comps_[c].kernel) set_kernel(c, *comps_[c].kernel);
@@ -79,25 +47,6 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
   }
 }
 
-bool Network2D::split(std::size_t i, std::size_t j, std::size_t k, std::size_t kk, std::size_t t[4], double w[4]) const {
-  const std::size_t n = g_.size(), m = l_.size();
-  const long slo = s_lo_[i * n + j];
-  if (slo >= long(n)) return false;
-  const double as = s_a_[i * n + j];
-  const long llo = l_lo_[k * m + kk];
-  const double al = l_a_[k * m + kk];
-  const bool s_two = std::size_t(slo) + 1 < n, l_two = std::size_t(llo) + 1 < m;
-  t[0] = std::size_t(slo) * m + std::size_t(llo);
-  t[1] = t[0] + 1;
-  t[2] = t[0] + m;
-  t[3] = t[0] + m + 1;
-  w[0] = as * (l_two ? al : 1.0);
-  w[1] = l_two ? as * (1 - al) : 0.0;
-  w[2] = s_two ? (1 - as) * (l_two ? al : 1.0) : 0.0;
-  w[3] = s_two && l_two ? (1 - as) * (1 - al) : 0.0;
-  return true;
-}
-
 void Network2D::set_kernel(std::size_t c, const Kernel& k) {
   if (c >= comps_.size()) throw std::invalid_argument("set_kernel: no such compartment");
   const std::size_t n = g_.size();
@@ -107,39 +56,23 @@ void Network2D::set_kernel(std::size_t c, const Kernel& k) {
     for (std::size_t j = 0; j < n; ++j) beta_[c][i * n + j] = k(i, j, g_.x[i], g_.x[j]);
 }
 
+void Network2D::aggregation_pairwise(std::size_t c, const double* N, double* dndt, Aggregation2D::Losses& loss) const {
+  if (comps_.at(c).kernel) agg_.add_rhs_pairwise(beta_[c].data(), N, dndt, loss);
+}
+
 void Network2D::model_rhs(const double* N, double* dndt, const double* extras, double* extra) const {
   const std::size_t n = g_.size(), m = l_.size(), per = n * m, nc = comps_.size();
   std::fill(dndt, dndt + per * nc, 0.0);
   double lost_s = 0, lost_l = 0, overflow = 0, sprayed = 0;
-  const double ytop = l_.y[m - 1];
   for (std::size_t c = 0; c < nc; ++c) {
     const double* Nc = N + c * per;
     double* dc = dndt + c * per;
-    // Aggregation over unordered pairs of (x, y) classes: O((n m)^2) per compartment.
     if (comps_[c].kernel) {
-      const double* beta = beta_[c].data();
-      for (std::size_t p = 0; p < per; ++p) {
-        if (Nc[p] == 0) continue;
-        const std::size_t i = p / m, k = p % m;
-        for (std::size_t q = 0; q <= p; ++q) {
-          if (Nc[q] == 0) continue;
-          const std::size_t j = q / m, kk = q % m;
-          const double w = (p == q ? 0.5 : 1.0) * beta[i * n + j] * Nc[p] * Nc[q];
-          if (w == 0) continue;
-          dc[p] -= w;
-          dc[q] -= w;
-          std::size_t t[4];
-          double share[4];
-          if (!split(i, j, k, kk, t, share)) {  // off the solid grid: counted, with its liquid
-            lost_s += w * (g_.x[i] + g_.x[j]);
-            lost_l += w * (l_.y[k] + l_.y[kk]);
-            continue;
-          }
-          if (l_lo_[k * m + kk] == long(m) - 1) overflow += w * (l_.y[k] + l_.y[kk] - ytop);
-          for (int z = 0; z < 4; ++z)
-            if (share[z] != 0) dc[t[z]] += w * share[z];
-        }
-      }
+      Aggregation2D::Losses loss;
+      agg_.add_rhs(beta_[c].data(), Nc, dc, loss);
+      lost_s += loss.solid;
+      lost_l += loss.liquid;
+      overflow += loss.overflow;
     }
     // Breakage: a parent (k, l) breaks at S_k; its fragments on solid pivot i number n_ik and carry the
     // liquid share L_ik y_l, i.e. y_l L_ik / n_ik each, split between the two liquid pivots around it
@@ -214,30 +147,7 @@ void Network2D::jacobian_block(std::size_t c, const double* N, double* J) const 
   std::fill(J, J + per * per, 0.0);
   const double* Nc = N + c * per;
   auto add = [&](std::size_t row, std::size_t col, double v) { J[row * per + col] += v; };
-  if (comps_[c].kernel) {
-    const double* beta = beta_[c].data();
-    for (std::size_t p = 0; p < per; ++p)
-      for (std::size_t q = 0; q <= p; ++q) {
-        const std::size_t i = p / m, k = p % m, j = q / m, kk = q % m;
-        const double b = beta[i * n + j];
-        if (b == 0 || (Nc[p] == 0 && Nc[q] == 0)) continue;
-        // w = f b N_p N_q: derivatives with respect to N_p and N_q.
-        double dwp, dwq;
-        if (p == q) { dwp = b * Nc[p]; dwq = 0; }
-        else { dwp = b * Nc[q]; dwq = b * Nc[p]; }
-        // Losses from p and q.
-        add(p, p, -dwp); add(q, p, -dwp);
-        if (p != q) { add(p, q, -dwq); add(q, q, -dwq); }
-        std::size_t t[4];
-        double w[4];
-        if (!split(i, j, k, kk, t, w)) continue;
-        for (int z = 0; z < 4; ++z) {
-          if (w[z] == 0) continue;
-          add(t[z], p, w[z] * dwp);
-          if (p != q) add(t[z], q, w[z] * dwq);
-        }
-      }
-  }
+  if (comps_[c].kernel) agg_.add_jacobian(beta_[c].data(), Nc, J);
   if (const auto& br = comps_[c].breakage) {  // linear in N: exact
     const BreakTarget* bt = break_[c].data();
     for (std::size_t k = 0; k < n; ++k)

@@ -13,6 +13,8 @@
 #include "granulate/pbm/integrate.hpp"
 #include "granulate/pbm/liquid.hpp"
 #include "granulate/pbm/model.hpp"
+#include "granulate/pbm/output.hpp"
+#include "granulate/stop.hpp"
 #include "granulate/version.hpp"
 
 namespace granulate::pbm {
@@ -140,20 +142,6 @@ double percentile_diameter(const Grid& g, const double* N, double p) {
   return diam(g.edge.back());
 }
 
-namespace {
-void attr(H5::H5Object& o, const std::string& k, const std::string& v) {
-  H5::StrType st(H5::PredType::C_S1, v.size() + 1);
-  o.createAttribute(k, st, H5::DataSpace(H5S_SCALAR)).write(st, v.c_str());
-}
-void attr(H5::H5Object& o, const std::string& k, long long v) {
-  o.createAttribute(k, H5::PredType::NATIVE_LLONG, H5::DataSpace(H5S_SCALAR)).write(H5::PredType::NATIVE_LLONG, &v);
-}
-void dataset(H5::Group& g, const std::string& name, const std::vector<double>& data, std::vector<hsize_t> dims) {
-  H5::DataSpace sp(int(dims.size()), dims.data());
-  H5::DataSet ds = g.createDataSet(name, H5::PredType::NATIVE_DOUBLE, sp);
-  if (!data.empty()) ds.write(data.data(), H5::PredType::NATIVE_DOUBLE);
-}
-}  // namespace
 
 int run_pbm(const std::string& config_path, const std::string& out_dir) {
   Log& log = Log::get();
@@ -162,11 +150,12 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
   std::vector<Network::Compartment> comps;
   std::vector<std::optional<Kernel>> kernels;  // per compartment, for the 2-D model
   std::vector<double> N0;
+  AggregationMethod method = AggregationMethod::CellAverage;
   try {
     c = load_pbm_config(config_path);
     grid = Grid::geometric(c.grid.v_min, c.grid.ratio, std::size_t(c.grid.classes));
     const std::size_t n = grid.size();
-    const auto method = c.method == "fixed_pivot" ? AggregationMethod::FixedPivot : AggregationMethod::CellAverage;
+    method = c.method == "fixed_pivot" ? AggregationMethod::FixedPivot : AggregationMethod::CellAverage;
     for (const auto& cc : c.compartments) {
       Network::Compartment comp;
       if (cc.aggregation) {
@@ -259,7 +248,7 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
         c2[q].consolidation_rate = cons->rate;
       }
     }
-    net2.emplace(grid, lg, c2, E);
+    net2.emplace(grid, lg, c2, E, std::vector<double>{}, method);
     std::vector<double> dry(nc * n * nl, 0.0);  // granules start dry
     for (std::size_t q = 0; q < nc * n; ++q) dry[q * nl] = N0[q];
     N0 = std::move(dry);
@@ -284,13 +273,43 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
   fs::create_directories(dir);
   log.open_file(dir + "/pbm.log", false);
   log.info("granulate pbm " + config_path + " -> " + dir + ": " + std::to_string(nc) + " compartments x " + std::to_string(n) +
-           " classes" + (two_d ? " x " + std::to_string(nl) + " liquid classes, fixed pivot" : ", " + c.method));
+           " classes" + (two_d ? " x " + std::to_string(nl) + " liquid classes" : "") + ", " + c.method);
+  // The file is written as the run goes (one row per output, flushed), so a long run can be watched and
+  // an interrupted or failed one keeps everything up to its last output.
+  std::unique_ptr<PbmWriter> writer;
+  try {
+    writer = std::make_unique<PbmWriter>(dir + "/pbm.h5", c, grid, two_d ? &net2->liquid_grid() : nullptr, N0);
+  } catch (const H5::Exception& e) {
+    log.error("cannot write " + dir + "/pbm.h5: " + e.getDetailMsg());
+    return 4;
+  }
+  install_stop_handlers();
   Solution sol;
   std::string status = "complete";
   int code = 0;
   const auto w0 = std::chrono::steady_clock::now();
+  auto last_progress = w0;
+  const double t_end = c.end_time;
+  auto on_output = [&](const Solution& so_far, const CvodeStats& st) {
+    writer->write(so_far, st);
+    const auto now = std::chrono::steady_clock::now();
+    const double el = std::chrono::duration<double>(now - w0).count(), t = so_far.times.back();
+    if (std::chrono::duration<double>(now - last_progress).count() >= 2.0 && t > 0 && t < t_end) {
+      last_progress = now;
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "t = %.4g / %.4g s (%5.1f %%)  %ld steps  %zu triggers  ETA %s", t, t_end, 100 * t / t_end, st.steps,
+                    so_far.trigger_times.size(), human_seconds((t_end - t) / t * el).c_str());
+      log.progress(buf);
+    }
+    if (stop_signal() != 0) {
+      status = "interrupted at t = " + std::to_string(t) + " s (signal " + std::to_string(stop_signal()) + ")";
+      code = 130;
+      return false;
+    }
+    return true;
+  };
   try {
-    sol = two_d ? integrate_model(*net2, N0, times, opt, tr) : integrate(*net1, N0, times, opt, tr);
+    sol = two_d ? integrate_model(*net2, N0, times, opt, tr, {}, on_output) : integrate_model(*net1, N0, times, opt, tr, {}, on_output);
   } catch (const IntegrationFailure& e) {
     log.error(std::string("solver failure: ") + e.what() + " (try a smaller solver.rtol, more solver.max_steps, or check the kernel scale); " +
               "the outputs up to t = " + (e.partial().times.empty() ? std::string("(none)") : std::to_string(e.partial().times.back())) +
@@ -300,118 +319,30 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
     code = 3;
   } catch (const CvodeError& e) {
     log.error(std::string("solver failure: ") + e.what());
+    try {
+      writer->finish(sol, std::string("failed: ") + e.what());
+    } catch (const H5::Exception&) {
+    }
     return 3;
+  } catch (const H5::Exception& e) {
+    log.error("cannot write " + dir + "/pbm.h5: " + e.getDetailMsg());
+    return 4;
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   try {
-    const double err = write_pbm_file(dir + "/pbm.h5", c, grid, two_d ? &net2->liquid_grid() : nullptr, N0, sol, status);
+    const double err = writer->finish(sol, status);
+    writer.reset();
     std::ostringstream os;
-    os << (code ? "stopped after " : "done in ") << wall << " s: " << sol.stats.steps << " steps, " << sol.stats.rhs_evals
-       << " RHS evaluations, " << sol.trigger_times.size() << " triggers; volume balance error " << err << ", lost volume "
-       << (sol.times.empty() ? 0.0 : sol.lost_volume(sol.times.size() - 1)) << " m^3; output " << dir << "/pbm.h5";
-    log.info(os.str());
+    os << (code == 130 ? "interrupted after " : code ? "stopped after " : "done in ") << wall << " s: " << sol.stats.steps << " steps, "
+       << sol.stats.rhs_evals << " RHS evaluations, " << sol.trigger_times.size() << " triggers; volume balance error " << err
+       << ", lost volume " << (sol.times.empty() ? 0.0 : sol.lost_volume(sol.times.size() - 1)) << " m^3; output " << dir << "/pbm.h5";
+    if (code == 130) log.warn(os.str());
+    else log.info(os.str());
   } catch (const H5::Exception& e) {
     log.error("cannot write " + dir + "/pbm.h5: " + e.getDetailMsg());
     return 4;
   }
   return code;
-}
-
-double write_pbm_file(const std::string& path, const PbmConfig& c, const Grid& grid, const LiquidGrid* lgrid, const std::vector<double>& N0,
-                      const Solution& sol, const std::string& status) {
-  const std::size_t n = grid.size(), nc = c.compartments.size(), nl = lgrid ? lgrid->size() : 1;
-  const bool two_d = lgrid != nullptr;
-  auto liquid_of = [&](std::size_t q) { return two_d ? lgrid->y[q % nl] : 0.0; };
-  H5::Exception::dontPrint();
-  H5::H5File f(path, H5F_ACC_TRUNC);
-  H5::Group root = f.openGroup("/");
-  attr(root, "format", "granulate-pbm-run");
-  attr(root, "format_version", 1LL);
-  attr(root, "granulate_version", kVersion);
-  attr(root, "status", status);
-  PbmConfig copy = c;
-  attr(root, "config", cfg::to_yaml(copy));
-  std::string names;
-  for (const auto& cc : c.compartments) names += (names.empty() ? "" : ",") + cc.name;
-  attr(root, "compartment_names", names);
-  H5::Group g = f.createGroup("/grid");
-  dataset(g, "pivots", grid.x, {n});
-  dataset(g, "edges", grid.edge, {n + 1});
-  const std::size_t nt = sol.times.size();
-  std::vector<double> number, mom, mean, d10, d50, d90, solid, lost, err, liquid, sprayed, overflow, lerr;
-  double solid0 = 0;
-  for (std::size_t q = 0; q < n * nc * nl; ++q) solid0 += N0[q] * grid.x[(q / nl) % n];
-  if (two_d) {
-    H5::Group lgg = f.createGroup("/liquid_grid");
-    dataset(lgg, "pivots", lgrid->y, {nl});
-    dataset(lgg, "edges", lgrid->edge, {nl + 1});
-  }
-  std::vector<double> number2, porosity;  // 2-D: the full (x, y) numbers, porosity per compartment
-  for (std::size_t t = 0; t < nt; ++t) {
-    // Solid marginal per compartment (the 1-D numbers themselves without a liquid grid).
-    std::vector<double> marg(nc * n, 0.0);
-    double lv = 0;
-    for (std::size_t q = 0; q < nc * n * nl; ++q) {
-      marg[q / nl] += sol.N[t][q];
-      lv += sol.N[t][q] * liquid_of(q);
-    }
-    if (two_d) {
-      number2.insert(number2.end(), sol.N[t].begin(), sol.N[t].end());
-      for (std::size_t cc = 0; cc < nc; ++cc) {
-        double lc = 0;
-        for (std::size_t q = cc * n * nl; q < (cc + 1) * n * nl; ++q) lc += sol.N[t][q] * liquid_of(q);
-        liquid.push_back(lc);
-      }
-      const auto& ex = sol.extras[t];
-      for (std::size_t cc = 0; cc < nc; ++cc) porosity.push_back(ex[4 + cc]);
-      sprayed.push_back(ex[3]);
-      overflow.push_back(ex[2]);
-      lerr.push_back(ex[3] > 0 ? (lv + ex[1] + ex[2]) / ex[3] - 1 : 0.0);
-    }
-    double sv = 0;
-    for (std::size_t cc = 0; cc < nc; ++cc) {
-      const double* N = marg.data() + cc * n;
-      number.insert(number.end(), N, N + n);
-      const Moments m = moments(grid, std::vector<double>(N, N + n));
-      mom.insert(mom.end(), {m.m0, m.m1, m.m2});
-      mean.push_back(m.m0 > 0 ? m.m1 / m.m0 : 0.0);
-      d10.push_back(percentile_diameter(grid, N, 0.1));
-      d50.push_back(percentile_diameter(grid, N, 0.5));
-      d90.push_back(percentile_diameter(grid, N, 0.9));
-      sv += m.m1;
-    }
-    solid.push_back(sv);
-    lost.push_back(sol.lost_volume(t));
-    err.push_back((sv + sol.lost_volume(t)) / solid0 - 1);
-  }
-  dataset(root, "times", sol.times, {nt});
-  dataset(root, "number", number, {nt, nc, n});
-  dataset(root, "moments", mom, {nt, nc, 3});
-  dataset(root, "mean_volume", mean, {nt, nc});
-  dataset(root, "d10", d10, {nt, nc});
-  dataset(root, "d50", d50, {nt, nc});
-  dataset(root, "d90", d90, {nt, nc});
-  H5::Group mb = f.createGroup("/mass_balance");
-  dataset(mb, "solid_volume", solid, {nt});
-  dataset(mb, "lost_volume", lost, {nt});
-  dataset(mb, "relative_error", err, {nt});
-  if (two_d) {
-    dataset(root, "number_solid_liquid", number2, {nt, nc, n, nl});
-    dataset(root, "liquid_volume", liquid, {nt, nc});
-    dataset(root, "porosity", porosity, {nt, nc});
-    dataset(mb, "liquid_sprayed", sprayed, {nt});
-    dataset(mb, "liquid_overflow", overflow, {nt});
-    dataset(mb, "liquid_relative_error", lerr, {nt});
-  }
-  dataset(root, "trigger_times", sol.trigger_times, {sol.trigger_times.size()});
-  H5::Group st = f.createGroup("/solver");
-  attr(st, "steps", (long long)sol.stats.steps);
-  attr(st, "rhs_evals", (long long)sol.stats.rhs_evals);
-  attr(st, "jac_evals", (long long)sol.stats.jac_evals);
-  attr(st, "linear_iterations", (long long)sol.stats.lin_iters);
-  attr(st, "error_test_failures", (long long)sol.stats.err_test_fails);
-  attr(st, "nonlinear_failures", (long long)sol.stats.nonlin_fails);
-  return err.empty() ? 0.0 : err.back();
 }
 
 }  // namespace granulate::pbm

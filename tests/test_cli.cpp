@@ -262,3 +262,45 @@ output_interval: 0.1
   a.read(a.getStrType(), status);
   EXPECT_EQ(status.rfind("failed", 0), 0u) << status;
 }
+
+TEST(Cli, PbmInterruptedRunKeepsAValidFile) {
+  // pbm.h5 grows by one flushed row per output: a run stopped by SIGINT part-way exits 130 and leaves a
+  // readable file holding the outputs reached, status "interrupted ...".
+  const std::string d = tmpdir("pbmint");
+  const std::string cfg = write(d + "/long.yaml", R"(grid: {v_min: 1.0e-4, ratio: 1.6, classes: 40}
+liquid_grid: {l_min: 1.0e-3, ratio: 1.6, classes: 16}
+compartments:
+  - name: spray
+    spray_rate: 0.01
+    kernel: {type: constant, beta0: 0.05}
+    initial: {distribution: exponential, number: 1, mean_volume: 1}
+  - name: bulk
+    kernel: {type: constant, beta0: 0.01}
+    initial: {distribution: exponential, number: 1, mean_volume: 1}
+exchange:
+  - {from: spray, to: bulk, rate: 1}
+  - {from: bulk, to: spray, rate: 1}
+end_time: 5000
+output_interval: 1
+)");
+  const pid_t pid = spawn({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt");
+  for (int k = 0; k < 5000 && slurp(d + "/out/pbm.log").find("liquid classes") == std::string::npos; ++k)
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  kill(pid, SIGINT);
+  const int code = wait_exit(pid);
+  if (code == 0) GTEST_SKIP() << "the run finished before it could be interrupted";
+  ASSERT_EQ(code, 130) << slurp(d + "/log.txt");
+  H5::H5File f(d + "/out/pbm.h5", H5F_ACC_RDONLY);
+  hsize_t nt = 0, nb = 0;
+  f.openDataSet("/times").getSpace().getSimpleExtentDims(&nt);
+  f.openDataSet("/mass_balance/relative_error").getSpace().getSimpleExtentDims(&nb);
+  EXPECT_GE(nt, 1u);
+  EXPECT_LT(nt, 5001u);
+  EXPECT_EQ(nb, nt);
+  std::string status(256, '\0');
+  H5::Attribute a = f.openAttribute("status");
+  a.read(a.getStrType(), status);
+  EXPECT_EQ(status.rfind("interrupted", 0), 0u) << status;
+  std::printf("measured: PBM interrupted with %llu outputs written, status '%s'\n", (unsigned long long)nt, status.c_str());
+}

@@ -171,8 +171,8 @@ struct PbmConfig {
   void describe(V& v) {
     v.section("grid", grid, Spec("Size grid"));
     v.optional_section("liquid_grid", liquid_grid,
-                       Spec("Second internal coordinate, liquid volume per granule (2-D solid x liquid PBM; fixed pivot aggregation and breakage)"));
-    v.choice("method", method, {"cell_average", "fixed_pivot"}, Spec("Aggregation discretisation"));
+                       Spec("Second internal coordinate, liquid volume per granule (2-D solid x liquid PBM)"));
+    v.choice("method", method, {"cell_average", "fixed_pivot"}, Spec("Aggregation discretisation, in both coordinates on a 2-D grid"));
     v.list("compartments", compartments, Spec("Well-mixed compartments").required());
     v.list("exchange", exchange, Spec("Exchange rates between compartments"));
     v.section("solver", solver, Spec("CVODE settings"));

@@ -41,4 +41,23 @@ struct Grid {
   }
 };
 
+/// Liquid volume per granule, the second coordinate of the 2-D model: class 0 is dry (pivot y = 0, cell
+/// [0, l_min)), then geometric cells [l_min r^(k-1), l_min r^k) with pivots at the geometric mean.
+struct LiquidGrid {
+  std::vector<double> y;     // pivots, m^3
+  std::vector<double> edge;  // size() + 1 edges: 0, l_min, l_min r, ...
+  std::size_t size() const { return y.size(); }
+  static LiquidGrid make(double l_min, double ratio, std::size_t n) {
+    if (!(l_min > 0) || !(ratio > 1) || n < 2) throw std::invalid_argument("liquid grid needs l_min > 0, ratio > 1 and >= 2 classes");
+    LiquidGrid l;
+    l.edge.resize(n + 1);
+    l.y.resize(n);
+    l.edge[0] = 0;
+    for (std::size_t k = 1; k <= n; ++k) l.edge[k] = l_min * std::pow(ratio, double(k - 1));
+    l.y[0] = 0;
+    for (std::size_t k = 1; k < n; ++k) l.y[k] = std::sqrt(l.edge[k] * l.edge[k + 1]);
+    return l;
+  }
+};
+
 }  // namespace granulate::pbm

@@ -10,6 +10,10 @@
 // At every trigger the optional hook runs with the time and the numbers reached, before the integrator is
 // re-initialised there: this is where the coupling updates the model's kernels from a new DEM window
 // (through its own non-const reference to the model), and the restart picks the change up cleanly.
+//
+// After every output time the optional output hook runs with the solution so far and the solver statistics
+// up to now (the writer appends and flushes there); returning false stops the run there (an interrupt), and
+// integrate_model returns what it has.
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -34,10 +38,11 @@ inline void accumulate(CvodeStats& a, const CvodeStats& b) {
 }
 
 using TriggerHook = std::function<void(double t, const std::vector<double>& N)>;
+using OutputHook = std::function<bool(const Solution& so_far, const CvodeStats& stats_so_far)>;
 
 template <class Model>
 Solution integrate_model(const Model& c, const std::vector<double>& N0, const std::vector<double>& times, const SolverOptions& opt,
-                         const Triggers& trig, const TriggerHook& on_trigger = {}) {
+                         const Triggers& trig, const TriggerHook& on_trigger = {}, const OutputHook& on_output = {}) {
   const std::size_t ns = c.state_size(), ne = c.extra_size();
   if (N0.size() != ns) throw CvodeError("initial state: " + std::to_string(ns) + " values expected, got " + std::to_string(N0.size()));
   double Nref = 0, Vref = 0;
@@ -172,6 +177,11 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
     std::vector<double> e(ne);
     for (std::size_t k = 0; k < ne; ++k) e[k] = y[ns + k] * escale[k];
     sol.extras.push_back(std::move(e));
+    if (on_output) {
+      CvodeStats now = sol.stats;
+      accumulate(now, cv.stats());
+      if (!on_output(sol, now)) break;
+    }
   }
   } catch (const CvodeError& err) {
     accumulate(sol.stats, cv.stats());

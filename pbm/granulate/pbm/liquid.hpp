@@ -1,24 +1,18 @@
 #pragma once
 // Two internal coordinates: granule solid volume x (geometric grid) and liquid volume y (class 0 = dry,
-// y = 0; then a geometric grid), as in the Ramachandran group's granulation PBMs. Aggregation is
-// discretised with the fixed pivot technique in both coordinates (a tensor-product split over four pivots),
-// which conserves number, solid and liquid volume; spray adds liquid by an upwind flux along y that adds
-// exactly the sprayed volume.
+// y = 0; then a geometric grid), as in the Ramachandran group's granulation PBMs. Aggregation by the cell
+// average or fixed pivot technique in both coordinates (Aggregation2D, factorised to O(n_x^2 n_y)), which
+// conserves number, solid and liquid volume; spray adds liquid by an upwind flux along y that adds exactly
+// the sprayed volume.
 #include <optional>
 #include <vector>
 
+#include "granulate/pbm/aggregation2d.hpp"
 #include "granulate/pbm/grid.hpp"
 #include "granulate/pbm/kernels.hpp"
 #include "granulate/pbm/mechanisms.hpp"
 
 namespace granulate::pbm {
-
-struct LiquidGrid {
-  std::vector<double> y;     // pivots, m^3: y[0] = 0 (dry), y[k] geometric mean of its edges
-  std::vector<double> edge;  // size() + 1 edges: 0, l_min, l_min r, ...
-  std::size_t size() const { return y.size(); }
-  static LiquidGrid make(double l_min, double ratio, std::size_t n);
-};
 
 /// N compartments on an (x, y) grid. State index ((c n_x + i) n_y + k). Extras, in this order: solid volume
 /// leaving the x grid, liquid leaving with it, liquid overflowing the top y class, liquid sprayed, then the
@@ -36,10 +30,13 @@ class Network2D {
     std::optional<Breakage> breakage;
   };
   Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::vector<std::vector<double>> exchange = {},
-            std::vector<double> class_scale = {});
+            std::vector<double> class_scale = {}, AggregationMethod method = AggregationMethod::CellAverage);
 
   const Grid& grid() const { return g_; }
   const LiquidGrid& liquid_grid() const { return l_; }
+  AggregationMethod method() const { return agg_.method(); }
+  /// Aggregation rates of compartment c by the sum over all pairs of cells (test reference; see Aggregation2D).
+  void aggregation_pairwise(std::size_t c, const double* N, double* dndt, Aggregation2D::Losses& loss) const;
   std::size_t compartments() const { return comps_.size(); }
   /// Replaces (or switches on) the aggregation kernel of compartment c; see integrate_model's trigger hook.
   void set_kernel(std::size_t c, const Kernel& k);
@@ -57,21 +54,13 @@ class Network2D {
   void jacobian_block(std::size_t c, const double* N, double* J) const;
 
  private:
-  /// The four pivots (solid x liquid) receiving an aggregate of classes (i, k) and (j, kk), and each one's
-  /// share of it (shares of absent pivots are 0); false when the aggregate leaves the solid grid. Shared by
-  /// the right-hand side and the preconditioner's Jacobian.
-  bool split(std::size_t i, std::size_t j, std::size_t k, std::size_t kk, std::size_t t[4], double w[4]) const;
-
   Grid g_;
   LiquidGrid l_;
   std::vector<Compartment> comps_;
   std::vector<std::vector<double>> exchange_;
   std::vector<double> class_scale_;          // per solid class exchange factor (empty = 1)
+  Aggregation2D agg_;
   std::vector<std::vector<double>> beta_;  // per compartment, n_x * n_x
-  std::vector<long> s_lo_;                 // solid target (lower pivot) for (i, j); n_x = off the grid
-  std::vector<double> s_a_;                // share of the lower solid pivot
-  std::vector<long> l_lo_;                 // liquid target (lower pivot) for (k, m); n_y - 1 = top class
-  std::vector<double> l_a_;                // share of the lower liquid pivot
   std::vector<double> surface_;            // x^(2/3): spray is shared in proportion to granule surface
   mutable std::vector<double> vol_scratch_;
   struct BreakTarget {

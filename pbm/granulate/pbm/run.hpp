@@ -17,13 +17,7 @@ std::vector<double> read_kernel_table(const std::string& path, std::size_t n);
 double percentile_diameter(const Grid& g, const double* N, double p);
 
 /// Exit codes: 0 done, 2 bad configuration, 3 solver failure (the outputs reached are still written, with
-/// root attribute status = "failed: ..."), 4 I/O error.
+/// root attribute status = "failed: ..."), 4 I/O error, 130 interrupted (SIGINT/SIGTERM; outputs kept).
 int run_pbm(const std::string& config_path, const std::string& out_dir);
-
-struct Solution;
-struct LiquidGrid;
-/// Writes pbm.h5 (docs/output.md) from a solution; returns the final volume balance error.
-double write_pbm_file(const std::string& path, const PbmConfig& c, const Grid& grid, const LiquidGrid* lgrid,
-                      const std::vector<double>& N0, const Solution& sol, const std::string& status);
 
 }  // namespace granulate::pbm

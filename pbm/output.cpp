@@ -1,0 +1,132 @@
+#include "granulate/pbm/output.hpp"
+
+#include "granulate/pbm/model.hpp"
+#include "granulate/pbm/run.hpp"
+#include "granulate/version.hpp"
+
+namespace granulate::pbm {
+
+namespace {
+H5::H5File create(const std::string& path) {
+  H5::Exception::dontPrint();
+  return H5::H5File(path, H5F_ACC_TRUNC);
+}
+}  // namespace
+
+PbmWriter::PbmWriter(const std::string& path, const PbmConfig& c, const Grid& grid, const LiquidGrid* lgrid, const std::vector<double>& N0)
+    : file_(create(path)),
+      grid_(grid), lgrid_(lgrid ? std::make_unique<LiquidGrid>(*lgrid) : nullptr), nc_(c.compartments.size()) {
+  H5::Group root = file_.openGroup("/");
+  h5::attr(root, "format", "granulate-pbm-run");
+  h5::attr(root, "format_version", 1LL);
+  h5::attr(root, "granulate_version", std::string(kVersion));
+  h5::attr(root, "status", "running");
+  PbmConfig copy = c;
+  h5::attr(root, "config", cfg::to_yaml(copy));
+  std::string names;
+  for (const auto& cc : c.compartments) names += (names.empty() ? "" : ",") + cc.name;
+  h5::attr(root, "compartment_names", names);
+  const hsize_t n = grid.size(), nc = nc_;
+  H5::Group g = file_.createGroup("/grid");
+  h5::dataset(g, "pivots", grid.x, {n});
+  h5::dataset(g, "edges", grid.edge, {n + 1});
+  const std::size_t nl = lgrid ? lgrid->size() : 1;
+  for (std::size_t q = 0; q < N0.size(); ++q) solid0_ += N0[q] * grid.x[(q / nl) % n];
+  times_ = h5::Series(root, "times", {});
+  number_ = h5::Series(root, "number", {nc, n});
+  moments_ = h5::Series(root, "moments", {nc, 3});
+  mean_ = h5::Series(root, "mean_volume", {nc});
+  d10_ = h5::Series(root, "d10", {nc});
+  d50_ = h5::Series(root, "d50", {nc});
+  d90_ = h5::Series(root, "d90", {nc});
+  triggers_ = h5::Series(root, "trigger_times", {});
+  H5::Group mb = file_.createGroup("/mass_balance");
+  solid_ = h5::Series(mb, "solid_volume", {});
+  lost_ = h5::Series(mb, "lost_volume", {});
+  error_ = h5::Series(mb, "relative_error", {});
+  if (lgrid) {
+    H5::Group lg = file_.createGroup("/liquid_grid");
+    h5::dataset(lg, "pivots", lgrid->y, {nl});
+    h5::dataset(lg, "edges", lgrid->edge, {nl + 1});
+    number2_ = h5::Series(root, "number_solid_liquid", {nc, n, nl});
+    liquid_ = h5::Series(root, "liquid_volume", {nc});
+    porosity_ = h5::Series(root, "porosity", {nc});
+    sprayed_ = h5::Series(mb, "liquid_sprayed", {});
+    overflow_ = h5::Series(mb, "liquid_overflow", {});
+    liquid_error_ = h5::Series(mb, "liquid_relative_error", {});
+  }
+  file_.createGroup("/solver");
+  stats(CvodeStats{});
+  file_.flush(H5F_SCOPE_GLOBAL);
+}
+
+void PbmWriter::append(const std::vector<double>& N, const std::vector<double>& ex, double t) {
+  const std::size_t n = grid_.size(), nc = nc_, nl = lgrid_ ? lgrid_->size() : 1;
+  // Solid marginal per compartment (the 1-D numbers themselves without a liquid grid).
+  std::vector<double> marg(nc * n, 0.0), liquid(nc, 0.0);
+  for (std::size_t q = 0; q < nc * n * nl; ++q) {
+    marg[q / nl] += N[q];
+    if (lgrid_) liquid[q / (n * nl)] += N[q] * lgrid_->y[q % nl];
+  }
+  std::vector<double> mom, mean, d10, d50, d90;
+  double sv = 0;
+  for (std::size_t c = 0; c < nc; ++c) {
+    const double* Nc = marg.data() + c * n;
+    const Moments m = moments(grid_, std::vector<double>(Nc, Nc + n));
+    mom.insert(mom.end(), {m.m0, m.m1, m.m2});
+    mean.push_back(m.m0 > 0 ? m.m1 / m.m0 : 0.0);
+    d10.push_back(percentile_diameter(grid_, Nc, 0.1));
+    d50.push_back(percentile_diameter(grid_, Nc, 0.5));
+    d90.push_back(percentile_diameter(grid_, Nc, 0.9));
+    sv += m.m1;
+  }
+  const double lost = ex.empty() ? 0.0 : ex[0];  // the first extra of every model: solid volume off the grid
+  last_error_ = (sv + lost) / solid0_ - 1;
+  times_.append(&t);
+  number_.append(marg);
+  moments_.append(mom);
+  mean_.append(mean);
+  d10_.append(d10);
+  d50_.append(d50);
+  d90_.append(d90);
+  solid_.append(&sv);
+  lost_.append(&lost);
+  error_.append(&last_error_);
+  if (lgrid_) {
+    number2_.append(N);
+    liquid_.append(liquid);
+    porosity_.append(ex.data() + 4);
+    sprayed_.append(&ex[3]);
+    overflow_.append(&ex[2]);
+    double lv = 0;
+    for (double l : liquid) lv += l;
+    const double lerr = ex[3] > 0 ? (lv + ex[1] + ex[2]) / ex[3] - 1 : 0.0;
+    liquid_error_.append(&lerr);
+  }
+}
+
+void PbmWriter::stats(const CvodeStats& s) {
+  H5::Group st = file_.openGroup("/solver");
+  h5::attr(st, "steps", (long long)s.steps);
+  h5::attr(st, "rhs_evals", (long long)s.rhs_evals);
+  h5::attr(st, "jac_evals", (long long)s.jac_evals);
+  h5::attr(st, "linear_iterations", (long long)s.lin_iters);
+  h5::attr(st, "error_test_failures", (long long)s.err_test_fails);
+  h5::attr(st, "nonlinear_failures", (long long)s.nonlin_fails);
+}
+
+void PbmWriter::write(const Solution& sol, const CvodeStats& s) {
+  for (; written_ < sol.times.size(); ++written_) append(sol.N[written_], sol.extras[written_], sol.times[written_]);
+  for (; triggers_written_ < sol.trigger_times.size(); ++triggers_written_) triggers_.append(&sol.trigger_times[triggers_written_]);
+  stats(s);
+  file_.flush(H5F_SCOPE_GLOBAL);
+}
+
+double PbmWriter::finish(const Solution& sol, const std::string& status) {
+  H5::Group root = file_.openGroup("/");
+  h5::attr(root, "status", status);
+  write(sol, sol.stats);
+  return last_error_;
+}
+
+}  // namespace granulate::pbm
