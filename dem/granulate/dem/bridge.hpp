@@ -1,0 +1,77 @@
+#pragma once
+// Liquid bridge between two wet particles, or a particle and a wall (SPEC §4): volume, capillary force,
+// rupture distance and the viscous forces. Pure functions, SI units; forces are magnitudes (the caller
+// gives them their direction: capillary attractive along the normal, viscous opposing the relative
+// velocity).
+#include <algorithm>
+#include <cmath>
+
+namespace granulate::dem::bridge {
+
+constexpr double kMinGap = 1e-6;          // S_min, m: surface roughness; gaps are clamped below at it
+constexpr double kViscousCapillary = 1e-3;  // Ca above which the viscous forces act (the thesis' switch)
+
+/// Reduced radius r_i r_j / (r_i + r_j), m.
+inline double reduced_radius(double ri, double rj) { return ri * rj / (ri + rj); }
+
+/// Share of particle i's external liquid volume L_i (m^3) that goes into a bridge with a particle of
+/// radius r_j (Shi & McCarthy 2008, eqs 12-14): V_i = (L_i / 2)(1 - sqrt(1 - r_j^2 / (r_i + r_j)^2)). Equal
+/// spheres give 0.067 L_i; a wall (r_j -> infinity) gives L_i / 2.
+inline double volume_share(double Li, double ri, double rj) {
+  const double q = rj / (ri + rj);
+  return 0.5 * Li * (1 - std::sqrt(std::max(0.0, 1 - q * q)));
+}
+inline double wall_volume_share(double Li) { return 0.5 * Li; }
+
+/// Rupture distance (Lian, Thornton & Adams 1993): S_c = (1 + theta / 2) V^(1/3), theta in rad.
+inline double rupture_distance(double V, double theta) { return (1 + 0.5 * theta) * std::cbrt(V); }
+
+/// Capillary force between two spheres (Rabinovich et al. 2005; SPEC §4 restores the "-1" lost from the
+/// thesis' eq. 9): F = 4 pi r gamma cos(theta) [1 - 1 / sqrt(1 + V / (pi r S^2))], r the reduced radius.
+/// At contact (S -> S_min) it tends to the well-known 4 pi r gamma cos(theta); it falls with S.
+inline double capillary_pp(double ri, double rj, double gamma, double theta, double V, double S) {
+  const double r = reduced_radius(ri, rj), s = std::max(S, kMinGap);
+  return 4 * M_PI * r * gamma * std::cos(theta) * (1 - 1 / std::sqrt(1 + V / (M_PI * r * s * s)));
+}
+
+/// Capillary force sphere-wall, the thesis' eq. 11 read dimensionally: F = 4 pi r gamma cos(theta) /
+/// (1 + S sqrt(pi r / V)).
+inline double capillary_pw(double r, double gamma, double theta, double V, double S) {
+  const double s = std::max(S, kMinGap);
+  return 4 * M_PI * r * gamma * std::cos(theta) / (1 + s * std::sqrt(M_PI * r / V));
+}
+
+/// The Rabinovich sphere-plane form, offered as an option: 4 pi r gamma cos(theta) [1 - 1 / sqrt(1 + 2V /
+/// (pi r S^2))].
+inline double capillary_pw_rabinovich(double r, double gamma, double theta, double V, double S) {
+  const double s = std::max(S, kMinGap);
+  return 4 * M_PI * r * gamma * std::cos(theta) * (1 - 1 / std::sqrt(1 + 2 * V / (M_PI * r * s * s)));
+}
+
+/// Capillary number Ca = mu U / gamma, U the relative speed.
+inline double capillary_number(double mu, double U, double gamma) { return mu * U / gamma; }
+
+/// Normal lubrication force (Reynolds): 6 pi mu R*^2 v_n / S, R* the reduced radius (the radius for a
+/// wall), v_n the normal relative speed (m/s). Opposes the normal relative motion.
+inline double lubrication_normal(double mu, double Rs, double vn, double S) {
+  return 6 * M_PI * mu * Rs * Rs * vn / std::max(S, kMinGap);
+}
+
+/// Tangential viscous force (Goldman, Cox & Brenner 1967): (8/15 ln(R*/S) + 0.9588) 6 pi mu R* v_t.
+inline double viscous_tangential(double mu, double Rs, double vt, double S) {
+  const double s = std::max(S, kMinGap);
+  return (8.0 / 15.0 * std::log(Rs / s) + 0.9588) * 6 * M_PI * mu * Rs * vt;
+}
+
+/// Damping coefficients of the viscous forces (force per relative speed, kg/s) and the explicit time-step
+/// limit they impose. With the particles' reduced mass m*, a linear damper c = F/v integrated by velocity
+/// Verlet is stable for dt < 2 m* / c (the velocity update v - c v dt / m* must not overshoot zero by more
+/// than it started); the code uses dt <= m* / c, a factor 2 margin.
+inline double normal_damping(double mu, double Rs, double S) { return 6 * M_PI * mu * Rs * Rs / std::max(S, kMinGap); }
+inline double tangential_damping(double mu, double Rs, double S) {
+  const double s = std::max(S, kMinGap);
+  return std::max(0.0, (8.0 / 15.0 * std::log(Rs / s) + 0.9588) * 6 * M_PI * mu * Rs);
+}
+inline double stable_step(double reduced_mass, double damping) { return damping > 0 ? reduced_mass / damping : INFINITY; }
+
+}  // namespace granulate::dem::bridge
