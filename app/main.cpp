@@ -7,6 +7,7 @@
 #include "granulate/config.hpp"
 #include "granulate/dem/config.hpp"
 #include "granulate/dem/runner.hpp"
+#include "granulate/dem/scale.hpp"
 #include "granulate/pbm/config.hpp"
 #include "granulate/pbm/run.hpp"
 #include "granulate/version.hpp"
@@ -21,8 +22,9 @@ commands:
   run CONFIG      run a DEM scene (see `granulate run --help`)
   check CONFIG    validate a scene and print the resolved configuration
   pbm CONFIG      run a standalone population balance (see `granulate pbm --help`)
+  scale [CONFIG]  scale-down calculator of thesis section 2.2 (see `granulate scale --help`)
   config-docs     print the reference of every configuration key (Markdown, docs/config.md);
-                  `config-docs pbm` for the population balance keys
+                  `config-docs pbm` / `config-docs scale` for the population balance and scale keys
 
 options:
   --help          this help
@@ -64,6 +66,16 @@ times, moments, mean volume, d10/d50/d90, volume balance, trigger times, solver 
 docs/output.md) and DIR/pbm.log. Default DIR: runs/<config name>.
 
 exit codes: 0 done, 2 bad configuration, 3 solver failure, 4 I/O error
+)";
+
+const char* kScaleHelp = R"(usage: granulate scale [CONFIG]
+
+Scale-down calculator (thesis section 2.2): from a production granulator to the DEM-sized one at constant
+Froude number, constant dimensionless spray flux (times a rate multiplier), constant fill fraction and
+liquid-to-solid ratio; particle counts from masses and sizes. Prints thesis table 2.2. Without CONFIG the
+defaults are the 10 L -> 1 L case of the thesis (keys: `granulate config-docs scale`, docs/config.md).
+
+exit codes: 0 done, 2 bad configuration
 )";
 
 bool has_help(const std::vector<std::string>& a) {
@@ -154,12 +166,20 @@ int main(int argc, char** argv) {
     if (config.empty()) return usage_error("pbm needs a CONFIG file", kPbmHelp);
     return granulate::pbm::run_pbm(config, out);
   }
+  if (cmd == "scale") {
+    if (has_help(rest)) { std::cout << kScaleHelp; return 0; }
+    if (rest.size() > 1) return usage_error("scale takes at most one CONFIG file", kScaleHelp);
+    return granulate::dem::run_scale(rest.empty() ? "-" : rest[0]);
+  }
   if (cmd == "config-docs") {
-    if (has_help(rest)) { std::cout << "usage: granulate config-docs [dem|pbm]\n\nPrints the configuration reference (Markdown).\n"; return 0; }
+    if (has_help(rest)) { std::cout << "usage: granulate config-docs [dem|pbm|scale]\n\nPrints the configuration reference (Markdown).\n"; return 0; }
     std::cout << "| key | type | unit | default | range | meaning |\n|---|---|---|---|---|---|\n";
     granulate::cfg::DocWriter w(std::cout);
     if (!rest.empty() && rest[0] == "pbm") {
       granulate::pbm::PbmConfig c;
+      c.describe(w);
+    } else if (!rest.empty() && rest[0] == "scale") {
+      granulate::dem::ScaleConfig c;
       c.describe(w);
     } else {
       granulate::dem::SceneConfig c;

@@ -15,5 +15,9 @@ bin="${1:-build/app/granulate}"
   echo "Kernel file formats: [kernels.md](kernels.md)."
   echo
   "$bin" config-docs pbm
+  echo
+  echo "### Scale-down calculator (\`granulate scale\`)"
+  echo
+  "$bin" config-docs scale
 } > docs/config.md
 echo "wrote docs/config.md"
