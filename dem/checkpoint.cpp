@@ -3,13 +3,14 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 namespace granulate::dem {
 
 namespace {
 constexpr char kMagic[8] = {'G', 'R', 'N', 'L', 'C', 'K', 'P', 'T'};
-constexpr std::uint32_t kVersion = 3;
+constexpr std::uint32_t kVersion = 4;  // 4: wet model state
 
 class Out {
  public:
@@ -59,6 +60,19 @@ std::uint64_t fnv1a(const std::string& text) {
   return h;
 }
 
+inline void rng_state(Out& o, const std::mt19937_64& g) {
+  std::ostringstream os;
+  os << g;
+  const std::string t = os.str();
+  o.vec(std::vector<char>(t.begin(), t.end()));
+}
+inline void rng_state(In& i, std::mt19937_64& g) {
+  std::vector<char> v;
+  i.vec(v);
+  std::istringstream is(std::string(v.begin(), v.end()));
+  is >> g;
+}
+
 /// The checkpoint's fields, in file order: one list for writing (Out, const system) and reading (In).
 template <class IO, class Sys, class Counters, class History>
 void state_fields(IO& io, Sys& s, Counters& rc, History& history) {
@@ -76,6 +90,16 @@ void state_fields(IO& io, Sys& s, Counters& rc, History& history) {
   io.vec(history);
   io.vec(s.wall_hist.wall); io.vec(s.wall_hist.feature); io.vec(s.wall_hist.xi); io.vec(s.wall_hist.force);
   io.vec(s.wall_hist.torque);
+  // Wet model: liquid per particle, bridges, balances' counters, nozzles (their random streams as text).
+  auto& w = s.wet;
+  io.vec(w.L.ew); io.vec(w.L.eb); io.vec(w.L.iw); io.vec(w.L.ib); io.vec(w.L.solid); io.vec(w.L.bridged); io.vec(w.L.bridges);
+  io.vec(w.bridges);
+  io.pod(w.water_lost); io.pod(w.binder_lost); io.pod(w.binder_initial); io.pod(w.water_initial);
+  io.pod(w.absorbed); io.pod(w.dissolved_particles); io.pod(w.bridges_formed); io.pod(w.bridges_ruptured); io.pod(w.implicit_limited);
+  for (auto& nz : w.nozzles) {
+    io.pod(nz.inserted_mass); io.pod(nz.inserted); io.pod(nz.deferred);
+    rng_state(io, nz.rng);
+  }
 }
 
 void save_checkpoint(const std::string& path, const System& s, const RunCounters& rc, std::uint64_t config_hash) {
@@ -123,6 +147,10 @@ void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::u
     throw std::runtime_error(path + ": checkpoint is inconsistent (array sizes differ)");
   for (int m : p.mat)
     if (m < 0 || std::size_t(m) >= s.materials.size()) throw std::runtime_error(path + ": checkpoint is inconsistent (material index)");
+  if (s.wet.enabled && s.wet.L.size() != n) throw std::runtime_error(path + ": checkpoint is inconsistent (liquid state size)");
+  for (const auto& b : s.wet.bridges)
+    if (b.i < 0 || std::size_t(b.i) >= n || b.j >= int(n)) throw std::runtime_error(path + ": checkpoint is inconsistent (bridge index)");
+  s.wet.incidence_stale = true;
   s.list = PairList{};
   s.list.set_history(h);  // applied at the first list build
   for (auto& m : s.meshes) m.set_time(s.time);

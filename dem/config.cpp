@@ -1,5 +1,7 @@
 #include "granulate/dem/config.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <set>
 
@@ -85,6 +87,29 @@ void validate_scene(const SceneConfig& c, cfg::Diagnostics& d) {
       d.error(p + ".region.cylinder.z_max", cfg::format_number(ins.region.cylinder->z_max), "z_max > z_min");
   }
   if (c.particles.explicit_.empty() && c.particles.insert.empty()) d.error("particles", "", "at least one explicit or inserted particle");
+  auto kind_of = [&](const std::string& name) -> std::string {
+    for (const auto& m : c.materials)
+      if (m.name == name) return m.kind;
+    return "solid";
+  };
+  const bool wet_kinds = std::any_of(c.materials.begin(), c.materials.end(), [](const MaterialConfig& m) { return m.kind != "solid"; });
+  if (wet_kinds && !c.liquid) d.error("materials", "", "a `liquid` section when a material is of kind api, binder or droplet");
+  for (std::size_t i = 0; i < c.nozzles.size(); ++i) {
+    const auto& nz = c.nozzles[i];
+    const std::string p = "nozzles[" + std::to_string(i) + "]";
+    known(p + ".material", nz.material);
+    if (names.count(nz.material) && kind_of(nz.material) != "droplet") d.error(p + ".material", nz.material, "a material of kind droplet");
+    if (!c.liquid) d.error(p, "", "a `liquid` section (nozzles spray liquid)");
+    if (!(nz.stop_time > nz.start_time)) d.error(p + ".stop_time", cfg::format_number(nz.stop_time), "a stop_time after start_time");
+    if (norm(nz.direction) == 0) d.error(p + ".direction", "[0, 0, 0]", "a non-zero direction");
+  }
+  for (std::size_t i = 0; i < c.materials.size(); ++i)
+    if (c.liquid && c.materials[i].kind == "droplet" && std::fabs(c.materials[i].density - c.liquid->density) > 1e-9 * c.liquid->density)
+      d.error("materials[" + std::to_string(i) + "].density", cfg::format_number(c.materials[i].density),
+              "the liquid density " + cfg::format_number(c.liquid->density) + " kg/m^3 (a droplet is liquid)");
+  for (std::size_t i = 0; i < c.materials.size(); ++i)
+    if (c.materials[i].kind == "droplet" && c.materials[i].radius_distribution)
+      d.error("materials[" + std::to_string(i) + "].radius_distribution", "", "droplets of one radius (the material's `radius`)");
   if (c.safety.domain) {
     const auto& b = *c.safety.domain;
     if (!(b.max.x > b.min.x && b.max.y > b.min.y && b.max.z > b.min.z)) d.error("safety.domain.max", "", "max > min in every coordinate");

@@ -7,7 +7,7 @@
 
 namespace granulate::dem {
 
-void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, double skin_) {
+void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, double skin_, const std::uint8_t* no_pair) {
   skin = skin_;
   const std::size_t n = x.size();
   std::vector<int> old_offset = std::move(offset), old_j = std::move(j);
@@ -77,6 +77,7 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
             for (int q = start[cc]; q < start[cc + 1]; ++q) {
               const int k = sorted[q];
               if (k <= int(i)) continue;
+              if (no_pair && no_pair[i] && no_pair[k]) continue;
               const double cut = r[i] + r[k] + skin;
               if (norm2(x[i] - x[k]) < cut * cut) cand.push_back(k);
             }
@@ -104,7 +105,7 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
     set_history(pending_);
     pending_.clear();
     has_pending_ = false;
-  } else if (old_offset.size() == n + 1) {
+  } else if (old_offset.size() >= 2 && old_offset.size() <= n + 1) {  // same particles, maybe some appended
     carry_history(old_offset, old_j, old_xi);
   }
   // Per-pair results are written by the force pass before they are read (only for pairs in contact), so
@@ -120,7 +121,7 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
 }
 
 void PairList::carry_history(const std::vector<int>& old_offset, const std::vector<int>& old_j, const std::vector<Vec3>& old_xi) {
-  const std::size_t n = offset.size() - 1;
+  const std::size_t n = old_offset.size() - 1;  // particles appended since have no history
 #pragma omp parallel for schedule(static) if (n >= kMinParallel)
   for (std::size_t i = 0; i < n; ++i) {
     int a = old_offset[i], b = offset[i];

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "granulate/dem/binder_solution.hpp"
 #include "granulate/h5.hpp"
 #include "granulate/version.hpp"
 
@@ -19,6 +20,11 @@ const char* kColumns[] = {"time", "step", "kinetic_energy", "rotational_energy",
                           "particle_count", "pp_contacts", "pw_contacts", "removed_total", "max_overlap_ratio",
                           "impeller_torque", "impeller_power"};
 constexpr int kNumColumns = sizeof(kColumns) / sizeof(kColumns[0]);
+// Wet scenes add the water and binder balances (SPEC §5, kg) and the liquid event counters.
+const char* kWetColumns[] = {"water_sprayed", "binder_sprayed", "water_external", "water_internal", "water_bridges", "water_droplets",
+                             "water_lost", "binder_powder", "binder_external", "binder_internal", "binder_bridges", "binder_droplets",
+                             "binder_lost", "water_balance_error", "binder_balance_error", "bridges", "droplets", "absorbed_total",
+                             "bridges_formed_total", "bridges_ruptured_total", "viscous_implicit_limited_total"};
 
 template <class T>
 const H5::PredType& h5type();
@@ -52,6 +58,9 @@ std::string snap_name(long long k) {
 RunWriter::RunWriter(const std::string& dir, const System& s, const std::string& resolved_config, bool resume, long long resume_step)
     : dir_(dir), h5_path_(dir + "/run.h5"), xmf_path_(dir + "/run.xmf") {
   H5::Exception::dontPrint();
+  columns_.assign(kColumns, kColumns + kNumColumns);
+  wet_ = s.wet.enabled;
+  if (s.wet.enabled) columns_.insert(columns_.end(), std::begin(kWetColumns), std::end(kWetColumns));
   for (const auto& m : s.meshes) {
     mesh_names_.push_back(m.name);
     mesh_vertices_.push_back((long long)m.mesh.vertices.size());
@@ -75,7 +84,7 @@ RunWriter::RunWriter(const std::string& dir, const System& s, const std::string&
   h5::attr(root, "timestep", s.dt);
   // Time series: one extendible 1-D dataset per column.
   H5::Group ts = file_->createGroup("/timeseries");
-  for (const char* col : kColumns) {
+  for (const std::string& col : columns_) {
     hsize_t dims[1] = {0}, maxd[1] = {H5S_UNLIMITED}, chunk[1] = {256};
     H5::DataSpace sp(1, dims, maxd);
     H5::DSetCreatPropList pl;
@@ -114,7 +123,7 @@ void RunWriter::truncate_after(long long step) {
   if (n) steps.read(st.data(), H5::PredType::NATIVE_DOUBLE);
   hsize_t keep = 0;
   while (keep < n && st[keep] <= double(step)) ++keep;
-  for (const char* col : kColumns) ts.openDataSet(col).extend(&keep);
+  for (const std::string& col : columns_) ts.openDataSet(col).extend(&keep);
   nrows_ = (long long)keep;
   // Snapshots: keep those at or before the checkpoint.
   H5::Group sg = file_->openGroup("/snapshots");
@@ -143,12 +152,22 @@ void RunWriter::truncate_after(long long step) {
 
 void RunWriter::append_row(const System& s) {
   const Diagnostics d = s.diagnostics();
-  const double row[kNumColumns] = {d.time, double(d.step), d.kinetic_energy, d.rotational_energy, d.mean_speed, d.max_speed,
-                                   double(d.particles), double(d.pp_contacts), double(d.pw_contacts), double(d.removed),
-                                   d.max_overlap_ratio, d.impeller_torque, d.impeller_power};
+  std::vector<double> row = {d.time, double(d.step), d.kinetic_energy, d.rotational_energy, d.mean_speed, d.max_speed,
+                             double(d.particles), double(d.pp_contacts), double(d.pw_contacts), double(d.removed),
+                             d.max_overlap_ratio, d.impeller_torque, d.impeller_power};
+  if (s.wet.enabled) {
+    const WetBalance b = s.wet_balance();
+    long long droplets = 0;
+    for (std::size_t i = 0; i < s.p.size(); ++i) droplets += s.wet.kind(s.p.mat[i]) == Kind::Droplet;
+    row.insert(row.end(), {b.water_sprayed, b.binder_sprayed, b.water_external, b.water_internal, b.water_bridges, b.water_droplets,
+                           b.water_lost, b.binder_powder, b.binder_external, b.binder_internal, b.binder_bridges, b.binder_droplets,
+                           b.binder_lost, b.water_error, b.binder_error, double(s.wet.bridges.size()), double(droplets),
+                           double(s.wet.absorbed), double(s.wet.bridges_formed), double(s.wet.bridges_ruptured),
+                           double(s.wet.implicit_limited)});
+  }
   H5::Group ts = file_->openGroup("/timeseries");
-  for (int c = 0; c < kNumColumns; ++c) {
-    H5::DataSet ds = ts.openDataSet(kColumns[c]);
+  for (std::size_t c = 0; c < columns_.size(); ++c) {
+    H5::DataSet ds = ts.openDataSet(columns_[c]);
     hsize_t newsize = hsize_t(nrows_ + 1);
     ds.extend(&newsize);
     H5::DataSpace fs = ds.getSpace();
@@ -174,6 +193,27 @@ void RunWriter::write_snapshot(const System& s) {
   write_vec3(g, "velocity", p.v);
   write_vec3(g, "angular_velocity", p.w);
   write_array<int>(g, "contacts", p.contacts.data(), n, 1);
+  if (s.wet.enabled) {
+    const LiquidState& L = s.wet.L;
+    std::vector<int> kind(n);
+    std::vector<double> ext(n), in(n), conc(n), visc(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      kind[i] = int(s.wet.kind(p.mat[i]));
+      ext[i] = L.ew[i] + L.eb[i];
+      in[i] = L.iw[i] + L.ib[i];
+      conc[i] = ext[i] > 0 ? L.eb[i] / ext[i] : 0.0;
+      visc[i] = ext[i] > 0 ? binder::viscosity(conc[i]) : 0.0;
+    }
+    write_array<int>(g, "kind", kind.data(), n, 1);
+    write_array<double>(g, "liquid_external", ext.data(), n, 1);
+    write_array<double>(g, "liquid_internal", in.data(), n, 1);
+    write_array<double>(g, "binder_external", L.eb.data(), n, 1);
+    write_array<double>(g, "binder_internal", L.ib.data(), n, 1);
+    write_array<double>(g, "concentration", conc.data(), n, 1);
+    write_array<double>(g, "viscosity", visc.data(), n, 1);
+    write_array<double>(g, "solid_mass", L.solid.data(), n, 1);
+    write_array<int>(g, "bridges", L.bridges.data(), n, 1);
+  }
   for (const auto& m : s.meshes) write_vec3(g, "mesh_" + m.name, m.lab_vertices());
   snaps_.push_back({name, s.time, (long long)n});
   ++nsnap_;
@@ -209,6 +249,11 @@ void RunWriter::write_xdmf() {
     attr("velocity", "Vector", 3, "Float", 8);
     attr("angular_velocity", "Vector", 3, "Float", 8);
     attr("contacts", "Scalar", 1, "Int", 4);
+    if (wet_) {
+      attr("kind", "Scalar", 1, "Int", 4);
+      for (const char* f : {"liquid_external", "liquid_internal", "concentration", "viscosity", "solid_mass"}) attr(f, "Scalar", 1, "Float", 8);
+      attr("bridges", "Scalar", 1, "Int", 4);
+    }
     x << "    </Grid>\n";
     for (std::size_t m = 0; m < mesh_names_.size(); ++m) {
       x << "    <Grid Name=\"" << mesh_names_[m] << "\" GridType=\"Uniform\">\n"

@@ -7,6 +7,8 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "granulate/dem/binder_solution.hpp"
+#include "granulate/dem/bridge.hpp"
 #include "granulate/dem/granulator.hpp"
 
 namespace granulate::dem {
@@ -173,7 +175,41 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
       s.meshes.push_back(std::move(mw));
     }
   }
-  for (auto& m : s.meshes) m.prepare(std::max(rmax, 1e-6));
+  // ---- wet model: kinds, liquid parameters ------------------------------------------------------------
+  auto kind_of = [](const std::string& k) {
+    return k == "api" ? Kind::Api : k == "binder" ? Kind::Binder : k == "droplet" ? Kind::Droplet : Kind::Solid;
+  };
+  double reach = 0;  // farthest a wall bridge can reach (its rupture distance), m
+  for (const auto& m : mats) {
+    WetMaterial w;
+    w.kind = kind_of(m.kind);
+    w.density = m.density;
+    if (w.kind == Kind::Api) {
+      w.porosity = m.porosity;
+      w.max_retention = m.max_liquid_retention;
+      w.washburn = m.washburn_constant;
+    }
+    s.wet.mat.push_back(w);
+  }
+  if (c.liquid) {
+    const auto& lc = *c.liquid;
+    s.wet.enabled = true;
+    LiquidParams& lq = s.wet.liq;
+    lq.density = lc.density;
+    lq.theta = lc.contact_angle;
+    lq.c_sat = lc.solubility;
+    lq.k_diss = binder::dissolution_rate_constant(lc.solubility, lc.dissolution_fraction, lc.dissolution_time);
+    lq.ca_switch = lc.viscous_capillary_number;
+    lq.viscous = lc.viscous_forces;
+    lq.wall_rabinovich = lc.wall_capillary == "rabinovich";
+    lq.high_viscosity = lc.high_viscosity;
+    for (const auto& m : mats)
+      if (m.kind == "api") {
+        const double rm = max_radius(m), mass = m.density * 4.0 / 3.0 * M_PI * rm * rm * rm;
+        reach = std::max(reach, bridge::rupture_distance(0.5 * m.max_liquid_retention * mass / lc.density, lc.contact_angle));
+      }
+  }
+  for (auto& m : s.meshes) m.prepare(std::max(rmax + reach, 1e-6));
   if (c.safety.domain) {
     s.has_domain = true;
     s.domain_lo = c.safety.domain->min;
@@ -187,6 +223,14 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     const double r = e.radius ? *e.radius : mats[mi].radius;
     s.p.add(s.next_id++, mi, r, mats[mi].density, e.position, e.velocity, e.angular_velocity);
     grid.add(e.position, r);
+    if (s.wet.enabled) {
+      const Kind k = s.wet.kind(mi);
+      const double m0 = s.p.m.back();
+      if (k == Kind::Droplet) s.wet.L.add(0, m0 * (1 - e.concentration), m0 * e.concentration);
+      else if (k == Kind::Api) s.wet.L.add(m0, e.liquid * (1 - e.concentration), e.liquid * e.concentration);
+      else s.wet.L.add(m0, 0, 0);
+      s.wet_update_mass(s.p.size() - 1);
+    }
   }
   std::mt19937_64 rng(static_cast<std::uint64_t>(c.simulation.seed));
   for (std::size_t k = 0; k < c.particles.insert.size(); ++k) {
@@ -212,6 +256,7 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
       if (grid.overlaps(x, r) || touches_wall(s, x, r)) continue;
       grid.add(x, r);
       s.p.add(s.next_id++, mi, r, mats[mi].density, x, ins.velocity, {});
+      if (s.wet.enabled) s.wet.L.add(s.wet.kind(mi) == Kind::Droplet ? 0.0 : s.p.m.back(), s.wet.kind(mi) == Kind::Droplet ? s.p.m.back() : 0.0, 0);
       ++placed;
     }
     if (placed < ins.count) {
@@ -222,6 +267,30 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     }
   }
   s.resize_wall_history();
+  if (s.wet.enabled) {
+    for (std::size_t i = 0; i < s.p.size(); ++i) {
+      s.wet.water_initial += s.wet.L.ew[i] + s.wet.L.iw[i];
+      s.wet.binder_initial += s.wet.L.eb[i] + s.wet.L.ib[i] + (s.wet.kind(s.p.mat[i]) == Kind::Binder ? s.wet.L.solid[i] : 0.0);
+    }
+    for (std::size_t k = 0; k < c.nozzles.size(); ++k) {
+      const auto& nc = c.nozzles[k];
+      Nozzle nz;
+      nz.material = s.material_index(nc.material);
+      nz.position = nc.position;
+      nz.direction = normalized(nc.direction);
+      nz.half_angle = 0.5 * nc.cone_angle * M_PI / 180;
+      nz.spray_radius = nc.spray_radius;
+      nz.speed = nc.speed;
+      nz.rate = nc.mass_rate / 1000 / 60;
+      nz.start = nc.start_time;
+      nz.stop = nc.stop_time;
+      nz.concentration = nc.concentration;
+      nz.droplet_radius = mats[nz.material].radius;
+      nz.droplet_mass = c.liquid->density * 4.0 / 3.0 * M_PI * std::pow(nz.droplet_radius, 3);
+      nz.rng.seed(static_cast<std::uint64_t>(c.simulation.seed) ^ (0x9E3779B97F4A7C15ull * (k + 1)));
+      s.wet.nozzles.push_back(nz);
+    }
+  }
 
   // ---- time step -------------------------------------------------------------------------------------
   s.gravity = c.simulation.gravity;
@@ -229,6 +298,10 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
   s.max_speed = c.safety.max_speed;
   s.max_overlap_ratio = c.safety.max_overlap_ratio;
   rep.rayleigh_time = s.min_rayleigh_time();
+  for (const Nozzle& nz : s.wet.nozzles) {  // droplets arrive later; their Rayleigh time counts from the start
+    const Material& m = s.materials[nz.material];
+    rep.rayleigh_time = std::min(rep.rayleigh_time, rayleigh_time(nz.droplet_radius, m.density, m.G, m.nu));
+  }
   rep.stable_dt = c.simulation.stable_fraction * rep.rayleigh_time;
   s.dt = c.simulation.timestep ? *c.simulation.timestep : c.simulation.timestep_fraction * rep.rayleigh_time;
   if (s.model == NormalModel::Linear) {

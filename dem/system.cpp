@@ -31,7 +31,7 @@ void System::set_wall_time(double t) {
 void System::initialize() {
   if (wall_hist.wall.size() != p.size() * WallHistory::kSlots) wall_hist.resize(p.size());
   set_wall_time(time);
-  list.build(p.x, p.r, skin);
+  build_list();
   compute_forces_dispatch();
   initialized_ = true;
 }
@@ -39,6 +39,19 @@ void System::initialize() {
 void System::compute_forces_dispatch() {
   if (model == NormalModel::Hertz) compute_forces<HertzMindlin>();
   else compute_forces<LinearSpringDashpot>();
+  wet_forces();
+}
+
+void System::build_list() {
+  if (wet.enabled) {
+    // Droplets pass through each other (SPEC §3): their pairs are not even searched.
+    no_pair_.resize(p.size());
+    for (std::size_t i = 0; i < p.size(); ++i) no_pair_[i] = wet.kind(p.mat[i]) == Kind::Droplet;
+    list.build(p.x, p.r, skin, no_pair_.data());
+  } else {
+    list.build(p.x, p.r, skin);
+  }
+  force_rebuild_ = false;
 }
 
 template <class Law>
@@ -224,10 +237,14 @@ void System::remove_outside() {
       keep[i] = 0;
       ++gone;
     }
+  removed += gone;
+  if (wet.enabled) {  // also the liquid state and the bridges; the liquid that leaves is counted
+    wet_remove(keep);
+    return;
+  }
   const std::vector<int> map = p.compact(keep);
   list.remap(map);
   wall_hist.compact(map, p.size());
-  removed += gone;
 }
 
 static std::string where(double t, long long step) {
@@ -275,7 +292,7 @@ void System::step() {
   remove_outside();
   double tb = omp_get_wtime();
   timers.integrate += tb - ta;
-  if (list.needs_rebuild(p.x)) list.build(p.x, p.r, skin);
+  if (force_rebuild_ || list.needs_rebuild(p.x)) build_list();
   ta = omp_get_wtime();
   timers.neighbor += ta - tb;
   compute_forces_dispatch();
@@ -304,6 +321,7 @@ void System::step() {
     throw InstabilityError(os.str());
   }
   check_state();
+  wet_transfer();
 }
 
 void System::advance_to(double t_end) {

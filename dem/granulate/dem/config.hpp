@@ -31,19 +31,28 @@ struct RadiusDistribution {
 
 struct MaterialConfig {
   std::string name;
+  std::string kind = "solid";
   double density = 1557;        // kg/m^3 (MCC, table 2.4)
   double shear_modulus = 1e6;   // Pa
   double poisson_ratio = 0.3;
   double radius = 0.002;        // m
   std::optional<RadiusDistribution> radius_distribution;
+  double porosity = 0.1;                 // api (table 2.4)
+  double max_liquid_retention = 0.45;    // api, kg liquid / kg dry solid (table 2.4)
+  double washburn_constant = 3.65e-17;   // api, m^5 (table 2.4, SPEC §5)
   template <class V>
   void describe(V& v) {
     v.text("name", name, Spec("Material name, referenced by particles, walls and pair overrides").required());
+    v.choice("kind", kind, {"solid", "api", "binder", "droplet"},
+             Spec("Element kind (SPEC §3): `solid` (dry, no liquid), `api` (porous, absorbs and forms bridges), `binder` (powder that dissolves), `droplet` (spray liquid; `density` is the liquid's)"));
     v.num("density", density, Spec("Solid density").unit("kg/m^3").gt(0));
     v.num("shear_modulus", shear_modulus, Spec("Shear modulus G; Young's modulus is E = 2G(1+nu)").unit("Pa").gt(0));
     v.num("poisson_ratio", poisson_ratio, Spec("Poisson ratio nu").ge(0).lt(0.5));
     v.num("radius", radius, Spec("Particle radius used when no distribution is given").unit("m").gt(0));
     v.optional_section("radius_distribution", radius_distribution, Spec("Size distribution for inserted particles; overrides `radius`"));
+    v.num("porosity", porosity, Spec("API: pore fraction of the particle volume (internal liquid room)").ge(0).lt(1));
+    v.num("max_liquid_retention", max_liquid_retention, Spec("API: most liquid (external + internal) per dry mass; a saturated API bounces droplets").unit("kg/kg").ge(0));
+    v.num("washburn_constant", washburn_constant, Spec("API: geometric constant c of the Washburn uptake w^2 = c rho^2 gamma cos(theta) t / (2 mu)").unit("m^5").ge(0));
   }
 };
 
@@ -294,6 +303,8 @@ struct ExplicitParticle {
   std::string material;
   Vec3 position, velocity, angular_velocity;
   std::optional<double> radius;
+  double liquid = 0;         // kg, api: external liquid at the start
+  double concentration = 0;  // binder mass fraction of that liquid (or of a droplet)
   template <class V>
   void describe(V& v) {
     v.text("material", material, Spec("Material name").required());
@@ -301,6 +312,8 @@ struct ExplicitParticle {
     v.vec3("velocity", velocity, Spec("Velocity").unit("m/s"));
     v.vec3("angular_velocity", angular_velocity, Spec("Angular velocity").unit("rad/s"));
     v.opt_num("radius", radius, Spec("Radius; default the material's radius").unit("m").gt(0));
+    v.num("liquid", liquid, Spec("API: external liquid mass at the start (verification scenes)").unit("kg").ge(0));
+    v.num("concentration", concentration, Spec("Binder mass fraction of that liquid, or of an explicit droplet").ge(0).le(0.12));
   }
 };
 
@@ -311,6 +324,56 @@ struct ParticlesConfig {
   void describe(V& v) {
     v.list("explicit", explicit_, Spec("Particles given one by one (verification scenes)"));
     v.list("insert", insert, Spec("Random non-overlapping insertion, one entry per material and region"));
+  }
+};
+
+/// Liquid physics (SPEC §3-5): present = the scene is wet.
+struct LiquidConfig {
+  double density = 1000;             // kg/m^3, of the solution (table 2.4 droplet density)
+  double contact_angle = 1.0487;     // rad (table 2.4)
+  double solubility = 0.12;          // kg binder / kg solution (table 2.4)
+  double dissolution_time = 1.0;     // s to reach dissolution_fraction of saturation from pure water
+  double dissolution_fraction = 0.95;
+  double viscous_capillary_number = 1e-3;
+  bool viscous_forces = true;
+  std::string wall_capillary = "thesis";
+  double high_viscosity = 0.02;      // Pa s, class threshold of the diagnostics (SPEC §7)
+  template <class V>
+  void describe(V& v) {
+    v.num("density", density, Spec("Density of the liquid (water and binder solution alike)").unit("kg/m^3").gt(0));
+    v.num("contact_angle", contact_angle, Spec("Contact angle of the liquid on the particles").unit("rad").ge(0).lt(1.5707963));
+    v.num("solubility", solubility, Spec("Binder solubility c_sat (binder mass / solution mass; the regressions hold up to 0.12)").gt(0).le(0.12));
+    v.num("dissolution_time", dissolution_time, Spec("Contact time in which pure water reaches `dissolution_fraction` of saturation (sets the rate k)").unit("s").gt(0));
+    v.num("dissolution_fraction", dissolution_fraction, Spec("Fraction of saturation reached in dissolution_time").gt(0).lt(1));
+    v.num("viscous_capillary_number", viscous_capillary_number, Spec("Capillary number above which the lubrication and Goldman viscous forces act").ge(0));
+    v.flag("viscous_forces", viscous_forces, Spec("Include the viscous bridge forces above the capillary-number switch"));
+    v.choice("wall_capillary", wall_capillary, {"thesis", "rabinovich"}, Spec("Particle-wall capillary force: thesis eq. 11, or the Rabinovich sphere-plane form"));
+    v.num("high_viscosity", high_viscosity, Spec("Viscosity separating the high and low viscosity classes of the diagnostics").unit("Pa s").gt(0));
+  }
+};
+
+struct NozzleConfig {
+  std::string material;              // a droplet material
+  Vec3 position{0.02, 0, 0.07};
+  Vec3 direction{0, 0, -1};
+  double cone_angle = 20;            // deg, full angle
+  double spray_radius = 0.004;       // m, disc the droplets start from
+  double speed = 2.0;                // m/s
+  double mass_rate = 274.02;         // g/min
+  double start_time = 2, stop_time = 44;
+  double concentration = 0;          // binder mass / solution mass
+  template <class V>
+  void describe(V& v) {
+    v.text("material", material, Spec("Droplet material (kind: droplet); its radius is the droplet radius").required());
+    v.vec3("position", position, Spec("Nozzle centre").unit("m"));
+    v.vec3("direction", direction, Spec("Spray direction (normalised on load)"));
+    v.num("cone_angle", cone_angle, Spec("Full opening angle of the spray cone").unit("deg").ge(0).lt(180));
+    v.num("spray_radius", spray_radius, Spec("Radius of the disc (normal to the direction) the droplets start from").unit("m").ge(0));
+    v.num("speed", speed, Spec("Droplet speed at the nozzle").unit("m/s").ge(0));
+    v.num("mass_rate", mass_rate, Spec("Liquid mass rate (water + dissolved binder); table 2.2: 274.02 g/min").unit("g/min").gt(0));
+    v.num("start_time", start_time, Spec("Spraying starts").unit("s").ge(0));
+    v.num("stop_time", stop_time, Spec("Spraying stops").unit("s").ge(0));
+    v.num("concentration", concentration, Spec("Binder mass fraction of the sprayed liquid (WBA 0.05547, DBA 0)").ge(0).le(0.12));
   }
 };
 
@@ -349,6 +412,8 @@ struct SceneConfig {
   std::optional<GranulatorConfig> granulator;
   std::vector<WallConfig> walls;
   ParticlesConfig particles;
+  std::optional<LiquidConfig> liquid;
+  std::vector<NozzleConfig> nozzles;
   OutputConfig output;
   SafetyConfig safety;
   std::string base_dir = ".";  // folder of the configuration file (relative paths), not a key
@@ -365,6 +430,8 @@ struct SceneConfig {
     v.optional_section("granulator", granulator, Spec("Built-in parametric high-shear granulator (bowl, lid, impeller)"));
     v.list("walls", walls, Spec("Additional walls"));
     v.section("particles", particles, Spec("Initial particles"));
+    v.optional_section("liquid", liquid, Spec("Liquid physics: spray absorption, liquid bridges, penetration, dissolution (SPEC §3-5); present = wet scene"));
+    v.list("nozzles", nozzles, Spec("Spray nozzles (need a `liquid` section)"));
     v.section("output", output, Spec("Output and checkpoints"));
     v.section("safety", safety, Spec("Instability detection and domain"));
   }

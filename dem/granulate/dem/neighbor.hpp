@@ -30,8 +30,10 @@ class PairList {
   long long builds = 0;
 
   std::size_t pairs() const { return j.size(); }
-  /// Rebuilds from positions and radii; history of pairs present before is kept.
-  void build(const std::vector<Vec3>& x, const std::vector<double>& r, double skin_);
+  /// Rebuilds from positions and radii; history of pairs present before is kept (also when particles were
+  /// appended since the last build). Pairs of two particles with no_pair[i] != 0 are not listed (droplets
+  /// pass through each other).
+  void build(const std::vector<Vec3>& x, const std::vector<double>& r, double skin_, const std::uint8_t* no_pair = nullptr);
   /// True when some particle moved more than skin/2 since the last build.
   bool needs_rebuild(const std::vector<Vec3>& x) const;
   /// Renumbers after particle removal (map old -> new, -1 removed); the list must be rebuilt afterwards.

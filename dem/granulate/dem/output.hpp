@@ -35,6 +35,8 @@ class RunWriter {
   std::string dir_, h5_path_, xmf_path_;
   std::unique_ptr<H5::H5File> file_;
   long long nrows_ = 0, nsnap_ = 0;
+  bool wet_ = false;
+  std::vector<std::string> columns_;  // time-series columns (the wet ones in wet scenes)
   std::vector<std::string> mesh_names_;
   std::vector<long long> mesh_vertices_, mesh_triangles_;
   struct SnapInfo {

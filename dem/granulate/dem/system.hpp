@@ -12,6 +12,7 @@
 #include "granulate/dem/neighbor.hpp"
 #include "granulate/dem/particles.hpp"
 #include "granulate/dem/walls.hpp"
+#include "granulate/dem/wet.hpp"
 
 namespace granulate::dem {
 
@@ -48,6 +49,14 @@ struct WallHistory {
     feature.assign(n * kSlots, 0);
     xi.assign(n * kSlots, Vec3{});
     force.assign(n * kSlots, Vec3{});
+  }
+  /// Grows to n particles keeping the slots of the existing ones (particles appended by insertion).
+  void resize_keep(std::size_t n) {
+    torque.resize(n * kSlots, 0.0);
+    wall.resize(n * kSlots, -1);
+    feature.resize(n * kSlots, 0);
+    xi.resize(n * kSlots, Vec3{});
+    force.resize(n * kSlots, Vec3{});
   }
   /// Moves particle i's slots to map[i] (map from Particles::compact; -1 = removed) and shrinks to n.
   void compact(const std::vector<int>& map, std::size_t n) {
@@ -105,6 +114,7 @@ class System {
   PairList list;
   WallHistory wall_hist;
   Timers timers;
+  WetModel wet;  // liquid, bridges, spray (enabled by a `liquid` section)
 
   const PairParams& pair(int a, int b) const { return pair_params[std::size_t(a) * materials.size() + b]; }
   PairParams& pair(int a, int b) { return pair_params[std::size_t(a) * materials.size() + b]; }
@@ -129,6 +139,10 @@ class System {
   void mark_initialized() { initialized_ = true; }
   /// Rebuilds internal structures after external changes to particle arrays (restore, insertion).
   void resize_wall_history() { wall_hist.resize(p.size()); }
+  /// Water and binder balances of the wet model (SPEC §5), computed now.
+  WetBalance wet_balance() const;
+  /// Recomputes mass, inertia and (droplet, binder) radius of particle i from its liquid state.
+  void wet_update_mass(std::size_t i);
 
  private:
   template <class Law>
@@ -137,6 +151,18 @@ class System {
   void set_wall_time(double t);
   void remove_outside();
   void check_state();
+  // Wet model (wet.cpp): bridge forces (added to f, t after the contact passes), liquid transfer after the
+  // step (absorption, dissolution, bridge formation and rupture, penetration), spray insertion, and the
+  // compaction that removes absorbed droplets and dissolved binder.
+  void wet_forces();
+  void wet_transfer();
+  void wet_spray();
+  void wet_remove(const std::vector<char>& keep);
+  void wet_build_incidence();
+  bool wet_wall_gap(std::size_t i, int wall, double reach, double& gap, Vec3& normal, Vec3& point, Vec3& wall_velocity) const;
+  bool force_rebuild_ = false;
+  std::vector<std::uint8_t> no_pair_;  // particles whose mutual pairs are not listed (droplets)
+  void build_list();
   bool initialized_ = false;
   double last_max_overlap_ = 0;
   long long last_pp_ = 0, last_pw_ = 0;

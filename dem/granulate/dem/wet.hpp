@@ -1,0 +1,117 @@
+#pragma once
+// State of the wet model (SPEC §3-5): element kinds, the liquid each particle carries, the liquid bridges,
+// the spray nozzles and the water / binder balances. The physics lives in binder_solution.hpp and
+// bridge.hpp as pure functions; System::wet_forces and System::wet_transfer (wet.cpp) apply them.
+//
+// Masses, all in kg. Liquid is tracked as water and dissolved binder separately, so the concentration of
+// any liquid is c = binder / (water + binder) (the convention of binder_solution.hpp).
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "granulate/vec3.hpp"
+
+namespace granulate::dem {
+
+enum class Kind : std::uint8_t { Solid = 0, Api = 1, Binder = 2, Droplet = 3 };
+
+struct WetMaterial {
+  Kind kind = Kind::Solid;
+  double porosity = 0, max_retention = 0, washburn = 0;  // API (table 2.4)
+  double density = 0;                                     // kg/m^3 of the solid (or of the droplet liquid)
+};
+
+struct LiquidParams {
+  double density = 1000;         // kg/m^3
+  double theta = 1.0487;         // contact angle, rad
+  double c_sat = 0.12;           // solubility
+  double k_diss = 3.2667;        // dissolution rate constant, 1/s (binder::dissolution_rate_constant)
+  double ca_switch = 1e-3;       // capillary number above which viscous forces act
+  bool viscous = true;
+  bool wall_rabinovich = false;  // particle-wall capillary: thesis eq. 11 (false) or Rabinovich
+  double high_viscosity = 0.02;  // Pa s, diagnostics threshold
+};
+
+/// Liquid carried by each particle, parallel to Particles (same slots, compacted with them).
+struct LiquidState {
+  std::vector<double> ew, eb;    // external liquid: water, dissolved binder (droplet: its whole liquid)
+  std::vector<double> iw, ib;    // internal (pore) liquid of an API
+  std::vector<double> solid;     // API: dry mass; binder: powder left; droplet: 0
+  std::vector<double> bridged;   // liquid this particle has given to its current bridges (water + binder)
+  std::vector<int> bridges;      // number of bridges
+  std::size_t size() const { return ew.size(); }
+  void add(double solid_mass, double water, double binder) {
+    ew.push_back(water); eb.push_back(binder); iw.push_back(0); ib.push_back(0);
+    solid.push_back(solid_mass); bridged.push_back(0); bridges.push_back(0);
+  }
+  void compact(const std::vector<int>& map, std::size_t n) {
+    for (std::size_t i = 0; i < map.size(); ++i) {
+      const int k = map[i];
+      if (k < 0 || std::size_t(k) == i) continue;
+      ew[k] = ew[i]; eb[k] = eb[i]; iw[k] = iw[i]; ib[k] = ib[i];
+      solid[k] = solid[i]; bridged[k] = bridged[i]; bridges[k] = bridges[i];
+    }
+    ew.resize(n); eb.resize(n); iw.resize(n); ib.resize(n); solid.resize(n); bridged.resize(n); bridges.resize(n);
+  }
+};
+
+/// A liquid bridge between particles i and j, or particle i and wall -1 - j (j < 0). It holds the liquid
+/// each side gave at formation and returns it to each side on rupture.
+struct Bridge {
+  int i = 0, j = 0;
+  double wi = 0, bi = 0, wj = 0, bj = 0;  // water and binder given by i and j, kg
+  double mu = 0, gamma = 0;               // viscosity and surface tension of the bridge liquid
+  double rupture = 0;                     // rupture distance S_c, m
+  // Last evaluation (diagnostics and the force gather):
+  Vec3 fi, ti, tj;                        // force on i, torques on i and j
+  double fcap = 0, ca = 0, gap = 0;
+  std::uint8_t broken = 0;                // separation beyond S_c at the last evaluation
+  double volume(double rho) const { return (wi + bi + wj + bj) / rho; }
+};
+
+/// One nozzle: exact mass rate, droplets placed without overlap (what cannot be placed now is owed).
+struct Nozzle {
+  int material = 0;
+  Vec3 position, direction;
+  double half_angle = 0, spray_radius = 0, speed = 0;
+  double rate = 0;                 // kg/s
+  double start = 0, stop = 0, concentration = 0;
+  double droplet_mass = 0, droplet_radius = 0;
+  double inserted_mass = 0;        // kg so far
+  long long inserted = 0, deferred = 0;
+  std::mt19937_64 rng;
+};
+
+/// Totals of the water and binder balances (SPEC §5), kg.
+struct WetBalance {
+  double water_sprayed = 0, binder_sprayed = 0, binder_initial = 0;
+  double water_external = 0, water_internal = 0, water_bridges = 0, water_droplets = 0, water_lost = 0;
+  double binder_powder = 0, binder_external = 0, binder_internal = 0, binder_bridges = 0, binder_droplets = 0, binder_lost = 0;
+  double water_error = 0, binder_error = 0;  // relative closure errors
+};
+
+/// Per-term wall-clock seconds of the wet model (the benchmark's breakdown).
+struct WetTimers {
+  double bridges = 0, transfer = 0, spray = 0;
+};
+
+struct WetModel {
+  bool enabled = false;
+  LiquidParams liq;
+  std::vector<WetMaterial> mat;  // per material index
+  LiquidState L;
+  std::vector<Bridge> bridges;
+  std::vector<int> inc_offset, incidence;  // bridges of each particle, ascending bridge index
+  bool incidence_stale = true;
+  std::vector<Nozzle> nozzles;
+  // Liquid and binder that left with particles removed from the domain, and binder fully dissolved
+  // particles: accounted so the balances close.
+  double water_lost = 0, binder_lost = 0, binder_initial = 0, water_initial = 0;
+  long long absorbed = 0, dissolved_particles = 0, bridges_formed = 0, bridges_ruptured = 0, implicit_limited = 0;
+  long long new_contacts_api = 0;  // (diagnostics)
+  WetTimers timers;
+  Kind kind(int material) const { return mat[std::size_t(material)].kind; }
+};
+
+}  // namespace granulate::dem

@@ -1,0 +1,246 @@
+// The wet model in the DEM (SPEC §3-5): bridges, absorption, dissolution, spray and the mass balances,
+// each against an independent calculation.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "granulate/dem/binder_solution.hpp"
+#include "granulate/dem/bridge.hpp"
+#include "helpers.hpp"
+
+using namespace granulate::dem;
+using granulate::Vec3;
+namespace b = granulate::dem::binder;
+
+namespace {
+/// Table 2.4 materials (api, binder, droplet) and steel; no gravity; the liquid section's defaults.
+SceneConfig wet_scene(double washburn = 3.65e-17) {
+  SceneConfig c;
+  MaterialConfig api;
+  api.name = "api";
+  api.kind = "api";
+  api.washburn_constant = washburn;
+  c.materials.push_back(api);
+  MaterialConfig bin;
+  bin.name = "binder";
+  bin.kind = "binder";
+  bin.density = 1210;
+  bin.poisson_ratio = 0.33;
+  c.materials.push_back(bin);
+  MaterialConfig d;
+  d.name = "droplet";
+  d.kind = "droplet";
+  d.density = 1000;
+  d.shear_modulus = 1e8;
+  d.poisson_ratio = 0.25;
+  d.radius = 1e-3;
+  c.materials.push_back(d);
+  c.materials.push_back(steel_material());
+  c.liquid = LiquidConfig{};
+  c.simulation.gravity = {0, 0, 0};
+  c.neighbor.skin = 3e-4;
+  return c;
+}
+void add(SceneConfig& c, const std::string& mat, const Vec3& x, const Vec3& v = {}, double liquid = 0, double conc = 0) {
+  ExplicitParticle p;
+  p.material = mat;
+  p.position = x;
+  p.velocity = v;
+  p.liquid = liquid;
+  p.concentration = conc;
+  c.particles.explicit_.push_back(p);
+}
+System make(const SceneConfig& c, double fraction = 0.05) {
+  SetupReport rep;
+  SceneConfig cc = c;
+  cc.simulation.timestep_fraction = fraction;
+  System s = build_system(cc, rep);
+  s.initialize();
+  return s;
+}
+double total_liquid(const System& s, std::size_t i) { return s.wet.L.ew[i] + s.wet.L.eb[i]; }
+constexpr double kApiMass = 1557 * 4.0 / 3.0 * M_PI * 8e-9;  // dry 2 mm API, kg
+constexpr double kDropMass = 1000 * 4.0 / 3.0 * M_PI * 1e-9;  // 1 mm droplet, kg
+}  // namespace
+
+TEST(WetDem, StretchedBridgeRupturesAtTheLianDistanceAndReturnsItsLiquid) {
+  // Two wet APIs (5e-6 kg of the 5.547 wt % solution each, no penetration) touch, then B is pulled away at
+  // 5 mm/s while A is held. Capillary force on A against SPEC §4 with V from Shi & McCarthy computed here;
+  // rupture when the gap passes S_c = (1 + theta/2) V^(1/3); each side gets its liquid back exactly.
+  SceneConfig c = wet_scene(0);
+  c.liquid->viscous_forces = false;  // the quasi-static capillary force alone
+  const double L0 = 5e-6, conc = 0.05547;
+  add(c, "api", {0, 0, 0}, {}, L0, conc);
+  add(c, "api", {4e-3 - 1e-7, 0, 0}, {}, L0, conc);
+  System s = make(c);
+  const double rho = 1000, theta = 1.0487, V = 2 * (L0 / rho) * 0.5 * (1 - std::sqrt(0.75)), Sc = (1 + 0.5 * theta) * std::cbrt(V);
+  const double pull = 5e-3;
+  double worst = 0, rupture_gap = -1;
+  bool formed = false;
+  for (long long k = 0; k < 2000000 && rupture_gap < 0; ++k) {
+    s.p.x[0] = {0, 0, 0};
+    s.p.v[0] = {0, 0, 0};
+    s.p.v[1] = {pull, 0, 0};
+    s.step();
+    const double gap = s.p.x[1].x - s.p.x[0].x - 4e-3;
+    if (!s.wet.bridges.empty()) {
+      formed = true;
+      if (gap > 2e-5) {  // past contact: the force on A is the bridge's alone
+        const double Fexp = 4 * M_PI * 1e-3 * 0.0410319 * std::cos(theta) * (1 - 1 / std::sqrt(1 + V / (M_PI * 1e-3 * gap * gap)));
+        worst = std::max(worst, std::fabs(s.p.f[0].x - Fexp) / Fexp);
+      }
+    } else if (formed) {
+      rupture_gap = s.wet.bridges_ruptured > 0 ? gap : -1;
+    }
+  }
+  ASSERT_TRUE(formed);
+  ASSERT_GT(rupture_gap, 0);
+  std::printf("measured: bridge V %.4e m^3, S_c %.4e m, ruptured at gap %.4e m; capillary force worst rel. error %.2e\n", V, Sc, rupture_gap,
+              worst);
+  // The gap is evaluated with the positions of the force pass; it exceeds S_c by at most one step's travel.
+  EXPECT_GE(rupture_gap, Sc - pull * s.dt);
+  EXPECT_LE(rupture_gap, Sc + 2 * pull * s.dt);
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_NEAR(total_liquid(s, 0), L0, 1e-15 * L0);
+  EXPECT_NEAR(total_liquid(s, 1), L0, 1e-15 * L0);
+  EXPECT_NEAR(s.wet.L.eb[0] / total_liquid(s, 0), conc, 1e-14);
+}
+
+TEST(WetDem, DropletIsAbsorbedPartlyAbsorbedOrBounced) {
+  // A droplet at 0.5 m/s meets (a) a dry API: absorbed whole, momentum conserved; (b) an API with room for
+  // half of it: the API fills to the retention limit and the droplet keeps half its mass (radius shrinks
+  // by 2^(-1/3)); (c) a saturated API: bounced as a solid contact, its mass intact.
+  const double max_liquid = 0.45 * kApiMass;
+  for (int k = 0; k < 3; ++k) {
+    SceneConfig c = wet_scene(0);
+    const double start = k == 0 ? 0.0 : k == 1 ? max_liquid - 0.5 * kDropMass : max_liquid;
+    add(c, "api", {0, 0, 0}, {}, start);
+    add(c, "droplet", {3.2e-3, 0, 0}, {-0.5, 0, 0});
+    System s = make(c);
+    const double m_tot = s.p.m[0] + s.p.m[1];
+    const Vec3 P0 = s.p.v[0] * s.p.m[0] + s.p.v[1] * s.p.m[1];
+    s.advance_to(2e-3);
+    if (k == 0) {
+      ASSERT_EQ(s.p.size(), 1u);
+      EXPECT_NEAR(total_liquid(s, 0), kDropMass, 1e-15);
+      EXPECT_NEAR(s.p.m[0], m_tot, 1e-15 * m_tot);
+      EXPECT_NEAR(s.p.v[0].x * s.p.m[0], P0.x, 1e-12 * std::fabs(P0.x));
+      std::printf("measured: dry API absorbed the droplet: liquid %.6e kg (droplet %.6e), v %.6f m/s (momentum/mass %.6f)\n",
+                  total_liquid(s, 0), kDropMass, s.p.v[0].x, P0.x / m_tot);
+    } else if (k == 1) {
+      ASSERT_EQ(s.p.size(), 2u);
+      EXPECT_NEAR(total_liquid(s, 0), max_liquid, 1e-15);
+      EXPECT_NEAR(total_liquid(s, 1), 0.5 * kDropMass, 1e-15);
+      EXPECT_NEAR(s.p.r[1], 1e-3 * std::cbrt(0.5), 1e-12);
+    } else {
+      ASSERT_EQ(s.p.size(), 2u);
+      EXPECT_NEAR(total_liquid(s, 1), kDropMass, 1e-18);
+      EXPECT_GT(s.p.v[1].x, 0);  // bounced back
+      EXPECT_EQ(s.wet.absorbed, 0);
+    }
+  }
+}
+
+TEST(WetDem, DissolutionApproachesSolubilityAndConservesBinder) {
+  // A water droplet held against a binder particle: its concentration reaches 95 % of the 12 % solubility
+  // in dissolution_time (the thesis' 1 s scaled to 20 ms to keep the test short: k scales as 1/time), and
+  // the binder loses exactly what the droplet gains (to the round-off of 37000 subtractions, 1e-11).
+  SceneConfig c = wet_scene(0);
+  c.liquid->dissolution_time = 0.02;
+  add(c, "binder", {0, 0, 0});
+  add(c, "droplet", {3e-3 - 1e-6, 0, 0});
+  System s = make(c);
+  const double powder0 = s.wet.L.solid[0];
+  const double steps = std::round(0.02 / s.dt);
+  for (long long k = 0; k < (long long)steps; ++k) {
+    const Vec3 x0 = s.p.x[0], x1 = s.p.x[1];
+    s.step();
+    s.p.x[0] = x0;  // held in contact
+    s.p.x[1] = x1;
+    s.p.v[0] = s.p.v[1] = {};
+  }
+  const double cd = s.wet.L.eb[1] / total_liquid(s, 1), t = steps * s.dt;
+  const double exact = b::dissolved_concentration(0, 0.12, b::dissolution_rate_constant(0.12, 0.95, 0.02), t);
+  std::printf("measured: droplet on binder for %.6f s: c = %.6f (exact %.6f; 95 %% of 0.12 = 0.114), binder lost %.4e kg, droplet gained %.4e kg\n",
+              t, cd, exact, powder0 - s.wet.L.solid[0], s.wet.L.eb[1]);
+  EXPECT_NEAR(cd, exact, 1e-9);
+  EXPECT_NEAR(cd, 0.114, 2e-4);
+  EXPECT_NEAR(powder0 - s.wet.L.solid[0], s.wet.L.eb[1], 1e-11 * powder0);
+  EXPECT_LT(s.p.r[0], 2e-3);  // the binder particle shrinks
+}
+
+TEST(WetDem, DilutionLetsASaturatedApiDissolveAgain) {
+  SceneConfig c = wet_scene(0);
+  const double L = 0.2 * kApiMass;
+  add(c, "api", {0, 0, 0}, {}, L, 0.12);  // saturated external liquid
+  add(c, "binder", {4e-3 - 1e-6, 0, 0});
+  System s = make(c);
+  auto hold = [&](int steps) {
+    for (int k = 0; k < steps; ++k) {
+      const Vec3 x0 = s.p.x[0], x1 = s.p.x[1];
+      s.step();
+      s.p.x[0] = x0;
+      s.p.x[1] = x1;
+      s.p.v[0] = s.p.v[1] = {};
+    }
+  };
+  const double powder0 = s.wet.L.solid[1];
+  hold(2000);
+  EXPECT_EQ(s.wet.L.solid[1], powder0);  // saturated: takes nothing
+  // Dilute: pour water onto the API's surface (as an absorbed droplet would).
+  s.wet.L.ew[0] += 0.1 * kApiMass;
+  s.wet_update_mass(0);
+  hold(2000);
+  EXPECT_LT(s.wet.L.solid[1], powder0);
+  std::printf("measured: diluted saturated API dissolved %.3e kg of binder in %.3f s\n", powder0 - s.wet.L.solid[1], 2000 * s.dt);
+}
+
+TEST(WetDem, SprayBridgesPenetrationAndDissolutionKeepBothBalancesClosed) {
+  // A box floor with APIs and binder, a nozzle spraying a 5.547 wt % solution at a high rate: every
+  // mechanism acts (absorption, bounce, bridges to particles and the floor, penetration, dissolution).
+  // Water and binder balances close to 1e-9 at every output; the inserted mass follows rate x time to one
+  // droplet; no droplet pair is in the neighbour list.
+  SceneConfig c = wet_scene();
+  c.simulation.gravity = {0, 0, -9.81};
+  granulate::dem::test::add_floor(c);
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) add(c, (i + j) % 3 == 0 ? "binder" : "api", {-6e-3 + 4.1e-3 * i, -6e-3 + 4.1e-3 * j, 2.05e-3});
+  NozzleConfig nz;
+  nz.material = "droplet";
+  nz.position = {0, 0, 0.012};
+  nz.direction = {0, 0, -1};
+  nz.cone_angle = 60;
+  nz.spray_radius = 3e-3;
+  nz.speed = 1.0;
+  nz.mass_rate = 60;  // g/min: one droplet every 4.2 ms
+  nz.start_time = 0.0;
+  nz.stop_time = 0.08;
+  nz.concentration = 0.05547;
+  c.nozzles.push_back(nz);
+  System s = make(c, 0.1);
+  double worst_w = 0, worst_b = 0;
+  for (double t = 0.01; t <= 0.1 + 1e-12; t += 0.01) {
+    s.advance_to(t);
+    const WetBalance bal = s.wet_balance();
+    worst_w = std::max(worst_w, std::fabs(bal.water_error));
+    worst_b = std::max(worst_b, std::fabs(bal.binder_error));
+    for (std::size_t i = 0; i < s.p.size(); ++i)
+      for (int q = s.list.offset[i]; q < s.list.offset[i + 1]; ++q)
+        ASSERT_FALSE(s.wet.kind(s.p.mat[i]) == Kind::Droplet && s.wet.kind(s.p.mat[s.list.j[q]]) == Kind::Droplet);
+  }
+  const WetBalance bal = s.wet_balance();
+  const Nozzle& n = s.wet.nozzles[0];
+  const double due = n.rate * (std::min(s.time, n.stop) - n.start);
+  std::printf("measured: wet box: %lld droplets (%.4e kg, due %.4e), %lld absorbed, %lld bridges formed, %lld ruptured, internal water %.3e kg, "
+              "binder dissolved %.3e kg; balance errors water %.2e binder %.2e\n",
+              n.inserted, n.inserted_mass, due, s.wet.absorbed, s.wet.bridges_formed, s.wet.bridges_ruptured, bal.water_internal,
+              bal.binder_external + bal.binder_internal + bal.binder_bridges + bal.binder_droplets - bal.binder_sprayed, worst_w, worst_b);
+  EXPECT_LT(worst_w, 1e-9);
+  EXPECT_LT(worst_b, 1e-9);
+  EXPECT_LE(due - n.inserted_mass, n.droplet_mass);
+  EXPECT_GE(due - n.inserted_mass, 0);
+  EXPECT_GT(s.wet.absorbed, 0);
+  EXPECT_GT(s.wet.bridges_formed, 0);
+  EXPECT_GT(bal.water_internal, 0);
+}
