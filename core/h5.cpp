@@ -42,6 +42,22 @@ Series::Series(H5::Group& g, const std::string& name, std::vector<hsize_t> row_d
   ds_ = g.createDataSet(name, H5::PredType::NATIVE_DOUBLE, H5::DataSpace(int(dims_.size()), dims_.data(), maxd.data()), pl);
 }
 
+Series Series::open(H5::Group& g, const std::string& name) {
+  Series s;
+  s.ds_ = g.openDataSet(name);
+  H5::DataSpace sp = s.ds_.getSpace();
+  s.dims_.resize(std::size_t(sp.getSimpleExtentNdims()));
+  sp.getSimpleExtentDims(s.dims_.data());
+  s.rows_ = s.dims_[0];
+  return s;
+}
+
+void Series::truncate(hsize_t rows) {
+  if (rows >= rows_) return;
+  dims_[0] = rows_ = rows;
+  ds_.extend(dims_.data());
+}
+
 void Series::append(const double* row) {
   std::vector<hsize_t> start(dims_.size(), 0), count = dims_;
   start[0] = rows_;

@@ -24,7 +24,14 @@ constexpr int kNumColumns = sizeof(kColumns) / sizeof(kColumns[0]);
 const char* kWetColumns[] = {"water_sprayed", "binder_sprayed", "water_external", "water_internal", "water_bridges", "water_droplets",
                              "water_lost", "binder_powder", "binder_external", "binder_internal", "binder_bridges", "binder_droplets",
                              "binder_lost", "water_balance_error", "binder_balance_error", "bridges", "droplets", "absorbed_total",
-                             "bridges_formed_total", "bridges_ruptured_total", "viscous_implicit_limited_total"};
+                             "bridges_formed_total", "bridges_ruptured_total", "viscous_implicit_limited_total",
+                             // SPEC §7 diagnostics (docs/output.md)
+                             "fraction_high_viscosity", "fraction_low_viscosity", "fraction_dry", "viscosity_high", "viscosity_low",
+                             "viscosity_mean", "liquid_external_fraction", "liquid_internal_fraction", "liquid_droplets_fraction",
+                             "liquid_bridges_fraction", "undissolved_binder_fraction", "speed_high", "speed_low", "speed_dry",
+                             "capillary_number_mean", "capillary_number_max", "bridge_force_per_api", "bridges_per_api",
+                             "collision_frequency_high", "collision_frequency_low", "collision_frequency_dry"};
+const char* kProfiles[] = {"viscosity_vs_height", "viscosity_vs_radius", "velocity_field"};
 
 template <class T>
 const H5::PredType& h5type();
@@ -91,6 +98,14 @@ RunWriter::RunWriter(const std::string& dir, const System& s, const std::string&
     pl.setChunk(1, chunk);
     ts.createDataSet(col, H5::PredType::NATIVE_DOUBLE, sp, pl);
   }
+  if (wet_) {
+    const hsize_t nb = WetDiagnostics::kBins;
+    profiles_.push_back(h5::Series(ts, kProfiles[0], {nb}));
+    profiles_.push_back(h5::Series(ts, kProfiles[1], {nb}));
+    profiles_.push_back(h5::Series(ts, kProfiles[2], {nb, nb, 3}));
+    H5::DataSet vf = ts.openDataSet(kProfiles[2]);
+    h5::attr(vf, "axes", std::string("time, radius bin, height bin, (v_r, v_theta, v_z)"));
+  }
   file_->createGroup("/snapshots");
   H5::Group meshes = file_->createGroup("/meshes");
   for (const auto& m : s.meshes) {
@@ -124,6 +139,11 @@ void RunWriter::truncate_after(long long step) {
   hsize_t keep = 0;
   while (keep < n && st[keep] <= double(step)) ++keep;
   for (const std::string& col : columns_) ts.openDataSet(col).extend(&keep);
+  if (wet_)
+    for (const char* pr : kProfiles) {
+      profiles_.push_back(h5::Series::open(ts, pr));
+      profiles_.back().truncate(keep);
+    }
   nrows_ = (long long)keep;
   // Snapshots: keep those at or before the checkpoint.
   H5::Group sg = file_->openGroup("/snapshots");
@@ -164,6 +184,20 @@ void RunWriter::append_row(const System& s) {
                            b.binder_lost, b.water_error, b.binder_error, double(s.wet.bridges.size()), double(droplets),
                            double(s.wet.absorbed), double(s.wet.bridges_formed), double(s.wet.bridges_ruptured),
                            double(s.wet.implicit_limited)});
+    const WetDiagnostics g = s.wet_diagnostics(s.bowl_height, s.bowl_radius);
+    row.insert(row.end(), {g.frac_high, g.frac_low, g.frac_dry, g.mu_high, g.mu_low, g.mu_all, g.liquid_external, g.liquid_internal,
+                           g.liquid_droplets, g.liquid_bridges, g.undissolved_binder, g.speed_high, g.speed_low, g.speed_dry,
+                           g.capillary_number, g.capillary_number_max, g.bridge_force_per_api, g.bridges_per_api, g.collisions_high,
+                           g.collisions_low, g.collisions_dry});
+    profiles_[0].append(g.mu_height);
+    profiles_[1].append(g.mu_radius);
+    profiles_[2].append(g.velocity_field);
+    if (nrows_ == 0) {
+      H5::Group tsg = file_->openGroup("/timeseries");
+      h5::attr(tsg, "profile_height", g.bin_height);
+      h5::attr(tsg, "profile_radius", g.bin_radius);
+      h5::attr(tsg, "profile_bins", (long long)WetDiagnostics::kBins);
+    }
   }
   H5::Group ts = file_->openGroup("/timeseries");
   for (std::size_t c = 0; c < columns_.size(); ++c) {

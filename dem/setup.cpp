@@ -146,6 +146,8 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     imp.omega = g.impeller.rpm * 2 * M_PI / 60.0;
     imp.start_time = g.impeller.start_time;
     s.meshes.push_back(std::move(imp));
+    s.bowl_height = g.bowl_height;
+    s.bowl_radius = g.bowl_radius;
     s.has_domain = true;
     s.domain_lo = {-g.bowl_radius - 0.01, -g.bowl_radius - 0.01, -0.01};
     s.domain_hi = {g.bowl_radius + 0.01, g.bowl_radius + 0.01, g.bowl_height + 0.01};
@@ -270,7 +272,9 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
   if (s.wet.enabled) {
     for (std::size_t i = 0; i < s.p.size(); ++i) {
       s.wet.water_initial += s.wet.L.ew[i] + s.wet.L.iw[i];
-      s.wet.binder_initial += s.wet.L.eb[i] + s.wet.L.ib[i] + (s.wet.kind(s.p.mat[i]) == Kind::Binder ? s.wet.L.solid[i] : 0.0);
+      const double powder = s.wet.kind(s.p.mat[i]) == Kind::Binder ? s.wet.L.solid[i] : 0.0;
+      s.wet.binder_initial += s.wet.L.eb[i] + s.wet.L.ib[i] + powder;
+      s.wet.powder_initial += powder;
     }
     for (std::size_t k = 0; k < c.nozzles.size(); ++k) {
       const auto& nc = c.nozzles[k];

@@ -106,6 +106,7 @@ void System::compute_forces() {
       list.f_i[q] = cf.force;
       list.t_i[q] = ti;
       list.t_j[q] = tk;
+      list.fresh[q] = !list.active[q];
       list.active[q] = 1;
     }
   }

@@ -250,6 +250,11 @@ void System::wet_transfer() {
     changed[holder] = changed[binder_p] = 1;
   };
   std::vector<Bridge> formed;
+  auto vclass = [&](std::size_t a) {
+    const double ext = L.ew[a] + L.eb[a];
+    if (ext <= 0) return 2;
+    return binder::viscosity(L.eb[a] / ext) >= lq.high_viscosity ? 0 : 1;
+  };
   for (std::size_t i = 0; i < n; ++i) {
     if (dead[i]) continue;
     const Kind ki = wet.kind(p.mat[i]);
@@ -258,6 +263,10 @@ void System::wet_transfer() {
       const std::size_t k = std::size_t(list.j[q]);
       if (dead[k] || dead[i]) continue;
       const Kind kk = wet.kind(p.mat[k]);
+      if (list.fresh[q] && ki == Kind::Api && kk == Kind::Api) {
+        ++wet.collisions[vclass(i)];
+        ++wet.collisions[vclass(k)];
+      }
       std::size_t a = i, c = k;  // ordered so that kind(a) <= kind(c)
       Kind ka = ki, kc = kk;
       if (ka > kc) { std::swap(a, c); std::swap(ka, kc); }

@@ -20,6 +20,10 @@ class Series {
  public:
   Series() = default;
   Series(H5::Group& g, const std::string& name, std::vector<hsize_t> row_dims);
+  /// Opens an existing series (a resumed run).
+  static Series open(H5::Group& g, const std::string& name);
+  /// Keeps the first `rows` rows.
+  void truncate(hsize_t rows);
   /// Appends one row of prod(row_dims) values.
   void append(const double* row);
   void append(const std::vector<double>& row) { append(row.data()); }

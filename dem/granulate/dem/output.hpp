@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "granulate/dem/system.hpp"
+#include "granulate/h5.hpp"
 
 namespace H5 {
 class H5File;
@@ -36,6 +37,7 @@ class RunWriter {
   std::unique_ptr<H5::H5File> file_;
   long long nrows_ = 0, nsnap_ = 0;
   bool wet_ = false;
+  std::vector<h5::Series> profiles_;  // wet: viscosity vs height, vs radius, velocity field
   std::vector<std::string> columns_;  // time-series columns (the wet ones in wet scenes)
   std::vector<std::string> mesh_names_;
   std::vector<long long> mesh_vertices_, mesh_triangles_;

@@ -104,6 +104,7 @@ class System {
   double skin = 5e-4;
   double max_speed = 50, max_overlap_ratio = 0.5;
   bool has_domain = false;
+  double bowl_height = 0, bowl_radius = 0;  // the granulator's, when built in (diagnostic bins)
   Vec3 domain_lo, domain_hi;
 
   // ---- state ------------------------------------------------------------------------------------------
@@ -141,6 +142,9 @@ class System {
   void resize_wall_history() { wall_hist.resize(p.size()); }
   /// Water and binder balances of the wet model (SPEC §5), computed now.
   WetBalance wet_balance() const;
+  /// SPEC §7 diagnostics now; resets the collision counters (call once per output). bin_height and
+  /// bin_radius: extent of the profile bins (the bowl), 0 = from the particles.
+  WetDiagnostics wet_diagnostics(double bin_height, double bin_radius) const;
   /// Recomputes mass, inertia and (droplet, binder) radius of particle i from its liquid state.
   void wet_update_mass(std::size_t i);
 

@@ -91,6 +91,25 @@ struct WetBalance {
   double water_error = 0, binder_error = 0;  // relative closure errors
 };
 
+/// The data behind the thesis' figures 3.1-3.14 (SPEC §7), at one output. Viscosity classes: an API is
+/// "high" when the viscosity of its external liquid is >= the threshold, "low" when it is wet below it,
+/// and "dry" without external liquid (docs/output.md defines every field).
+struct WetDiagnostics {
+  static constexpr int kBins = 10;  // profile bins (height, radius) and velocity field bins per axis
+  double frac_high = 0, frac_low = 0, frac_dry = 0;
+  double mu_high = 0, mu_low = 0, mu_all = 0;              // mean viscosity of the class's APIs, Pa s
+  double liquid_external = 0, liquid_internal = 0, liquid_droplets = 0, liquid_bridges = 0;  // / sprayed
+  double undissolved_binder = 0;                           // powder left / powder at the start
+  double speed_high = 0, speed_low = 0, speed_dry = 0;     // mean speed of each class, m/s
+  double capillary_number = 0, capillary_number_max = 0;   // mean and max over bridges
+  double bridge_force_per_api = 0;                         // sum of |bridge force| over API bridges / APIs, N
+  double bridges_per_api = 0;
+  double collisions_high = 0, collisions_low = 0, collisions_dry = 0;  // new API-API contacts per second
+  std::vector<double> mu_height, mu_radius;                // mean viscosity of wet APIs per bin
+  std::vector<double> velocity_field;                      // (radius bin, height bin, [v_r, v_theta, v_z])
+  double bin_height = 0, bin_radius = 0;                   // extent of the bins, m
+};
+
 /// Per-term wall-clock seconds of the wet model (the benchmark's breakdown).
 struct WetTimers {
   double bridges = 0, transfer = 0, spray = 0;
@@ -107,9 +126,13 @@ struct WetModel {
   std::vector<Nozzle> nozzles;
   // Liquid and binder that left with particles removed from the domain, and binder fully dissolved
   // particles: accounted so the balances close.
-  double water_lost = 0, binder_lost = 0, binder_initial = 0, water_initial = 0;
+  double water_lost = 0, binder_lost = 0, binder_initial = 0, water_initial = 0, powder_initial = 0;
   long long absorbed = 0, dissolved_particles = 0, bridges_formed = 0, bridges_ruptured = 0, implicit_limited = 0;
-  long long new_contacts_api = 0;  // (diagnostics)
+  // New API-API contacts since the last output, counted once per member in that member's class
+  // (0 high, 1 low, 2 dry): the collision frequencies of the diagnostics.
+  // (mutable: reading the diagnostics at an output starts the next counting window)
+  mutable long long collisions[3] = {0, 0, 0};
+  mutable double collisions_since = 0;  // time of the last diagnostics output
   WetTimers timers;
   Kind kind(int material) const { return mat[std::size_t(material)].kind; }
 };
