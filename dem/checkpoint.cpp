@@ -98,7 +98,7 @@ void state_fields(IO& io, Sys& s, Counters& rc, History& history) {
   io.pod(w.powder_initial); io.pod(w.collisions[0]); io.pod(w.collisions[1]); io.pod(w.collisions[2]); io.pod(w.collisions_since);
   io.pod(w.absorbed); io.pod(w.dissolved_particles); io.pod(w.bridges_formed); io.pod(w.bridges_ruptured); io.pod(w.implicit_limited);
   for (auto& nz : w.nozzles) {
-    io.pod(nz.inserted_mass); io.pod(nz.inserted); io.pod(nz.deferred);
+    io.pod(nz.inserted_mass); io.pod(nz.inserted); io.pod(nz.deferred); io.pod(nz.next_insert);
     rng_state(io, nz.rng);
   }
 }

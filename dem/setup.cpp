@@ -289,6 +289,8 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
       nz.start = nc.start_time;
       nz.stop = nc.stop_time;
       nz.concentration = nc.concentration;
+      nz.insert_interval = nc.insert_interval;
+      nz.next_insert = nc.start_time;
       nz.droplet_radius = mats[nz.material].radius;
       nz.droplet_mass = c.liquid->density * 4.0 / 3.0 * M_PI * std::pow(nz.droplet_radius, 3);
       nz.rng.seed(static_cast<std::uint64_t>(c.simulation.seed) ^ (0x9E3779B97F4A7C15ull * (k + 1)));

@@ -183,7 +183,8 @@ void System::wet_transfer() {
   LiquidState& L = wet.L;
   const LiquidParams& lq = wet.liq;
   const std::size_t n = p.size();
-  std::vector<char> changed(n, 0);  // mass / radius to update
+  std::vector<char>& changed = wet.changed;  // mass / radius to update (member scratch: no allocation per step)
+  changed.assign(n, 0);
   bool bridges_changed = false;
   // ---- 1. ruptured bridges return their liquid to each side ------------------------------------------
   {
@@ -220,7 +221,8 @@ void System::wet_transfer() {
     }
     return false;
   };
-  std::vector<char> dead(n, 0);
+  std::vector<char>& dead = wet.dead;
+  dead.assign(n, 0);
   // A particle that disappears (droplet absorbed, binder dissolved) must also take its contact forces out
   // of its partners' forces, which the next half kick would otherwise apply without the reaction.
   auto unforce = [&](std::size_t c) {
@@ -249,7 +251,8 @@ void System::wet_transfer() {
     L.solid[binder_p] -= gain;
     changed[holder] = changed[binder_p] = 1;
   };
-  std::vector<Bridge> formed;
+  std::vector<Bridge>& formed = wet.formed;
+  formed.clear();
   auto vclass = [&](std::size_t a) {
     const double ext = L.ew[a] + L.eb[a];
     if (ext <= 0) return 2;
@@ -452,7 +455,10 @@ void System::wet_spray() {
   const double t0 = omp_get_wtime();
   bool added = false;
   for (Nozzle& nz : wet.nozzles) {
-    if (time < nz.start) continue;
+    if (time < nz.start || time < nz.next_insert) continue;
+    // Droplets are inserted in batches every insert_interval (each insertion rebuilds the pair list):
+    // at an insertion the inserted mass is within one droplet of rate x time.
+    nz.next_insert = time + nz.insert_interval;
     const double due = nz.rate * (std::min(time, nz.stop) - nz.start);
     // Insert while a whole droplet is owed; a droplet that finds no free place waits for the next step.
     while (due - nz.inserted_mass >= nz.droplet_mass) {

@@ -2,12 +2,17 @@
 // each against an independent calculation.
 #include <gtest/gtest.h>
 
+#include <omp.h>
+
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 #include "granulate/dem/binder_solution.hpp"
 #include "granulate/dem/bridge.hpp"
+#include "granulate/dem/checkpoint.hpp"
 #include "helpers.hpp"
+#include "tmpdir.hpp"
 
 using namespace granulate::dem;
 using granulate::Vec3;
@@ -243,4 +248,103 @@ TEST(WetDem, SprayBridgesPenetrationAndDissolutionKeepBothBalancesClosed) {
   EXPECT_GT(s.wet.absorbed, 0);
   EXPECT_GT(s.wet.bridges_formed, 0);
   EXPECT_GT(bal.water_internal, 0);
+}
+
+namespace {
+/// A small wet granulator: 700 APIs and 40 binder particles under a heavy spray, impeller running.
+SceneConfig mini_wet_granulator() {
+  SceneConfig c = wet_scene();
+  c.simulation.gravity = {0, 0, -9.81};
+  GranulatorConfig g;
+  g.impeller.start_time = 0.0;
+  c.granulator = g;
+  InsertConfig a;
+  a.material = "api";
+  a.count = 700;
+  a.region.cylinder = CylinderRegion{{0, 0, 0}, 0.06, 0.004, 0.03};
+  a.max_attempts = 2000;
+  c.particles.insert.push_back(a);
+  InsertConfig bi = a;
+  bi.material = "binder";
+  bi.count = 40;
+  c.particles.insert.push_back(bi);
+  NozzleConfig nz;
+  nz.material = "droplet";
+  nz.position = {0.02, 0, 0.036};
+  nz.cone_angle = 40;
+  nz.spray_radius = 4e-3;
+  nz.speed = 3.0;
+  nz.mass_rate = 6000;
+  nz.start_time = 0;
+  nz.stop_time = 1;
+  nz.concentration = 0.05547;
+  c.nozzles.push_back(nz);
+  c.simulation.timestep = 2.70734e-6;
+  return c;
+}
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+void expect_identical(const System& a, const System& b) {
+  ASSERT_EQ(a.p.size(), b.p.size());
+  EXPECT_EQ(std::memcmp(a.p.x.data(), b.p.x.data(), a.p.size() * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(a.p.v.data(), b.p.v.data(), a.p.size() * sizeof(Vec3)), 0);
+  EXPECT_TRUE(same_bits(a.wet.L.ew, b.wet.L.ew));
+  EXPECT_TRUE(same_bits(a.wet.L.iw, b.wet.L.iw));
+  EXPECT_TRUE(same_bits(a.wet.L.eb, b.wet.L.eb));
+  EXPECT_TRUE(same_bits(a.wet.L.solid, b.wet.L.solid));
+  EXPECT_EQ(a.wet.bridges.size(), b.wet.bridges.size());
+  EXPECT_EQ(a.wet.bridges_formed, b.wet.bridges_formed);
+}
+}  // namespace
+
+TEST(WetDem, BitIdenticalAcrossThreadsAndThroughACheckpoint) {
+  // Transfers run serially in pair order and bridge forces are gathered in bridge order: 1 and 2 threads
+  // give the same bits; a run resumed from a checkpoint (liquid, bridges, nozzle streams) continues
+  // bit-identically.
+  const SceneConfig c = mini_wet_granulator();
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  System a = make(c);
+  a.advance_to(0.02);
+  omp_set_num_threads(2);
+  System b = make(c);
+  b.advance_to(0.01);
+  const std::string path = granulate::test::temp_dir() + "/wet.ck";
+  save_checkpoint(path, b, RunCounters{}, 7);
+  b.advance_to(0.02);
+  SetupReport rep;
+  System r = build_system(c, rep);
+  RunCounters rc;
+  load_checkpoint(path, r, rc, 7);
+  r.advance_to(0.02);
+  omp_set_num_threads(saved);
+  std::printf("measured: mini wet granulator at 0.02 s: %zu elements, %lld absorbed, %lld bridges formed, %zu bridges\n", a.p.size(),
+              a.wet.absorbed, a.wet.bridges_formed, a.wet.bridges.size());
+  EXPECT_GT(a.wet.absorbed, 20);
+  EXPECT_GT(a.wet.bridges_formed, 5);
+  expect_identical(a, b);
+  expect_identical(a, r);
+}
+
+TEST(WetDem, ReferenceSystemsLoadWithTheThesisNumbers) {
+  // Tables 2.2 / 2.4: 5180 API (+ 278 binder in DBA), and the thesis' step 2.70734e-6 s is 0.25 x the
+  // droplet Rayleigh time, so `timestep: auto` reproduces it.
+  for (const char* name : {"wba", "dba"}) {
+    SceneConfig c = load_scene(std::string(GRANULATE_SOURCE_DIR) + "/configs/" + name + ".yaml");
+    EXPECT_DOUBLE_EQ(*c.simulation.timestep, 2.70734e-6);
+    EXPECT_EQ(c.simulation.end_time, 44);
+    c.simulation.timestep.reset();
+    c.simulation.timestep_fraction = 0.25;
+    SetupReport rep;
+    const System s = build_system(c, rep);
+    EXPECT_NEAR(rep.dt, 2.70734e-6, 1e-5 * 2.70734e-6) << name;
+    EXPECT_EQ(s.p.size(), std::string(name) == "wba" ? 5180u : 5458u);
+    ASSERT_EQ(s.wet.nozzles.size(), 1u);
+    EXPECT_NEAR(s.wet.nozzles[0].rate * 60 * 1000, 274.02, 1e-9);
+    EXPECT_EQ(s.wet.nozzles[0].start, 2.0);
+    EXPECT_EQ(s.wet.nozzles[0].stop, 44.0);
+    std::printf("measured: %s: %zu particles, auto time step %.6e s\n", name, s.p.size(), rep.dt);
+  }
+  for (const char* name : {"wba-quick", "dba-quick"}) EXPECT_NO_THROW(load_scene(std::string(GRANULATE_SOURCE_DIR) + "/configs/" + name + ".yaml"));
 }

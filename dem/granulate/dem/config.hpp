@@ -362,6 +362,7 @@ struct NozzleConfig {
   double mass_rate = 274.02;         // g/min
   double start_time = 2, stop_time = 44;
   double concentration = 0;          // binder mass / solution mass
+  double insert_interval = 2e-4;     // s
   template <class V>
   void describe(V& v) {
     v.text("material", material, Spec("Droplet material (kind: droplet); its radius is the droplet radius").required());
@@ -374,6 +375,7 @@ struct NozzleConfig {
     v.num("start_time", start_time, Spec("Spraying starts").unit("s").ge(0));
     v.num("stop_time", stop_time, Spec("Spraying stops").unit("s").ge(0));
     v.num("concentration", concentration, Spec("Binder mass fraction of the sprayed liquid (WBA 0.05547, DBA 0)").ge(0).le(0.12));
+    v.num("insert_interval", insert_interval, Spec("Droplets owed are inserted together at this interval (each insertion rebuilds the pair list); the inserted mass is within one droplet of rate x time at every insertion").unit("s").gt(0));
   }
 };
 

@@ -79,6 +79,7 @@ struct Nozzle {
   double start = 0, stop = 0, concentration = 0;
   double droplet_mass = 0, droplet_radius = 0;
   double inserted_mass = 0;        // kg so far
+  double insert_interval = 2e-4, next_insert = 0;  // s: droplets are placed in batches
   long long inserted = 0, deferred = 0;
   std::mt19937_64 rng;
 };
@@ -134,6 +135,8 @@ struct WetModel {
   mutable long long collisions[3] = {0, 0, 0};
   mutable double collisions_since = 0;  // time of the last diagnostics output
   WetTimers timers;
+  std::vector<char> changed, dead;  // scratch of wet_transfer
+  std::vector<Bridge> formed;
   Kind kind(int material) const { return mat[std::size_t(material)].kind; }
 };
 

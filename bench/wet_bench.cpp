@@ -1,0 +1,70 @@
+// Wet-model throughput on the quick WBA / DBA systems: run each to its spray start plus a warm-up, then
+// time a window of spraying. Prints the time per model term and, last, "wet particle-steps/s: N" with N
+// counting every element present (API, binder, droplets) over the timed windows of all systems given.
+// Usage: granulate_bench_wet WINDOW_S CONFIG...
+#include <omp.h>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "granulate/dem/config.hpp"
+#include "granulate/dem/setup.hpp"
+
+using namespace granulate;
+using namespace granulate::dem;
+
+int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: %s WINDOW_S CONFIG...\n", argv[0]);
+    return 2;
+  }
+  const double window = std::atof(argv[1]);
+  double total_ps = 0, total_s = 0;
+  for (int a = 2; a < argc; ++a) {
+    const SceneConfig c = load_scene(argv[a]);
+    SetupReport rep;
+    System s = build_system(c, rep);
+    s.initialize();
+    double spray = c.simulation.end_time;
+    for (const auto& nz : c.nozzles) spray = std::min(spray, nz.start_time);
+    const double warm = spray + 0.02;  // droplets in flight and the first absorptions
+    const double w0 = omp_get_wtime();
+    s.advance_to(warm);
+    std::printf("%s: %zu elements at t = %.3f s (reached in %.1f s), dt = %.6g s\n", argv[a], s.p.size(), s.time, omp_get_wtime() - w0, s.dt);
+    s.timers = Timers{};
+    s.wet.timers = WetTimers{};
+    const long long b0 = s.list.builds, f0 = s.wet.bridges_formed, a0 = s.wet.absorbed;
+    double ps = 0;
+    const double t0 = omp_get_wtime();
+    const double t_end = std::min(warm + window, c.simulation.end_time);
+    long long steps = 0;
+    while (s.time < t_end - 0.5 * s.dt) {
+      ps += double(s.p.size());
+      s.step();
+      ++steps;
+    }
+    const double el = omp_get_wtime() - t0;
+    const Timers& t = s.timers;
+    const WetTimers& w = s.wet.timers;
+    const double other = el - (t.pairs + t.walls_gather + t.neighbor + t.integrate + w.bridges + w.transfer + w.spray);
+    std::printf("  window %.3f s of spraying: %lld steps in %.2f s, %.4g element-steps/s; %zu elements, %zu bridges at the end\n",
+                s.time - warm, steps, el, ps / el, s.p.size(), s.wet.bridges.size());
+    std::printf("  per term (s): contacts %.2f (pairs %.2f, walls+gather %.2f), bridges %.2f, liquid transfer %.2f, spray %.2f, "
+                "neighbour search %.2f (%lld builds), integration %.2f, other %.2f\n",
+                t.pairs + t.walls_gather, t.pairs, t.walls_gather, w.bridges, w.transfer, w.spray, t.neighbor, s.list.builds - b0,
+                t.integrate, other);
+    std::printf("  events: %lld bridges formed, %lld droplets absorbed\n", s.wet.bridges_formed - f0, s.wet.absorbed - a0);
+    const double full_steps = 44.0 / s.dt;
+    std::printf("  projected full 44 s run at this rate with %zu elements: %.1f h\n", s.p.size(), full_steps * double(s.p.size()) / (ps / el) / 3600);
+    total_ps += ps;
+    total_s += el;
+  }
+  struct rusage ru;
+  getrusage(RUSAGE_SELF, &ru);
+  std::printf("threads %d, peak memory %.1f MiB\n", omp_get_max_threads(), ru.ru_maxrss / 1024.0);
+  std::printf("wet particle-steps/s: %.4g\n", total_ps / total_s);
+  return 0;
+}
