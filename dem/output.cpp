@@ -230,13 +230,14 @@ void RunWriter::write_snapshot(const System& s) {
   if (s.wet.enabled) {
     const LiquidState& L = s.wet.L;
     std::vector<int> kind(n);
-    std::vector<double> ext(n), in(n), conc(n), visc(n);
+    std::vector<double> ext(n), in(n), conc(n), visc(n), gam(n);
     for (std::size_t i = 0; i < n; ++i) {
       kind[i] = int(s.wet.kind(p.mat[i]));
       ext[i] = L.ew[i] + L.eb[i];
       in[i] = L.iw[i] + L.ib[i];
       conc[i] = ext[i] > 0 ? L.eb[i] / ext[i] : 0.0;
       visc[i] = ext[i] > 0 ? binder::viscosity(conc[i]) : 0.0;
+      gam[i] = ext[i] > 0 ? binder::surface_tension(conc[i]) : 0.0;
     }
     write_array<int>(g, "kind", kind.data(), n, 1);
     write_array<double>(g, "liquid_external", ext.data(), n, 1);
@@ -245,6 +246,7 @@ void RunWriter::write_snapshot(const System& s) {
     write_array<double>(g, "binder_internal", L.ib.data(), n, 1);
     write_array<double>(g, "concentration", conc.data(), n, 1);
     write_array<double>(g, "viscosity", visc.data(), n, 1);
+    write_array<double>(g, "surface_tension", gam.data(), n, 1);
     write_array<double>(g, "solid_mass", L.solid.data(), n, 1);
     write_array<int>(g, "bridges", L.bridges.data(), n, 1);
   }
@@ -285,7 +287,7 @@ void RunWriter::write_xdmf() {
     attr("contacts", "Scalar", 1, "Int", 4);
     if (wet_) {
       attr("kind", "Scalar", 1, "Int", 4);
-      for (const char* f : {"liquid_external", "liquid_internal", "concentration", "viscosity", "solid_mass"}) attr(f, "Scalar", 1, "Float", 8);
+      for (const char* f : {"liquid_external", "liquid_internal", "concentration", "viscosity", "surface_tension", "solid_mass"}) attr(f, "Scalar", 1, "Float", 8);
       attr("bridges", "Scalar", 1, "Int", 4);
     }
     x << "    </Grid>\n";

@@ -169,6 +169,17 @@ int run_scene(const RunOptions& opt) {
   tm << "time split (s): pairs " << s.timers.pairs << ", walls+gather " << s.timers.walls_gather << ", neighbour search "
      << s.timers.neighbor << ", integration " << s.timers.integrate << ", output " << s.timers.output;
   log.info(tm.str());
+  if (s.wet.enabled) {
+    const WetBalance b = s.wet_balance();
+    std::ostringstream wt;
+    wt << "wet model: " << s.wet.absorbed << " droplets absorbed, " << s.wet.bridges_formed << " bridges formed, " << s.wet.bridges_ruptured
+       << " ruptured, " << s.wet.bridges.size() << " now; balance errors water " << b.water_error << ", binder " << b.binder_error
+       << "; time (s): bridges " << s.wet.timers.bridges << ", liquid transfer " << s.wet.timers.transfer << ", spray " << s.wet.timers.spray;
+    log.info(wt.str());
+    if (s.wet.implicit_limited > 0)
+      log.warn("the viscous bridge forces were stiffer than the time step allows explicitly in " + std::to_string(s.wet.implicit_limited) +
+               " bridge evaluations (c dt > m*); their implicit treatment kept the run stable (docs/wet.md)");
+  }
   log.info("output: " + writer->path() + " (open " + dir + "/run.xmf in ParaView)");
   return code;
 }

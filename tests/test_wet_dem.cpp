@@ -148,16 +148,16 @@ TEST(WetDem, DropletIsAbsorbedPartlyAbsorbedOrBounced) {
 }
 
 TEST(WetDem, DissolutionApproachesSolubilityAndConservesBinder) {
-  // A water droplet held against a binder particle: its concentration reaches 95 % of the 12 % solubility
-  // in dissolution_time (the thesis' 1 s scaled to 20 ms to keep the test short: k scales as 1/time), and
-  // the binder loses exactly what the droplet gains (to the round-off of 37000 subtractions, 1e-11).
+  // A water droplet held against a binder particle for 1 s (the thesis' "fast process": 95 % of the 12 %
+  // solubility in about one second of contact): its concentration follows the exact solution and reaches
+  // 0.114, and the binder loses exactly what the droplet gains (to the round-off of 370000 subtractions,
+  // 1e-11). The pair is held kinematically, so the step can be the thesis' 0.25 x Rayleigh time.
   SceneConfig c = wet_scene(0);
-  c.liquid->dissolution_time = 0.02;
   add(c, "binder", {0, 0, 0});
   add(c, "droplet", {3e-3 - 1e-6, 0, 0});
-  System s = make(c);
+  System s = make(c, 0.25);
   const double powder0 = s.wet.L.solid[0];
-  const double steps = std::round(0.02 / s.dt);
+  const double steps = std::round(1.0 / s.dt);
   for (long long k = 0; k < (long long)steps; ++k) {
     const Vec3 x0 = s.p.x[0], x1 = s.p.x[1];
     s.step();
@@ -166,7 +166,7 @@ TEST(WetDem, DissolutionApproachesSolubilityAndConservesBinder) {
     s.p.v[0] = s.p.v[1] = {};
   }
   const double cd = s.wet.L.eb[1] / total_liquid(s, 1), t = steps * s.dt;
-  const double exact = b::dissolved_concentration(0, 0.12, b::dissolution_rate_constant(0.12, 0.95, 0.02), t);
+  const double exact = b::dissolved_concentration(0, 0.12, b::dissolution_rate_constant(0.12), t);
   std::printf("measured: droplet on binder for %.6f s: c = %.6f (exact %.6f; 95 %% of 0.12 = 0.114), binder lost %.4e kg, droplet gained %.4e kg\n",
               t, cd, exact, powder0 - s.wet.L.solid[0], s.wet.L.eb[1]);
   EXPECT_NEAR(cd, exact, 1e-9);
