@@ -96,7 +96,7 @@ void state_fields(IO& io, Sys& s, Counters& rc, History& history) {
   io.vec(w.bridges);
   io.pod(w.water_lost); io.pod(w.binder_lost); io.pod(w.binder_initial); io.pod(w.water_initial);
   io.pod(w.powder_initial); io.pod(w.collisions[0]); io.pod(w.collisions[1]); io.pod(w.collisions[2]); io.pod(w.collisions_since);
-  io.pod(w.absorbed); io.pod(w.dissolved_particles); io.pod(w.bridges_formed); io.pod(w.bridges_ruptured); io.pod(w.implicit_limited);
+  io.pod(w.absorbed); io.pod(w.bounced); io.pod(w.dissolved_particles); io.pod(w.bridges_formed); io.pod(w.bridges_ruptured); io.pod(w.implicit_limited);
   for (auto& nz : w.nozzles) {
     io.pod(nz.inserted_mass); io.pod(nz.inserted); io.pod(nz.deferred); io.pod(nz.next_insert);
     rng_state(io, nz.rng);

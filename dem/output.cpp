@@ -23,7 +23,7 @@ constexpr int kNumColumns = sizeof(kColumns) / sizeof(kColumns[0]);
 // Wet scenes add the water and binder balances (SPEC §5, kg) and the liquid event counters.
 const char* kWetColumns[] = {"water_sprayed", "binder_sprayed", "water_external", "water_internal", "water_bridges", "water_droplets",
                              "water_lost", "binder_powder", "binder_external", "binder_internal", "binder_bridges", "binder_droplets",
-                             "binder_lost", "water_balance_error", "binder_balance_error", "bridges", "droplets", "absorbed_total",
+                             "binder_lost", "water_balance_error", "binder_balance_error", "bridges", "droplets", "absorbed_total", "bounced_total", "dissolved_particles_total",
                              "bridges_formed_total", "bridges_ruptured_total", "viscous_implicit_limited_total",
                              // SPEC §7 diagnostics (docs/output.md)
                              "fraction_high_viscosity", "fraction_low_viscosity", "fraction_dry", "viscosity_high", "viscosity_low",
@@ -182,7 +182,7 @@ void RunWriter::append_row(const System& s) {
     row.insert(row.end(), {b.water_sprayed, b.binder_sprayed, b.water_external, b.water_internal, b.water_bridges, b.water_droplets,
                            b.water_lost, b.binder_powder, b.binder_external, b.binder_internal, b.binder_bridges, b.binder_droplets,
                            b.binder_lost, b.water_error, b.binder_error, double(s.wet.bridges.size()), double(droplets),
-                           double(s.wet.absorbed), double(s.wet.bridges_formed), double(s.wet.bridges_ruptured),
+                           double(s.wet.absorbed), double(s.wet.bounced), double(s.wet.dissolved_particles), double(s.wet.bridges_formed), double(s.wet.bridges_ruptured),
                            double(s.wet.implicit_limited)});
     const WetDiagnostics g = s.wet_diagnostics(s.bowl_height, s.bowl_radius);
     row.insert(row.end(), {g.frac_high, g.frac_low, g.frac_dry, g.mu_high, g.mu_low, g.mu_all, g.liquid_external, g.liquid_internal,

@@ -276,7 +276,10 @@ void System::wet_transfer() {
       if (ka == Kind::Api && kc == Kind::Droplet) {
         // Absorption up to the retention limit; the API takes the droplet's momentum with its liquid.
         const double room = room_of(a), md = L.ew[c] + L.eb[c];
-        if (room <= 0 || md <= 0) continue;  // saturated: the contact force bounces the droplet
+        if (room <= 0 || md <= 0) {  // saturated: the contact force bounces the droplet
+          if (list.fresh[q]) ++wet.bounced;
+          continue;
+        }
         const double take = std::min(room, md), f = take / md;
         const double dw = L.ew[c] * f, db = L.eb[c] * f;
         p.v[a] = (p.v[a] * p.m[a] + p.v[c] * take) / (p.m[a] + take);

@@ -128,7 +128,7 @@ struct WetModel {
   // Liquid and binder that left with particles removed from the domain, and binder fully dissolved
   // particles: accounted so the balances close.
   double water_lost = 0, binder_lost = 0, binder_initial = 0, water_initial = 0, powder_initial = 0;
-  long long absorbed = 0, dissolved_particles = 0, bridges_formed = 0, bridges_ruptured = 0, implicit_limited = 0;
+  long long absorbed = 0, bounced = 0, dissolved_particles = 0, bridges_formed = 0, bridges_ruptured = 0, implicit_limited = 0;
   // New API-API contacts since the last output, counted once per member in that member's class
   // (0 high, 1 low, 2 dry): the collision frequencies of the diagnostics.
   // (mutable: reading the diagnostics at an output starts the next counting window)
