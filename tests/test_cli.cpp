@@ -304,3 +304,38 @@ output_interval: 1
   EXPECT_EQ(status.rfind("interrupted", 0), 0u) << status;
   std::printf("measured: PBM interrupted with %llu outputs written, status '%s'\n", (unsigned long long)nt, status.c_str());
 }
+
+TEST(Cli, InterruptedWetRunResumesToTheSameState) {
+  // examples/wet-cup.yaml (spray, absorption, bridges, penetration, dissolution) stopped by SIGTERM once it
+  // is under way, then resumed: the final checkpoint (liquid state, bridges, nozzle streams included) is
+  // byte-identical to an uninterrupted run's, and so is the wet time series.
+  const std::string d = tmpdir("wetresume");
+  const std::string cfg = std::string(GRANULATE_SOURCE_DIR) + "/examples/wet-cup.yaml";
+  ASSERT_EQ(run({"run", cfg, "--out", d + "/full", "--quiet"}, d + "/full.txt"), 0) << slurp(d + "/full.txt");
+  const pid_t pid = spawn({"run", cfg, "--out", d + "/part"}, d + "/part.txt");
+  bool sent = false;
+  for (int k = 0; k < 20000 && !sent; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    if (slurp(d + "/part/run.log").find("steps/s") != std::string::npos) {
+      kill(pid, SIGTERM);
+      sent = true;
+    }
+  }
+  const int code = wait_exit(pid);
+  if (code == 0) GTEST_SKIP() << "the run finished before it could be interrupted";
+  ASSERT_EQ(code, 130) << slurp(d + "/part.txt");
+  ASSERT_EQ(run({"run", cfg, "--resume", d + "/part", "--quiet"}, d + "/resume.txt"), 0) << slurp(d + "/resume.txt");
+  EXPECT_TRUE(slurp(d + "/part/checkpoint.bin") == slurp(d + "/full/checkpoint.bin")) << "final states differ";
+  H5::H5File a(d + "/full/run.h5", H5F_ACC_RDONLY), b(d + "/part/run.h5", H5F_ACC_RDONLY);
+  for (const char* col : {"water_internal", "bridges", "binder_external", "collision_frequency_low", "water_balance_error"}) {
+    auto read = [&](H5::H5File& f) {
+      H5::DataSet ds = f.openDataSet(std::string("/timeseries/") + col);
+      hsize_t n = 0;
+      ds.getSpace().getSimpleExtentDims(&n);
+      std::vector<double> v(n);
+      ds.read(v.data(), H5::PredType::NATIVE_DOUBLE);
+      return v;
+    };
+    EXPECT_EQ(read(a), read(b)) << col;
+  }
+}
