@@ -318,6 +318,14 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     if (!c.simulation.timestep) s.dt = c.simulation.timestep_fraction / c.simulation.stable_fraction * rep.stable_dt;
   }
   rep.dt = s.dt;
+  // Shrinking elements (binder, droplets): the Rayleigh time is proportional to the radius, so the step
+  // stays stable down to r_min = dt / (stable_fraction x T_R(1 m)).
+  for (std::size_t m = 0; m < s.wet.mat.size() && s.wet.enabled; ++m) {
+    WetMaterial& w = s.wet.mat[m];
+    if (w.kind != Kind::Binder && w.kind != Kind::Droplet) continue;
+    const Material& mm = s.materials[m];
+    w.min_radius = s.dt / (c.simulation.stable_fraction * rayleigh_time(1.0, mm.density, mm.G, mm.nu));
+  }
   std::ostringstream os;
   os << "time step " << s.dt << " s = " << s.dt / rep.rayleigh_time << " x the smallest Rayleigh time (" << rep.rayleigh_time
      << " s); stable step " << rep.stable_dt << " s";

@@ -245,8 +245,11 @@ void System::wet_transfer() {
     return wet.mat[std::size_t(p.mat[a])].max_retention * L.solid[a] - held;
   };
   auto dissolve = [&](std::size_t holder, std::size_t binder_p) {
-    const double gain = binder::dissolved_mass(L.ew[holder], L.eb[holder], lq.c_sat, lq.k_diss, dt, L.solid[binder_p]);
+    double gain = binder::dissolved_mass(L.ew[holder], L.eb[holder], lq.c_sat, lq.k_diss, dt, L.solid[binder_p]);
     if (gain <= 0) return;
+    // A crumb below the stable radius dissolves whole into this liquid (slightly past saturation).
+    const WetMaterial& bm = wet.mat[std::size_t(p.mat[binder_p])];
+    if (std::cbrt(3 * (L.solid[binder_p] - gain) / (4 * M_PI * bm.density)) < bm.min_radius) gain = L.solid[binder_p];
     L.eb[holder] += gain;
     L.solid[binder_p] -= gain;
     changed[holder] = changed[binder_p] = 1;
@@ -316,7 +319,12 @@ void System::wet_transfer() {
           if (list.fresh[q]) ++wet.bounced;
           continue;
         }
-        const double take = std::min(room, md), f = take / md;
+        double take = std::min(room, md);
+        // What would be left must stay large enough for the time step (WetMaterial::min_radius): else the
+        // API takes all of it, a little above its retention limit (counted in the balances as any liquid).
+        const double r_left = std::cbrt(3 * (md - take) / (4 * M_PI * lq.density));
+        if (r_left < wet.mat[std::size_t(p.mat[c])].min_radius) take = md;
+        const double f = take / md;
         const double dw = L.ew[c] * f, db = L.eb[c] * f;
         p.v[a] = (p.v[a] * p.m[a] + p.v[c] * take) / (p.m[a] + take);
         L.ew[a] += dw;
@@ -425,10 +433,7 @@ void System::wet_transfer() {
   for (std::size_t i = 0; i < n; ++i) {
     if (!changed[i] || dead[i]) continue;
     const Kind k = wet.kind(p.mat[i]);
-    if (k == Kind::Binder && L.solid[i] <= wet.mat[std::size_t(p.mat[i])].density * 4.0 / 3.0 * M_PI * 1e-18) {
-      // Dissolved (below a 1 um sphere's mass): the crumb left is counted with the dissolved binder lost.
-      wet.binder_lost += L.solid[i];
-      L.solid[i] = 0;
+    if (k == Kind::Binder && L.solid[i] <= 0) {  // dissolved whole (see dissolve)
       dead[i] = 1;
       unforce(i);
       ++wet.dissolved_particles;
@@ -516,6 +521,13 @@ void System::wet_spray() {
           if (norm2(p.x[k] - x) < s * s) free = false;
         }
         if (!free) continue;
+        {  // nor into a wall (a nozzle disc reaching into the bowl wall or the impeller)
+          WallContactList wl;
+          for (std::size_t w = 0; w < planes.size(); ++w) planes[w].contacts(int(w), x, r, wl);
+          for (std::size_t w = 0; w < cylinders.size(); ++w) cylinders[w].contacts(int(w), x, r, wl);
+          for (std::size_t w = 0; w < meshes.size(); ++w) meshes[w].contacts(int(w), x, r, wl);
+          if (wl.n > 0 || wl.overflow) continue;
+        }
         // Direction uniform in the cone's solid angle.
         const double ct = 1 - uniform01(nz.rng) * (1 - std::cos(nz.half_angle)), st = std::sqrt(std::max(0.0, 1 - ct * ct));
         const double psi = 2 * M_PI * uniform01(nz.rng);

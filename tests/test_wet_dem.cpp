@@ -138,6 +138,10 @@ TEST(WetDem, DropletIsAbsorbedPartlyAbsorbedOrBounced) {
       EXPECT_NEAR(total_liquid(s, 0), max_liquid, 1e-15);
       EXPECT_NEAR(total_liquid(s, 1), 0.5 * kDropMass, 1e-15);
       EXPECT_NEAR(s.p.r[1], 1e-3 * std::cbrt(0.5), 1e-12);
+    } else if (k == 3) {
+      ASSERT_EQ(s.p.size(), 1u);
+      EXPECT_NEAR(total_liquid(s, 0), max_liquid + 0.001 * kDropMass, 1e-15);
+      EXPECT_GT(s.wet.mat[2].min_radius, 1e-3 * std::cbrt(0.001));
     } else {
       ASSERT_EQ(s.p.size(), 2u);
       EXPECT_NEAR(total_liquid(s, 1), kDropMass, 1e-18);

@@ -20,6 +20,9 @@ struct WetMaterial {
   Kind kind = Kind::Solid;
   double porosity = 0, max_retention = 0, washburn = 0;  // API (table 2.4)
   double density = 0;                                     // kg/m^3 of the solid (or of the droplet liquid)
+  // Binder and droplets shrink; below this radius their Rayleigh time would make the time step unstable,
+  // so a droplet is then absorbed whole and a binder crumb dissolves whole (set after the time step).
+  double min_radius = 0;  // m
 };
 
 struct LiquidParams {
