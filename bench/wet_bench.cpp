@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   const double window = std::atof(argv[1]);
-  double total_ps = 0, total_s = 0, serial_transfer = 0, serial_total = 0, parallel_transfer = 0;
+  double total_ps = 0, total_s = 0;
   for (int a = 2; a < argc; ++a) {
     const SceneConfig c = load_scene(argv[a]);
     SetupReport rep;
@@ -34,18 +34,6 @@ int main(int argc, char** argv) {
     const double w0 = omp_get_wtime();
     s.advance_to(warm);
     std::printf("%s: %zu elements at t = %.3f s (reached in %.1f s), dt = %.6g s\n", argv[a], s.p.size(), s.time, omp_get_wtime() - w0, s.dt);
-    // The pre-optimisation transfer pass (a serial scan of every pair) from the same state, for the ratio.
-    {
-      System u = s;
-      u.wet.serial_scan = true;
-      const double u0 = omp_get_wtime();
-      const double u_end = std::min(warm + window, c.simulation.end_time);
-      while (u.time < u_end - 0.5 * u.dt) u.step();
-      std::printf("  serial-scan transfer pass (before the optimisation): window %.2f s, liquid transfer %.2f s\n", omp_get_wtime() - u0,
-                  u.wet.timers.transfer - s.wet.timers.transfer);
-      serial_transfer += u.wet.timers.transfer - s.wet.timers.transfer;
-      serial_total += omp_get_wtime() - u0;
-    }
     s.timers = Timers{};
     s.wet.timers = WetTimers{};
     const long long b0 = s.list.builds, f0 = s.wet.bridges_formed, a0 = s.wet.absorbed;
@@ -73,12 +61,9 @@ int main(int argc, char** argv) {
     std::printf("  projected full 44 s run at this rate with %zu elements: %.1f h\n", s.p.size(), full_steps * double(s.p.size()) / (ps / el) / 3600);
     total_ps += ps;
     total_s += el;
-    parallel_transfer += w.transfer;
   }
   struct rusage ru;
   getrusage(RUSAGE_SELF, &ru);
-  std::printf("liquid transfer pass, serial scan / parallel candidate scan: %.2f s / %.2f s = %.2fx; whole windows %.2f s / %.2f s = %.2fx\n",
-              serial_transfer, parallel_transfer, serial_transfer / parallel_transfer, serial_total, total_s, serial_total / total_s);
   std::printf("threads %d, peak memory %.1f MiB\n", omp_get_max_threads(), ru.ru_maxrss / 1024.0);
   std::printf("wet particle-steps/s: %.4g\n", total_ps / total_s);
   return 0;

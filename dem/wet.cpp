@@ -261,47 +261,11 @@ void System::wet_transfer() {
     if (ext <= 0) return 2;
     return binder::viscosity(L.eb[a] / ext) >= lq.high_viscosity ? 0 : 1;
   };
-  // Candidate pairs, found in parallel: pairs in contact whose kinds can exchange something, less API pairs
-  // already bridged (unless new, for the collision count). Each thread scans a contiguous block of
-  // particles and the blocks are concatenated in order, so the serial pass below sees the candidates in
-  // pair-list order whatever the thread count, exactly as a scan of every pair would.
-  std::vector<int>& cand = wet.candidates;
-  cand.clear();
-  if (wet.serial_scan) {
-    for (std::size_t i = 0; i < n; ++i)
-      for (int q = list.offset[i]; q < list.offset[i + 1]; ++q)
-        if (list.active[q]) cand.push_back(q);
-  } else {
-    const int nt = n >= kMinParallel ? omp_get_max_threads() : 1;
-    if (int(wet.cand_thread.size()) < nt) wet.cand_thread.resize(std::size_t(nt));
-#pragma omp parallel num_threads(nt)
-    {
-      const int t = omp_get_thread_num();
-      std::vector<int>& mine = wet.cand_thread[std::size_t(t)];
-      mine.clear();
-      const std::size_t lo = n * std::size_t(t) / std::size_t(nt), hi = n * std::size_t(t + 1) / std::size_t(nt);
-      for (std::size_t i = lo; i < hi; ++i) {
-        const Kind ki = wet.kind(p.mat[i]);
-        if (ki == Kind::Solid) continue;
-        for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) {
-          if (!list.active[q]) continue;
-          const int k = list.j[q];
-          const Kind kk = wet.kind(p.mat[k]);
-          if (kk == Kind::Solid || (ki == Kind::Binder && kk == Kind::Binder)) continue;
-          if (ki == Kind::Api && kk == Kind::Api && !list.fresh[q] && has_bridge(int(i), k)) continue;
-          mine.push_back(q);
-        }
-      }
-    }
-    for (int t = 0; t < nt; ++t) cand.insert(cand.end(), wet.cand_thread[std::size_t(t)].begin(), wet.cand_thread[std::size_t(t)].end());
-  }
-  std::size_t owner = 0;  // first member of the candidate pair (candidates ascend in q)
-  for (const int q : cand) {
-    while (list.offset[owner + 1] <= q) ++owner;
-    const std::size_t i = owner;
+  for (std::size_t i = 0; i < n; ++i) {
     if (dead[i]) continue;
     const Kind ki = wet.kind(p.mat[i]);
-    {
+    for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) {
+      if (!list.active[q]) continue;
       const std::size_t k = std::size_t(list.j[q]);
       if (dead[k] || dead[i]) continue;
       const Kind kk = wet.kind(p.mat[k]);

@@ -140,9 +140,6 @@ struct WetModel {
   WetTimers timers;
   std::vector<char> changed, dead;  // scratch of wet_transfer
   std::vector<Bridge> formed;
-  std::vector<int> candidates;                // pairs the transfer pass looks at, in pair order
-  std::vector<std::vector<int>> cand_thread;  // per-thread parts of it
-  bool serial_scan = false;  // scan every pair serially (the pre-optimisation path, kept for bench/wet.sh)
   Kind kind(int material) const { return mat[std::size_t(material)].kind; }
 };
 
