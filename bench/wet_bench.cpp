@@ -1,7 +1,8 @@
 // Wet-model throughput on the quick WBA / DBA systems: run each to its spray start plus a warm-up, then
 // time a window of spraying. Prints the time per model term and, last, "wet particle-steps/s: N" with N
 // counting every element present (API, binder, droplets) over the timed windows of all systems given.
-// Usage: granulate_bench_wet WINDOW_S CONFIG...
+// Usage: granulate_bench_wet WINDOW_S CONFIG... (environment GRANULATE_BENCH_WARM: seconds of spraying
+// before the window, default 0.02)
 #include <omp.h>
 #include <sys/resource.h>
 
@@ -30,7 +31,8 @@ int main(int argc, char** argv) {
     s.initialize();
     double spray = c.simulation.end_time;
     for (const auto& nz : c.nozzles) spray = std::min(spray, nz.start_time);
-    const double warm = spray + 0.02;  // droplets in flight and the first absorptions
+    const char* warm_env = std::getenv("GRANULATE_BENCH_WARM");
+    const double warm = spray + (warm_env ? std::atof(warm_env) : 0.02);  // droplets in flight, first absorptions
     const double w0 = omp_get_wtime();
     s.advance_to(warm);
     std::printf("%s: %zu elements at t = %.3f s (reached in %.1f s), dt = %.6g s\n", argv[a], s.p.size(), s.time, omp_get_wtime() - w0, s.dt);
