@@ -116,7 +116,6 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
   // A pair with a stored spring was in contact: flag it, so the force pass clears the spring if the
   // contact has just ended (the pass only clears flagged pairs).
   active.assign(j.size(), 0);
-  fresh.assign(j.size(), 0);
   for (std::size_t q = 0; q < j.size(); ++q) active[q] = norm2(xi[q]) > 0 ? 1 : 0;
   build_incidence(n);
 }

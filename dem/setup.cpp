@@ -10,17 +10,11 @@
 #include "granulate/dem/binder_solution.hpp"
 #include "granulate/dem/bridge.hpp"
 #include "granulate/dem/granulator.hpp"
+#include "granulate/dem/random.hpp"
 
 namespace granulate::dem {
 
 namespace {
-
-/// Uniform double in [0, 1) from a 64-bit engine, independent of the standard library's distributions.
-double uniform01(std::mt19937_64& g) { return double(g() >> 11) * 0x1.0p-53; }
-double normal01(std::mt19937_64& g) {  // Box-Muller
-  const double u1 = 1.0 - uniform01(g), u2 = uniform01(g);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * M_PI * u2);
-}
 
 double sample_radius(const MaterialConfig& m, std::mt19937_64& g) {
   if (!m.radius_distribution) return m.radius;
@@ -71,16 +65,6 @@ class PlacementGrid {
   std::vector<std::pair<Vec3, double>> pts_;
   std::unordered_map<long long, std::vector<int>> grid_;
 };
-
-bool touches_wall(const System& s, const Vec3& x, double r) {
-  WallContactList wl;
-  for (std::size_t w = 0; w < s.planes.size(); ++w) s.planes[w].contacts(int(w), x, r, wl);
-  for (std::size_t w = 0; w < s.cylinders.size(); ++w) s.cylinders[w].contacts(int(w), x, r, wl);
-  for (std::size_t w = 0; w < s.meshes.size(); ++w) s.meshes[w].contacts(int(w), x, r, wl);
-  // Only contact with wall surfaces is rejected: an insertion region must not reach inside a closed mesh
-  // (the default scenes insert above the impeller).
-  return wl.n > 0 || wl.overflow;
-}
 
 }  // namespace
 
@@ -220,19 +204,23 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
 
   // ---- particles -------------------------------------------------------------------------------------
   PlacementGrid grid(std::max(2 * rmax, 1e-6));
+  // Liquid state of the particle just added: a droplet is its liquid; an API may start with external
+  // liquid of a given concentration (explicit particles), and its dynamics then use solid + liquid mass.
+  auto add_liquid = [&s](int mi, double liquid, double conc) {
+    if (!s.wet.enabled) return;
+    const double m0 = s.p.m.back();
+    const Kind k = s.wet.kind(mi);
+    if (k == Kind::Droplet) s.wet.L.add(0, m0 * (1 - conc), m0 * conc);
+    else if (k == Kind::Api) s.wet.L.add(m0, liquid * (1 - conc), liquid * conc);
+    else s.wet.L.add(m0, 0, 0);
+    if (k == Kind::Api && liquid > 0) s.wet_update_mass(s.p.size() - 1);
+  };
   for (const auto& e : c.particles.explicit_) {
     const int mi = s.material_index(e.material);
     const double r = e.radius ? *e.radius : mats[mi].radius;
     s.p.add(s.next_id++, mi, r, mats[mi].density, e.position, e.velocity, e.angular_velocity);
     grid.add(e.position, r);
-    if (s.wet.enabled) {
-      const Kind k = s.wet.kind(mi);
-      const double m0 = s.p.m.back();
-      if (k == Kind::Droplet) s.wet.L.add(0, m0 * (1 - e.concentration), m0 * e.concentration);
-      else if (k == Kind::Api) s.wet.L.add(m0, e.liquid * (1 - e.concentration), e.liquid * e.concentration);
-      else s.wet.L.add(m0, 0, 0);
-      s.wet_update_mass(s.p.size() - 1);
-    }
+    add_liquid(mi, e.liquid, e.concentration);
   }
   std::mt19937_64 rng(static_cast<std::uint64_t>(c.simulation.seed));
   for (std::size_t k = 0; k < c.particles.insert.size(); ++k) {
@@ -255,10 +243,10 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
         const double rho = R * std::sqrt(uniform01(rng)), phi = 2 * M_PI * uniform01(rng);
         x = {cy.center.x + rho * std::cos(phi), cy.center.y + rho * std::sin(phi), cy.z_min + r + (cy.z_max - cy.z_min - 2 * r) * uniform01(rng)};
       }
-      if (grid.overlaps(x, r) || touches_wall(s, x, r)) continue;
+      if (grid.overlaps(x, r) || s.touches_wall(x, r)) continue;
       grid.add(x, r);
       s.p.add(s.next_id++, mi, r, mats[mi].density, x, ins.velocity, {});
-      if (s.wet.enabled) s.wet.L.add(s.wet.kind(mi) == Kind::Droplet ? 0.0 : s.p.m.back(), s.wet.kind(mi) == Kind::Droplet ? s.p.m.back() : 0.0, 0);
+      add_liquid(mi, 0, 0);
       ++placed;
     }
     if (placed < ins.count) {

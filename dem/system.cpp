@@ -24,6 +24,19 @@ double System::min_rayleigh_time() const {
   return tr;
 }
 
+void System::wall_contacts(int wall, const Vec3& x, double r, WallContactList& wl) const {
+  const int np = int(planes.size()), nc = int(cylinders.size());
+  if (wall < np) planes[wall].contacts(wall, x, r, wl);
+  else if (wall < np + nc) cylinders[wall - np].contacts(wall, x, r, wl);
+  else meshes[wall - np - nc].contacts(wall, x, r, wl);
+}
+
+bool System::touches_wall(const Vec3& x, double r) const {
+  WallContactList wl;
+  for (int w = 0; w < wall_count(); ++w) wall_contacts(w, x, r, wl);
+  return wl.n > 0 || wl.overflow;
+}
+
 void System::set_wall_time(double t) {
   for (auto& m : meshes) m.set_time(t);
 }
@@ -106,8 +119,7 @@ void System::compute_forces() {
       list.f_i[q] = cf.force;
       list.t_i[q] = ti;
       list.t_j[q] = tk;
-      list.fresh[q] = !list.active[q];
-      list.active[q] = 1;
+      list.active[q] = list.active[q] ? 1 : 2;  // 2: the contact began at this evaluation
     }
   }
   const double t1 = omp_get_wtime();
@@ -362,7 +374,7 @@ Diagnostics System::diagnostics() const {
   }
   d.mean_speed = p.size() ? speed_sum / double(p.size()) : 0.0;
   long long pp = 0;
-  for (auto a : list.active) pp += a;
+  for (auto a : list.active) pp += a != 0;
   d.pp_contacts = pp;
   d.pw_contacts = last_pw_;
   d.max_overlap_ratio = last_max_overlap_;

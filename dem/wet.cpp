@@ -13,14 +13,20 @@
 
 #include "granulate/dem/binder_solution.hpp"
 #include "granulate/dem/bridge.hpp"
+#include "granulate/dem/random.hpp"
 #include "granulate/dem/system.hpp"
 
 namespace granulate::dem {
 
 namespace {
 double conc(double w, double b) { return w + b > 0 ? b / (w + b) : 0.0; }
-double uniform01(std::mt19937_64& g) { return double(g() >> 11) * 0x1.0p-53; }
 }  // namespace
+
+int WetModel::viscosity_class(std::size_t i) const {
+  const double ext = L.ew[i] + L.eb[i];
+  if (ext <= 0) return 2;
+  return binder::viscosity(L.eb[i] / ext) >= liq.high_viscosity ? 0 : 1;
+}
 
 void System::wet_update_mass(std::size_t i) {
   const WetMaterial& wm = wet.mat[std::size_t(p.mat[i])];
@@ -30,11 +36,11 @@ void System::wet_update_mass(std::size_t i) {
     case Kind::Api: m = L.solid[i] + L.ew[i] + L.eb[i] + L.iw[i] + L.ib[i]; break;
     case Kind::Binder:
       m = L.solid[i];
-      p.r[i] = std::cbrt(3 * m / (4 * M_PI * wm.density));
+      p.r[i] = sphere_radius(m, wm.density);
       break;
     case Kind::Droplet:
       m = L.ew[i] + L.eb[i];
-      p.r[i] = std::cbrt(3 * m / (4 * M_PI * wet.liq.density));
+      p.r[i] = sphere_radius(m, wet.liq.density);
       break;
     case Kind::Solid: return;
   }
@@ -67,11 +73,7 @@ bool System::wet_wall_gap(std::size_t i, int wall, double reach, double& gap, Ve
   // Query the wall with the radius inflated by `reach`: an overlap delta' of the inflated sphere means a gap
   // of reach - delta' for the real one. The deepest feature of that wall is the bridge's footing.
   WallContactList wl;
-  const double R = p.r[i] + reach;
-  const int np = int(planes.size()), nc = int(cylinders.size());
-  if (wall < np) planes[wall].contacts(wall, p.x[i], R, wl);
-  else if (wall < np + nc) cylinders[wall - np].contacts(wall, p.x[i], R, wl);
-  else meshes[wall - np - nc].contacts(wall, p.x[i], R, wl);
+  wall_contacts(wall, p.x[i], p.r[i] + reach, wl);
   int best = -1;
   for (int c = 0; c < wl.n; ++c)
     if (best < 0 || wl.items[c].delta > wl.items[best].delta) best = c;
@@ -88,9 +90,13 @@ void System::wet_forces() {
   const double t0 = omp_get_wtime();
   if (wet.incidence_stale) wet_build_incidence();
   const LiquidParams& lq = wet.liq;
-  const double cth = std::cos(lq.theta);
   const std::size_t nb = wet.bridges.size();
   long long limited = 0;
+  auto release = [](Bridge& b) {  // beyond its rupture distance: no force, ruptured by wet_transfer
+    b.broken = 1;
+    b.fi = b.ti = b.tj = Vec3{};
+    b.fcap = b.ca = 0;
+  };
 #pragma omp parallel for schedule(static) if (nb >= kMinParallel) reduction(+ : limited)
   for (std::size_t q = 0; q < nb; ++q) {
     Bridge& b = wet.bridges[q];
@@ -113,11 +119,9 @@ void System::wet_forces() {
       vrel = p.v[i] + cross(p.w[i], arm_i) - p.v[j] - cross(p.w[j], arm_j);
     } else {
       Vec3 pt, vw;
-      if (!wet_wall_gap(i, -1 - b.j, b.rupture, S, nrm, pt, vw)) {
-        b.broken = 1;
-        b.fi = b.ti = b.tj = Vec3{};
-        b.fcap = b.ca = 0;
+      if (!wet_wall_gap(i, -1 - b.j, b.rupture, S, nrm, pt, vw)) {  // no wall feature within reach
         b.gap = b.rupture;
+        release(b);
         continue;
       }
       Rs = p.r[i];
@@ -127,15 +131,12 @@ void System::wet_forces() {
     }
     b.gap = S;
     if (S > b.rupture) {
-      b.broken = 1;
-      b.fi = b.ti = b.tj = Vec3{};
-      b.fcap = b.ca = 0;
+      release(b);
       continue;
     }
     const double fcap = b.j >= 0 ? bridge::capillary_pp(p.r[i], p.r[b.j], b.gamma, lq.theta, V, S)
                                  : (lq.wall_rabinovich ? bridge::capillary_pw_rabinovich(Rs, b.gamma, lq.theta, V, S)
                                                        : bridge::capillary_pw(Rs, b.gamma, lq.theta, V, S));
-    (void)cth;
     Vec3 F = nrm * -fcap;  // attractive: pulls i towards the partner
     Vec3 Ft{};
     const double U = norm(vrel);
@@ -195,24 +196,17 @@ void System::wet_transfer() {
         wet.bridges[k++] = b;
         continue;
       }
-      L.ew[b.i] += b.wi;
-      L.eb[b.i] += b.bi;
-      L.bridged[b.i] -= b.wi + b.bi;
+      L.take_back(b);
       changed[b.i] = 1;
-      if (b.j >= 0) {
-        L.ew[b.j] += b.wj;
-        L.eb[b.j] += b.bj;
-        L.bridged[b.j] -= b.wj + b.bj;
-        changed[b.j] = 1;
-      }
+      if (b.j >= 0) changed[b.j] = 1;
       ++wet.bridges_ruptured;
       bridges_changed = true;
     }
     wet.bridges.resize(k);
   }
   // ---- 2. contacts: absorption, dissolution, bridge formation ----------------------------------------
-  // Existing particle-particle bridges, to find whether a contact already has one: per particle, sorted
-  // partner slots (few per particle).
+  // Existing bridges, to find whether a contact (c >= 0) or a wall (c = -1 - wall) already has one: the
+  // bridge incidence of a (few per particle).
   if (bridges_changed || wet.incidence_stale) wet_build_incidence();
   auto has_bridge = [&](int a, int c) {
     for (int e = wet.inc_offset[a]; e < wet.inc_offset[a + 1]; ++e) {
@@ -249,18 +243,13 @@ void System::wet_transfer() {
     if (gain <= 0) return;
     // A crumb below the stable radius dissolves whole into this liquid (slightly past saturation).
     const WetMaterial& bm = wet.mat[std::size_t(p.mat[binder_p])];
-    if (std::cbrt(3 * (L.solid[binder_p] - gain) / (4 * M_PI * bm.density)) < bm.min_radius) gain = L.solid[binder_p];
+    if (sphere_radius(L.solid[binder_p] - gain, bm.density) < bm.min_radius) gain = L.solid[binder_p];
     L.eb[holder] += gain;
     L.solid[binder_p] -= gain;
     changed[holder] = changed[binder_p] = 1;
   };
   std::vector<Bridge>& formed = wet.formed;
   formed.clear();
-  auto vclass = [&](std::size_t a) {
-    const double ext = L.ew[a] + L.eb[a];
-    if (ext <= 0) return 2;
-    return binder::viscosity(L.eb[a] / ext) >= lq.high_viscosity ? 0 : 1;
-  };
   for (std::size_t i = 0; i < n; ++i) {
     if (dead[i]) continue;
     const Kind ki = wet.kind(p.mat[i]);
@@ -269,9 +258,9 @@ void System::wet_transfer() {
       const std::size_t k = std::size_t(list.j[q]);
       if (dead[k] || dead[i]) continue;
       const Kind kk = wet.kind(p.mat[k]);
-      if (list.fresh[q] && ki == Kind::Api && kk == Kind::Api) {
-        ++wet.collisions[vclass(i)];
-        ++wet.collisions[vclass(k)];
+      if (list.active[q] == 2 && ki == Kind::Api && kk == Kind::Api) {
+        ++wet.collisions[wet.viscosity_class(i)];
+        ++wet.collisions[wet.viscosity_class(k)];
       }
       std::size_t a = i, c = k;  // ordered so that kind(a) <= kind(c)
       Kind ka = ki, kc = kk;
@@ -280,14 +269,13 @@ void System::wet_transfer() {
         // Absorption up to the retention limit; the API takes the droplet's momentum with its liquid.
         const double room = room_of(a), md = L.ew[c] + L.eb[c];
         if (room <= 0 || md <= 0) {  // saturated: the contact force bounces the droplet
-          if (list.fresh[q]) ++wet.bounced;
+          if (list.active[q] == 2) ++wet.bounced;
           continue;
         }
         double take = std::min(room, md);
         // What would be left must stay large enough for the time step (WetMaterial::min_radius): else the
         // API takes all of it, a little above its retention limit (counted in the balances as any liquid).
-        const double r_left = std::cbrt(3 * (md - take) / (4 * M_PI * lq.density));
-        if (r_left < wet.mat[std::size_t(p.mat[c])].min_radius) take = md;
+        if (sphere_radius(md - take, lq.density) < wet.mat[std::size_t(p.mat[c])].min_radius) take = md;
         const double f = take / md;
         const double dw = L.ew[c] * f, db = L.eb[c] * f;
         p.v[a] = (p.v[a] * p.m[a] + p.v[c] * take) / (p.m[a] + take);
@@ -303,10 +291,8 @@ void System::wet_transfer() {
           ++wet.absorbed;
         }
       } else if (ka == Kind::Api && kc == Kind::Api) {
+        // (each listed pair is visited once per step, so a bridge formed this step cannot be formed twice)
         if (L.ew[a] + L.eb[a] <= 0 || L.ew[c] + L.eb[c] <= 0 || has_bridge(int(a), int(c))) continue;
-        bool pending = false;
-        for (const Bridge& b : formed) pending |= (b.i == int(a) && b.j == int(c)) || (b.i == int(c) && b.j == int(a));
-        if (pending) continue;
         // Shi & McCarthy volume from each side's external liquid; the bridge liquid's viscosity and surface
         // tension are the volume-weighted means of the two sides' (SPEC §4).
         const double La = L.ew[a] + L.eb[a], Lc = L.ew[c] + L.eb[c];
@@ -324,9 +310,9 @@ void System::wet_transfer() {
         L.ew[c] -= b.wj; L.eb[c] -= b.bj; L.bridged[c] += vc;
         changed[a] = changed[c] = 1;
         formed.push_back(b);
-      } else if (kc == Kind::Binder && (ka == Kind::Droplet || ka == Kind::Api)) {
-        // Dissolution by an unsaturated liquid (a droplet, or an API's external liquid); dry or saturated
-        // liquid takes nothing (binder::dissolved_mass).
+      } else if (ka == Kind::Api && kc == Kind::Binder) {
+        // Dissolution by an unsaturated liquid (an API's external liquid, or a droplet below); dry or
+        // saturated liquid takes nothing (binder::dissolved_mass).
         dissolve(a, c);
       } else if (ka == Kind::Binder && kc == Kind::Droplet) {
         dissolve(c, a);
@@ -334,18 +320,13 @@ void System::wet_transfer() {
     }
   }
   // Wall bridges: a wet API touching a wall without a bridge to it forms one with half its external liquid.
-  const int nw = wall_count();
-  std::vector<char> wall_bridged;
   for (std::size_t i = 0; i < n; ++i) {
     if (dead[i] || wet.kind(p.mat[i]) != Kind::Api || L.ew[i] + L.eb[i] <= 0) continue;
     const int* hw = &wall_hist.wall[i * WallHistory::kSlots];
     for (int s = 0; s < WallHistory::kSlots && hw[s] >= 0; ++s) {
       const int w = hw[s];
-      bool exists = false;
-      for (int e = wet.inc_offset[i]; e < wet.inc_offset[i + 1] && !exists; ++e) {
-        const Bridge& b = wet.bridges[std::size_t(wet.incidence[e] >> 1)];
-        exists = b.i == int(i) && b.j == -1 - w;
-      }
+      // A mesh may touch the particle with several features (slots): one bridge per wall.
+      bool exists = has_bridge(int(i), -1 - w);
       for (const Bridge& b : formed) exists |= b.i == int(i) && b.j == -1 - w;
       if (exists || L.ew[i] + L.eb[i] <= 0) continue;
       const double Li = L.ew[i] + L.eb[i], sh = bridge::wall_volume_share(Li) / Li;
@@ -365,7 +346,6 @@ void System::wet_transfer() {
       formed.push_back(b);
     }
   }
-  (void)nw;
   if (!formed.empty()) {
     wet.bridges_formed += (long long)formed.size();
     wet.bridges.insert(wet.bridges.end(), formed.begin(), formed.end());
@@ -428,8 +408,7 @@ void System::wet_remove(const std::vector<char>& keep) {
       kept.push_back(b);
       continue;
     }
-    L.ew[b.i] += b.wi; L.eb[b.i] += b.bi; L.bridged[b.i] -= b.wi + b.bi;
-    if (b.j >= 0) { L.ew[b.j] += b.wj; L.eb[b.j] += b.bj; L.bridged[b.j] -= b.wj + b.bj; }
+    L.take_back(b);
     if (!gi) wet_update_mass(std::size_t(b.i));
     if (b.j >= 0 && !gj) wet_update_mass(std::size_t(b.j));
     ++wet.bridges_ruptured;
@@ -442,14 +421,9 @@ void System::wet_remove(const std::vector<char>& keep) {
   }
   const std::vector<int> map = p.compact(keep);
   L.compact(map, p.size());
-  for (Bridge& b : kept) {
+  for (Bridge& b : kept) {  // compaction keeps the order of slots, so i < j still holds
     b.i = map[b.i];
     if (b.j >= 0) b.j = map[b.j];
-    if (b.j >= 0 && b.i > b.j) {  // keep i < j (compaction preserves order, so this is only defensive)
-      std::swap(b.i, b.j);
-      std::swap(b.wi, b.wj);
-      std::swap(b.bi, b.bj);
-    }
   }
   wet.bridges = std::move(kept);
   list.remap(map);
@@ -484,20 +458,12 @@ void System::wet_spray() {
           const double s = r + p.r[k];
           if (norm2(p.x[k] - x) < s * s) free = false;
         }
-        if (!free) continue;
-        {  // nor into a wall (a nozzle disc reaching into the bowl wall or the impeller)
-          WallContactList wl;
-          for (std::size_t w = 0; w < planes.size(); ++w) planes[w].contacts(int(w), x, r, wl);
-          for (std::size_t w = 0; w < cylinders.size(); ++w) cylinders[w].contacts(int(w), x, r, wl);
-          for (std::size_t w = 0; w < meshes.size(); ++w) meshes[w].contacts(int(w), x, r, wl);
-          if (wl.n > 0 || wl.overflow) continue;
-        }
+        // nor into a wall (a nozzle disc reaching into the bowl wall or the impeller)
+        if (!free || touches_wall(x, r)) continue;
         // Direction uniform in the cone's solid angle.
         const double ct = 1 - uniform01(nz.rng) * (1 - std::cos(nz.half_angle)), st = std::sqrt(std::max(0.0, 1 - ct * ct));
         const double psi = 2 * M_PI * uniform01(nz.rng);
         const Vec3 dir = d * ct + e1 * (st * std::cos(psi)) + e2 * (st * std::sin(psi));
-        const double rho_l = wet.liq.density;
-        (void)rho_l;
         p.add(next_id++, nz.material, r, wet.liq.density, x, dir * nz.speed, {});
         p.f.back() = gravity * p.m.back();
         wet.L.add(0, nz.droplet_mass * (1 - nz.concentration), nz.droplet_mass * nz.concentration);

@@ -7,7 +7,7 @@
 
 namespace granulate::dem {
 
-WetDiagnostics System::wet_diagnostics(double bin_height, double bin_radius) const {
+WetDiagnostics System::wet_diagnostics(double bin_height, double bin_radius, const WetBalance& b) const {
   WetDiagnostics d;
   const int nb = WetDiagnostics::kBins;
   d.mu_height.assign(nb, 0.0);
@@ -15,7 +15,6 @@ WetDiagnostics System::wet_diagnostics(double bin_height, double bin_radius) con
   d.velocity_field.assign(std::size_t(nb) * nb * 3, 0.0);
   if (!wet.enabled) return d;
   const LiquidState& L = wet.L;
-  const double thr = wet.liq.high_viscosity;
   // Bin extents: the bowl when given, else the API bounding box (from the axis z for radius).
   if (!(bin_height > 0) || !(bin_radius > 0)) {
     for (std::size_t i = 0; i < p.size(); ++i) {
@@ -36,7 +35,7 @@ WetDiagnostics System::wet_diagnostics(double bin_height, double bin_radius) con
     ++n_api;
     const double ext = L.ew[i] + L.eb[i];
     const double mu = ext > 0 ? binder::viscosity(L.eb[i] / ext) : 0.0;
-    const int c = ext <= 0 ? 2 : (mu >= thr ? 0 : 1);
+    const int c = wet.viscosity_class(i);
     ++cls_n[c];
     mu_sum[c] += mu;
     sp_sum[c] += norm(p.v[i]);
@@ -73,36 +72,28 @@ WetDiagnostics System::wet_diagnostics(double bin_height, double bin_radius) con
   d.speed_high = cls_n[0] ? sp_sum[0] / double(cls_n[0]) : 0.0;
   d.speed_low = cls_n[1] ? sp_sum[1] / double(cls_n[1]) : 0.0;
   d.speed_dry = cls_n[2] ? sp_sum[2] / double(cls_n[2]) : 0.0;
-  // Liquid content relative to the liquid sprayed (solution mass).
-  const WetBalance b = wet_balance();
+  // Liquid content relative to the liquid sprayed (solution mass), from the balance's totals: only APIs hold
+  // external and internal liquid (binder dissolves into its holder's liquid and stays dry).
   const double sprayed = b.water_sprayed + b.binder_sprayed;
   if (sprayed > 0) {
-    double ext = 0, in = 0, drop = 0;
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      const Kind k = wet.kind(p.mat[i]);
-      if (k == Kind::Droplet) drop += L.ew[i] + L.eb[i];
-      else if (k == Kind::Api) {
-        ext += L.ew[i] + L.eb[i];
-        in += L.iw[i] + L.ib[i];
-      }
-    }
-    d.liquid_external = ext / sprayed;
-    d.liquid_internal = in / sprayed;
-    d.liquid_droplets = drop / sprayed;
+    d.liquid_external = (b.water_external + b.binder_external) / sprayed;
+    d.liquid_internal = (b.water_internal + b.binder_internal) / sprayed;
+    d.liquid_droplets = (b.water_droplets + b.binder_droplets) / sprayed;
     d.liquid_bridges = (b.water_bridges + b.binder_bridges) / sprayed;
   }
   d.undissolved_binder = wet.powder_initial > 0 ? b.binder_powder / wet.powder_initial : 0.0;
   double ca = 0, force = 0;
+  long long ends = 0;  // bridge ends on particles: a particle pair's bridge pulls on both
   for (const Bridge& br : wet.bridges) {
     ca += br.ca;
     d.capillary_number_max = std::max(d.capillary_number_max, br.ca);
-    force += norm(br.fi) * (br.j >= 0 ? 2 : 1);  // a particle pair's bridge pulls on both
+    const int e = br.j >= 0 ? 2 : 1;
+    force += norm(br.fi) * e;
+    ends += e;
   }
   d.capillary_number = wet.bridges.empty() ? 0.0 : ca / double(wet.bridges.size());
   if (n_api > 0) {
     d.bridge_force_per_api = force / double(n_api);
-    long long ends = 0;
-    for (const Bridge& br : wet.bridges) ends += br.j >= 0 ? 2 : 1;
     d.bridges_per_api = double(ends) / double(n_api);
   }
   const double span = time - wet.collisions_since;

@@ -20,8 +20,7 @@ class PairList {
   std::vector<Vec3> xi;  // tangential spring of each pair (zero when not in contact)
   // Per-step results of the pair loop, gathered per particle in a fixed order (see incidence).
   std::vector<Vec3> f_i, t_i, t_j;
-  std::vector<std::uint8_t> active;
-  std::vector<std::uint8_t> fresh;  // contact began at the last force evaluation (collision counting)
+  std::vector<std::uint8_t> active;  // in contact at the last evaluation: 1, or 2 if the contact began then
   // incidence[inc_offset[k] .. inc_offset[k+1]) lists pair indices touching particle k, encoded
   // (p << 1) | (k is the second member), ordered by partner index: sums are then independent of the
   // thread count and of when the list was rebuilt.

@@ -43,12 +43,10 @@ struct WallHistory {
   std::vector<Vec3> xi;
   std::vector<Vec3> force;     // contact force on the particle at the last evaluation (diagnostics)
   std::vector<double> torque;  // torque of that force on a mesh about the mesh's axis, N m (diagnostics)
+  /// n particles, every slot free.
   void resize(std::size_t n) {
-    torque.assign(n * kSlots, 0.0);
-    wall.assign(n * kSlots, -1);
-    feature.assign(n * kSlots, 0);
-    xi.assign(n * kSlots, Vec3{});
-    force.assign(n * kSlots, Vec3{});
+    torque.clear(); wall.clear(); feature.clear(); xi.clear(); force.clear();
+    resize_keep(n);
   }
   /// Grows to n particles keeping the slots of the existing ones (particles appended by insertion).
   void resize_keep(std::size_t n) {
@@ -120,6 +118,11 @@ class System {
   const PairParams& pair(int a, int b) const { return pair_params[std::size_t(a) * materials.size() + b]; }
   PairParams& pair(int a, int b) { return pair_params[std::size_t(a) * materials.size() + b]; }
   int wall_count() const { return int(planes.size() + cylinders.size() + meshes.size()); }
+  /// Features of wall `wall` (global order: planes, cylinders, meshes) within r of x.
+  void wall_contacts(int wall, const Vec3& x, double r, WallContactList& wl) const;
+  /// True when a sphere (x, r) touches any wall surface (insertion, spray). Only contact with surfaces is
+  /// detected: a region must not reach inside a closed mesh.
+  bool touches_wall(const Vec3& x, double r) const;
   int material_index(const std::string& name) const;
 
   /// Call once after particles and walls are set: builds the list and evaluates the initial forces.
@@ -142,9 +145,10 @@ class System {
   void resize_wall_history() { wall_hist.resize(p.size()); }
   /// Water and binder balances of the wet model (SPEC §5), computed now.
   WetBalance wet_balance() const;
-  /// SPEC §7 diagnostics now; resets the collision counters (call once per output). bin_height and
-  /// bin_radius: extent of the profile bins (the bowl), 0 = from the particles.
-  WetDiagnostics wet_diagnostics(double bin_height, double bin_radius) const;
+  /// SPEC §7 diagnostics now, with b = wet_balance() of this state; resets the collision counters (call
+  /// once per output). bin_height and bin_radius: extent of the profile bins (the bowl), 0 = from the
+  /// particles.
+  WetDiagnostics wet_diagnostics(double bin_height, double bin_radius, const WetBalance& b) const;
   /// Recomputes mass, inertia and (droplet, binder) radius of particle i from its liquid state.
   void wet_update_mass(std::size_t i);
 

@@ -5,6 +5,7 @@
 //
 // Masses, all in kg. Liquid is tracked as water and dissolved binder separately, so the concentration of
 // any liquid is c = binder / (water + binder) (the convention of binder_solution.hpp).
+#include <cmath>
 #include <cstdint>
 #include <random>
 #include <string>
@@ -15,6 +16,9 @@
 namespace granulate::dem {
 
 enum class Kind : std::uint8_t { Solid = 0, Api = 1, Binder = 2, Droplet = 3 };
+
+/// Radius of a sphere of this mass and density (shrinking droplets and binder), m.
+inline double sphere_radius(double mass, double density) { return std::cbrt(3 * mass / (4 * M_PI * density)); }
 
 struct WetMaterial {
   Kind kind = Kind::Solid;
@@ -36,29 +40,6 @@ struct LiquidParams {
   double high_viscosity = 0.02;  // Pa s, diagnostics threshold
 };
 
-/// Liquid carried by each particle, parallel to Particles (same slots, compacted with them).
-struct LiquidState {
-  std::vector<double> ew, eb;    // external liquid: water, dissolved binder (droplet: its whole liquid)
-  std::vector<double> iw, ib;    // internal (pore) liquid of an API
-  std::vector<double> solid;     // API: dry mass; binder: powder left; droplet: 0
-  std::vector<double> bridged;   // liquid this particle has given to its current bridges (water + binder)
-  std::vector<int> bridges;      // number of bridges
-  std::size_t size() const { return ew.size(); }
-  void add(double solid_mass, double water, double binder) {
-    ew.push_back(water); eb.push_back(binder); iw.push_back(0); ib.push_back(0);
-    solid.push_back(solid_mass); bridged.push_back(0); bridges.push_back(0);
-  }
-  void compact(const std::vector<int>& map, std::size_t n) {
-    for (std::size_t i = 0; i < map.size(); ++i) {
-      const int k = map[i];
-      if (k < 0 || std::size_t(k) == i) continue;
-      ew[k] = ew[i]; eb[k] = eb[i]; iw[k] = iw[i]; ib[k] = ib[i];
-      solid[k] = solid[i]; bridged[k] = bridged[i]; bridges[k] = bridges[i];
-    }
-    ew.resize(n); eb.resize(n); iw.resize(n); ib.resize(n); solid.resize(n); bridged.resize(n); bridges.resize(n);
-  }
-};
-
 /// A liquid bridge between particles i and j, or particle i and wall -1 - j (j < 0). It holds the liquid
 /// each side gave at formation and returns it to each side on rupture.
 struct Bridge {
@@ -71,6 +52,34 @@ struct Bridge {
   double fcap = 0, ca = 0, gap = 0;
   std::uint8_t broken = 0;                // separation beyond S_c at the last evaluation
   double volume(double rho) const { return (wi + bi + wj + bj) / rho; }
+};
+
+/// Liquid carried by each particle, parallel to Particles (same slots, compacted with them).
+struct LiquidState {
+  std::vector<double> ew, eb;    // external liquid: water, dissolved binder (droplet: its whole liquid)
+  std::vector<double> iw, ib;    // internal (pore) liquid of an API
+  std::vector<double> solid;     // API: dry mass; binder: powder left; droplet: 0
+  std::vector<double> bridged;   // liquid this particle has given to its current bridges (water + binder)
+  std::vector<int> bridges;      // number of bridges
+  std::size_t size() const { return ew.size(); }
+  void add(double solid_mass, double water, double binder) {
+    ew.push_back(water); eb.push_back(binder); iw.push_back(0); ib.push_back(0);
+    solid.push_back(solid_mass); bridged.push_back(0); bridges.push_back(0);
+  }
+  /// A bridge's liquid back to the side(s) that gave it (rupture, or a member leaving).
+  void take_back(const Bridge& b) {
+    ew[b.i] += b.wi; eb[b.i] += b.bi; bridged[b.i] -= b.wi + b.bi;
+    if (b.j >= 0) { ew[b.j] += b.wj; eb[b.j] += b.bj; bridged[b.j] -= b.wj + b.bj; }
+  }
+  void compact(const std::vector<int>& map, std::size_t n) {
+    for (std::size_t i = 0; i < map.size(); ++i) {
+      const int k = map[i];
+      if (k < 0 || std::size_t(k) == i) continue;
+      ew[k] = ew[i]; eb[k] = eb[i]; iw[k] = iw[i]; ib[k] = ib[i];
+      solid[k] = solid[i]; bridged[k] = bridged[i]; bridges[k] = bridges[i];
+    }
+    ew.resize(n); eb.resize(n); iw.resize(n); ib.resize(n); solid.resize(n); bridged.resize(n); bridges.resize(n);
+  }
 };
 
 /// One nozzle: exact mass rate, droplets placed without overlap (what cannot be placed now is owed).
@@ -141,6 +150,9 @@ struct WetModel {
   std::vector<char> changed, dead;  // scratch of wet_transfer
   std::vector<Bridge> formed;
   Kind kind(int material) const { return mat[std::size_t(material)].kind; }
+  /// Viscosity class of particle i (SPEC §7): 0 high (external liquid at or above liq.high_viscosity),
+  /// 1 low (wet, below it), 2 dry (no external liquid).
+  int viscosity_class(std::size_t i) const;
 };
 
 }  // namespace granulate::dem
