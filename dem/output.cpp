@@ -91,13 +91,7 @@ RunWriter::RunWriter(const std::string& dir, const System& s, const std::string&
   h5::attr(root, "timestep", s.dt);
   // Time series: one extendible 1-D dataset per column.
   H5::Group ts = file_->createGroup("/timeseries");
-  for (const std::string& col : columns_) {
-    hsize_t dims[1] = {0}, maxd[1] = {H5S_UNLIMITED}, chunk[1] = {256};
-    H5::DataSpace sp(1, dims, maxd);
-    H5::DSetCreatPropList pl;
-    pl.setChunk(1, chunk);
-    ts.createDataSet(col, H5::PredType::NATIVE_DOUBLE, sp, pl);
-  }
+  for (const std::string& col : columns_) series_.push_back(h5::Series(ts, col, {}));
   if (wet_) {
     const hsize_t nb = WetDiagnostics::kBins;
     profiles_.push_back(h5::Series(ts, kProfiles[0], {nb}));
@@ -138,7 +132,10 @@ void RunWriter::truncate_after(long long step) {
   if (n) steps.read(st.data(), H5::PredType::NATIVE_DOUBLE);
   hsize_t keep = 0;
   while (keep < n && st[keep] <= double(step)) ++keep;
-  for (const std::string& col : columns_) ts.openDataSet(col).extend(&keep);
+  for (const std::string& col : columns_) {
+    series_.push_back(h5::Series::open(ts, col));
+    series_.back().truncate(keep);
+  }
   if (wet_)
     for (const char* pr : kProfiles) {
       profiles_.push_back(h5::Series::open(ts, pr));
@@ -184,7 +181,7 @@ void RunWriter::append_row(const System& s) {
                            b.binder_lost, b.water_error, b.binder_error, double(s.wet.bridges.size()), double(droplets),
                            double(s.wet.absorbed), double(s.wet.bounced), double(s.wet.dissolved_particles), double(s.wet.bridges_formed), double(s.wet.bridges_ruptured),
                            double(s.wet.implicit_limited)});
-    const WetDiagnostics g = s.wet_diagnostics(s.bowl_height, s.bowl_radius);
+    const WetDiagnostics g = s.wet_diagnostics(s.bowl_height, s.bowl_radius, b);
     row.insert(row.end(), {g.frac_high, g.frac_low, g.frac_dry, g.mu_high, g.mu_low, g.mu_all, g.liquid_external, g.liquid_internal,
                            g.liquid_droplets, g.liquid_bridges, g.undissolved_binder, g.speed_high, g.speed_low, g.speed_dry,
                            g.capillary_number, g.capillary_number_max, g.bridge_force_per_api, g.bridges_per_api, g.collisions_high,
@@ -199,17 +196,7 @@ void RunWriter::append_row(const System& s) {
       h5::attr(tsg, "profile_bins", (long long)WetDiagnostics::kBins);
     }
   }
-  H5::Group ts = file_->openGroup("/timeseries");
-  for (std::size_t c = 0; c < columns_.size(); ++c) {
-    H5::DataSet ds = ts.openDataSet(columns_[c]);
-    hsize_t newsize = hsize_t(nrows_ + 1);
-    ds.extend(&newsize);
-    H5::DataSpace fs = ds.getSpace();
-    hsize_t start = hsize_t(nrows_), count = 1;
-    fs.selectHyperslab(H5S_SELECT_SET, &count, &start);
-    H5::DataSpace ms(1, &count);
-    ds.write(&row[c], H5::PredType::NATIVE_DOUBLE, ms, fs);
-  }
+  for (std::size_t c = 0; c < series_.size(); ++c) series_[c].append(&row[c]);
   ++nrows_;
 }
 

@@ -39,6 +39,7 @@ class RunWriter {
   bool wet_ = false;
   std::vector<h5::Series> profiles_;  // wet: viscosity vs height, vs radius, velocity field
   std::vector<std::string> columns_;  // time-series columns (the wet ones in wet scenes)
+  std::vector<h5::Series> series_;    // their datasets, in the same order
   std::vector<std::string> mesh_names_;
   std::vector<long long> mesh_vertices_, mesh_triangles_;
   struct SnapInfo {
