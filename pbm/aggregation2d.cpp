@@ -125,6 +125,13 @@ void Aggregation2D::place(std::size_t i, std::size_t j, double w, const double* 
   d1[M - 1] += b * num[M];
 }
 
+void Aggregation2D::clear_cells() const {
+  if (method_ != AggregationMethod::CellAverage) return;
+  std::fill(B_.begin(), B_.end(), 0.0);
+  std::fill(X_.begin(), X_.end(), 0.0);
+  std::fill(Y_.begin(), Y_.end(), 0.0);
+}
+
 void Aggregation2D::place_cells(double* dndt) const {
   const std::size_t n = n_, M = m_;
   // Lower pivot and its share for an average u in cell c of pivots p[]: the two pivots around u.
@@ -185,11 +192,7 @@ void Aggregation2D::add_rhs(const double* beta, const double* N, double* dndt, L
     if (rate == 0) continue;
     for (std::size_t k = 0; k < M; ++k) dndt[i * M + k] -= rate * N[i * M + k];
   }
-  if (method_ == AggregationMethod::CellAverage) {
-    std::fill(B_.begin(), B_.end(), 0.0);
-    std::fill(X_.begin(), X_.end(), 0.0);
-    std::fill(Y_.begin(), Y_.end(), 0.0);
-  }
+  clear_cells();
   double* num = num_.data();
   double* liq = liq_.data();
   for (std::size_t i = 0; i < n; ++i) {
@@ -243,11 +246,7 @@ bool Aggregation2D::split(std::size_t i, std::size_t j, std::size_t k, std::size
 void Aggregation2D::add_rhs_pairwise(const double* beta, const double* N, double* dndt, Losses& loss) const {
   const std::size_t n = n_, M = m_, per = n * M;
   const double ytop = y_[M - 1];
-  if (method_ == AggregationMethod::CellAverage) {
-    std::fill(B_.begin(), B_.end(), 0.0);
-    std::fill(X_.begin(), X_.end(), 0.0);
-    std::fill(Y_.begin(), Y_.end(), 0.0);
-  }
+  clear_cells();
   for (std::size_t p = 0; p < per; ++p) {
     if (N[p] == 0) continue;
     const std::size_t i = p / M, k = p % M;

@@ -15,7 +15,7 @@ H5::H5File create(const std::string& path) {
 
 PbmWriter::PbmWriter(const std::string& path, const PbmConfig& c, const Grid& grid, const LiquidGrid* lgrid, const std::vector<double>& N0)
     : file_(create(path)),
-      grid_(grid), lgrid_(lgrid ? std::make_unique<LiquidGrid>(*lgrid) : nullptr), nc_(c.compartments.size()) {
+      grid_(grid), lgrid_(lgrid ? std::optional<LiquidGrid>(*lgrid) : std::nullopt), nc_(c.compartments.size()) {
   H5::Group root = file_.openGroup("/");
   h5::attr(root, "format", "granulate-pbm-run");
   h5::attr(root, "format_version", 1LL);

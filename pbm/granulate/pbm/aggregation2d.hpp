@@ -61,6 +61,8 @@ class Aggregation2D {
   void liquid_part(const double* a, const double* Pb, const double* PYb, double* num, double* liq) const;
   /// Births of the solid pair (i, j) at rate w per unit of num/liq: placed (FP) or collected per cell (CA).
   void place(std::size_t i, std::size_t j, double w, const double* num, const double* liq, double* dndt, Losses& loss) const;
+  /// CA: empties the per-cell birth accumulators (FP: nothing).
+  void clear_cells() const;
   /// CA: places the births collected per cell on the four pivots around each cell's average.
   void place_cells(double* dndt) const;
   /// Fixed pivot tensor split of the aggregate of cells (i, k) and (j, l); false when it leaves the grid.

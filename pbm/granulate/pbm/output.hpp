@@ -2,7 +2,7 @@
 // pbm.h5, written as the run goes: static content (configuration, grids) first, then one row per output
 // time appended to every time series and flushed, so an interrupted or failed run leaves a valid file up to
 // its last output. The root attribute `status` says "running" until the run ends. Layout: docs/output.md.
-#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,7 +28,7 @@ class PbmWriter {
  private:
   H5::H5File file_;
   Grid grid_;
-  std::unique_ptr<LiquidGrid> lgrid_;
+  std::optional<LiquidGrid> lgrid_;  // absent for a 1-D model
   std::size_t nc_, written_ = 0, triggers_written_ = 0;
   double solid0_ = 0, last_error_ = 0;
   h5::Series times_, number_, moments_, mean_, d10_, d50_, d90_, solid_, lost_, error_, triggers_;
