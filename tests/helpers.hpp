@@ -2,6 +2,8 @@
 // Scenes for the verification tests, built in code through the same config structs and build_system()
 // that the YAML path uses.
 #include <cmath>
+#include <cstring>
+#include <vector>
 
 #include "granulate/dem/config.hpp"
 #include "granulate/dem/setup.hpp"
@@ -60,5 +62,11 @@ inline System build(SceneConfig c, std::optional<double> dt = {}, double fractio
 }
 
 inline bool in_contact(const System& s, std::size_t i) { return s.p.contacts[i] > 0; }
+
+/// Same size and the same bits (reproducibility tests: thread counts, skins, checkpoints).
+template <class T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
 
 }  // namespace granulate::dem::test

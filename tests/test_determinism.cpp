@@ -37,9 +37,6 @@ SceneConfig mini_granulator() {
   return c;
 }
 
-bool same_bits(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
-}
 void expect_identical(const System& a, const System& b) {
   EXPECT_EQ(a.step_count, b.step_count);
   EXPECT_TRUE(same_bits(a.p.x, b.p.x));

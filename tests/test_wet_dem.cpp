@@ -48,13 +48,9 @@ SceneConfig wet_scene(double washburn = 3.65e-17) {
   return c;
 }
 void add(SceneConfig& c, const std::string& mat, const Vec3& x, const Vec3& v = {}, double liquid = 0, double conc = 0) {
-  ExplicitParticle p;
-  p.material = mat;
-  p.position = x;
-  p.velocity = v;
-  p.liquid = liquid;
-  p.concentration = conc;
-  c.particles.explicit_.push_back(p);
+  granulate::dem::test::add_particle(c, x, v, {}, {}, mat);
+  c.particles.explicit_.back().liquid = liquid;
+  c.particles.explicit_.back().concentration = conc;
 }
 System make(const SceneConfig& c, double fraction = 0.05) {
   SetupReport rep;
@@ -286,13 +282,11 @@ SceneConfig mini_wet_granulator() {
   c.simulation.timestep = 2.70734e-6;
   return c;
 }
-bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
-}
+using granulate::dem::test::same_bits;
 void expect_identical(const System& a, const System& b) {
   ASSERT_EQ(a.p.size(), b.p.size());
-  EXPECT_EQ(std::memcmp(a.p.x.data(), b.p.x.data(), a.p.size() * sizeof(Vec3)), 0);
-  EXPECT_EQ(std::memcmp(a.p.v.data(), b.p.v.data(), a.p.size() * sizeof(Vec3)), 0);
+  EXPECT_TRUE(same_bits(a.p.x, b.p.x));
+  EXPECT_TRUE(same_bits(a.p.v, b.p.v));
   EXPECT_TRUE(same_bits(a.wet.L.ew, b.wet.L.ew));
   EXPECT_TRUE(same_bits(a.wet.L.iw, b.wet.L.iw));
   EXPECT_TRUE(same_bits(a.wet.L.eb, b.wet.L.eb));
