@@ -1,10 +1,15 @@
 // granulate: command-line entry point.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <string>
 #include <vector>
 
 #include "granulate/config.hpp"
+#include "granulate/errors.hpp"
+#include "granulate/log.hpp"
 #include "granulate/dem/config.hpp"
 #include "granulate/dem/runner.hpp"
 #include "granulate/dem/scale.hpp"
@@ -31,7 +36,7 @@ options:
   --version       print the version
 )";
 
-const char* kRunHelp = R"(usage: granulate run CONFIG [--out DIR] [--resume DIR] [--threads N] [--quiet]
+const char* kRunHelp = R"(usage: granulate run CONFIG [--out DIR] [--overwrite] [--resume DIR [--end-time T]] [--threads N] [--quiet]
 
 Runs the DEM scene CONFIG (YAML, keys in docs/config.md). Writes into the output folder:
   run.h5        particle snapshots and time series (docs/output.md)
@@ -41,13 +46,19 @@ Runs the DEM scene CONFIG (YAML, keys in docs/config.md). Writes into the output
   *.stl         granulator meshes (when granulator.export_stl)
 
 options:
-  --out DIR       output folder (default runs/<config name>)
+  --out DIR       output folder (default runs/<config name>); a folder holding an earlier run is
+                  refused unless --overwrite
+  --overwrite     replace the earlier run in the output folder (its files are removed, never truncated
+                  in place: a program still reading them keeps its copy)
   --resume DIR    continue the run in DIR from its checkpoint (same CONFIG); bit-identical to an
                   uninterrupted run
+  --end-time T    end at T seconds instead of simulation.end_time: with --resume, extends a finished or
+                  interrupted run
   --threads N     OpenMP threads (overrides simulation.threads; results do not depend on it)
   --quiet         no progress lines
 
-exit codes: 0 done, 2 bad configuration or input, 3 unstable run, 4 I/O error, 130 interrupted
+exit codes: 0 done, 1 internal error, 2 bad configuration or input, 3 unstable run, 4 I/O error,
+130 interrupted
 )";
 
 const char* kCheckHelp = R"(usage: granulate check CONFIG
@@ -57,15 +68,19 @@ default filled in; for a DEM scene also the particle count, the time step and it
 population balance configuration (one with a `compartments` list) is checked as such. Exit code 2 on errors.
 )";
 
-const char* kPbmHelp = R"(usage: granulate pbm CONFIG [--out DIR]
+const char* kPbmHelp = R"(usage: granulate pbm CONFIG [--out DIR] [--overwrite]
 
 Runs a standalone population balance (keys: `granulate config-docs pbm`, docs/config.md): N well-mixed
 compartments on a geometric volume grid with aggregation (cell average or fixed pivot), breakage and
 exchange, integrated with CVODE. Writes DIR/pbm.h5 (number per class and compartment at the output
 times, moments, mean volume, d10/d50/d90, volume balance, trigger times, solver statistics; see
-docs/output.md) and DIR/pbm.log. Default DIR: runs/<config name>.
+docs/output.md) and DIR/pbm.log. Default DIR: runs/<config name>; a folder holding an earlier pbm.h5 is
+refused unless --overwrite. SIGINT/SIGTERM stop the run at once, even inside the solver (exit 130, the
+outputs reached kept, status `interrupted ...`).
 
-exit codes: 0 done, 2 bad configuration, 3 solver failure, 4 I/O error
+exit codes: 0 done (status `complete`, or `complete with warnings: ...` when more than
+lost_volume_warning of the volume left the grid), 1 internal error, 2 bad configuration, 3 solver
+failure, 4 I/O error, 130 interrupted
 )";
 
 const char* kScaleHelp = R"(usage: granulate scale [CONFIG]
@@ -91,7 +106,7 @@ int usage_error(const std::string& msg, const char* help) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int real_main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty()) {
     std::cerr << kMainHelp;
@@ -119,8 +134,21 @@ int main(int argc, char** argv) {
       try {
         if (a == "--out") o.out_dir = value("--out");
         else if (a == "--resume") o.resume_dir = value("--resume");
-        else if (a == "--threads") o.threads = std::stoi(value("--threads"));
+        else if (a == "--threads") {
+          const std::string v = value("--threads");
+          std::size_t used = 0;
+          o.threads = std::stoi(v, &used);
+          if (used != v.size() || o.threads < 0) throw std::runtime_error("--threads needs a count >= 0, got '" + v + "'");
+        }
         else if (a == "--quiet") o.quiet = true;
+        else if (a == "--overwrite") o.overwrite = true;
+        else if (a == "--end-time") {
+          const std::string v = value("--end-time");
+          std::size_t used = 0;
+          const double t = std::stod(v, &used);
+          if (used != v.size() || !(t > 0) || !std::isfinite(t)) throw std::runtime_error("--end-time needs a time > 0 in seconds, got '" + v + "'");
+          o.end_time = t;
+        }
         else if (!a.empty() && a[0] == '-') return usage_error("unknown option " + a, kRunHelp);
         else if (o.config_path.empty()) o.config_path = a;
         else return usage_error("more than one CONFIG given", kRunHelp);
@@ -130,6 +158,7 @@ int main(int argc, char** argv) {
     }
     if (o.config_path.empty()) return usage_error("run needs a CONFIG file", kRunHelp);
     if (!o.out_dir.empty() && !o.resume_dir.empty()) return usage_error("give either --out or --resume", kRunHelp);
+    if (o.overwrite && !o.resume_dir.empty()) return usage_error("--overwrite starts a new run: it cannot go with --resume", kRunHelp);
     return granulate::dem::run_scene(o);
   }
   if (cmd == "check") {
@@ -157,14 +186,17 @@ int main(int argc, char** argv) {
   if (cmd == "pbm") {
     if (has_help(rest)) { std::cout << kPbmHelp; return 0; }
     std::string config, out;
+    bool overwrite = false;
     for (std::size_t i = 0; i < rest.size(); ++i) {
       if (rest[i] == "--out" && i + 1 < rest.size()) out = rest[++i];
+      else if (rest[i] == "--out") return usage_error("--out needs a value", kPbmHelp);
+      else if (rest[i] == "--overwrite") overwrite = true;
       else if (!rest[i].empty() && rest[i][0] == '-') return usage_error("unknown option " + rest[i], kPbmHelp);
       else if (config.empty()) config = rest[i];
       else return usage_error("more than one CONFIG given", kPbmHelp);
     }
     if (config.empty()) return usage_error("pbm needs a CONFIG file", kPbmHelp);
-    return granulate::pbm::run_pbm(config, out);
+    return granulate::pbm::run_pbm(config, out, overwrite);
   }
   if (cmd == "scale") {
     if (has_help(rest)) { std::cout << kScaleHelp; return 0; }
@@ -188,4 +220,23 @@ int main(int argc, char** argv) {
     return 0;
   }
   return usage_error("unknown command '" + cmd + "'", kMainHelp);
+}
+
+// One error path for every command: whatever escapes a command is reported with its exit code, never a
+// crash (README, "Exit codes").
+int main(int argc, char** argv) {
+  int code = 0;
+  try {
+    code = real_main(argc, argv);
+  } catch (...) {
+    code = granulate::report_exception(argc > 2 ? argv[2] : "");
+  }
+  if (code == granulate::exit_code::kIo) {
+    // After a failed write HDF5 1.10 cannot close the file, and its own clean-up at exit then crashes
+    // (SIGSEGV in H5F__close_cb). Everything the run wrote is flushed already: leave without that clean-up.
+    granulate::Log::get().close_file();
+    std::fflush(nullptr);
+    std::_Exit(code);
+  }
+  return code;
 }

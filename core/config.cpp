@@ -1,8 +1,10 @@
 #include "granulate/config.hpp"
+#include "granulate/errors.hpp"
 
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 
 namespace granulate::cfg {
@@ -33,7 +35,7 @@ std::string Issue::str() const {
   os << file;
   if (line > 0) os << ":" << line;
   os << ": key '" << path << "'";
-  if (!value.empty()) os << ": value '" << value << "'";
+  if (!value.empty()) os << ": value '" << clip(value) << "'";
   os << ": expected " << expected;
   return os.str();
 }
@@ -229,14 +231,48 @@ void DocWriter::row(const char* key, const std::string& type, const std::string&
       << " |\n";
 }
 
+namespace {
+// yaml-cpp keeps every pair of a mapping, and a lookup finds the first: a key given twice would silently
+// ignore the second value. Every mapping, at every depth, is checked here.
+void find_duplicates(const YAML::Node& n, const std::string& path, const std::string& file, std::vector<Issue>& out) {
+  if (n.IsMap()) {
+    std::map<std::string, int> first;
+    for (auto it = n.begin(); it != n.end(); ++it) {
+      const std::string k = it->first.IsScalar() ? it->first.Scalar() : "?";
+      const int line = Reader::line_of(it->first);
+      auto [pos, fresh] = first.emplace(k, line);
+      if (!fresh)
+        out.push_back(Issue{file, line, join_path(path, k), "", "each key once per section (also given at line " + std::to_string(pos->second) + ")"});
+      find_duplicates(it->second, join_path(path, k), file, out);
+    }
+  } else if (n.IsSequence()) {
+    for (std::size_t i = 0; i < n.size(); ++i) find_duplicates(n[i], path + "[" + std::to_string(i) + "]", file, out);
+  }
+}
+}  // namespace
+
 YAML::Node parse_yaml_file(const std::string& file) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec))
+    throw ConfigError({Issue{file, 0, "(file)", "", "a YAML file (this is a folder)"}});
   std::ifstream in(file);
   if (!in) throw ConfigError({Issue{file, 0, "(file)", "", "a readable YAML file (cannot open it)"}});
+  std::vector<YAML::Node> docs;
   try {
-    return YAML::Load(in);
+    docs = YAML::LoadAll(in);
   } catch (const YAML::ParserException& e) {
     throw ConfigError({Issue{file, e.mark.line + 1, "(syntax)", "", "valid YAML: " + e.msg}});
+  } catch (const YAML::Exception& e) {
+    throw ConfigError({Issue{file, e.mark.line + 1, "(syntax)", "", "valid YAML: " + e.msg}});
   }
+  if (in.bad()) throw ConfigError({Issue{file, 0, "(file)", "", "a readable YAML file (read error)"}});
+  if (docs.size() > 1)
+    throw ConfigError({Issue{file, Reader::line_of(docs[1]), "(document 2)", "", "one YAML document per file (a second one starts here, after '---')"}});
+  YAML::Node root = docs.empty() ? YAML::Node() : docs[0];
+  std::vector<Issue> dups;
+  find_duplicates(root, "", file, dups);
+  if (!dups.empty()) throw ConfigError(std::move(dups));
+  return root;
 }
 
 }  // namespace granulate::cfg

@@ -21,6 +21,11 @@ void attr(H5::H5Object& o, const std::string& name, long long value) {
   fresh(o, name, H5::PredType::NATIVE_LLONG).write(H5::PredType::NATIVE_LLONG, &value);
 }
 
+void text(H5::Group& g, const std::string& name, const std::string& value) {
+  H5::StrType st(H5::PredType::C_S1, value.size() + 1);
+  g.createDataSet(name, st, H5::DataSpace(H5S_SCALAR)).write(value.c_str(), st);
+}
+
 void dataset(H5::Group& g, const std::string& name, const std::vector<double>& data, const std::vector<hsize_t>& dims) {
   H5::DataSpace sp(int(dims.size()), dims.data());
   H5::DataSet ds = g.createDataSet(name, H5::PredType::NATIVE_DOUBLE, sp);

@@ -7,6 +7,8 @@
 #include <ctime>
 #include <iostream>
 
+#include "granulate/errors.hpp"
+
 namespace granulate {
 
 Log& Log::get() {
@@ -17,7 +19,19 @@ Log& Log::get() {
 void Log::open_file(const std::string& path, bool append) {
   std::lock_guard<std::mutex> lock(mu_);
   file_.close();
+  file_.clear();
   file_.open(path, append ? std::ios::app : std::ios::trunc);
+  if (!file_) throw IoError(path + ": cannot open the log file for writing");
+  path_ = path;
+  file_failed_ = false;
+}
+
+void Log::check_file() {
+  // A log line that could not be written (disk full, file system gone) is said once on the terminal.
+  if (file_.is_open() && !file_ && !file_failed_) {
+    file_failed_ = true;
+    std::cerr << "warning: cannot write " << path_ << " any more (disk full?); messages go to the terminal only" << std::endl;
+  }
 }
 
 void Log::close_file() {
@@ -38,7 +52,10 @@ void Log::write(const std::string& prefix, const std::string& msg, bool to_termi
     if (progress_open_) { std::cerr << "\n"; progress_open_ = false; }
     std::cerr << prefix << msg << std::endl;
   }
-  if (file_.is_open()) file_ << stamp() << " " << prefix << msg << std::endl;
+  if (file_.is_open() && !file_failed_) {
+    file_ << stamp() << " " << prefix << msg << std::endl;
+    check_file();
+  }
 }
 
 void Log::info(const std::string& msg) { write("", msg, !quiet_); }
@@ -58,7 +75,10 @@ void Log::progress(const std::string& msg) {
       std::cerr << msg << std::endl;
     }
   }
-  if (file_.is_open()) file_ << stamp() << " " << msg << std::endl;
+  if (file_.is_open() && !file_failed_) {
+    file_ << stamp() << " " << msg << std::endl;
+    check_file();
+  }
 }
 
 }  // namespace granulate

@@ -1,20 +1,40 @@
 #include "granulate/dem/checkpoint.hpp"
 
+#include <array>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
+#include "granulate/errors.hpp"
+
 namespace granulate::dem {
 
 namespace {
 constexpr char kMagic[8] = {'G', 'R', 'N', 'L', 'C', 'K', 'P', 'T'};
-constexpr std::uint32_t kVersion = 4;  // 4: wet model state
+constexpr std::uint32_t kVersion = 5;  // 4: wet model state; 5: payload length and CRC-32C
+
+// CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), table-driven: every bit flip in the payload and
+// every burst up to 32 bits is detected.
+std::uint32_t crc32c(const char* data, std::size_t n) {
+  static const auto table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? (c >> 1) ^ 0x82F63B78u : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < n; ++i) c = table[(c ^ static_cast<unsigned char>(data[i])) & 0xFFu] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
 
 class Out {
  public:
-  explicit Out(std::ofstream& o) : o_(o) {}
+  explicit Out(std::ostream& o) : o_(o) {}
   template <class T>
   void pod(const T& v) { o_.write(reinterpret_cast<const char*>(&v), sizeof(T)); }
   template <class T>
@@ -24,12 +44,12 @@ class Out {
   }
 
  private:
-  std::ofstream& o_;
+  std::ostream& o_;
 };
 
 class In {
  public:
-  In(std::ifstream& i, const std::string& path) : i_(i), path_(path) {}
+  In(std::istream& i, const std::string& path) : i_(i), path_(path) {}
   template <class T>
   void pod(T& v) {
     i_.read(reinterpret_cast<char*>(&v), sizeof(T));
@@ -46,7 +66,7 @@ class In {
   }
 
  private:
-  std::ifstream& i_;
+  std::istream& i_;
   std::string path_;
 };
 }  // namespace
@@ -103,42 +123,69 @@ void state_fields(IO& io, Sys& s, Counters& rc, History& history) {
   }
 }
 
+// Layout (version 5): magic, version (u32), configuration hash (u64), payload length (u64), payload (the
+// state fields), CRC-32C of the payload (u32), magic. A file of any other length, or whose CRC differs, is
+// refused: a flipped bit or trailing junk can never resume into different results.
 void save_checkpoint(const std::string& path, const System& s, const RunCounters& rc, std::uint64_t config_hash) {
+  std::ostringstream payload(std::ios::binary);
+  {
+    Out w(payload);
+    const std::vector<PairList::HistoryEntry> h = s.list.history();
+    state_fields(w, s, rc, h);
+  }
+  const std::string data = payload.str();
   const std::string tmp = path + ".tmp";
   {
     std::ofstream o(tmp, std::ios::binary | std::ios::trunc);
-    if (!o) throw std::runtime_error(tmp + ": cannot write checkpoint");
+    if (!o) throw IoError(tmp + ": cannot write the checkpoint");
     Out w(o);
     o.write(kMagic, 8);
     w.pod(kVersion);
     w.pod(config_hash);
-    const std::vector<PairList::HistoryEntry> h = s.list.history();
-    state_fields(w, s, rc, h);
+    w.pod(std::uint64_t(data.size()));
+    o.write(data.data(), std::streamsize(data.size()));
+    w.pod(crc32c(data.data(), data.size()));
     o.write(kMagic, 8);  // trailer: a complete file ends with the magic again
-    if (!o) throw std::runtime_error(tmp + ": error while writing checkpoint");
+    o.flush();
+    if (!o) {
+      o.close();
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);  // never leave a partial file; the previous checkpoint stays
+      throw IoError(tmp + ": error while writing the checkpoint (disk full?); the previous checkpoint is kept");
+    }
   }
   std::filesystem::rename(tmp, path);
 }
 
 void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::uint64_t config_hash) {
-  std::ifstream i(path, std::ios::binary);
-  if (!i) throw std::runtime_error(path + ": cannot open checkpoint");
-  In r(i, path);
-  char magic[8];
-  i.read(magic, 8);
-  if (!i || std::memcmp(magic, kMagic, 8) != 0) throw std::runtime_error(path + ": not a granulate checkpoint");
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error(path + ": cannot open checkpoint");
+  const std::string file((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  constexpr std::size_t kHead = 8 + 4 + 8 + 8, kTail = 4 + 8;
+  if (file.size() < 8 || std::memcmp(file.data(), kMagic, 8) != 0) throw std::runtime_error(path + ": not a granulate checkpoint");
   std::uint32_t version = 0;
-  r.pod(version);
+  if (file.size() >= 12) std::memcpy(&version, file.data() + 8, 4);
   if (version != kVersion) throw std::runtime_error(path + ": checkpoint format version " + std::to_string(version) + " is not supported");
-  std::uint64_t hash = 0;
-  r.pod(hash);
+  if (file.size() < kHead + kTail) throw std::runtime_error(path + ": checkpoint is truncated");
+  std::uint64_t hash = 0, len = 0;
+  std::memcpy(&hash, file.data() + 12, 8);
+  std::memcpy(&len, file.data() + 20, 8);
+  if (len > file.size() - kHead - kTail) throw std::runtime_error(path + ": checkpoint is truncated (or its length field is damaged)");
+  if (file.size() != kHead + len + kTail)
+    throw std::runtime_error(path + ": checkpoint has " + std::to_string(file.size() - kHead - len - kTail) + " unexpected bytes after its end");
+  std::uint32_t crc = 0;
+  std::memcpy(&crc, file.data() + kHead + len, 4);
+  if (std::memcmp(file.data() + kHead + len + 4, kMagic, 8) != 0) throw std::runtime_error(path + ": checkpoint is damaged (no trailer)");
+  if (crc != crc32c(file.data() + kHead, len))
+    throw std::runtime_error(path + ": checkpoint is damaged (CRC-32C of its data does not match); it cannot be resumed");
   if (hash != config_hash)
     throw std::runtime_error(path + ": checkpoint was written for a different configuration (resolved configuration differs); "
                                     "resume with the configuration of the original run");
+  std::istringstream i(file.substr(kHead, len), std::ios::binary);
+  In r(i, path);
   std::vector<PairList::HistoryEntry> h;
   state_fields(r, s, rc, h);
-  i.read(magic, 8);
-  if (!i || std::memcmp(magic, kMagic, 8) != 0) throw std::runtime_error(path + ": checkpoint is truncated (no trailer)");
+  if (i.peek() != std::char_traits<char>::eof()) throw std::runtime_error(path + ": checkpoint is inconsistent (data left over)");
   const auto& p = s.p;
   const std::size_t n = p.x.size(), ns = n * WallHistory::kSlots;
   if (p.v.size() != n || p.w.size() != n || p.f.size() != n || p.t.size() != n || p.r.size() != n || p.m.size() != n ||

@@ -3,13 +3,17 @@
 #include <H5Cpp.h>
 
 #include <algorithm>
+#include <cmath>
+#include <optional>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "granulate/dem/binder_solution.hpp"
+#include "granulate/errors.hpp"
 #include "granulate/h5.hpp"
+#include "granulate/outdir.hpp"
 #include "granulate/version.hpp"
 
 namespace granulate::dem {
@@ -84,7 +88,7 @@ RunWriter::RunWriter(const std::string& dir, const System& s, const std::string&
   h5::attr(root, "format", std::string("granulate-dem-run"));
   h5::attr(root, "format_version", 1LL);
   h5::attr(root, "granulate_version", std::string(kVersion));
-  h5::attr(root, "config", resolved_config);
+  h5::text(root, "config", resolved_config);  // a dataset: any size (docs/output.md)
   std::string names;
   for (const auto& m : s.materials) names += (names.empty() ? "" : ",") + m.name;
   h5::attr(root, "material_names", names);
@@ -172,6 +176,7 @@ void RunWriter::append_row(const System& s) {
   std::vector<double> row = {d.time, double(d.step), d.kinetic_energy, d.rotational_energy, d.mean_speed, d.max_speed,
                              double(d.particles), double(d.pp_contacts), double(d.pw_contacts), double(d.removed),
                              d.max_overlap_ratio, d.impeller_torque, d.impeller_power};
+  std::optional<WetDiagnostics> wd;
   if (s.wet.enabled) {
     const WetBalance b = s.wet_balance();
     long long droplets = 0;
@@ -181,14 +186,12 @@ void RunWriter::append_row(const System& s) {
                            b.binder_lost, b.water_error, b.binder_error, double(s.wet.bridges.size()), double(droplets),
                            double(s.wet.absorbed), double(s.wet.bounced), double(s.wet.dissolved_particles), double(s.wet.bridges_formed), double(s.wet.bridges_ruptured),
                            double(s.wet.implicit_limited)});
-    const WetDiagnostics g = s.wet_diagnostics(s.bowl_height, s.bowl_radius, b);
+    wd.emplace(s.wet_diagnostics(s.bowl_height, s.bowl_radius, b));
+    const WetDiagnostics& g = *wd;
     row.insert(row.end(), {g.frac_high, g.frac_low, g.frac_dry, g.mu_high, g.mu_low, g.mu_all, g.liquid_external, g.liquid_internal,
                            g.liquid_droplets, g.liquid_bridges, g.undissolved_binder, g.speed_high, g.speed_low, g.speed_dry,
                            g.capillary_number, g.capillary_number_max, g.bridge_force_per_api, g.bridges_per_api, g.collisions_high,
                            g.collisions_low, g.collisions_dry});
-    profiles_[0].append(g.mu_height);
-    profiles_[1].append(g.mu_radius);
-    profiles_[2].append(g.velocity_field);
     if (nrows_ == 0) {
       H5::Group tsg = file_->openGroup("/timeseries");
       h5::attr(tsg, "profile_height", g.bin_height);
@@ -196,7 +199,19 @@ void RunWriter::append_row(const System& s) {
       h5::attr(tsg, "profile_bins", (long long)WetDiagnostics::kBins);
     }
   }
+  for (std::size_t c = 0; c < series_.size(); ++c)
+    if (!std::isfinite(row[c])) {
+      std::ostringstream os;
+      os << "non-finite diagnostic '" << columns_[c] << "' = " << row[c] << " at t = " << s.time << " s (step " << s.step_count
+         << "): the state has left the floating-point range; nothing of this output was written";
+      throw InstabilityError(os.str());
+    }
   for (std::size_t c = 0; c < series_.size(); ++c) series_[c].append(&row[c]);
+  if (wd) {
+    profiles_[0].append(wd->mu_height);
+    profiles_[1].append(wd->mu_radius);
+    profiles_[2].append(wd->velocity_field);
+  }
   ++nrows_;
 }
 
@@ -243,59 +258,92 @@ void RunWriter::write_snapshot(const System& s) {
 }
 
 void RunWriter::write(const System& s, bool snapshot) {
+  // Room first: what this output may add (the last output's growth twice, at least one chunk per series and
+  // the snapshot's arrays) plus 1 MiB, so that a full disk stops the run between outputs, never half-way.
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(h5_path_, ec);
+  const std::uintmax_t snap = snapshot ? std::uintmax_t(s.p.size()) * 30 * 8 : 0;
+  const std::uintmax_t need = std::max<std::uintmax_t>(2 * last_growth_, snap + 65536 * (series_.size() + profiles_.size() + 4)) + (1u << 20);
+  ensure_room(h5_path_, need, "the next output");
   append_row(s);
   if (snapshot) write_snapshot(s);
   file_->flush(H5F_SCOPE_GLOBAL);
-  if (snapshot) write_xdmf();
+  if (snapshot) append_xdmf();
+  const std::uintmax_t now = std::filesystem::file_size(h5_path_, ec);
+  if (!ec && now > size) last_growth_ = now - size;
+}
+
+namespace {
+const char* kXdmfFooter = "  </Grid>\n </Domain>\n</Xdmf>\n";
+}
+
+std::string RunWriter::xdmf_grid(const SnapInfo& sn) const {
+  std::ostringstream x;
+  const std::string h5 = "run.h5";
+  const std::string base = h5 + ":/snapshots/" + sn.group + "/";
+  x << "   <Grid Name=\"" << sn.group << "\" GridType=\"Collection\" CollectionType=\"Spatial\">\n"
+    << "    <Time Value=\"" << sn.time << "\"/>\n"
+    << "    <Grid Name=\"particles\" GridType=\"Uniform\">\n"
+    << "     <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << sn.n << "\"/>\n"
+    << "     <Geometry GeometryType=\"XYZ\"><DataItem Dimensions=\"" << sn.n << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">"
+    << base << "position</DataItem></Geometry>\n";
+  auto attr = [&](const char* name, const char* type, int cols, const char* nt, int prec) {
+    x << "     <Attribute Name=\"" << name << "\" AttributeType=\"" << type << "\" Center=\"Node\"><DataItem Dimensions=\"" << sn.n;
+    if (cols > 1) x << " " << cols;
+    x << "\" NumberType=\"" << nt << "\" Precision=\"" << prec << "\" Format=\"HDF\">" << base << name << "</DataItem></Attribute>\n";
+  };
+  attr("id", "Scalar", 1, "Int", 8);
+  attr("material", "Scalar", 1, "Int", 4);
+  attr("radius", "Scalar", 1, "Float", 8);
+  attr("velocity", "Vector", 3, "Float", 8);
+  attr("angular_velocity", "Vector", 3, "Float", 8);
+  attr("contacts", "Scalar", 1, "Int", 4);
+  if (wet_) {
+    attr("kind", "Scalar", 1, "Int", 4);
+    for (const char* f : {"liquid_external", "liquid_internal", "concentration", "viscosity", "surface_tension", "solid_mass"}) attr(f, "Scalar", 1, "Float", 8);
+    attr("bridges", "Scalar", 1, "Int", 4);
+  }
+  x << "    </Grid>\n";
+  for (std::size_t m = 0; m < mesh_names_.size(); ++m) {
+    x << "    <Grid Name=\"" << mesh_names_[m] << "\" GridType=\"Uniform\">\n"
+      << "     <Topology TopologyType=\"Triangle\" NumberOfElements=\"" << mesh_triangles_[m] << "\"><DataItem Dimensions=\""
+      << mesh_triangles_[m] << " 3\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">" << h5 << ":/meshes/" << mesh_names_[m]
+      << "/triangles</DataItem></Topology>\n"
+      << "     <Geometry GeometryType=\"XYZ\"><DataItem Dimensions=\"" << mesh_vertices_[m]
+      << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << base << "mesh_" << mesh_names_[m] << "</DataItem></Geometry>\n"
+      << "    </Grid>\n";
+  }
+  x << "   </Grid>\n";
+    return x.str();
 }
 
 void RunWriter::write_xdmf() {
-  std::ostringstream x;
-  x << "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n  <Grid Name=\"run\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
-  const std::string h5 = "run.h5";
-  for (const auto& sn : snaps_) {
-    const std::string base = h5 + ":/snapshots/" + sn.group + "/";
-    x << "   <Grid Name=\"" << sn.group << "\" GridType=\"Collection\" CollectionType=\"Spatial\">\n"
-      << "    <Time Value=\"" << sn.time << "\"/>\n"
-      << "    <Grid Name=\"particles\" GridType=\"Uniform\">\n"
-      << "     <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << sn.n << "\"/>\n"
-      << "     <Geometry GeometryType=\"XYZ\"><DataItem Dimensions=\"" << sn.n << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">"
-      << base << "position</DataItem></Geometry>\n";
-    auto attr = [&](const char* name, const char* type, int cols, const char* nt, int prec) {
-      x << "     <Attribute Name=\"" << name << "\" AttributeType=\"" << type << "\" Center=\"Node\"><DataItem Dimensions=\"" << sn.n;
-      if (cols > 1) x << " " << cols;
-      x << "\" NumberType=\"" << nt << "\" Precision=\"" << prec << "\" Format=\"HDF\">" << base << name << "</DataItem></Attribute>\n";
-    };
-    attr("id", "Scalar", 1, "Int", 8);
-    attr("material", "Scalar", 1, "Int", 4);
-    attr("radius", "Scalar", 1, "Float", 8);
-    attr("velocity", "Vector", 3, "Float", 8);
-    attr("angular_velocity", "Vector", 3, "Float", 8);
-    attr("contacts", "Scalar", 1, "Int", 4);
-    if (wet_) {
-      attr("kind", "Scalar", 1, "Int", 4);
-      for (const char* f : {"liquid_external", "liquid_internal", "concentration", "viscosity", "surface_tension", "solid_mass"}) attr(f, "Scalar", 1, "Float", 8);
-      attr("bridges", "Scalar", 1, "Int", 4);
-    }
-    x << "    </Grid>\n";
-    for (std::size_t m = 0; m < mesh_names_.size(); ++m) {
-      x << "    <Grid Name=\"" << mesh_names_[m] << "\" GridType=\"Uniform\">\n"
-        << "     <Topology TopologyType=\"Triangle\" NumberOfElements=\"" << mesh_triangles_[m] << "\"><DataItem Dimensions=\""
-        << mesh_triangles_[m] << " 3\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">" << h5 << ":/meshes/" << mesh_names_[m]
-        << "/triangles</DataItem></Topology>\n"
-        << "     <Geometry GeometryType=\"XYZ\"><DataItem Dimensions=\"" << mesh_vertices_[m]
-        << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << base << "mesh_" << mesh_names_[m] << "</DataItem></Geometry>\n"
-        << "    </Grid>\n";
-    }
-    x << "   </Grid>\n";
-  }
-  x << "  </Grid>\n </Domain>\n</Xdmf>\n";
+  // Whole file (new run, resume): header, every snapshot, footer; written to a temporary and renamed.
+  std::string text = "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n  <Grid Name=\"run\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+  for (const auto& sn : snaps_) text += xdmf_grid(sn);
+  xmf_body_end_ = (long long)text.size();
+  text += kXdmfFooter;
   const std::string tmp = xmf_path_ + ".tmp";
   {
-    std::ofstream out(tmp);
-    out << x.str();
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) throw IoError(tmp + ": cannot write the XDMF index (disk full?)");
   }
   std::filesystem::rename(tmp, xmf_path_);
+}
+
+void RunWriter::append_xdmf() {
+  // One snapshot more: its grid overwrites the footer, and the footer follows it again. Each snapshot
+  // costs its own few hundred bytes, not a rewrite of the whole index (2,000 snapshots took 132 s that way).
+  std::fstream f(xmf_path_, std::ios::in | std::ios::out | std::ios::binary);
+  if (!f) return write_xdmf();
+  const std::string g = xdmf_grid(snaps_.back());
+  f.seekp(xmf_body_end_);
+  f << g << kXdmfFooter;
+  f.flush();
+  if (!f) throw IoError(xmf_path_ + ": cannot write the XDMF index (disk full?)");
+  xmf_body_end_ += (long long)g.size();
 }
 
 }  // namespace granulate::dem

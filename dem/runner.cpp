@@ -12,7 +12,9 @@
 #include "granulate/dem/config.hpp"
 #include "granulate/dem/output.hpp"
 #include "granulate/dem/setup.hpp"
+#include "granulate/errors.hpp"
 #include "granulate/log.hpp"
+#include "granulate/outdir.hpp"
 #include "granulate/stop.hpp"
 
 namespace granulate::dem {
@@ -27,15 +29,43 @@ int check_scene(const std::string& config_path) {
     SetupReport rep;
     System s = build_system(c, rep);
     std::cout << "# " << s.p.size() << " particles, " << s.wall_count() << " walls; " << rep.notes.front() << "\n";
+    for (const auto& line : pair_coefficient_lines(s, c)) std::cout << "# " << line << "\n";
     for (const auto& w : rep.warnings) Log::get().warn(w);
     return 0;
-  } catch (const cfg::ConfigError& e) {
-    Log::get().error(e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    Log::get().error(config_path + ": " + e.what());
-    return 2;
+  } catch (...) {
+    const int code = report_exception(config_path);
+    return code == exit_code::kInternal ? code : exit_code::kInput;  // check reports input problems as such
   }
+}
+
+std::vector<std::string> pair_coefficient_lines(const System& s, const SceneConfig& c) {
+  // The material pairs that can meet in this scene (particle-particle among the materials in use, and each
+  // particle material with each wall material), with the coefficients that apply: nobody should run on
+  // the defaults without knowing it.
+  std::vector<int> used(s.materials.size(), 0);
+  for (int m : s.p.mat) used[std::size_t(m)] |= 1;
+  for (const auto& ins : c.particles.insert) used[std::size_t(s.material_index(ins.material))] |= 1;
+  for (const auto& nz : s.wet.nozzles) used[std::size_t(nz.material)] |= 1;
+  for (const auto& w : s.planes) used[std::size_t(w.material)] |= 2;
+  for (const auto& w : s.cylinders) used[std::size_t(w.material)] |= 2;
+  for (const auto& w : s.meshes) used[std::size_t(w.material)] |= 2;
+  std::vector<std::string> out;
+  const std::size_t limit = 200;
+  std::size_t count = 0;
+  for (std::size_t a = 0; a < used.size(); ++a)
+    for (std::size_t b = a; b < used.size(); ++b) {
+      const bool pp = (used[a] & 1) && (used[b] & 1), pw = ((used[a] & 1) && (used[b] & 2)) || ((used[a] & 2) && (used[b] & 1));
+      if (!pp && !pw) continue;
+      if (++count > limit) continue;
+      const PairCoeffs k = s.pairs.coeffs(int(a), int(b));
+      std::ostringstream os;
+      os << "pair " << s.materials[a].name << " - " << s.materials[b].name << ": restitution " << k.restitution << ", sliding friction "
+         << k.sliding_friction << ", rolling friction " << k.rolling_friction
+         << (s.pairs.overridden(int(a), int(b)) ? " (interactions.pairs)" : " (interactions.default)");
+      out.push_back(os.str());
+    }
+  if (count > limit) out.push_back("... and " + std::to_string(count - limit) + " more pairs");
+  return out;
 }
 
 int run_scene(const RunOptions& opt) {
@@ -48,21 +78,20 @@ int run_scene(const RunOptions& opt) {
   try {
     c = load_scene(opt.config_path);
     if (opt.threads >= 0) c.simulation.threads = opt.threads;
+    if (opt.end_time) c.simulation.end_time = *opt.end_time;
     if (c.simulation.threads > 0) omp_set_num_threads(c.simulation.threads);
     s = build_system(c, rep);
-  } catch (const cfg::ConfigError& e) {
-    log.error(e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    log.error(opt.config_path + ": " + e.what());
-    return 2;
+  } catch (...) {
+    return report_exception(opt.config_path);
   }
-  // The thread count does not change results: keep it out of the configuration hash (and the run file).
-  const int threads = c.simulation.threads;
-  c.simulation.threads = 0;
+  // Neither the thread count (results do not depend on it) nor the end time or step budget (a run can be
+  // extended) is part of the configuration hash that a checkpoint must match.
+  SceneConfig hashed = c;
+  hashed.simulation.threads = 0;
+  hashed.simulation.end_time = 0;
+  hashed.simulation.max_steps = 0;
+  const std::uint64_t hash = fnv1a(cfg::to_yaml(hashed));
   const std::string resolved = cfg::to_yaml(c);
-  c.simulation.threads = threads;
-  const std::uint64_t hash = fnv1a(resolved);
 
   const bool resume = !opt.resume_dir.empty();
   std::string dir = resume ? opt.resume_dir : opt.out_dir;
@@ -71,18 +100,28 @@ int run_scene(const RunOptions& opt) {
   RunCounters rc;
   try {
     if (resume) {
-      if (!fs::exists(ckpt)) {
-        log.error(ckpt + ": no checkpoint to resume from");
-        return 2;
-      }
+      if (!fs::exists(ckpt)) throw InputError(ckpt + ": no checkpoint to resume from");
+      if (!fs::exists(dir + "/run.h5"))
+        throw InputError(dir + "/run.h5 is missing: a resumed run would hold only the rows after the checkpoint. Start a new run "
+                               "(--out), or restore run.h5");
       load_checkpoint(ckpt, s, rc, hash);
+      if (s.time > c.simulation.end_time + 0.5 * s.dt)
+        throw InputError("the checkpoint in " + dir + " is at t = " + cfg::format_number(s.time) + " s, after end_time = " +
+                         cfg::format_number(c.simulation.end_time) + " s; give a later --end-time");
+    } else {
+      std::vector<std::string> files = {"run.h5", "run.xmf", "run.log", "checkpoint.bin"};
+      if (c.granulator && c.granulator->export_stl)
+        for (const auto& nm : granulator_meshes(*c.granulator)) files.push_back(nm.name + ".stl");
+      prepare_output_dir(dir, files, opt.overwrite);
     }
-    fs::create_directories(dir);
-  } catch (const std::exception& e) {
-    log.error(e.what());
-    return 2;
+    log.open_file(dir + "/run.log", resume);
+  } catch (const std::runtime_error& e) {
+    if (dynamic_cast<const IoError*>(&e) || dynamic_cast<const InputError*>(&e)) return report_exception(opt.config_path);
+    log.error(e.what());  // a damaged or foreign checkpoint: bad input
+    return exit_code::kInput;
+  } catch (...) {
+    return report_exception(opt.config_path);
   }
-  log.open_file(dir + "/run.log", resume);
   log.info(std::string("granulate ") + (resume ? "resuming " : "running ") + opt.config_path + " -> " + dir);
   log.info(std::to_string(s.p.size()) + " particles, " + std::to_string(s.wall_count()) + " walls, " +
            std::to_string(omp_get_max_threads()) + " threads");
@@ -91,15 +130,12 @@ int run_scene(const RunOptions& opt) {
 
   std::unique_ptr<RunWriter> writer;
   try {
-    if (c.granulator && c.granulator->export_stl)
+    if (c.granulator && c.granulator->export_stl && !resume)
       for (const auto& nm : granulator_meshes(*c.granulator)) write_stl_binary(dir + "/" + nm.name + ".stl", nm.mesh, nm.name);
     writer = std::make_unique<RunWriter>(dir, s, resolved, resume, s.step_count);
-  } catch (const std::exception& e) {
-    log.error(std::string("cannot write output in ") + dir + ": " + e.what());
-    return 4;
   } catch (...) {
-    log.error("cannot write output in " + dir + " (HDF5 error)");
-    return 4;
+    log.error("cannot write the output in " + dir);
+    return report_exception(opt.config_path);
   }
 
   install_stop_handlers();
@@ -118,6 +154,7 @@ int run_scene(const RunOptions& opt) {
     }
     while (s.time < t_end - 0.5 * s.dt) {
       s.step();
+      test_hold_point();
       if (s.time >= rc.outputs_written * out_dt - 0.5 * s.dt) {
         const double ta = omp_get_wtime();
         writer->write(s, c.output.snapshots);
@@ -153,10 +190,19 @@ int run_scene(const RunOptions& opt) {
   } catch (const InstabilityError& e) {
     log.error("run stopped, unstable: " + std::string(e.what()));
     log.error("output up to the last output time is kept in " + writer->path());
-    return 3;
-  } catch (const std::exception& e) {
-    log.error(std::string("run stopped: ") + e.what());
-    return 4;
+    return exit_code::kUnstable;
+  } catch (...) {
+    // An output that could not be written (disk full, file system gone): the state is still sound, so a
+    // checkpoint is tried, and everything written so far stays readable.
+    const int failed = report_exception(opt.config_path);
+    try {
+      save_checkpoint(ckpt, s, rc, hash);
+      log.error("run stopped at t = " + cfg::format_number(s.time) + " s; checkpoint written (continue with --resume " + dir +
+                " once there is room)");
+    } catch (...) {
+      log.error("run stopped at t = " + cfg::format_number(s.time) + " s; the checkpoint could not be written either (the last one is kept)");
+    }
+    return failed;
   }
   const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   const long long steps = s.step_count - step0;

@@ -81,24 +81,31 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
   for (const auto& m : mats) s.materials.push_back({m.name, m.density, m.shear_modulus, m.poisson_ratio, false});
   const std::size_t nm = mats.size();
   s.model = c.contact.normal_model == "linear" ? NormalModel::Linear : NormalModel::Hertz;
-  s.pair_params.resize(nm * nm);
-  for (std::size_t a = 0; a < nm; ++a)
-    for (std::size_t b = 0; b < nm; ++b) {
-      PairCoefficients pc = c.interactions.defaults;
-      for (const auto& o : c.interactions.pairs) {
-        if (o.materials.size() != 2) continue;
-        const bool match = (o.materials[0] == mats[a].name && o.materials[1] == mats[b].name) ||
-                           (o.materials[1] == mats[a].name && o.materials[0] == mats[b].name);
-        if (!match) continue;
-        if (o.restitution) pc.restitution = *o.restitution;
-        if (o.sliding_friction) pc.sliding_friction = *o.sliding_friction;
-        if (o.rolling_friction) pc.rolling_friction = *o.rolling_friction;
-      }
-      s.pair(int(a), int(b)) = make_pair_params(mats[a].shear_modulus, mats[a].poisson_ratio, mats[b].shear_modulus,
-                                                mats[b].poisson_ratio, pc.restitution, pc.sliding_friction,
-                                                pc.rolling_friction, c.contact.linear_stiffness,
-                                                c.contact.tangential_stiffness_ratio);
+  {
+    std::unordered_map<std::string, int> index;
+    for (std::size_t a = 0; a < nm; ++a) index.emplace(mats[a].name, int(a));
+    std::vector<double> G(nm), nu(nm);
+    for (std::size_t a = 0; a < nm; ++a) {
+      G[a] = mats[a].shear_modulus;
+      nu[a] = mats[a].poisson_ratio;
     }
+    const auto& d = c.interactions.defaults;
+    const PairCoeffs def{d.restitution, d.sliding_friction, d.rolling_friction};
+    std::vector<PairTable::Override> over;
+    std::unordered_map<std::uint64_t, std::size_t> seen;  // an override of the same pair refines the earlier one
+    for (const auto& o : c.interactions.pairs) {
+      if (o.materials.size() != 2 || !index.count(o.materials[0]) || !index.count(o.materials[1])) continue;
+      const int a = index[o.materials[0]], b = index[o.materials[1]];
+      const std::uint64_t k = (std::uint64_t(std::max(a, b)) << 32) | std::uint64_t(std::min(a, b));
+      auto [it, fresh] = seen.emplace(k, over.size());
+      if (fresh) over.push_back({a, b, def});
+      PairCoeffs& pc = over[it->second].c;
+      if (o.restitution) pc.restitution = *o.restitution;
+      if (o.sliding_friction) pc.sliding_friction = *o.sliding_friction;
+      if (o.rolling_friction) pc.rolling_friction = *o.rolling_friction;
+    }
+    s.pairs.build(std::move(G), std::move(nu), def, over, c.contact.linear_stiffness, c.contact.tangential_stiffness_ratio);
+  }
 
   double rmax = 0;
   for (const auto& e : c.particles.explicit_)
@@ -306,6 +313,16 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     if (!c.simulation.timestep) s.dt = c.simulation.timestep_fraction / c.simulation.stable_fraction * rep.stable_dt;
   }
   rep.dt = s.dt;
+  {
+    // A step that cannot advance the clock at end_time (t + dt == t), or one that needs more steps than
+    // simulation.max_steps, would run for ever: refused before any work.
+    const double T = c.simulation.end_time, steps = T / s.dt;
+    if (!(T + s.dt > T) || !(steps <= double(c.simulation.max_steps)))
+      throw cfg::ConfigError({cfg::Issue{c.source_file, c.line_of("simulation.timestep"), "simulation.timestep", cfg::format_number(s.dt),
+                                         "a step that reaches end_time = " + cfg::format_number(T) + " s in at most simulation.max_steps = " +
+                                             std::to_string(c.simulation.max_steps) + " steps (this one needs " + cfg::format_number(steps) +
+                                             "; raise simulation.max_steps to allow more)"}});
+  }
   // Shrinking elements (binder, droplets): the Rayleigh time is proportional to the radius, so the step
   // stays stable down to r_min = dt / (stable_fraction x T_R(1 m)).
   for (std::size_t m = 0; m < s.wet.mat.size() && s.wet.enabled; ++m) {

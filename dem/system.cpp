@@ -41,7 +41,28 @@ void System::set_wall_time(double t) {
   for (auto& m : meshes) m.set_time(t);
 }
 
+static std::string where(double t, long long step) {
+  std::ostringstream os;
+  os << "at step " << step << ", t = " << t << " s";
+  return os.str();
+}
+
+void System::check_finite_properties() const {
+  // A property that overflowed (radius 1e100 m: mass inf) must never reach the dynamics or the output.
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const bool ok = std::isfinite(p.r[i]) && p.r[i] > 0 && std::isfinite(p.m[i]) && p.m[i] > 0 && std::isfinite(p.inv_m[i]) &&
+                    p.inv_m[i] > 0 && std::isfinite(p.inv_I[i]) && p.inv_I[i] > 0 && isfinite(p.x[i]) && isfinite(p.v[i]) && isfinite(p.w[i]);
+    if (!ok) {
+      std::ostringstream os;
+      os << "non-finite or non-positive particle property: particle " << p.id[i] << " " << where(time, step_count) << " has radius "
+         << p.r[i] << " m, mass " << p.m[i] << " kg, 1/I " << p.inv_I[i] << " (a radius or density beyond the floating-point range?)";
+      throw InstabilityError(os.str());
+    }
+  }
+}
+
 void System::initialize() {
+  check_finite_properties();
   if (wall_hist.wall.size() != p.size() * WallHistory::kSlots) wall_hist.resize(p.size());
   set_wall_time(time);
   build_list();
@@ -73,13 +94,13 @@ void System::compute_forces() {
   const bool parallel = n >= kMinParallel;
   const double t0 = omp_get_wtime();
   double max_ov = 0;
-  const std::size_t nm = materials.size();
   // ---- pass 1: every listed pair once (half list), results stored per pair -----------------------------
 #pragma omp parallel for schedule(static) if (parallel) reduction(max : max_ov)
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3 xi_ = p.x[i], vi = p.v[i], wi = p.w[i];
     const double ri = p.r[i], mi = p.m[i];
-    const PairParams* prow = &pair_params[std::size_t(p.mat[i]) * nm];
+    const PairParams* prow = pairs.row(p.mat[i]);  // nullptr: many materials, derived per contact
+    PairParams derived;
     for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) {
       const int k = list.j[q];
       const Vec3 d = xi_ - p.x[k];
@@ -103,7 +124,7 @@ void System::compute_forces() {
       const Vec3 wk = p.w[k];
       const Vec3 vrel = vi + cross(wi, arm_i) - p.v[k] - cross(wk, arm_k);
       const double mk = p.m[k];
-      const PairParams& pp = prow[p.mat[k]];
+      const PairParams& pp = prow ? prow[p.mat[k]] : (derived = pairs.get(p.mat[i], p.mat[k]));
       const ContactForce cf = contact_force<Law>(pp, nrm, delta, vrel, ri * rk / rs, mi * mk / (mi + mk), dt, list.xi[q]);
       Vec3 ti = cross(arm_i, cf.force), tk = cross(arm_k, -cf.force);
       if (pp.mu_r > 0) {
@@ -169,7 +190,7 @@ void System::compute_forces() {
                        : wc.wall < np + nc ? cylinders[wc.wall - np].material
                                            : meshes[wc.wall - np - nc].material;
       const Vec3 wwall = wc.wall >= np + nc ? meshes[wc.wall - np - nc].angular_velocity() : Vec3{};
-      const PairParams& pp = pair_params[std::size_t(p.mat[k]) * nm + wmat];
+      const PairParams pp = pairs.get(p.mat[k], wmat);
       const Vec3 arm = wc.point - xk;
       const Vec3 vrel = p.v[k] + cross(p.w[k], arm) - wc.wall_velocity;
       max_ov = std::max(max_ov, wc.delta / rk);
@@ -260,11 +281,6 @@ void System::remove_outside() {
   wall_hist.compact(map, p.size());
 }
 
-static std::string where(double t, long long step) {
-  std::ostringstream os;
-  os << "at step " << step << ", t = " << t << " s";
-  return os.str();
-}
 
 void System::check_state() {
   if (last_max_overlap_ > max_overlap_ratio) {
@@ -313,14 +329,14 @@ void System::step() {
   const std::size_t n = p.size();
   parallel = n >= kMinParallel;
   long long bad = std::numeric_limits<long long>::max();
-  const double vmax2 = max_speed * max_speed;
+  const double vmax2 = std::min(max_speed * max_speed, std::numeric_limits<double>::max());
 #pragma omp parallel for schedule(static) if (parallel) reduction(min : bad)
   for (std::size_t i = 0; i < n; ++i) {
     p.v[i] += p.f[i] * (h * p.inv_m[i]);
     p.w[i] += p.t[i] * (h * p.inv_I[i]);
     const double v2 = norm2(p.v[i]);
-    // !(v2 <= vmax2) is also true for NaN.
-    if (!(v2 <= vmax2) || !isfinite(p.x[i]) || !isfinite(p.w[i])) bad = std::min(bad, (long long)i);
+    // !(v2 <= vmax2) is also true for NaN; v2 itself overflows to inf above ~1.3e154 m/s.
+    if (!(v2 <= vmax2) || !std::isfinite(v2) || !isfinite(p.x[i]) || !isfinite(p.w[i])) bad = std::min(bad, (long long)i);
   }
   timers.integrate += omp_get_wtime() - tb;
   if (bad != std::numeric_limits<long long>::max()) {

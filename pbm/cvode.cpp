@@ -13,12 +13,23 @@
 
 namespace granulate::pbm {
 
+std::string cvode_flag_name(int flag) {
+  // Codes this SUNDIALS version's CVodeGetReturnFlagName does not name (it answers "NONE").
+  if (flag == CV_CONSTR_FAIL) return "CV_CONSTR_FAIL";
+#ifdef CV_NLS_FAIL
+  if (flag == CV_NLS_FAIL) return "CV_NLS_FAIL";
+#endif
+  char* name = CVodeGetReturnFlagName(flag);  // malloc'ed by SUNDIALS: the caller frees it
+  std::string flag_name = name ? name : "?";
+  std::free(name);
+  if (flag_name == "NONE" || flag_name.empty()) flag_name = "unknown CVODE code " + std::to_string(flag);
+  return flag_name;
+}
+
 namespace {
 void check(int flag, const char* fn, double t = 0) {
   if (flag >= 0) return;
-  char* name = CVodeGetReturnFlagName(flag);  // malloc'ed by SUNDIALS: the caller frees it
-  const std::string flag_name = name ? name : "?";
-  std::free(name);
+  const std::string flag_name = cvode_flag_name(flag);
   throw CvodeError(std::string(fn) + " failed with code " + std::to_string(flag) + " (" + flag_name + ") at t = " + std::to_string(t) + " s");
 }
 }  // namespace

@@ -1,5 +1,6 @@
 #include "granulate/pbm/mechanisms.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -12,10 +13,11 @@ Aggregation::Aggregation(const Grid& g, const Kernel& k, AggregationMethod m) : 
     for (std::size_t q = 0; q <= j; ++q) {
       const double v = g.x[j] + g.x[q];
       if (method_ == AggregationMethod::CellAverage) {
-        target_[j * n_ + q] = g.locate(v);  // always >= j (v > x_j)
+        // v > x_j, so the cell is >= j; the clamp keeps every index in [j, n] whatever the round-off.
+        target_[j * n_ + q] = std::clamp(g.locate(v), long(j), long(n_));
       } else {
         // Lower pivot l with x_l <= v < x_{l+1}; share a of pivot l keeps number and volume.
-        long l = g.locate(v);
+        long l = std::clamp(g.locate(v), long(j), long(n_));
         if (l >= long(n_)) { target_[j * n_ + q] = long(n_); continue; }
         if (v < g.x[l]) --l;
         if (l + 1 >= long(n_)) {  // between the last pivot and the last edge: keep volume on the last pivot

@@ -14,6 +14,33 @@ std::vector<double> exponential_classes(const Grid& g, double N0, double v0) {
   return N;
 }
 
+std::vector<double> exponential_classes_conserving(const Grid& g, double N0, double v0) {
+  const std::size_t n = g.size();
+  std::vector<double> N(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    // Exact cell integrals on [a, b) in units of v0, written with expm1 so that narrow cells far below v0
+    // keep their digits: number N0 e^{-u}(1 - e^{-d}), volume N0 v0 e^{-u}((u + 1)(1 - e^{-d}) - d e^{-d}).
+    const double u = g.edge[i] / v0, d = (g.edge[i + 1] - g.edge[i]) / v0;
+    const double one_minus = -std::expm1(-d);
+    const double num = N0 * std::exp(-u) * one_minus;
+    const double vol = N0 * v0 * std::exp(-u) * ((u + 1) * one_minus - d * std::exp(-d));
+    if (!(num > 0) || !(vol > 0)) continue;
+    const double avg = vol / num;  // inside [a, b): between the two pivots around it
+    if (avg >= g.x[i] && i + 1 < n) {
+      const double a = (g.x[i + 1] - avg) / (g.x[i + 1] - g.x[i]);
+      N[i] += a * num;
+      N[i + 1] += (1 - a) * num;
+    } else if (avg < g.x[i] && i > 0) {
+      const double a = (avg - g.x[i - 1]) / (g.x[i] - g.x[i - 1]);
+      N[i] += a * num;
+      N[i - 1] += (1 - a) * num;
+    } else {
+      N[i] += vol / g.x[i];  // below the first or above the last pivot: keep the volume
+    }
+  }
+  return N;
+}
+
 Network::Network(Grid g, std::vector<Compartment> comps, std::vector<std::vector<double>> exchange, std::vector<double> class_scale)
     : grid_(std::move(g)), comps_(std::move(comps)), exchange_(std::move(exchange)), class_scale_(std::move(class_scale)),
       scratch_(2 * grid_.size()) {
@@ -40,7 +67,7 @@ double Network::rhs(const double* N, double* dndt, double* lost) const {
   return total;
 }
 
-Solution integrate(const Network& c, const std::vector<double>& N0, const std::vector<double>& times, const SolverOptions& opt,
+Solution integrate(const Network& c, const std::vector<double>& N0, const OutputTimes& times, const SolverOptions& opt,
                    const Triggers& trig) {
   return integrate_model(c, N0, times, opt, trig);
 }

@@ -2,6 +2,7 @@
 
 #include "granulate/pbm/model.hpp"
 #include "granulate/pbm/run.hpp"
+#include "granulate/outdir.hpp"
 #include "granulate/version.hpp"
 
 namespace granulate::pbm {
@@ -14,7 +15,7 @@ H5::H5File create(const std::string& path) {
 }  // namespace
 
 PbmWriter::PbmWriter(const std::string& path, const PbmConfig& c, const Grid& grid, const LiquidGrid* lgrid, const std::vector<double>& N0)
-    : file_(create(path)),
+    : path_(path), file_(create(path)),
       grid_(grid), lgrid_(lgrid ? std::optional<LiquidGrid>(*lgrid) : std::nullopt), nc_(c.compartments.size()) {
   H5::Group root = file_.openGroup("/");
   h5::attr(root, "format", "granulate-pbm-run");
@@ -22,7 +23,7 @@ PbmWriter::PbmWriter(const std::string& path, const PbmConfig& c, const Grid& gr
   h5::attr(root, "granulate_version", std::string(kVersion));
   h5::attr(root, "status", "running");
   PbmConfig copy = c;
-  h5::attr(root, "config", cfg::to_yaml(copy));
+  h5::text(root, "config", cfg::to_yaml(copy));  // a dataset: any size
   std::string names;
   for (const auto& cc : c.compartments) names += (names.empty() ? "" : ",") + cc.name;
   h5::attr(root, "compartment_names", names);
@@ -55,6 +56,7 @@ PbmWriter::PbmWriter(const std::string& path, const PbmConfig& c, const Grid& gr
     overflow_ = h5::Series(mb, "liquid_overflow", {});
     liquid_error_ = h5::Series(mb, "liquid_relative_error", {});
   }
+  row_bytes_ = 8 * (nc * n * (lgrid ? nl + 1 : 1) + 16 * nc + 16);
   file_.createGroup("/solver");
   stats(CvodeStats{});
   file_.flush(H5F_SCOPE_GLOBAL);
@@ -116,7 +118,11 @@ void PbmWriter::stats(const CvodeStats& s) {
 }
 
 void PbmWriter::write(const Solution& sol, const CvodeStats& s) {
-  for (; written_ < sol.times.size(); ++written_) append(sol.N[written_], sol.extras[written_], sol.times[written_]);
+  // Room first (see RunWriter::write): a full disk stops the run between outputs, never half-way.
+  const std::uintmax_t rows = sol.first + sol.times.size() > written_ ? sol.first + sol.times.size() - written_ : 0;
+  ensure_room(path_, rows * row_bytes_ * 2 + 65536 * 24 + (1u << 20), "the next output");
+  for (written_ = std::max(written_, sol.first); written_ < sol.first + sol.times.size(); ++written_)
+    append(sol.N[written_ - sol.first], sol.extras[written_ - sol.first], sol.times[written_ - sol.first]);
   for (; triggers_written_ < sol.trigger_times.size(); ++triggers_written_) triggers_.append(&sol.trigger_times[triggers_written_]);
   stats(s);
   file_.flush(H5F_SCOPE_GLOBAL);

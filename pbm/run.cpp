@@ -9,7 +9,9 @@
 #include <set>
 #include <sstream>
 
+#include "granulate/errors.hpp"
 #include "granulate/log.hpp"
+#include "granulate/outdir.hpp"
 #include "granulate/pbm/integrate.hpp"
 #include "granulate/pbm/liquid.hpp"
 #include "granulate/pbm/model.hpp"
@@ -54,6 +56,21 @@ PbmConfig load_pbm_config(const std::string& file) {
     if (e.from == e.to) d.error(p + ".to", e.to, "a compartment other than `from` (self-exchange changes nothing)");
   }
   if (c.output_interval > c.end_time) d.error("output_interval", cfg::format_number(c.output_interval), "an interval <= end_time");
+  else if (c.end_time / c.output_interval + 1 > double(c.max_outputs))
+    d.error("output_interval", cfg::format_number(c.output_interval),
+            "an interval giving at most max_outputs = " + std::to_string(c.max_outputs) + " outputs up to end_time = " +
+                cfg::format_number(c.end_time) + " s (it gives " + cfg::format_number(std::floor(c.end_time / c.output_interval) + 1) +
+                "; raise max_outputs to allow more)");
+  // Floating-point range: squares and products of class volumes (second moments, the product kernel)
+  // must stay normal finite doubles, so every edge must lie in [1e-100, 1e100] m^3.
+  auto range_check = [&](const std::string& key, double lo, double ratio, int classes) {
+    const double top = std::log10(lo) + double(classes) * std::log10(ratio);
+    if (std::log10(lo) < -100 || top > 100)
+      d.error(key, "", "a grid whose edges lie in [1e-100, 1e100] m^3 (this one spans 1e" + cfg::format_number(std::floor(std::log10(lo))) +
+                           " .. 1e" + cfg::format_number(std::floor(top)) + "; squares and products of volumes must stay finite)");
+  };
+  range_check("grid", c.grid.v_min, c.grid.ratio, c.grid.classes);
+  if (c.liquid_grid) range_check("liquid_grid", c.liquid_grid->l_min, c.liquid_grid->ratio, c.liquid_grid->classes);
   if (c.triggers.liquid_content_change > 0 && !c.liquid_grid)
     d.error("triggers.liquid_content_change", cfg::format_number(c.triggers.liquid_content_change), "a liquid_grid section");
   for (std::size_t i = 0; i < c.compartments.size(); ++i) {
@@ -143,7 +160,18 @@ double percentile_diameter(const Grid& g, const double* N, double p) {
 }
 
 
-int run_pbm(const std::string& config_path, const std::string& out_dir) {
+std::string solver_advice(const std::string& message) {
+  if (message.find("TOO_MUCH_WORK") != std::string::npos)
+    return "the step budget ran out: raise solver.max_steps (steps per output interval), loosen (raise) solver.rtol, or shorten output_interval";
+  if (message.find("TOO_MUCH_ACC") != std::string::npos) return "the tolerances cannot be met in double precision: raise solver.rtol or solver.atol";
+  if (message.find("CONV_FAIL") != std::string::npos || message.find("ERR_FAIL") != std::string::npos)
+    return "the problem is stiff or badly scaled: check the kernel scale (beta0 x number), try solver.linear: dense";
+  if (message.find("CONSTR_FAIL") != std::string::npos)
+    return "a number would turn negative at every step size: check the kernel and breakage rates for sign and scale";
+  return "check the kernel scale and the solver settings";
+}
+
+int run_pbm(const std::string& config_path, const std::string& out_dir, bool overwrite) {
   Log& log = Log::get();
   PbmConfig c;
   Grid grid;
@@ -194,7 +222,9 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
                             cc.breakage->daughter == "parabolic" ? Daughter::Parabolic : Daughter::Uniform);
       comps.push_back(std::move(comp));
       std::vector<double> init(n, 0.0);
-      if (cc.initial.distribution == "exponential") init = exponential_classes(grid, cc.initial.number, cc.initial.mean_volume);
+      if (cc.initial.distribution == "exponential")
+        init = cc.initial.discretisation == "pivot" ? exponential_classes(grid, cc.initial.number, cc.initial.mean_volume)
+                                                    : exponential_classes_conserving(grid, cc.initial.number, cc.initial.mean_volume);
       if (cc.initial.distribution == "monodisperse") {
         const long i = grid.locate(cc.initial.mean_volume);
         if (i < 0 || i >= long(n))
@@ -255,12 +285,7 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
   } else {
     net1.emplace(grid, comps, E);
   }
-  std::vector<double> times;
-  for (long long k = 0;; ++k) {
-    const double t = std::min(double(k) * c.output_interval, c.end_time);
-    times.push_back(t);
-    if (t >= c.end_time) break;
-  }
+  const OutputTimes times = OutputTimes::uniform(c.output_interval, c.end_time);  // generated lazily
   SolverOptions opt;
   opt.rtol = c.solver.rtol;
   opt.atol_scale = c.solver.atol;
@@ -269,19 +294,24 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
   if (c.solver.linear == "spgmr") opt.linear = LinearSolver::Spgmr;
   Triggers tr{c.triggers.mean_size_change, c.triggers.class_number_change, c.triggers.liquid_content_change};
 
+  opt.keep_history = false;  // the writer streams every output: the run's memory does not grow with its length
+  opt.should_stop = [] {  // checked in every RHS: a signal stops even a long CVODE call at once
+    test_hold_point();
+    return stop_signal() != 0;
+  };
+
   const std::string dir = out_dir.empty() ? "runs/" + fs::path(config_path).stem().string() : out_dir;
-  fs::create_directories(dir);
-  log.open_file(dir + "/pbm.log", false);
-  log.info("granulate pbm " + config_path + " -> " + dir + ": " + std::to_string(nc) + " compartments x " + std::to_string(n) +
-           " classes" + (two_d ? " x " + std::to_string(nl) + " liquid classes" : "") + ", " + c.method);
-  // The file is written as the run goes (one row per output, flushed), so a long run can be watched and
-  // an interrupted or failed one keeps everything up to its last output.
   std::unique_ptr<PbmWriter> writer;
   try {
+    prepare_output_dir(dir, {"pbm.h5", "pbm.log"}, overwrite);
+    log.open_file(dir + "/pbm.log", false);
+    log.info("granulate pbm " + config_path + " -> " + dir + ": " + std::to_string(nc) + " compartments x " + std::to_string(n) +
+             " classes" + (two_d ? " x " + std::to_string(nl) + " liquid classes" : "") + ", " + c.method);
+    // The file is written as the run goes (one row per output, flushed), so a long run can be watched and
+    // an interrupted or failed one keeps everything up to its last output.
     writer = std::make_unique<PbmWriter>(dir + "/pbm.h5", c, grid, two_d ? &net2->liquid_grid() : nullptr, N0);
-  } catch (const H5::Exception& e) {
-    log.error("cannot write " + dir + "/pbm.h5: " + e.getDetailMsg());
-    return 4;
+  } catch (...) {
+    return report_exception(config_path);
   }
   install_stop_handlers();
   Solution sol;
@@ -308,25 +338,41 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
     }
     return true;
   };
+  auto keep_written = [&](const std::string& why) {  // best effort: mark the file with what happened
+    try {
+      writer->finish(sol, why);
+    } catch (...) {
+    }
+  };
   try {
     sol = two_d ? integrate_model(*net2, N0, times, opt, tr, {}, on_output) : integrate_model(*net1, N0, times, opt, tr, {}, on_output);
+    if (sol.interrupted) {
+      status = "interrupted at t = " + (sol.times.empty() ? std::string("0") : cfg::format_number(sol.times.back())) + " s (signal " +
+               std::to_string(stop_signal()) + ", inside the solver)";
+      code = 130;
+    }
   } catch (const IntegrationFailure& e) {
-    log.error(std::string("solver failure: ") + e.what() + " (try a smaller solver.rtol, more solver.max_steps, or check the kernel scale); " +
-              "the outputs up to t = " + (e.partial().times.empty() ? std::string("(none)") : std::to_string(e.partial().times.back())) +
-              " s are written");
+    log.error(std::string("solver failure: ") + e.what() + " (" + solver_advice(e.what()) + "); the outputs up to t = " +
+              (e.partial().times.empty() ? std::string("(none)") : cfg::format_number(e.partial().times.back())) + " s are written");
     sol = e.partial();
     status = std::string("failed: ") + e.what();
     code = 3;
   } catch (const CvodeError& e) {
     log.error(std::string("solver failure: ") + e.what());
-    try {
-      writer->finish(sol, std::string("failed: ") + e.what());
-    } catch (const H5::Exception&) {
-    }
+    keep_written(std::string("failed: ") + e.what());
     return 3;
-  } catch (const H5::Exception& e) {
-    log.error("cannot write " + dir + "/pbm.h5: " + e.getDetailMsg());
-    return 4;
+  } catch (...) {
+    const int rc = report_exception(config_path);
+    keep_written("failed: I/O error (see pbm.log)");
+    return rc;
+  }
+  if (code == 0 && !sol.times.empty()) {
+    const double lost = sol.lost_volume(sol.times.size() - 1), v0 = writer->initial_volume();
+    if (v0 > 0 && lost > c.lost_volume_warning * v0) {
+      status = "complete with warnings: " + cfg::format_number(lost / v0) + " of the initial solid volume left the top of the grid (above lost_volume_warning = " +
+               cfg::format_number(c.lost_volume_warning) + "; a larger grid keeps it)";
+      log.warn(status.substr(std::string("complete with warnings: ").size()));
+    }
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   try {
@@ -338,9 +384,8 @@ int run_pbm(const std::string& config_path, const std::string& out_dir) {
        << ", lost volume " << (sol.times.empty() ? 0.0 : sol.lost_volume(sol.times.size() - 1)) << " m^3; output " << dir << "/pbm.h5";
     if (code == 130) log.warn(os.str());
     else log.info(os.str());
-  } catch (const H5::Exception& e) {
-    log.error("cannot write " + dir + "/pbm.h5: " + e.getDetailMsg());
-    return 4;
+  } catch (...) {
+    return report_exception(config_path);
   }
   return code;
 }

@@ -2,6 +2,7 @@
 // (SIGINT) resumed to the same final state as an uninterrupted one.
 #include <gtest/gtest.h>
 
+#include "cli_helpers.hpp"
 #include "tmpdir.hpp"
 #include <H5Cpp.h>
 #include <fcntl.h>
@@ -119,18 +120,8 @@ TEST(Cli, InterruptedRunResumesToTheSameState) {
   EXPECT_EQ(rows(d + "/full/run.h5"), 13u);  // t = 0, 0.01, ..., 0.12
   EXPECT_TRUE(fs::exists(d + "/full/run.xmf"));
 
-  // Interrupted once progress shows, then resumed.
-  const pid_t pid = spawn({"run", cfg, "--out", d + "/part"}, d + "/part.txt");
-  bool sent = false;
-  for (int k = 0; k < 20000 && !sent; ++k) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    if (slurp(d + "/part/run.log").find("steps/s") != std::string::npos) {  // a progress line: the run is under way
-      kill(pid, SIGINT);
-      sent = true;
-    }
-  }
-  const int code = wait_exit(pid);
-  if (code == 0) GTEST_SKIP() << "the run finished before it could be interrupted";
+  // Interrupted at step 2500 of 6000 (the run holds there until the signal arrives), then resumed.
+  const int code = granulate::test::run_and_signal({"run", cfg, "--out", d + "/part"}, d + "/part.txt", 2500, SIGINT);
   ASSERT_EQ(code, 130) << slurp(d + "/part.txt");
   ASSERT_TRUE(fs::exists(d + "/part/checkpoint.bin"));
   EXPECT_NE(slurp(d + "/part.txt").find("--resume"), std::string::npos);
@@ -283,13 +274,8 @@ exchange:
 end_time: 5000
 output_interval: 1
 )");
-  const pid_t pid = spawn({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt");
-  for (int k = 0; k < 5000 && slurp(d + "/out/pbm.log").find("liquid classes") == std::string::npos; ++k)
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  std::this_thread::sleep_for(std::chrono::milliseconds(400));
-  kill(pid, SIGINT);
-  const int code = wait_exit(pid);
-  if (code == 0) GTEST_SKIP() << "the run finished before it could be interrupted";
+  // The signal arrives inside CVODE, at its 300th right-hand side evaluation (of ~900): it stops at once.
+  const int code = granulate::test::run_and_signal({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt", 300, SIGINT);
   ASSERT_EQ(code, 130) << slurp(d + "/log.txt");
   H5::H5File f(d + "/out/pbm.h5", H5F_ACC_RDONLY);
   hsize_t nt = 0, nb = 0;
@@ -312,17 +298,7 @@ TEST(Cli, InterruptedWetRunResumesToTheSameState) {
   const std::string d = tmpdir("wetresume");
   const std::string cfg = std::string(GRANULATE_SOURCE_DIR) + "/examples/wet-cup.yaml";
   ASSERT_EQ(run({"run", cfg, "--out", d + "/full", "--quiet"}, d + "/full.txt"), 0) << slurp(d + "/full.txt");
-  const pid_t pid = spawn({"run", cfg, "--out", d + "/part"}, d + "/part.txt");
-  bool sent = false;
-  for (int k = 0; k < 20000 && !sent; ++k) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    if (slurp(d + "/part/run.log").find("steps/s") != std::string::npos) {
-      kill(pid, SIGTERM);
-      sent = true;
-    }
-  }
-  const int code = wait_exit(pid);
-  if (code == 0) GTEST_SKIP() << "the run finished before it could be interrupted";
+  const int code = granulate::test::run_and_signal({"run", cfg, "--out", d + "/part"}, d + "/part.txt", 40000, SIGTERM);
   ASSERT_EQ(code, 130) << slurp(d + "/part.txt");
   ASSERT_EQ(run({"run", cfg, "--resume", d + "/part", "--quiet"}, d + "/resume.txt"), 0) << slurp(d + "/resume.txt");
   EXPECT_TRUE(slurp(d + "/part/checkpoint.bin") == slurp(d + "/full/checkpoint.bin")) << "final states differ";

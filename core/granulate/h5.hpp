@@ -12,6 +12,9 @@ void attr(H5::H5Object& o, const std::string& name, const std::string& value);
 void attr(H5::H5Object& o, const std::string& name, double value);
 void attr(H5::H5Object& o, const std::string& name, long long value);
 
+/// A scalar string dataset (no size limit, unlike an attribute's 64 KiB): the resolved configuration.
+void text(H5::Group& g, const std::string& name, const std::string& value);
+
 /// A double dataset of the given shape (data may be empty when a dimension is 0).
 void dataset(H5::Group& g, const std::string& name, const std::vector<double>& data, const std::vector<hsize_t>& dims);
 

@@ -9,6 +9,7 @@ namespace granulate {
 class Log {
  public:
   static Log& get();
+  /// Throws IoError when the file cannot be opened for writing.
   void open_file(const std::string& path, bool append);
   void close_file();
   void set_quiet(bool q) { quiet_ = q; }
@@ -21,6 +22,9 @@ class Log {
 
  private:
   void write(const std::string& prefix, const std::string& msg, bool to_terminal);
+  void check_file();
+  std::string path_;
+  bool file_failed_ = false;
   std::mutex mu_;
   std::ofstream file_;
   bool quiet_ = false;

@@ -120,9 +120,11 @@ struct SimulationConfig {
   Vec3 gravity{0, 0, -9.81};
   int threads = 0;
   long long seed = 1;
+  long long max_steps = 2000000000LL;
   template <class V>
   void describe(V& v) {
-    v.num("end_time", end_time, Spec("Simulated time at which the run ends").unit("s").gt(0));
+    v.num("end_time", end_time, Spec("Simulated time at which the run ends (not part of the configuration hash: a finished run can be extended with --resume DIR --end-time T)").unit("s").gt(0));
+    v.integer("max_steps", max_steps, Spec("Most time steps a run may take (end_time / timestep); a step giving more is refused").ge(1));
     v.auto_num("timestep", timestep, Spec("Time step; `auto` = timestep_fraction x smallest Rayleigh time of the materials present").unit("s").gt(0));
     v.num("timestep_fraction", timestep_fraction, Spec("Fraction of the smallest Rayleigh time used by `timestep: auto`").gt(0).le(1));
     v.num("stable_fraction", stable_fraction, Spec("A time step above this fraction of the smallest Rayleigh time counts as unstable").gt(0).le(1));
@@ -399,7 +401,7 @@ struct SafetyConfig {
   std::optional<BoxRegion> domain;
   template <class V>
   void describe(V& v) {
-    v.num("max_speed", max_speed, Spec("A particle faster than this stops the run (runaway energy)").unit("m/s").gt(0));
+    v.num("max_speed", max_speed, Spec("A particle faster than this stops the run (runaway energy)").unit("m/s").gt(0).le(3e8));
     v.num("max_overlap_ratio", max_overlap_ratio, Spec("An overlap above this fraction of the smaller radius stops the run").gt(0).le(2));
     v.optional_section("domain", domain, Spec("Particles leaving this box are removed and counted; default: the granulator's bowl plus 10 mm, none without a granulator"));
   }

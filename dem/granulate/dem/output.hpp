@@ -1,6 +1,7 @@
 #pragma once
 // HDF5 run file (layout in docs/output.md) plus an XDMF index so ParaView opens the snapshots directly.
 // The file is flushed after every output, so an interrupted run leaves a readable file.
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -30,7 +31,8 @@ class RunWriter {
  private:
   void append_row(const System& s);
   void write_snapshot(const System& s);
-  void write_xdmf();
+  void write_xdmf();   // the whole index
+  void append_xdmf();  // the newest snapshot only
   void truncate_after(long long step);
 
   std::string dir_, h5_path_, xmf_path_;
@@ -48,6 +50,9 @@ class RunWriter {
     long long n;
   };
   std::vector<SnapInfo> snaps_;
+  long long xmf_body_end_ = 0;
+  std::uintmax_t last_growth_ = 0;  // bytes the previous output added to run.h5  // byte offset of the footer in run.xmf
+  std::string xdmf_grid(const SnapInfo& sn) const;
 };
 
 }  // namespace granulate::dem

@@ -1,7 +1,9 @@
 #pragma once
 // `granulate run`: the run loop around a System — output folder, log, HDF5/XDMF output, checkpoints,
 // progress, signals and failure reporting.
+#include <optional>
 #include <string>
+#include <vector>
 
 namespace granulate::dem {
 
@@ -11,10 +13,16 @@ struct RunOptions {
   std::string resume_dir;  // non-empty: continue the run in this folder from its checkpoint
   int threads = -1;        // -1: from the configuration
   bool quiet = false;
+  bool overwrite = false;  // replace an earlier run in out_dir (otherwise refused)
+  std::optional<double> end_time;  // overrides simulation.end_time (extends a resumed run)
 };
 
-/// Exit codes: 0 done, 2 bad configuration or input, 3 unstable run, 4 I/O failure, 130 interrupted.
+/// Exit codes: 0 done, 1 internal error, 2 bad configuration or input, 3 unstable run, 4 I/O failure, 130 interrupted.
 int run_scene(const RunOptions& opt);
+class System;
+struct SceneConfig;
+/// One line per material pair that can meet in the scene with its restitution and friction coefficients.
+std::vector<std::string> pair_coefficient_lines(const System& s, const SceneConfig& c);
 /// `granulate check`: validate and print the resolved configuration. Returns the exit code.
 int check_scene(const std::string& config_path);
 

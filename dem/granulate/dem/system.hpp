@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "granulate/dem/contact_law.hpp"
+#include "granulate/dem/pair_table.hpp"
 #include "granulate/dem/neighbor.hpp"
 #include "granulate/dem/particles.hpp"
 #include "granulate/dem/walls.hpp"
@@ -91,7 +92,7 @@ class System {
  public:
   // ---- set-up -----------------------------------------------------------------------------------------
   std::vector<Material> materials;
-  std::vector<PairParams> pair_params;  // materials.size()^2
+  PairTable pairs;  // contact coefficients of every material pair
   NormalModel model = NormalModel::Hertz;
   std::vector<PlaneWall> planes;
   std::vector<CylinderWall> cylinders;
@@ -115,8 +116,7 @@ class System {
   Timers timers;
   WetModel wet;  // liquid, bridges, spray (enabled by a `liquid` section)
 
-  const PairParams& pair(int a, int b) const { return pair_params[std::size_t(a) * materials.size() + b]; }
-  PairParams& pair(int a, int b) { return pair_params[std::size_t(a) * materials.size() + b]; }
+  PairParams pair(int a, int b) const { return pairs.get(a, b); }
   int wall_count() const { return int(planes.size() + cylinders.size() + meshes.size()); }
   /// Features of wall `wall` (global order: planes, cylinders, meshes) within r of x.
   void wall_contacts(int wall, const Vec3& x, double r, WallContactList& wl) const;
@@ -127,6 +127,8 @@ class System {
 
   /// Call once after particles and walls are set: builds the list and evaluates the initial forces.
   void initialize();
+  /// Throws InstabilityError when a particle's radius, mass or inertia is not finite and positive.
+  void check_finite_properties() const;
   /// Advances one time step (velocity Verlet: kick, drift, forces, kick).
   void step();
   /// Advances until time >= t_end (at most the steps needed).

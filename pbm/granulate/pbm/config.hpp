@@ -64,12 +64,17 @@ struct BreakageConfig {
 
 struct InitialConfig {
   std::string distribution = "none";
+  std::string discretisation = "conserving";
   double number = 0;
   double mean_volume = 1e-10;
   template <class V>
   void describe(V& v) {
     v.choice("distribution", distribution, {"none", "exponential", "monodisperse"},
              Spec("Initial number density: none, exponential (N/v0) e^{-v/v0}, or all particles in the class of v0"));
+    v.choice("discretisation", discretisation, {"conserving", "pivot"},
+             Spec("How a continuous initial density becomes class numbers: conserving = each cell's exact number and volume "
+                  "integrals placed on the two nearest pivots (number and volume exact); pivot = the cell's number on its pivot "
+                  "(volume off by the pivot's error, e.g. +0.9 % at ratio 1.5)"));
     v.num("number", number, Spec("Number of particles (per unit volume of the compartment, or in total)").ge(0));
     v.num("mean_volume", mean_volume, Spec("Mean solid volume v0").unit("m^3").gt(0));
   }
@@ -165,6 +170,8 @@ struct PbmConfig {
   TriggerConfig triggers;
   double end_time = 60;
   double output_interval = 1;
+  long long max_outputs = 100000;
+  double lost_volume_warning = 0.01;
   std::string base_dir = ".", source_file;                                           // not keys
   std::shared_ptr<cfg::Locations> locations = std::make_shared<cfg::Locations>();  // line of every key read
   template <class V>
@@ -179,6 +186,11 @@ struct PbmConfig {
     v.section("triggers", triggers, Spec("Stop conditions reported as triggers (DEM window requests in the coupling)"));
     v.num("end_time", end_time, Spec("Process time to simulate").unit("s").gt(0));
     v.num("output_interval", output_interval, Spec("Time between outputs").unit("s").gt(0));
+    v.integer("max_outputs", max_outputs,
+              Spec("Most outputs a run may write (end_time / output_interval + 1); a larger count is a configuration error").ge(1).le(1e9));
+    v.num("lost_volume_warning", lost_volume_warning,
+          Spec("Fraction of the initial solid volume leaving the top of the grid above which the run warns (run log, "
+               "pbm.h5 status `complete with warnings: ...`; exit code stays 0)").ge(0).le(1));
   }
 };
 

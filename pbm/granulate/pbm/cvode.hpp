@@ -18,6 +18,9 @@ struct CvodeStats {
   long steps = 0, rhs_evals = 0, jac_evals = 0, lin_iters = 0, err_test_fails = 0, nonlin_fails = 0, roots_found = 0;
 };
 
+/// The name of a CVODE return code ("CV_TOO_MUCH_WORK", "CV_CONSTR_FAIL", ...).
+std::string cvode_flag_name(int flag);
+
 enum class LinearSolver { Dense, Spgmr };
 
 class Cvode {

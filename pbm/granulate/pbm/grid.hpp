@@ -2,6 +2,8 @@
 // Geometric grid over granule solid volume: class i spans [edge[i], edge[i+1]) with pivot x[i] at the
 // geometric mean of its edges, edge[i+1] = ratio * edge[i].
 #include <cmath>
+#include <limits>
+#include <string>
 #include <stdexcept>
 #include <vector>
 
@@ -19,7 +21,15 @@ struct Grid {
     g.edge.resize(n + 1);
     g.x.resize(n);
     for (std::size_t i = 0; i <= n; ++i) g.edge[i] = v_min * std::pow(ratio, double(i));
-    for (std::size_t i = 0; i < n; ++i) g.x[i] = std::sqrt(g.edge[i] * g.edge[i + 1]);
+    // Pivot = geometric mean of the edges, as edge * sqrt(ratio): the product edge[i] * edge[i+1] would
+    // underflow (or overflow) for edges beyond ~1e-154 (1e154) and give a zero (infinite) pivot.
+    const double half = std::sqrt(ratio);
+    for (std::size_t i = 0; i < n; ++i) g.x[i] = g.edge[i] * half;
+    if (!(g.edge.front() >= std::numeric_limits<double>::min()) || !std::isfinite(g.edge.back()))
+      throw std::invalid_argument("grid edges leave the floating-point range (" + std::to_string(g.edge.front()) + " .. " +
+                                  std::to_string(g.edge.back()) + ")");
+    for (std::size_t i = 0; i < n; ++i)
+      if (!(g.x[i] > g.edge[i] && g.x[i] < g.edge[i + 1])) throw std::invalid_argument("grid ratio too close to 1 to separate its edges and pivots");
     return g;
   }
   /// n classes spanning [v_lo, v_hi] exactly.
@@ -29,7 +39,7 @@ struct Grid {
   }
   /// Class whose interval holds v, or -1 below the grid, or size() above it.
   long locate(double v) const {
-    if (v < edge.front()) return -1;
+    if (!(v >= edge.front())) return -1;  // below the grid, or NaN
     if (v >= edge.back()) return long(size());
     // Geometric grid: direct index, corrected for round-off.
     const double r = edge[1] / edge[0];

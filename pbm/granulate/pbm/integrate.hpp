@@ -17,6 +17,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <initializer_list>
 #include <string>
 #include <vector>
 
@@ -37,11 +38,16 @@ inline void accumulate(CvodeStats& a, const CvodeStats& b) {
   a.roots_found += b.roots_found;
 }
 
+/// Thrown inside the right-hand side when SolverOptions::should_stop says so: CVODE returns at once (an
+/// unrecoverable RHS failure, never retried) and integrate_model returns the outputs reached, marked
+/// interrupted.
+struct StopRequested {};
+
 using TriggerHook = std::function<void(double t, const std::vector<double>& N)>;
 using OutputHook = std::function<bool(const Solution& so_far, const CvodeStats& stats_so_far)>;
 
 template <class Model>
-Solution integrate_model(const Model& c, const std::vector<double>& N0, const std::vector<double>& times, const SolverOptions& opt,
+Solution integrate_model(const Model& c, const std::vector<double>& N0, const OutputTimes& times, const SolverOptions& opt,
                          const Triggers& trig, const TriggerHook& on_trigger = {}, const OutputHook& on_output = {}) {
   const std::size_t ns = c.state_size(), ne = c.extra_size();
   if (N0.size() != ns) throw CvodeError("initial state: " + std::to_string(ns) + " values expected, got " + std::to_string(N0.size()));
@@ -55,6 +61,7 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
   std::vector<double> Nw(ns), dn(ns), ex(ne), exv(ne), escale(ne);
   for (std::size_t e = 0; e < ne; ++e) escale[e] = c.extra_scale(e, Vref);
   auto f = [&](double, const double* y, double* yd) {
+    if (opt.should_stop && opt.should_stop()) throw StopRequested{};
     for (std::size_t q = 0; q < ns; ++q) Nw[q] = y[q] * Nref;
     for (std::size_t e = 0; e < ne; ++e) exv[e] = y[ns + e] * escale[e];
     c.model_rhs(Nw.data(), dn.data(), exv.data(), ex.data());
@@ -67,9 +74,20 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
   std::vector<double> y(nt, 0.0);
   for (std::size_t q = 0; q < ns; ++q) y[q] = N0[q] / Nref;
   for (std::size_t e = 0; e < ne; ++e) y[ns + e] = c.extra_initial(e) / escale[e];
-  const double t0 = times.empty() ? 0.0 : std::min(0.0, times.front());
+  const double t0 = times.empty() ? 0.0 : std::min(0.0, times[0]);
   cv.init(t0, y);
-  cv.tolerances(opt.rtol, std::vector<double>(nt, opt.atol_scale));
+  // Absolute tolerances: a number state is controlled in number (atol of the reference number) and, for
+  // classes larger than the mean volume, in the volume it carries (atol of the reference volume). The
+  // volume balance is a linear invariant of the right-hand side, and BDF/Newton keeps it except where
+  // CVODE corrects a small violation of the non-negativity constraint (it moves the correction by up to the
+  // tolerance). With a number tolerance alone, that correction in a class of volume x adds up to atol x of
+  // volume: after gelation (product kernel) or at long times the lost-volume total then depended on the
+  // tolerances (-2.7 % dense, +5035 % SPGMR). With the volume scaling the balance stays within 10 rtol.
+  std::vector<double> atol(nt, opt.atol_scale);
+  const double vmean = Vref / Nref;
+  for (std::size_t q = 0; q < ns; ++q)
+    if (c.solid_volume(q) > vmean) atol[q] = opt.atol_scale * vmean / c.solid_volume(q);
+  cv.tolerances(opt.rtol, atol);
   cv.nonnegative();
   cv.set_max_steps(opt.max_steps);
   // Compartment-block Jacobi preconditioner for the iterative solver, where the model provides the blocks.
@@ -86,6 +104,7 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
       jac.assign(nb, Eigen::MatrixXd());
       cv.set_preconditioner(
           [&, bs, nb](double, const double* yy, double gamma, bool jok) {
+            if (opt.should_stop && opt.should_stop()) throw StopRequested{};
             if (!jok || jac[0].size() == 0) {
               std::vector<double> Nn(ns);
               for (std::size_t q = 0; q < ns; ++q) Nn[q] = yy[q] * Nref;
@@ -147,7 +166,8 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
   Solution sol;
   double t = t0;
   try {
-  for (double tout : times) {
+  for (std::size_t it = 0; it < times.size(); ++it) {
+    const double tout = times[it];
     while (tout > t) {
       t = cv.advance(tout, y);
       if (cv.root_found()) {
@@ -170,6 +190,12 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
         cv.init(t, y);
       }
     }
+    if (!opt.keep_history && !sol.times.empty()) {  // only the latest output is kept (the writer has the rest)
+      sol.first += sol.times.size();
+      sol.times.clear();
+      sol.N.clear();
+      sol.extras.clear();
+    }
     sol.times.push_back(tout);
     std::vector<double> N(ns);
     for (std::size_t q = 0; q < ns; ++q) N[q] = y[q] * Nref;
@@ -183,6 +209,10 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const st
       if (!on_output(sol, now)) break;
     }
   }
+  } catch (const StopRequested&) {
+    accumulate(sol.stats, cv.stats());
+    sol.interrupted = true;  // stopped inside a CVODE call: the outputs reached are kept
+    return sol;
   } catch (const CvodeError& err) {
     accumulate(sol.stats, cv.stats());
     throw IntegrationFailure(err.what(), std::move(sol));  // keep every output reached

@@ -2,6 +2,10 @@
 // One well-mixed compartment, 1-D (solid volume): aggregation and breakage on a geometric grid, integrated
 // with CVODE. The state is the number per class scaled by a reference number (so that absolute
 // tolerances are meaningful), plus the volume that has left the top of the grid.
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <initializer_list>
 #include <optional>
 #include <stdexcept>
 #include <vector>
@@ -27,6 +31,35 @@ inline Moments moments(const Grid& g, const std::vector<double>& N) {
 /// Numbers per class of an exponential number density n(v) = (N0/v0) exp(-v/v0), integrated exactly over
 /// each class (the standard initial condition of the analytic aggregation and breakage solutions).
 std::vector<double> exponential_classes(const Grid& g, double N0, double v0);
+/// The same density with number and volume conserved: each cell's exact number and volume integrals are
+/// placed on the two pivots around the cell's mean volume (the cell average rule), so M0 and M1 of the
+/// classes equal the exact integrals over the grid; only the first half-cell below x_0 and the last above
+/// x_{n-1} keep their volume on that pivot instead. The default of `granulate pbm`.
+std::vector<double> exponential_classes_conserving(const Grid& g, double N0, double v0);
+
+/// The output times: an explicit list, or evenly spaced up to an end time generated one at a time (a run
+/// with millions of outputs never holds their list).
+class OutputTimes {
+ public:
+  OutputTimes(std::initializer_list<double> t) : list_(t) {}
+  OutputTimes(std::vector<double> t) : list_(std::move(t)) {}
+  /// 0, dt, 2 dt, ..., end (the last one at end exactly).
+  static OutputTimes uniform(double dt, double end) {
+    OutputTimes o(std::vector<double>{});
+    o.dt_ = dt;
+    o.end_ = end;
+    o.count_ = std::size_t(std::ceil(end / dt - 1e-9)) + 1;
+    return o;
+  }
+  std::size_t size() const { return dt_ > 0 ? count_ : list_.size(); }
+  bool empty() const { return size() == 0; }
+  double operator[](std::size_t k) const { return dt_ > 0 ? (k + 1 >= count_ ? end_ : std::min(double(k) * dt_, end_)) : list_[k]; }
+
+ private:
+  std::vector<double> list_;
+  double dt_ = 0, end_ = 0;
+  std::size_t count_ = 0;
+};
 
 struct SolverOptions {
   double rtol = 1e-6;
@@ -34,6 +67,8 @@ struct SolverOptions {
   std::optional<LinearSolver> linear;  // default: dense up to 200 unknowns, matrix-free SPGMR above
   long max_steps = 100000;
   std::optional<bool> preconditioner;  // compartment-block Jacobi for SPGMR; default: with >= 2 compartments
+  std::function<bool()> should_stop;    // checked in every RHS and preconditioner setup (a signal: stop at once)
+  bool keep_history = true;             // false: Solution holds only the latest output (a streaming writer)
 };
 
 /// Conditions that stop the integration so the caller can refresh the kernels (the coupling asks for a new
@@ -95,6 +130,8 @@ using Compartment1D = Network;
 
 /// Integrates from N0 (numbers per class, compartment-major) over the given output times.
 struct Solution {
+  std::size_t first = 0;  // index of times[0] among all outputs (> 0 when keep_history is off)
+  bool interrupted = false;  // stopped by SolverOptions::should_stop
   std::vector<double> times;
   std::vector<std::vector<double>> N;  // at each output time, nc x n
   std::vector<std::vector<double>> extras;  // every extra integrated quantity of the model, at each output time
@@ -103,7 +140,7 @@ struct Solution {
   std::vector<double> trigger_times;   // times at which a trigger fired
   CvodeStats stats;
 };
-Solution integrate(const Network& c, const std::vector<double>& N0, const std::vector<double>& times, const SolverOptions& opt,
+Solution integrate(const Network& c, const std::vector<double>& N0, const OutputTimes& times, const SolverOptions& opt,
                    const Triggers& triggers = {});
 
 /// A solver failure part-way: the message of the failing CVODE call, and every output reached before it.

@@ -24,8 +24,12 @@ class PbmWriter {
   /// Writes the remaining outputs and the final status ("complete", "interrupted ...", "failed: ..."); returns
   /// the last volume balance error.
   double finish(const Solution& sol, const std::string& status);
+  /// Solid volume of the initial state (m^3), the reference of the volume balance.
+  double initial_volume() const { return solid0_; }
 
  private:
+  std::string path_;
+  std::uintmax_t row_bytes_ = 0;  // bytes one output adds, roughly
   H5::H5File file_;
   Grid grid_;
   std::optional<LiquidGrid> lgrid_;  // absent for a 1-D model

@@ -16,8 +16,13 @@ std::vector<double> read_kernel_table(const std::string& path, std::size_t n);
 /// Volume-based percentile diameters (equivalent spheres) of a class distribution, p in (0, 1).
 double percentile_diameter(const Grid& g, const double* N, double p);
 
-/// Exit codes: 0 done, 2 bad configuration, 3 solver failure (the outputs reached are still written, with
+/// Exit codes: 0 done (also `complete with warnings`), 2 bad configuration or input, 3 solver failure (the outputs reached are still written, with
 /// root attribute status = "failed: ..."), 4 I/O error, 130 interrupted (SIGINT/SIGTERM; outputs kept).
-int run_pbm(const std::string& config_path, const std::string& out_dir);
+/// The folder must not hold an earlier pbm.h5 / pbm.log unless `overwrite` (then they are replaced, never
+/// truncated in place).
+int run_pbm(const std::string& config_path, const std::string& out_dir, bool overwrite = false);
+
+/// What to change after a CVODE failure, from the failing call's message (the flag name).
+std::string solver_advice(const std::string& message);
 
 }  // namespace granulate::pbm
