@@ -23,6 +23,8 @@ void validate_scene(const SceneConfig& c, cfg::Diagnostics& d) {
     const auto& m = c.materials[i];
     const std::string p = "materials[" + std::to_string(i) + "]";
     if (!names.insert(m.name).second) d.error(p + ".name", m.name, "a material name not used before");
+    if (m.youngs_modulus && d.locations().has(p + ".shear_modulus"))
+      d.error(p + ".youngs_modulus", cfg::format_number(*m.youngs_modulus), "either youngs_modulus or shear_modulus, not both");
     if (m.radius_distribution) {
       const auto& rd = *m.radius_distribution;
       if (rd.max < rd.min) d.error(p + ".radius_distribution.max", cfg::format_number(rd.max), "max >= min");
@@ -71,12 +73,19 @@ void validate_scene(const SceneConfig& c, cfg::Diagnostics& d) {
       if (!fs::exists(f)) d.error(p + ".mesh.file", w.mesh->file, "an existing STL file (looked for " + f.string() + ")");
     }
   }
-  for (std::size_t i = 0; i < c.particles.explicit_.size(); ++i)
+  auto not_rigid = [&](const std::string& path, const std::string& name) {
+    for (const auto& m : c.materials)
+      if (m.name == name && m.rigid) d.error(path, name, "a material that is not `rigid` (rigid materials are for walls only)");
+  };
+  for (std::size_t i = 0; i < c.particles.explicit_.size(); ++i) {
     known("particles.explicit[" + std::to_string(i) + "].material", c.particles.explicit_[i].material);
+    not_rigid("particles.explicit[" + std::to_string(i) + "].material", c.particles.explicit_[i].material);
+  }
   for (std::size_t i = 0; i < c.particles.insert.size(); ++i) {
     const auto& ins = c.particles.insert[i];
     const std::string p = "particles.insert[" + std::to_string(i) + "]";
     known(p + ".material", ins.material);
+    not_rigid(p + ".material", ins.material);
     const int kinds = (ins.region.box ? 1 : 0) + (ins.region.cylinder ? 1 : 0);
     if (kinds != 1) d.error(p + ".region", std::to_string(kinds) + " region kinds", "exactly one of box, cylinder");
     if (ins.region.box) {
@@ -129,6 +138,11 @@ SceneConfig load_scene(const std::string& file) {
   diag.throw_if_errors();
   validate_scene(c, diag);
   diag.throw_if_errors();
+  for (auto& m : c.materials)  // one modulus from here on: G (the resolved configuration shows it)
+    if (m.youngs_modulus) {
+      m.shear_modulus = *m.youngs_modulus / (2 * (1 + m.poisson_ratio));
+      m.youngs_modulus.reset();
+    }
   return c;
 }
 

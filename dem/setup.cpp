@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <random>
 #include <sstream>
 #include <unordered_map>
@@ -86,7 +87,7 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     for (std::size_t a = 0; a < nm; ++a) index.emplace(mats[a].name, int(a));
     std::vector<double> G(nm), nu(nm);
     for (std::size_t a = 0; a < nm; ++a) {
-      G[a] = mats[a].shear_modulus;
+      G[a] = mats[a].rigid ? std::numeric_limits<double>::infinity() : mats[a].shear_modulus;  // 1/E = 0: rigid
       nu[a] = mats[a].poisson_ratio;
     }
     const auto& d = c.interactions.defaults;

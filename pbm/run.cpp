@@ -2,6 +2,7 @@
 
 #include <H5Cpp.h>
 
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -70,6 +71,13 @@ PbmConfig load_pbm_config(const std::string& file) {
                            " .. 1e" + cfg::format_number(std::floor(top)) + "; squares and products of volumes must stay finite)");
   };
   range_check("grid", c.grid.v_min, c.grid.ratio, c.grid.classes);
+  // A trigger threshold below the solver's resolution fires at every step and the run never ends.
+  for (auto [key, value] : {std::pair{"triggers.mean_size_change", c.triggers.mean_size_change},
+                            std::pair{"triggers.class_number_change", c.triggers.class_number_change},
+                            std::pair{"triggers.liquid_content_change", c.triggers.liquid_content_change}})
+    if (value > 0 && value < std::max(1e-6, 10 * c.solver.rtol))
+      d.error(key, cfg::format_number(value), "0 (off) or a relative change >= max(1e-6, 10 x solver.rtol) = " +
+                                                  cfg::format_number(std::max(1e-6, 10 * c.solver.rtol)) + " (smaller ones fire at every solver step)");
   if (c.liquid_grid) range_check("liquid_grid", c.liquid_grid->l_min, c.liquid_grid->ratio, c.liquid_grid->classes);
   if (c.triggers.liquid_content_change > 0 && !c.liquid_grid)
     d.error("triggers.liquid_content_change", cfg::format_number(c.triggers.liquid_content_change), "a liquid_grid section");
@@ -109,16 +117,24 @@ std::vector<double> read_kernel_table(const std::string& path, std::size_t n) {
     if (!in) throw std::runtime_error(path + ": cannot open kernel file");
     std::string line;
     int lineno = 0;
+    auto trim = [](const std::string& x) {
+      const auto b = x.find_first_not_of(" \t\r"), e = x.find_last_not_of(" \t\r");
+      return b == std::string::npos ? std::string() : x.substr(b, e - b + 1);
+    };
     while (std::getline(in, line)) {
       ++lineno;
-      if (line.empty() || line[0] == '#') continue;
-      std::stringstream ss(line);
+      const std::string body = trim(line);
+      if (body.empty() || body[0] == '#') continue;  // blank lines and (indented) comments
+      std::stringstream ss(body);
       std::string cell;
       std::size_t cols = 0;
       while (std::getline(ss, cell, ',')) {
-        char* end = nullptr;
-        const double v = std::strtod(cell.c_str(), &end);
-        if (end == cell.c_str()) throw std::runtime_error(path + ":" + std::to_string(lineno) + ": not a number: '" + cell + "'");
+        const std::string c = trim(cell);
+        double v = 0;
+        const auto r = std::from_chars(c.data(), c.data() + c.size(), v);
+        if (c.empty() || r.ec != std::errc() || r.ptr != c.data() + c.size())
+          throw std::runtime_error(path + ":" + std::to_string(lineno) + ": not a number: '" + clip(c, 60) + "' (column " + std::to_string(cols) +
+                                   ", 0-based)");
         t.push_back(v);
         ++cols;
       }
@@ -133,10 +149,11 @@ std::vector<double> read_kernel_table(const std::string& path, std::size_t n) {
     for (std::size_t j = 0; j < n; ++j) {
       const double a = t[i * n + j], b = t[j * n + i];
       if (!(a >= 0) || !std::isfinite(a))
-        throw std::runtime_error(path + ": entry (" + std::to_string(i) + ", " + std::to_string(j) + ") = " + std::to_string(a) +
+        throw std::runtime_error(path + ": entry (" + std::to_string(i) + ", " + std::to_string(j) + ") (0-based row, column) = " + cfg::format_number(a) +
                                  ": collision frequencies must be finite and >= 0");
       if (std::fabs(a - b) > 1e-9 * std::max(std::fabs(a), std::fabs(b)))
-        throw std::runtime_error(path + ": the matrix is not symmetric at (" + std::to_string(i) + ", " + std::to_string(j) + ")");
+        throw std::runtime_error(path + ": the matrix is not symmetric at (" + std::to_string(i) + ", " + std::to_string(j) + ") (0-based): " +
+                               cfg::format_number(a) + " against " + cfg::format_number(b));
     }
   return t;
 }

@@ -20,6 +20,7 @@
 #include "granulate/pbm/model.hpp"
 #include "granulate/pbm/run.hpp"
 #include "granulate/stop.hpp"
+#include "granulate/dem/config.hpp"
 #include "helpers.hpp"
 
 namespace fs = std::filesystem;
@@ -431,4 +432,55 @@ TEST(Hardening, ALogThatCannotBeOpenedIsAnIoError) {
   EXPECT_THROW(granulate::Log::get().open_file(d + "/o/run.log", false), granulate::IoError);
   const std::string cfg = write_file(d + "/box.yaml", kBox);
   EXPECT_EQ(run_program({"run", cfg, "--out", d + "/o", "--overwrite"}, d + "/1.txt"), 4) << slurp(d + "/1.txt");
+}
+
+TEST(Hardening, YoungsModulusAndRigidWallsAreAcceptedAsUsersThinkOfThem) {
+  const std::string d = cli_dir("hard_moduli");
+  // E given instead of G: converted at load, G = E / (2 (1 + nu)); both given is an error.
+  std::string text = replaced(kBox, "    shear_modulus: 1.0e6\n", "    youngs_modulus: 2.6e6\n    poisson_ratio: 0.3\n");
+  text = replaced(text, "walls:\n", "  - {name: wall, shear_modulus: 1.0e6, rigid: true}\nwalls:\n");
+  text = replaced(text, "  - plane: {point: [0, 0, 0], normal: [0, 0, 1]}\n", "  - {material: wall, plane: {point: [0, 0, 0], normal: [0, 0, 1]}}\n");
+  const std::string cfg = write_file(d + "/e.yaml", text);
+  auto c = granulate::dem::load_scene(cfg);
+  EXPECT_NEAR(c.materials[0].shear_modulus, 1.0e6, 1e-6);
+  granulate::dem::SetupReport rep;
+  granulate::dem::System s = granulate::dem::build_system(c, rep);
+  const int g = s.material_index("grain"), w = s.material_index("wall");
+  // Rigid: 1/E* = (1 - nu^2)/E of the particle alone (E = 2.6e6 Pa, nu = 0.3).
+  EXPECT_NEAR(s.pair(g, w).E_star, 2.6e6 / (1 - 0.09), 1e-3);
+  EXPECT_NEAR(s.pair(g, g).E_star, 2.6e6 / (2 * (1 - 0.09)), 1e-3);
+  EXPECT_EQ(run_program({"check", write_file(d + "/both.yaml", replaced(text, "youngs_modulus: 2.6e6\n", "youngs_modulus: 2.6e6\n    shear_modulus: 1.0e6\n"))},
+                        d + "/1.txt"),
+            2);
+  EXPECT_NE(slurp(d + "/1.txt").find("either youngs_modulus or shear_modulus"), std::string::npos) << slurp(d + "/1.txt");
+  // A rigid material cannot be a particle's.
+  EXPECT_EQ(run_program({"check", write_file(d + "/rp.yaml", replaced(text, "    - material: grain\n", "    - material: wall\n"))}, d + "/2.txt"), 2);
+  // And the scene runs.
+  EXPECT_EQ(run_program({"run", cfg, "--out", d + "/o", "--quiet"}, d + "/3.txt"), 0) << slurp(d + "/3.txt");
+}
+
+TEST(Hardening, KernelTablesRejectTrailingJunkAndAllowCommentsAnywhere) {
+  const std::string d = cli_dir("hard_table");
+  auto table = [&](const std::string& cell01, const std::string& between) {
+    std::string t = "# 3 classes\n";
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) t += (j ? ", " : "") + std::string((i + j == 1) ? cell01 : "1.0");
+      t += "\n" + between;
+    }
+    return write_file(d + "/k.csv", t);
+  };
+  EXPECT_EQ(read_kernel_table(table("2.0", "\n   # indented comment\n  \n"), 3).size(), 9u);
+  try {
+    read_kernel_table(table("1.23xyz", ""), 3);
+    ADD_FAILURE() << "1.23xyz accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("not a number: '1.23xyz'"), std::string::npos) << e.what();
+  }
+  try {
+    read_kernel_table(table("-1e-7", ""), 3);
+    ADD_FAILURE() << "negative entry accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("= -1e-07"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("0-based"), std::string::npos) << e.what();
+  }
 }

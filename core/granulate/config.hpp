@@ -79,6 +79,7 @@ class Locations {
  public:
   void set(const std::string& path, int line) { lines_[path] = line; }
   int line(const std::string& path) const;  // walks up to the nearest known parent
+  bool has(const std::string& path) const { return lines_.count(path) != 0; }  // this exact key was given
  private:
   std::map<std::string, int> lines_;
 };

@@ -34,6 +34,8 @@ struct MaterialConfig {
   std::string kind = "solid";
   double density = 1557;        // kg/m^3 (MCC, table 2.4)
   double shear_modulus = 1e6;   // Pa
+  std::optional<double> youngs_modulus;  // Pa, alternative to shear_modulus (converted at load)
+  bool rigid = false;
   double poisson_ratio = 0.3;
   double radius = 0.002;        // m
   std::optional<RadiusDistribution> radius_distribution;
@@ -47,6 +49,9 @@ struct MaterialConfig {
              Spec("Element kind (SPEC §3): `solid` (dry, no liquid), `api` (porous, absorbs and forms bridges), `binder` (powder that dissolves), `droplet` (spray liquid; `density` is the liquid's)"));
     v.num("density", density, Spec("Solid density").unit("kg/m^3").gt(0));
     v.num("shear_modulus", shear_modulus, Spec("Shear modulus G; Young's modulus is E = 2G(1+nu)").unit("Pa").gt(0));
+    v.opt_num("youngs_modulus", youngs_modulus,
+              Spec("Young's modulus E instead of shear_modulus (give one of the two): G = E / (2 (1 + nu)); the resolved configuration shows G").unit("Pa").gt(0));
+    v.flag("rigid", rigid, Spec("Walls only: infinitely stiff in contact (the pair's effective moduli are the particle's alone), instead of a huge modulus"));
     v.num("poisson_ratio", poisson_ratio, Spec("Poisson ratio nu").ge(0).lt(0.5));
     v.num("radius", radius, Spec("Particle radius used when no distribution is given").unit("m").gt(0));
     v.optional_section("radius_distribution", radius_distribution, Spec("Size distribution for inserted particles; overrides `radius`"));
