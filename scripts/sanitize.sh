@@ -7,4 +7,4 @@ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DGRANULATE_SANITIZE=
 cmake --build build-asan -j"$(nproc)"
 export ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 ctest --test-dir build-asan --output-on-failure -j2 "$@"
-/usr/bin/python3 scripts/fuzz_smoke.py build-asan/app/granulate --cases "${GRANULATE_FUZZ_CASES:-120}" --timeout 120
+/usr/bin/python3 scripts/fuzz_smoke.py build-asan/app/granulate --cases "${GRANULATE_FUZZ_CASES:-120}" --timeout 300

@@ -48,7 +48,9 @@ class OutputTimes {
     OutputTimes o(std::vector<double>{});
     o.dt_ = dt;
     o.end_ = end;
-    o.count_ = std::size_t(std::ceil(end / dt - 1e-9)) + 1;
+    const double count = std::ceil(end / dt - 1e-9) + 1;
+    if (!(dt > 0) || !(count < 1e15)) throw std::invalid_argument("output times: end / interval too large or not positive");
+    o.count_ = std::size_t(count);
     return o;
   }
   std::size_t size() const { return dt_ > 0 ? count_ : list_.size(); }
