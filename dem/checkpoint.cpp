@@ -53,16 +53,16 @@ class In {
   template <class T>
   void pod(T& v) {
     i_.read(reinterpret_cast<char*>(&v), sizeof(T));
-    if (!i_) throw std::runtime_error(path_ + ": checkpoint is truncated");
+    if (!i_) throw InputError(path_ + ": checkpoint is truncated");
   }
   template <class T>
   void vec(std::vector<T>& v) {
     std::uint64_t n = 0;
     pod(n);
-    if (n > (1ull << 34)) throw std::runtime_error(path_ + ": checkpoint is damaged (absurd array size)");
+    if (n > (1ull << 34)) throw InputError(path_ + ": checkpoint is damaged (absurd array size)");
     v.resize(n);
     if (n) i_.read(reinterpret_cast<char*>(v.data()), std::streamsize(n * sizeof(T)));
-    if (!i_) throw std::runtime_error(path_ + ": checkpoint is truncated");
+    if (!i_) throw InputError(path_ + ": checkpoint is truncated");
   }
 
  private:
@@ -159,45 +159,45 @@ void save_checkpoint(const std::string& path, const System& s, const RunCounters
 
 void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::uint64_t config_hash) {
   std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error(path + ": cannot open checkpoint");
+  if (!f) throw InputError(path + ": cannot open checkpoint");
   const std::string file((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   constexpr std::size_t kHead = 8 + 4 + 8 + 8, kTail = 4 + 8;
-  if (file.size() < 8 || std::memcmp(file.data(), kMagic, 8) != 0) throw std::runtime_error(path + ": not a granulate checkpoint");
+  if (file.size() < 8 || std::memcmp(file.data(), kMagic, 8) != 0) throw InputError(path + ": not a granulate checkpoint");
   std::uint32_t version = 0;
   if (file.size() >= 12) std::memcpy(&version, file.data() + 8, 4);
-  if (version != kVersion) throw std::runtime_error(path + ": checkpoint format version " + std::to_string(version) + " is not supported");
-  if (file.size() < kHead + kTail) throw std::runtime_error(path + ": checkpoint is truncated");
+  if (version != kVersion) throw InputError(path + ": checkpoint format version " + std::to_string(version) + " is not supported");
+  if (file.size() < kHead + kTail) throw InputError(path + ": checkpoint is truncated");
   std::uint64_t hash = 0, len = 0;
   std::memcpy(&hash, file.data() + 12, 8);
   std::memcpy(&len, file.data() + 20, 8);
-  if (len > file.size() - kHead - kTail) throw std::runtime_error(path + ": checkpoint is truncated (or its length field is damaged)");
+  if (len > file.size() - kHead - kTail) throw InputError(path + ": checkpoint is truncated (or its length field is damaged)");
   if (file.size() != kHead + len + kTail)
-    throw std::runtime_error(path + ": checkpoint has " + std::to_string(file.size() - kHead - len - kTail) + " unexpected bytes after its end");
+    throw InputError(path + ": checkpoint has " + std::to_string(file.size() - kHead - len - kTail) + " unexpected bytes after its end");
   std::uint32_t crc = 0;
   std::memcpy(&crc, file.data() + kHead + len, 4);
-  if (std::memcmp(file.data() + kHead + len + 4, kMagic, 8) != 0) throw std::runtime_error(path + ": checkpoint is damaged (no trailer)");
+  if (std::memcmp(file.data() + kHead + len + 4, kMagic, 8) != 0) throw InputError(path + ": checkpoint is damaged (no trailer)");
   if (crc != crc32c(file.data() + kHead, len))
-    throw std::runtime_error(path + ": checkpoint is damaged (CRC-32C of its data does not match); it cannot be resumed");
+    throw InputError(path + ": checkpoint is damaged (CRC-32C of its data does not match); it cannot be resumed");
   if (hash != config_hash)
-    throw std::runtime_error(path + ": checkpoint was written for a different configuration (resolved configuration differs); "
+    throw InputError(path + ": checkpoint was written for a different configuration (resolved configuration differs); "
                                     "resume with the configuration of the original run");
   std::istringstream i(file.substr(kHead, len), std::ios::binary);
   In r(i, path);
   std::vector<PairList::HistoryEntry> h;
   state_fields(r, s, rc, h);
-  if (i.peek() != std::char_traits<char>::eof()) throw std::runtime_error(path + ": checkpoint is inconsistent (data left over)");
+  if (i.peek() != std::char_traits<char>::eof()) throw InputError(path + ": checkpoint is inconsistent (data left over)");
   const auto& p = s.p;
   const std::size_t n = p.x.size(), ns = n * WallHistory::kSlots;
   if (p.v.size() != n || p.w.size() != n || p.f.size() != n || p.t.size() != n || p.r.size() != n || p.m.size() != n ||
       p.inv_m.size() != n || p.inv_I.size() != n || p.mat.size() != n || p.id.size() != n || p.contacts.size() != n ||
       s.wall_hist.wall.size() != ns || s.wall_hist.feature.size() != ns || s.wall_hist.xi.size() != ns || s.wall_hist.force.size() != ns ||
       s.wall_hist.torque.size() != ns)
-    throw std::runtime_error(path + ": checkpoint is inconsistent (array sizes differ)");
+    throw InputError(path + ": checkpoint is inconsistent (array sizes differ)");
   for (int m : p.mat)
-    if (m < 0 || std::size_t(m) >= s.materials.size()) throw std::runtime_error(path + ": checkpoint is inconsistent (material index)");
-  if (s.wet.enabled && s.wet.L.size() != n) throw std::runtime_error(path + ": checkpoint is inconsistent (liquid state size)");
+    if (m < 0 || std::size_t(m) >= s.materials.size()) throw InputError(path + ": checkpoint is inconsistent (material index)");
+  if (s.wet.enabled && s.wet.L.size() != n) throw InputError(path + ": checkpoint is inconsistent (liquid state size)");
   for (const auto& b : s.wet.bridges)
-    if (b.i < 0 || std::size_t(b.i) >= n || b.j >= int(n)) throw std::runtime_error(path + ": checkpoint is inconsistent (bridge index)");
+    if (b.i < 0 || std::size_t(b.i) >= n || b.j >= int(n)) throw InputError(path + ": checkpoint is inconsistent (bridge index)");
   s.wet.incidence_stale = true;
   s.list = PairList{};
   s.list.set_history(h);  // applied at the first list build

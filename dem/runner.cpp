@@ -115,12 +115,8 @@ int run_scene(const RunOptions& opt) {
       prepare_output_dir(dir, files, opt.overwrite);
     }
     log.open_file(dir + "/run.log", resume);
-  } catch (const std::runtime_error& e) {
-    if (dynamic_cast<const IoError*>(&e) || dynamic_cast<const InputError*>(&e)) return report_exception(opt.config_path);
-    log.error(e.what());  // a damaged or foreign checkpoint: bad input
-    return exit_code::kInput;
   } catch (...) {
-    return report_exception(opt.config_path);
+    return report_exception(opt.config_path);  // a damaged or foreign checkpoint is InputError: exit 2
   }
   log.info(std::string("granulate ") + (resume ? "resuming " : "running ") + opt.config_path + " -> " + dir);
   log.info(std::to_string(s.p.size()) + " particles, " + std::to_string(s.wall_count()) + " walls, " +
