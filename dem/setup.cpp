@@ -97,8 +97,7 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     for (const auto& o : c.interactions.pairs) {
       if (o.materials.size() != 2 || !index.count(o.materials[0]) || !index.count(o.materials[1])) continue;
       const int a = index[o.materials[0]], b = index[o.materials[1]];
-      const std::uint64_t k = (std::uint64_t(std::max(a, b)) << 32) | std::uint64_t(std::min(a, b));
-      auto [it, fresh] = seen.emplace(k, over.size());
+      auto [it, fresh] = seen.emplace(PairTable::key(a, b), over.size());
       if (fresh) over.push_back({a, b, def});
       PairCoeffs& pc = over[it->second].c;
       if (o.restitution) pc.restitution = *o.restitution;

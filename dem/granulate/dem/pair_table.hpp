@@ -4,6 +4,7 @@
 // the square of the material count (6,000 materials: 2.3 GB), so the coefficients are derived per
 // contact from the two materials' moduli and the default coefficients, with the explicit pair overrides
 // kept in a hash map: memory linear in materials + overrides.
+#include <algorithm>
 #include <cstdint>
 #include <unordered_map>
 #include <vector>
@@ -12,8 +13,10 @@
 
 namespace granulate::dem {
 
+/// The engine's copy of a pair's coefficients (the engine does not depend on the config framework; setup
+/// fills it from `interactions`, where the defaults of table 2.4 live).
 struct PairCoeffs {
-  double restitution = 0.575, sliding_friction = 0.176, rolling_friction = 0.01;
+  double restitution = 0, sliding_friction = 0, rolling_friction = 0;
 };
 
 class PairTable {
@@ -51,12 +54,13 @@ class PairTable {
   }
   bool overridden(int a, int b) const { return over_.count(key(a, b)) != 0; }
   std::size_t materials() const { return nm_; }
-
- private:
+  /// One key per unordered pair {a, b}.
   static std::uint64_t key(int a, int b) {
     const auto lo = std::uint64_t(std::min(a, b)), hi = std::uint64_t(std::max(a, b));
     return (hi << 32) | lo;
   }
+
+ private:
   PairParams derive(int a, int b) const {
     const PairCoeffs c = coeffs(a, b);
     return make_pair_params(G_[std::size_t(a)], nu_[std::size_t(a)], G_[std::size_t(b)], nu_[std::size_t(b)], c.restitution,
