@@ -260,9 +260,7 @@ YAML::Node parse_yaml_file(const std::string& file) {
   std::vector<YAML::Node> docs;
   try {
     docs = YAML::LoadAll(in);
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError({Issue{file, e.mark.line + 1, "(syntax)", "", "valid YAML: " + e.msg}});
-  } catch (const YAML::Exception& e) {
+  } catch (const YAML::Exception& e) {  // ParserException and every other yaml-cpp error
     throw ConfigError({Issue{file, e.mark.line + 1, "(syntax)", "", "valid YAML: " + e.msg}});
   }
   if (in.bad()) throw ConfigError({Issue{file, 0, "(file)", "", "a readable YAML file (read error)"}});

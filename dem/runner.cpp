@@ -97,6 +97,8 @@ int run_scene(const RunOptions& opt) {
   std::string dir = resume ? opt.resume_dir : opt.out_dir;
   if (dir.empty()) dir = "runs/" + fs::path(opt.config_path).stem().string();
   const std::string ckpt = dir + "/checkpoint.bin";
+  // The granulator meshes a new run exports (generated once: their names guard the folder, then written).
+  const std::vector<NamedMesh> stl = c.granulator && c.granulator->export_stl && !resume ? granulator_meshes(*c.granulator) : std::vector<NamedMesh>{};
   RunCounters rc;
   try {
     if (resume) {
@@ -110,8 +112,7 @@ int run_scene(const RunOptions& opt) {
                          cfg::format_number(c.simulation.end_time) + " s; give a later --end-time");
     } else {
       std::vector<std::string> files = {"run.h5", "run.xmf", "run.log", "checkpoint.bin"};
-      if (c.granulator && c.granulator->export_stl)
-        for (const auto& nm : granulator_meshes(*c.granulator)) files.push_back(nm.name + ".stl");
+      for (const auto& nm : stl) files.push_back(nm.name + ".stl");
       prepare_output_dir(dir, files, opt.overwrite);
     }
     log.open_file(dir + "/run.log", resume);
@@ -126,8 +127,7 @@ int run_scene(const RunOptions& opt) {
 
   std::unique_ptr<RunWriter> writer;
   try {
-    if (c.granulator && c.granulator->export_stl && !resume)
-      for (const auto& nm : granulator_meshes(*c.granulator)) write_stl_binary(dir + "/" + nm.name + ".stl", nm.mesh, nm.name);
+    for (const auto& nm : stl) write_stl_binary(dir + "/" + nm.name + ".stl", nm.mesh, nm.name);
     writer = std::make_unique<RunWriter>(dir, s, resolved, resume, s.step_count);
   } catch (...) {
     log.error("cannot write the output in " + dir);

@@ -71,6 +71,7 @@ PbmConfig load_pbm_config(const std::string& file) {
                            " .. 1e" + cfg::format_number(std::floor(top)) + "; squares and products of volumes must stay finite)");
   };
   range_check("grid", c.grid.v_min, c.grid.ratio, c.grid.classes);
+  if (c.liquid_grid) range_check("liquid_grid", c.liquid_grid->l_min, c.liquid_grid->ratio, c.liquid_grid->classes);
   // A trigger threshold below the solver's resolution fires at every step and the run never ends.
   for (auto [key, value] : {std::pair{"triggers.mean_size_change", c.triggers.mean_size_change},
                             std::pair{"triggers.class_number_change", c.triggers.class_number_change},
@@ -78,7 +79,6 @@ PbmConfig load_pbm_config(const std::string& file) {
     if (value > 0 && value < std::max(1e-6, 10 * c.solver.rtol))
       d.error(key, cfg::format_number(value), "0 (off) or a relative change >= max(1e-6, 10 x solver.rtol) = " +
                                                   cfg::format_number(std::max(1e-6, 10 * c.solver.rtol)) + " (smaller ones fire at every solver step)");
-  if (c.liquid_grid) range_check("liquid_grid", c.liquid_grid->l_min, c.liquid_grid->ratio, c.liquid_grid->classes);
   if (c.triggers.liquid_content_change > 0 && !c.liquid_grid)
     d.error("triggers.liquid_content_change", cfg::format_number(c.triggers.liquid_content_change), "a liquid_grid section");
   for (std::size_t i = 0; i < c.compartments.size(); ++i) {
