@@ -99,6 +99,18 @@ inline int run_and_signal(const std::vector<std::string>& args, const std::strin
   return wait_exit(pid);
 }
 
+/// Grains falling into a 5 x 5 cm box (floor and four side walls) onto each other: the small DEM scene of
+/// the command-line tests. `extra_output` lines go into the output section (e.g. "  progress_interval: 0.01\n").
+inline std::string box_scene(const std::string& end_time, int count, const std::string& interval, const std::string& extra_output = "") {
+  return "simulation:\n  end_time: " + end_time +
+         "\n  timestep: 2.0e-5\n  seed: 5\nmaterials:\n  - name: grain\n    shear_modulus: 1.0e6\n    radius: 0.002\nwalls:\n"
+         "  - plane: {point: [0, 0, 0], normal: [0, 0, 1]}\n  - plane: {point: [0, 0, 0], normal: [1, 0, 0]}\n"
+         "  - plane: {point: [0.05, 0, 0], normal: [-1, 0, 0]}\n  - plane: {point: [0, 0, 0], normal: [0, 1, 0]}\n"
+         "  - plane: {point: [0, 0.05, 0], normal: [0, -1, 0]}\nparticles:\n  insert:\n    - material: grain\n      count: " +
+         std::to_string(count) + "\n      region: {box: {min: [0, 0, 0.0], max: [0.05, 0.05, 0.08]}}\noutput:\n  interval: " + interval + "\n" +
+         extra_output;
+}
+
 inline hsize_t h5_rows(const std::string& h5, const std::string& ds = "/timeseries/time") {
   H5::H5File f(h5, H5F_ACC_RDONLY);
   hsize_t n = 0;

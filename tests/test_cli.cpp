@@ -3,136 +3,61 @@
 #include <gtest/gtest.h>
 
 #include "cli_helpers.hpp"
-#include "tmpdir.hpp"
-#include <H5Cpp.h>
-#include <fcntl.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <chrono>
+#include <H5Cpp.h>
+#include <signal.h>
+
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-#include <thread>
+#include <string>
+#include <vector>
 
-extern char** environ;
 namespace fs = std::filesystem;
+using namespace granulate::test;
 
 namespace {
-const std::string kBin = GRANULATE_BINARY;
-
 // 600 particles falling into a box onto each other: enough work to interrupt half way.
-const char* kScene = R"(simulation:
-  end_time: 0.12
-  timestep: 2.0e-5
-  seed: 5
-materials:
-  - name: grain
-    shear_modulus: 1.0e6
-    radius: 0.002
-walls:
-  - plane: {point: [0, 0, 0], normal: [0, 0, 1]}
-  - plane: {point: [0, 0, 0], normal: [1, 0, 0]}
-  - plane: {point: [0.05, 0, 0], normal: [-1, 0, 0]}
-  - plane: {point: [0, 0, 0], normal: [0, 1, 0]}
-  - plane: {point: [0, 0.05, 0], normal: [0, -1, 0]}
-particles:
-  insert:
-    - material: grain
-      count: 600
-      region: {box: {min: [0, 0, 0.0], max: [0.05, 0.05, 0.08]}}
-output:
-  interval: 0.01
-  progress_interval: 0.01
-)";
-
-std::string tmpdir(const std::string& name) {
-  const std::string d = granulate::test::temp_dir() + "/cli_" + name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-std::string write(const std::string& path, const std::string& text) {
-  std::ofstream(path) << text;
-  return path;
-}
-
-pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
-  std::vector<char*> argv;
-  argv.push_back(const_cast<char*>(kBin.c_str()));
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, 1, 2);
-  pid_t pid = 0;
-  EXPECT_EQ(posix_spawn(&pid, kBin.c_str(), &fa, nullptr, argv.data(), environ), 0);
-  posix_spawn_file_actions_destroy(&fa);
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int st = 0;
-  waitpid(pid, &st, 0);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-}
-
-int run(const std::vector<std::string>& args, const std::string& log) { return wait_exit(spawn(args, log)); }
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-hsize_t rows(const std::string& h5) {
-  H5::H5File f(h5, H5F_ACC_RDONLY);
-  hsize_t n = 0;
-  f.openDataSet("/timeseries/time").getSpace().getSimpleExtentDims(&n);
-  return n;
-}
+const std::string kScene = box_scene("0.12", 600, "0.01", "  progress_interval: 0.01\n");
 }  // namespace
 
 TEST(Cli, BadConfigurationExitsTwoAndWritesNothing) {
-  const std::string d = tmpdir("bad");
+  const std::string d = cli_dir("bad");
   std::string text = kScene;
   text.replace(text.find("    radius: 0.002"), 17, "    radius: -0.002");
-  const std::string cfg = write(d + "/bad.yaml", text);
-  EXPECT_EQ(run({"run", cfg, "--out", d + "/out"}, d + "/log.txt"), 2);
+  const std::string cfg = write_file(d + "/bad.yaml", text);
+  EXPECT_EQ(run_program({"run", cfg, "--out", d + "/out"}, d + "/log.txt"), 2);
   const std::string log = slurp(d + "/log.txt");
   EXPECT_NE(log.find("bad.yaml:8"), std::string::npos) << log;
   EXPECT_NE(log.find("materials[0].radius"), std::string::npos) << log;
   EXPECT_FALSE(fs::exists(d + "/out"));
-  EXPECT_EQ(run({"check", cfg}, d + "/log2.txt"), 2);
-  EXPECT_EQ(run({"run"}, d + "/log3.txt"), 2);
-  EXPECT_EQ(run({"run", "--help"}, d + "/log4.txt"), 0);
+  EXPECT_EQ(run_program({"check", cfg}, d + "/log2.txt"), 2);
+  EXPECT_EQ(run_program({"run"}, d + "/log3.txt"), 2);
+  EXPECT_EQ(run_program({"run", "--help"}, d + "/log4.txt"), 0);
 }
 
 TEST(Cli, InterruptedRunResumesToTheSameState) {
-  const std::string d = tmpdir("resume");
-  const std::string cfg = write(d + "/box.yaml", kScene);
+  const std::string d = cli_dir("resume");
+  const std::string cfg = write_file(d + "/box.yaml", kScene);
   // Uninterrupted reference.
-  ASSERT_EQ(run({"run", cfg, "--out", d + "/full", "--quiet"}, d + "/full.txt"), 0) << slurp(d + "/full.txt");
-  EXPECT_EQ(rows(d + "/full/run.h5"), 13u);  // t = 0, 0.01, ..., 0.12
+  ASSERT_EQ(run_program({"run", cfg, "--out", d + "/full", "--quiet"}, d + "/full.txt"), 0) << slurp(d + "/full.txt");
+  EXPECT_EQ(h5_rows(d + "/full/run.h5"), 13u);  // t = 0, 0.01, ..., 0.12
   EXPECT_TRUE(fs::exists(d + "/full/run.xmf"));
 
   // Interrupted at step 2500 of 6000 (the run holds there until the signal arrives), then resumed.
-  const int code = granulate::test::run_and_signal({"run", cfg, "--out", d + "/part"}, d + "/part.txt", 2500, SIGINT);
+  const int code = run_and_signal({"run", cfg, "--out", d + "/part"}, d + "/part.txt", 2500, SIGINT);
   ASSERT_EQ(code, 130) << slurp(d + "/part.txt");
   ASSERT_TRUE(fs::exists(d + "/part/checkpoint.bin"));
   EXPECT_NE(slurp(d + "/part.txt").find("--resume"), std::string::npos);
-  EXPECT_GE(rows(d + "/part/run.h5"), 1u);  // readable after the interruption
-  ASSERT_EQ(run({"run", cfg, "--resume", d + "/part", "--quiet"}, d + "/resume.txt"), 0) << slurp(d + "/resume.txt");
-  EXPECT_EQ(rows(d + "/part/run.h5"), 13u);
+  EXPECT_GE(h5_rows(d + "/part/run.h5"), 1u);  // readable after the interruption
+  ASSERT_EQ(run_program({"run", cfg, "--resume", d + "/part", "--quiet"}, d + "/resume.txt"), 0) << slurp(d + "/resume.txt");
+  EXPECT_EQ(h5_rows(d + "/part/run.h5"), 13u);
   EXPECT_TRUE(slurp(d + "/part/checkpoint.bin") == slurp(d + "/full/checkpoint.bin")) << "final states differ";
 }
 
 TEST(Cli, PbmRunWritesItsFileAndRejectsBadInput) {
-  const std::string d = tmpdir("pbm");
+  const std::string d = cli_dir("pbm");
   const char* good = R"(grid: {v_min: 1.0e-4, ratio: 1.5, classes: 40}
 compartments:
   - name: a
@@ -153,8 +78,8 @@ output_interval: 0.5
     for (int i = 0; i < 40; ++i)
       for (int j = 0; j < 40; ++j) k << "1.0" << (j + 1 < 40 ? "," : "\n");
   }
-  const std::string cfg = write(d + "/two.yaml", good);
-  ASSERT_EQ(run({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt"), 0) << slurp(d + "/log.txt");
+  const std::string cfg = write_file(d + "/two.yaml", good);
+  ASSERT_EQ(run_program({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt"), 0) << slurp(d + "/log.txt");
   H5::H5File f(d + "/out/pbm.h5", H5F_ACC_RDONLY);
   hsize_t dims[3] = {0, 0, 0};
   f.openDataSet("/number").getSpace().getSimpleExtentDims(dims);
@@ -172,24 +97,24 @@ output_interval: 0.5
     for (int i = 0; i < 40; ++i)
       for (int j = 0; j < 40; ++j) k << (i == 3 && j == 3 ? "-1" : "1") << (j + 1 < 40 ? "," : "\n");
   }
-  EXPECT_EQ(run({"pbm", cfg, "--out", d + "/out2"}, d + "/log2.txt"), 2);
+  EXPECT_EQ(run_program({"pbm", cfg, "--out", d + "/out2"}, d + "/log2.txt"), 2);
   EXPECT_NE(slurp(d + "/log2.txt").find(">= 0"), std::string::npos) << slurp(d + "/log2.txt");
   // An exchange naming an unknown compartment.
   std::string bad = good;
   bad.replace(bad.find("to: b, rate"), 5, "to: c");
-  EXPECT_EQ(run({"pbm", write(d + "/bad.yaml", bad), "--out", d + "/out3"}, d + "/log3.txt"), 2);
+  EXPECT_EQ(run_program({"pbm", write_file(d + "/bad.yaml", bad), "--out", d + "/out3"}, d + "/log3.txt"), 2);
   EXPECT_NE(slurp(d + "/log3.txt").find("exchange[0].to"), std::string::npos) << slurp(d + "/log3.txt");
   // A grid too small for the initial distribution.
   std::string small = good;
   small.replace(small.find("classes: 40"), 11, "classes: 10");
   small.replace(small.find("{type: table, file: kernel.csv}"), 31, "{type: constant, beta0: 1}");
-  EXPECT_EQ(run({"pbm", write(d + "/small.yaml", small), "--out", d + "/out4"}, d + "/log4.txt"), 2);
+  EXPECT_EQ(run_program({"pbm", write_file(d + "/small.yaml", small), "--out", d + "/out4"}, d + "/log4.txt"), 2);
   EXPECT_NE(slurp(d + "/log4.txt").find("holds the initial distribution"), std::string::npos) << slurp(d + "/log4.txt");
 }
 
 TEST(Cli, PbmSolidLiquidRunKeepsTheLiquidBalance) {
-  const std::string d = tmpdir("pbm2d");
-  const std::string cfg = write(d + "/wet.yaml", R"(grid: {v_min: 1.0e-4, ratio: 2.0, classes: 20}
+  const std::string d = cli_dir("pbm2d");
+  const std::string cfg = write_file(d + "/wet.yaml", R"(grid: {v_min: 1.0e-4, ratio: 2.0, classes: 20}
 liquid_grid: {l_min: 1.0e-2, ratio: 2.0, classes: 8}
 compartments:
   - name: spray
@@ -206,7 +131,7 @@ solver: {rtol: 1.0e-9, atol: 1.0e-13}
 end_time: 4
 output_interval: 1
 )");
-  ASSERT_EQ(run({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt"), 0) << slurp(d + "/log.txt");
+  ASSERT_EQ(run_program({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt"), 0) << slurp(d + "/log.txt");
   H5::H5File f(d + "/out/pbm.h5", H5F_ACC_RDONLY);
   hsize_t dims[4] = {0, 0, 0, 0};
   f.openDataSet("/number_solid_liquid").getSpace().getSimpleExtentDims(dims);
@@ -222,7 +147,7 @@ output_interval: 1
   // Spray without a liquid grid is a configuration error.
   std::string text = slurp(cfg);
   text.erase(text.find("liquid_grid"), text.find("compartments") - text.find("liquid_grid"));
-  EXPECT_EQ(run({"pbm", write(d + "/nolg.yaml", text), "--out", d + "/out2"}, d + "/log2.txt"), 2);
+  EXPECT_EQ(run_program({"pbm", write_file(d + "/nolg.yaml", text), "--out", d + "/out2"}, d + "/log2.txt"), 2);
   EXPECT_NE(slurp(d + "/log2.txt").find("compartments[0].spray_rate"), std::string::npos) << slurp(d + "/log2.txt");
 }
 
@@ -230,8 +155,8 @@ TEST(Cli, PbmSolverFailureKeepsTheOutputsReached) {
   // A step budget (solver.max_steps per output interval) too small for the product kernel's growth: CVODE
   // gives up part-way (CV_TOO_MUCH_WORK after the t = 0.1 output); the run stops with exit code 3 and pbm.h5
   // holds the outputs reached, marked failed.
-  const std::string d = tmpdir("pbmfail");
-  const std::string cfg = write(d + "/gel.yaml", R"(grid: {v_min: 1.0e-4, ratio: 1.5, classes: 40}
+  const std::string d = cli_dir("pbmfail");
+  const std::string cfg = write_file(d + "/gel.yaml", R"(grid: {v_min: 1.0e-4, ratio: 1.5, classes: 40}
 compartments:
   - name: a
     kernel: {type: product, beta0: 1}
@@ -240,7 +165,7 @@ solver: {max_steps: 50}
 end_time: 5
 output_interval: 0.1
 )");
-  const int code = run({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt");
+  const int code = run_program({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt");
   ASSERT_EQ(code, 3) << slurp(d + "/log.txt");
   EXPECT_NE(slurp(d + "/log.txt").find("solver failure"), std::string::npos);
   H5::H5File f(d + "/out/pbm.h5", H5F_ACC_RDONLY);
@@ -257,8 +182,8 @@ output_interval: 0.1
 TEST(Cli, PbmInterruptedRunKeepsAValidFile) {
   // pbm.h5 grows by one flushed row per output: a run stopped by SIGINT part-way exits 130 and leaves a
   // readable file holding the outputs reached, status "interrupted ...".
-  const std::string d = tmpdir("pbmint");
-  const std::string cfg = write(d + "/long.yaml", R"(grid: {v_min: 1.0e-4, ratio: 1.6, classes: 40}
+  const std::string d = cli_dir("pbmint");
+  const std::string cfg = write_file(d + "/long.yaml", R"(grid: {v_min: 1.0e-4, ratio: 1.6, classes: 40}
 liquid_grid: {l_min: 1.0e-3, ratio: 1.6, classes: 16}
 compartments:
   - name: spray
@@ -275,7 +200,7 @@ end_time: 5000
 output_interval: 1
 )");
   // The signal arrives inside CVODE, at its 300th right-hand side evaluation (of ~900): it stops at once.
-  const int code = granulate::test::run_and_signal({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt", 300, SIGINT);
+  const int code = run_and_signal({"pbm", cfg, "--out", d + "/out"}, d + "/log.txt", 300, SIGINT);
   ASSERT_EQ(code, 130) << slurp(d + "/log.txt");
   H5::H5File f(d + "/out/pbm.h5", H5F_ACC_RDONLY);
   hsize_t nt = 0, nb = 0;
@@ -295,12 +220,12 @@ TEST(Cli, InterruptedWetRunResumesToTheSameState) {
   // examples/wet-cup.yaml (spray, absorption, bridges, penetration, dissolution) stopped by SIGTERM once it
   // is under way, then resumed: the final checkpoint (liquid state, bridges, nozzle streams included) is
   // byte-identical to an uninterrupted run's, and so is the wet time series.
-  const std::string d = tmpdir("wetresume");
+  const std::string d = cli_dir("wetresume");
   const std::string cfg = std::string(GRANULATE_SOURCE_DIR) + "/examples/wet-cup.yaml";
-  ASSERT_EQ(run({"run", cfg, "--out", d + "/full", "--quiet"}, d + "/full.txt"), 0) << slurp(d + "/full.txt");
-  const int code = granulate::test::run_and_signal({"run", cfg, "--out", d + "/part"}, d + "/part.txt", 40000, SIGTERM);
+  ASSERT_EQ(run_program({"run", cfg, "--out", d + "/full", "--quiet"}, d + "/full.txt"), 0) << slurp(d + "/full.txt");
+  const int code = run_and_signal({"run", cfg, "--out", d + "/part"}, d + "/part.txt", 40000, SIGTERM);
   ASSERT_EQ(code, 130) << slurp(d + "/part.txt");
-  ASSERT_EQ(run({"run", cfg, "--resume", d + "/part", "--quiet"}, d + "/resume.txt"), 0) << slurp(d + "/resume.txt");
+  ASSERT_EQ(run_program({"run", cfg, "--resume", d + "/part", "--quiet"}, d + "/resume.txt"), 0) << slurp(d + "/resume.txt");
   EXPECT_TRUE(slurp(d + "/part/checkpoint.bin") == slurp(d + "/full/checkpoint.bin")) << "final states differ";
   H5::H5File a(d + "/full/run.h5", H5F_ACC_RDONLY), b(d + "/part/run.h5", H5F_ACC_RDONLY);
   for (const char* col : {"water_internal", "bridges", "binder_external", "collision_frequency_low", "water_balance_error"}) {

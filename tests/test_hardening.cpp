@@ -30,28 +30,7 @@ using namespace granulate::pbm;
 namespace {
 
 // 200 particles falling into a box: a short scene for the output-folder and checkpoint tests.
-const char* kBox = R"(simulation:
-  end_time: 0.02
-  timestep: 2.0e-5
-  seed: 5
-materials:
-  - name: grain
-    shear_modulus: 1.0e6
-    radius: 0.002
-walls:
-  - plane: {point: [0, 0, 0], normal: [0, 0, 1]}
-  - plane: {point: [0, 0, 0], normal: [1, 0, 0]}
-  - plane: {point: [0.05, 0, 0], normal: [-1, 0, 0]}
-  - plane: {point: [0, 0, 0], normal: [0, 1, 0]}
-  - plane: {point: [0, 0.05, 0], normal: [0, -1, 0]}
-particles:
-  insert:
-    - material: grain
-      count: 200
-      region: {box: {min: [0, 0, 0.0], max: [0.05, 0.05, 0.08]}}
-output:
-  interval: 0.005
-)";
+const std::string kBox = box_scene("0.02", 200, "0.005");
 
 std::string replaced(std::string text, const std::string& from, const std::string& to) {
   const auto at = text.find(from);
