@@ -55,7 +55,11 @@ class PlacementGrid {
 
  private:
   std::array<long long, 3> coords(const Vec3& x) const {
-    return {(long long)std::floor(x.x / cell_), (long long)std::floor(x.y / cell_), (long long)std::floor(x.z / cell_)};
+    // Clamped before the cast: a region far beyond any granulator (1e28 m, from a typo) must not turn into
+    // an out-of-range double-to-integer conversion (undefined). The key keeps 21 bits per axis anyway, and
+    // the overlap test compares real distances, so clamped cells only share buckets.
+    auto cell = [&](double v) { return (long long)std::clamp(std::floor(v / cell_), -0x1p52, 0x1p52); };
+    return {cell(x.x), cell(x.y), cell(x.z)};
   }
   static long long pack(long long a, long long b, long long c) { return (a & 0x1FFFFF) | ((b & 0x1FFFFF) << 21) | ((c & 0x1FFFFF) << 42); }
   long long key(const Vec3& x) const {

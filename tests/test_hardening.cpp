@@ -312,6 +312,10 @@ TEST(Hardening, NonFiniteValuesNeverReachTheStateOrTheOutput) {
                                    "  explicit:\n    - {material: grain, position: [0.02, 0.02, 0.02], radius: 1.0e100}\n");
   EXPECT_EQ(run_program({"run", write_file(d + "/big.yaml", big), "--out", d + "/big"}, d + "/2.txt"), 3)
       << slurp(d + "/2.txt");
+  // An insertion region of 1e28 m (a fuzz case): the placement grid's cell index must stay defined
+  // (UBSan: out-of-range conversion before); the scene is refused as an insertion that cannot be placed.
+  EXPECT_EQ(run_program({"check", write_file(d + "/far.yaml", replaced(kBox, "max: [0.05, 0.05, 0.08]", "max: [1.9e+28, 0.05, 0.08]"))}, d + "/5.txt"), 2)
+      << slurp(d + "/5.txt");
   // A step that cannot advance the clock, or needs more than simulation.max_steps steps.
   EXPECT_EQ(run_program({"check", write_file(d + "/dt.yaml", replaced(kBox, "timestep: 2.0e-5", "timestep: 1.0e-300"))}, d + "/3.txt"), 2);
   EXPECT_NE(slurp(d + "/3.txt").find("simulation.max_steps"), std::string::npos) << slurp(d + "/3.txt");
