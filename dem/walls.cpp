@@ -1,5 +1,7 @@
 #include "granulate/dem/walls.hpp"
 
+#include "granulate/errors.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -7,6 +9,11 @@
 namespace granulate::dem {
 
 void MeshWall::prepare(double r_max) {
+  // The cell grid is sized from r_max: a non-finite one (a material property beyond the floating-point
+  // range upstream) would give a garbage grid size, so it is refused here, where the grid is made.
+  if (!std::isfinite(r_max) || !(r_max > 0))
+    throw InputError("mesh wall '" + name + "': the reach of particles and wall bridges, " + std::to_string(r_max) +
+                     " m, is not a finite positive length (a material property beyond the floating-point range?)");
   mesh.build_topology();
   if (mesh.triangles.empty()) throw std::runtime_error("mesh wall '" + name + "' has no triangles");
   // A triangle is registered in every cell its bounding box, grown by r_max, touches; a particle then only

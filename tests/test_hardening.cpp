@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "cli_helpers.hpp"
@@ -316,6 +317,11 @@ TEST(Hardening, NonFiniteValuesNeverReachTheStateOrTheOutput) {
   // (UBSan: out-of-range conversion before); the scene is refused as an insertion that cannot be placed.
   EXPECT_EQ(run_program({"check", write_file(d + "/far.yaml", replaced(kBox, "max: [0.05, 0.05, 0.08]", "max: [1.9e+28, 0.05, 0.08]"))}, d + "/5.txt"), 2)
       << slurp(d + "/5.txt");
+  // A density of 1e308 overflowed the derived masses (a fuzz case; the wall-mesh grid then asked for a vector
+  // beyond max_size): densities are bounded at 1e6 kg/m^3, and a mesh grid refuses a non-finite reach.
+  EXPECT_EQ(run_program({"check", write_file(d + "/dense.yaml", replaced(kBox, "    radius: 0.002\n", "    radius: 0.002\n    density: 1.0e308\n"))}, d + "/6.txt"), 2);
+  granulate::dem::MeshWall mw;
+  EXPECT_THROW(mw.prepare(std::numeric_limits<double>::infinity()), granulate::InputError);
   // A step that cannot advance the clock, or needs more than simulation.max_steps steps.
   EXPECT_EQ(run_program({"check", write_file(d + "/dt.yaml", replaced(kBox, "timestep: 2.0e-5", "timestep: 1.0e-300"))}, d + "/3.txt"), 2);
   EXPECT_NE(slurp(d + "/3.txt").find("simulation.max_steps"), std::string::npos) << slurp(d + "/3.txt");
