@@ -17,12 +17,21 @@ MaterialConfig steel_material() {
   return m;
 }
 
+namespace {
+// Densities above this make derived masses (4/3 pi r^3 rho, liquid per mass) overflow long before any real
+// material (osmium: 2.26e4 kg/m^3) is reached.
+constexpr double kMaxDensity = 1e6;
+const char* kDensityBound = "a density of at most 1e6 kg/m^3 (masses derived from it must stay finite)";
+}  // namespace
+
 void validate_scene(const SceneConfig& c, cfg::Diagnostics& d) {
+  if (c.liquid && c.liquid->density > kMaxDensity) d.error("liquid.density", cfg::format_number(c.liquid->density), kDensityBound);
   std::set<std::string> names;
   for (std::size_t i = 0; i < c.materials.size(); ++i) {
     const auto& m = c.materials[i];
     const std::string p = "materials[" + std::to_string(i) + "]";
     if (!names.insert(m.name).second) d.error(p + ".name", m.name, "a material name not used before");
+    if (m.density > kMaxDensity) d.error(p + ".density", cfg::format_number(m.density), kDensityBound);
     if (m.youngs_modulus && d.locations().has(p + ".shear_modulus"))
       d.error(p + ".youngs_modulus", cfg::format_number(*m.youngs_modulus), "either youngs_modulus or shear_modulus, not both");
     if (m.radius_distribution) {

@@ -47,7 +47,7 @@ struct MaterialConfig {
     v.text("name", name, Spec("Material name, referenced by particles, walls and pair overrides").required());
     v.choice("kind", kind, {"solid", "api", "binder", "droplet"},
              Spec("Element kind (SPEC §3): `solid` (dry, no liquid), `api` (porous, absorbs and forms bridges), `binder` (powder that dissolves), `droplet` (spray liquid; `density` is the liquid's)"));
-    v.num("density", density, Spec("Solid density (at most 1e6: every real material is below 2.3e4; masses derived from it must stay finite)").unit("kg/m^3").gt(0).le(1e6));
+    v.num("density", density, Spec("Solid density (at most 1e6: every real material is below 2.3e4; masses derived from it must stay finite)").unit("kg/m^3").gt(0));
     v.num("shear_modulus", shear_modulus, Spec("Shear modulus G; Young's modulus is E = 2G(1+nu)").unit("Pa").gt(0));
     v.opt_num("youngs_modulus", youngs_modulus,
               Spec("Young's modulus E instead of shear_modulus (give one of the two): G = E / (2 (1 + nu)); the resolved configuration shows G").unit("Pa").gt(0));
@@ -347,7 +347,7 @@ struct LiquidConfig {
   double high_viscosity = 0.02;      // Pa s, class threshold of the diagnostics (SPEC §7)
   template <class V>
   void describe(V& v) {
-    v.num("density", density, Spec("Density of the liquid (water and binder solution alike)").unit("kg/m^3").gt(0).le(1e6));
+    v.num("density", density, Spec("Density of the liquid (water and binder solution alike; at most 1e6)").unit("kg/m^3").gt(0));
     v.num("contact_angle", contact_angle, Spec("Contact angle of the liquid on the particles").unit("rad").ge(0).lt(1.5707963));
     v.num("solubility", solubility, Spec("Binder solubility c_sat (binder mass / solution mass; the regressions hold up to 0.12)").gt(0).le(0.12));
     v.num("dissolution_time", dissolution_time, Spec("Contact time in which pure water reaches `dissolution_fraction` of saturation (sets the rate k)").unit("s").gt(0));
