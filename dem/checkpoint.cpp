@@ -13,7 +13,7 @@ namespace granulate::dem {
 
 namespace {
 constexpr char kMagic[8] = {'G', 'R', 'N', 'L', 'C', 'K', 'P', 'T'};
-constexpr std::uint32_t kVersion = 5;  // 4: wet model state; 5: payload length and CRC-32C
+constexpr std::uint32_t kVersion = 6;  // 4: wet model state; 5: payload length and CRC-32C; 6: snapshot counter
 
 // CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), table-driven: every bit flip in the payload and
 // every burst up to 32 bits is detected.
@@ -103,6 +103,7 @@ void state_fields(IO& io, Sys& s, Counters& rc, History& history) {
   io.pod(s.dt);
   io.pod(rc.outputs_written);
   io.pod(rc.checkpoints_written);
+  io.pod(rc.snapshots_written);
   auto& p = s.p;
   io.vec(p.x); io.vec(p.v); io.vec(p.w); io.vec(p.f); io.vec(p.t);
   io.vec(p.r); io.vec(p.m); io.vec(p.inv_m); io.vec(p.inv_I);
@@ -123,7 +124,7 @@ void state_fields(IO& io, Sys& s, Counters& rc, History& history) {
   }
 }
 
-// Layout (version 5): magic, version (u32), configuration hash (u64), payload length (u64), payload (the
+// Layout (version 5 and later): magic, version (u32), configuration hash (u64), payload length (u64), payload (the
 // state fields), CRC-32C of the payload (u32), magic. A file of any other length, or whose CRC differs, is
 // refused: a flipped bit or trailing junk can never resume into different results.
 void save_checkpoint(const std::string& path, const System& s, const RunCounters& rc, std::uint64_t config_hash) {
@@ -165,7 +166,9 @@ void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::u
   if (file.size() < 8 || std::memcmp(file.data(), kMagic, 8) != 0) throw InputError(path + ": not a granulate checkpoint");
   std::uint32_t version = 0;
   if (file.size() >= 12) std::memcpy(&version, file.data() + 8, 4);
-  if (version != kVersion) throw InputError(path + ": checkpoint format version " + std::to_string(version) + " is not supported");
+  if (version != kVersion)
+    throw InputError(path + ": checkpoint format version " + std::to_string(version) + " is not supported (this granulate writes version " +
+                     std::to_string(kVersion) + (version < kVersion ? "; resume it with the granulate that wrote it, or start the run again" : "") + ")");
   if (file.size() < kHead + kTail) throw InputError(path + ": checkpoint is truncated");
   std::uint64_t hash = 0, len = 0;
   std::memcpy(&hash, file.data() + 12, 8);

@@ -1,4 +1,5 @@
 #include "granulate/dem/config.hpp"
+#include "granulate/dem/particle_file.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -90,6 +91,26 @@ void validate_scene(const SceneConfig& c, cfg::Diagnostics& d) {
     known("particles.explicit[" + std::to_string(i) + "].material", c.particles.explicit_[i].material);
     not_rigid("particles.explicit[" + std::to_string(i) + "].material", c.particles.explicit_[i].material);
   }
+  for (std::size_t i = 0; i < c.particles.from_file.size(); ++i) {
+    const auto& pf = c.particles.from_file[i];
+    const std::string p = "particles.from_file[" + std::to_string(i) + "]";
+    if (!pf.material.empty()) {
+      known(p + ".material", pf.material);
+      not_rigid(p + ".material", pf.material);
+    }
+    for (std::size_t t = 0; t < pf.types.size(); ++t) {
+      known(p + ".types[" + std::to_string(t) + "]", pf.types[t]);
+      not_rigid(p + ".types[" + std::to_string(t) + "]", pf.types[t]);
+    }
+    const std::string format = particle_file_format(pf);
+    if (format == "liggghts" && pf.types.empty())
+      d.error(p + ".types", "[]", "the material of each LIGGGHTS atom type, e.g. types: [api, binder] for types 1 and 2");
+    if (format != "liggghts" && !pf.types.empty()) d.error(p + ".types", "", "no `types` (they map LIGGGHTS atom types; this file is " + format + ")");
+    if (format != "csv" && !pf.material.empty()) d.error(p + ".material", pf.material, "no `material` (it is for CSV files; this file is " + format + ")");
+    namespace fs = std::filesystem;
+    const fs::path f = resolve_particle_file(pf, c.base_dir).path;
+    if (!fs::is_regular_file(f)) d.error(p + ".file", pf.file, "an existing file (looked for " + f.string() + ")");
+  }
   for (std::size_t i = 0; i < c.particles.insert.size(); ++i) {
     const auto& ins = c.particles.insert[i];
     const std::string p = "particles.insert[" + std::to_string(i) + "]";
@@ -104,7 +125,8 @@ void validate_scene(const SceneConfig& c, cfg::Diagnostics& d) {
     if (ins.region.cylinder && !(ins.region.cylinder->z_max > ins.region.cylinder->z_min))
       d.error(p + ".region.cylinder.z_max", cfg::format_number(ins.region.cylinder->z_max), "z_max > z_min");
   }
-  if (c.particles.explicit_.empty() && c.particles.insert.empty()) d.error("particles", "", "at least one explicit or inserted particle");
+  if (c.particles.explicit_.empty() && c.particles.insert.empty() && c.particles.from_file.empty())
+    d.error("particles", "", "at least one explicit, inserted or file particle");
   auto kind_of = [&](const std::string& name) -> std::string {
     for (const auto& m : c.materials)
       if (m.name == name) return m.kind;

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <unordered_map>
 
 #include "granulate/dem/binder_solution.hpp"
 #include "granulate/errors.hpp"
@@ -66,8 +67,9 @@ std::string snap_name(long long k) {
 
 }  // namespace
 
-RunWriter::RunWriter(const std::string& dir, const System& s, const std::string& resolved_config, bool resume, long long resume_step)
-    : dir_(dir), h5_path_(dir + "/run.h5"), xmf_path_(dir + "/run.xmf") {
+RunWriter::RunWriter(const std::string& dir, const System& s, const std::string& resolved_config, bool resume, long long resume_step,
+                     bool contacts)
+    : dir_(dir), h5_path_(dir + "/run.h5"), xmf_path_(dir + "/run.xmf"), contacts_(contacts) {
   H5::Exception::dontPrint();
   columns_.assign(kColumns, kColumns + kNumColumns);
   wet_ = s.wet.enabled;
@@ -158,13 +160,15 @@ void RunWriter::truncate_after(long long step) {
     double t = 0;
     g.openAttribute("step").read(H5::PredType::NATIVE_LLONG, &sstep);
     g.openAttribute("time").read(H5::PredType::NATIVE_DOUBLE, &t);
-    hsize_t np = 0;
+    hsize_t np = 0, nc = 0;
     g.openDataSet("id").getSpace().getSimpleExtentDims(&np);
+    const bool has_contacts = g.nameExists("contact_forces");
+    if (has_contacts) g.openDataSet("contact_forces/pp_overlap").getSpace().getSimpleExtentDims(&nc);
     g.close();
     if (sstep > step) {
       sg.unlink(nm);
     } else {
-      snaps_.push_back({nm, t, (long long)np});
+      snaps_.push_back({nm, t, (long long)np, has_contacts ? (long long)nc : -1});
       ++nsnap_;
     }
   }
@@ -253,19 +257,90 @@ void RunWriter::write_snapshot(const System& s) {
     write_array<int>(g, "bridges", L.bridges.data(), n, 1);
   }
   for (const auto& m : s.meshes) write_vec3(g, "mesh_" + m.name, m.lab_vertices());
-  snaps_.push_back({name, s.time, (long long)n});
+  long long ncontacts = -1;
+  if (contacts_) {
+    ncontacts = write_contacts(g, s);
+  }
+  snaps_.push_back({name, s.time, (long long)n, ncontacts});
   ++nsnap_;
 }
 
-void RunWriter::write(const System& s, bool snapshot) {
+long long RunWriter::write_contacts(H5::Group& snap, const System& s) {
+  const ContactRecord& c = s.contacts;
+  if (c.step != s.step_count)
+    throw std::logic_error("the contacts of step " + std::to_string(s.step_count) + " were not captured for its snapshot (captured: step " +
+                           std::to_string(c.step) + ")");
+  // Slots of this snapshot's particle arrays by id. The wet model may have removed particles (absorbed
+  // droplets) after the force evaluation: their contacts are left out, so every index is valid.
+  std::unordered_map<std::int64_t, int> slot;
+  slot.reserve(s.p.size());
+  for (std::size_t i = 0; i < s.p.size(); ++i) slot.emplace(s.p.id[i], int(i));
+  auto index_of = [&](std::int64_t id) {
+    const auto it = slot.find(id);
+    return it == slot.end() ? -1 : it->second;
+  };
+  ContactRecord k;  // the kept contacts
+  std::vector<int> pp_index, pw_index;
+  std::vector<double> pp_fn, pp_ft, pw_fn, pw_ft;
+  for (std::size_t q = 0; q < c.pairs(); ++q) {
+    const int a = index_of(c.pp_id[2 * q]), b = index_of(c.pp_id[2 * q + 1]);
+    if (a < 0 || b < 0) continue;
+    pp_index.insert(pp_index.end(), {a, b});
+    k.pp_id.insert(k.pp_id.end(), {c.pp_id[2 * q], c.pp_id[2 * q + 1]});
+    k.pp_overlap.push_back(c.pp_overlap[q]);
+    k.pp_normal.push_back(c.pp_normal[q]);
+    k.pp_force.push_back(c.pp_force[q]);
+    const double fn = dot(c.pp_force[q], c.pp_normal[q]);
+    pp_fn.push_back(fn);
+    pp_ft.push_back(norm(c.pp_force[q] - c.pp_normal[q] * fn));
+  }
+  for (std::size_t q = 0; q < c.walls(); ++q) {
+    const int a = index_of(c.pw_id[q]);
+    if (a < 0) continue;
+    pw_index.push_back(a);
+    k.pw_id.push_back(c.pw_id[q]);
+    k.pw_wall.push_back(c.pw_wall[q]);
+    k.pw_overlap.push_back(c.pw_overlap[q]);
+    k.pw_normal.push_back(c.pw_normal[q]);
+    k.pw_point.push_back(c.pw_point[q]);
+    k.pw_force.push_back(c.pw_force[q]);
+    const double fn = dot(c.pw_force[q], c.pw_normal[q]);
+    pw_fn.push_back(fn);
+    pw_ft.push_back(norm(c.pw_force[q] - c.pw_normal[q] * fn));
+  }
+  H5::Group g = snap.createGroup("contact_forces");
+  h5::attr(g, "description", std::string("solid contact forces of the force evaluation at this snapshot's step (no liquid bridge forces); "
+                                         "pp_*: particle pairs, force on the first particle, normal from the second to the first; "
+                                         "pw_*: particle-wall, force on the particle, normal from the wall to the particle (docs/output.md)"));
+  const std::size_t np = k.pairs(), nw = k.walls();
+  write_array<std::int64_t>(g, "pp_id", k.pp_id.data(), np, 2);
+  write_array<int>(g, "pp_index", pp_index.data(), np, 2);
+  write_array<double>(g, "pp_overlap", k.pp_overlap.data(), np, 1);
+  write_vec3(g, "pp_normal", k.pp_normal);
+  write_vec3(g, "pp_force", k.pp_force);
+  write_array<double>(g, "pp_normal_force", pp_fn.data(), np, 1);
+  write_array<double>(g, "pp_tangential_force", pp_ft.data(), np, 1);
+  write_array<std::int64_t>(g, "pw_id", k.pw_id.data(), nw, 1);
+  write_array<int>(g, "pw_index", pw_index.data(), nw, 1);
+  write_array<int>(g, "pw_wall", k.pw_wall.data(), nw, 1);
+  write_array<double>(g, "pw_overlap", k.pw_overlap.data(), nw, 1);
+  write_vec3(g, "pw_normal", k.pw_normal);
+  write_vec3(g, "pw_point", k.pw_point);
+  write_vec3(g, "pw_force", k.pw_force);
+  write_array<double>(g, "pw_normal_force", pw_fn.data(), nw, 1);
+  write_array<double>(g, "pw_tangential_force", pw_ft.data(), nw, 1);
+  return (long long)np;
+}
+
+void RunWriter::write(const System& s, bool row, bool snapshot) {
   // Room first: what this output may add (the last output's growth twice, at least one chunk per series and
   // the snapshot's arrays) plus 1 MiB, so that a full disk stops the run between outputs, never half-way.
   std::error_code ec;
   const std::uintmax_t size = std::filesystem::file_size(h5_path_, ec);
-  const std::uintmax_t snap = snapshot ? std::uintmax_t(s.p.size()) * 30 * 8 : 0;
+  const std::uintmax_t snap = snapshot ? std::uintmax_t(s.p.size()) * 30 * 8 + (contacts_ ? std::uintmax_t(s.contacts.pairs() + s.contacts.walls()) * 20 * 8 : 0) : 0;
   const std::uintmax_t need = std::max<std::uintmax_t>(2 * last_growth_, snap + 65536 * (series_.size() + profiles_.size() + 4)) + (1u << 20);
   ensure_room(h5_path_, need, "the next output");
-  append_row(s);
+  if (row) append_row(s);
   if (snapshot) write_snapshot(s);
   file_->flush(H5F_SCOPE_GLOBAL);
   if (snapshot) append_xdmf();
@@ -304,6 +379,19 @@ std::string RunWriter::xdmf_grid(const SnapInfo& sn) const {
     attr("bridges", "Scalar", 1, "Int", 4);
   }
   x << "    </Grid>\n";
+  if (sn.contacts > 0) {
+    // Particle-pair contacts as line segments between the two centres (force chains in ParaView).
+    const std::string cb = base + "contact_forces/";
+    x << "    <Grid Name=\"contacts\" GridType=\"Uniform\">\n"
+      << "     <Topology TopologyType=\"Polyline\" NodesPerElement=\"2\" NumberOfElements=\"" << sn.contacts << "\"><DataItem Dimensions=\""
+      << sn.contacts << " 2\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">" << cb << "pp_index</DataItem></Topology>\n"
+      << "     <Geometry GeometryType=\"XYZ\"><DataItem Dimensions=\"" << sn.n << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">"
+      << base << "position</DataItem></Geometry>\n";
+    for (const char* f : {"pp_normal_force", "pp_tangential_force", "pp_overlap"})
+      x << "     <Attribute Name=\"" << f + 3 << "\" AttributeType=\"Scalar\" Center=\"Cell\"><DataItem Dimensions=\"" << sn.contacts
+        << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << cb << f << "</DataItem></Attribute>\n";
+    x << "    </Grid>\n";
+  }
   for (std::size_t m = 0; m < mesh_names_.size(); ++m) {
     x << "    <Grid Name=\"" << mesh_names_[m] << "\" GridType=\"Uniform\">\n"
       << "     <Topology TopologyType=\"Triangle\" NumberOfElements=\"" << mesh_triangles_[m] << "\"><DataItem Dimensions=\""

@@ -28,7 +28,8 @@ int check_scene(const std::string& config_path) {
     std::cout << "# " << config_path << ": valid. Resolved configuration (defaults filled in):\n" << cfg::to_yaml(c) << "\n";
     SetupReport rep;
     System s = build_system(c, rep);
-    std::cout << "# " << s.p.size() << " particles, " << s.wall_count() << " walls; " << rep.notes.front() << "\n";
+    std::cout << "# " << s.p.size() << " particles, " << s.wall_count() << " walls\n";
+    for (const auto& n : rep.notes) std::cout << "# " << n << "\n";
     for (const auto& line : pair_coefficient_lines(s, c)) std::cout << "# " << line << "\n";
     for (const auto& w : rep.warnings) Log::get().warn(w);
     return 0;
@@ -128,14 +129,19 @@ int run_scene(const RunOptions& opt) {
   std::unique_ptr<RunWriter> writer;
   try {
     for (const auto& nm : stl) write_stl_binary(dir + "/" + nm.name + ".stl", nm.mesh, nm.name);
-    writer = std::make_unique<RunWriter>(dir, s, resolved, resume, s.step_count);
+    writer = std::make_unique<RunWriter>(dir, s, resolved, resume, s.step_count, c.output.contacts);
   } catch (...) {
     log.error("cannot write the output in " + dir);
     return report_exception(opt.config_path);
   }
 
   install_stop_handlers();
-  const double out_dt = c.output.interval, ck_dt = c.output.checkpoint_interval, t_end = c.simulation.end_time;
+  const double out_dt = c.output.interval, snap_dt = c.output.snapshot_dt(), ck_dt = c.output.checkpoint_interval, t_end = c.simulation.end_time;
+  const bool snapshots = c.output.snapshots;
+  // Due times are counted (index x interval), never accumulated, so they do not drift; a step that ends
+  // within half a step of a due time writes it. The contacts of a snapshot are captured by the step that
+  // ends at it (the prediction below uses the same arithmetic as the test after the step).
+  auto due = [&](double t, long long index, double interval) { return t >= double(index) * interval - 0.5 * s.dt; };
   auto wall0 = std::chrono::steady_clock::now();
   auto last_progress = wall0;
   const long long step0 = s.step_count;
@@ -143,19 +149,24 @@ int run_scene(const RunOptions& opt) {
   int code = 0;
   try {
     if (!resume) {
+      s.capture_contacts = snapshots && c.output.contacts;
       s.initialize();
-      writer->write(s, c.output.snapshots);
+      writer->write(s, true, snapshots);
       rc.outputs_written = 1;
       rc.checkpoints_written = 1;
+      rc.snapshots_written = snapshots ? 1 : 0;
     }
     while (s.time < t_end - 0.5 * s.dt) {
+      s.capture_contacts = snapshots && c.output.contacts && due(s.time + s.dt, rc.snapshots_written, snap_dt);
       s.step();
       test_hold_point();
-      if (s.time >= rc.outputs_written * out_dt - 0.5 * s.dt) {
+      const bool row = due(s.time, rc.outputs_written, out_dt), snap = snapshots && due(s.time, rc.snapshots_written, snap_dt);
+      if (row || snap) {
         const double ta = omp_get_wtime();
-        writer->write(s, c.output.snapshots);
+        writer->write(s, row, snap);
         s.timers.output += omp_get_wtime() - ta;
-        ++rc.outputs_written;
+        rc.outputs_written += row;
+        rc.snapshots_written += snap;
       }
       if (ck_dt > 0 && s.time >= rc.checkpoints_written * ck_dt - 0.5 * s.dt) {
         ++rc.checkpoints_written;

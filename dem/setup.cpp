@@ -1,4 +1,5 @@
 #include "granulate/dem/setup.hpp"
+#include "granulate/dem/particle_file.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -111,8 +112,16 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     s.pairs.build(std::move(G), std::move(nu), def, over, c.contact.linear_stiffness, c.contact.tangential_stiffness_ratio);
   }
 
+  // Explicit particles first, then those of each from_file entry, in that order (ids follow it).
+  std::vector<ExplicitParticle> given = c.particles.explicit_;
+  for (std::size_t k = 0; k < c.particles.from_file.size(); ++k) {
+    FileParticles fp = read_particle_file(c, k);
+    rep.notes.push_back(fp.note);
+    for (auto& w : fp.warnings) rep.warnings.push_back(std::move(w));
+    given.insert(given.end(), std::make_move_iterator(fp.particles.begin()), std::make_move_iterator(fp.particles.end()));
+  }
   double rmax = 0;
-  for (const auto& e : c.particles.explicit_)
+  for (const auto& e : given)
     rmax = std::max(rmax, e.radius ? *e.radius : mats[s.material_index(e.material)].radius);
   for (const auto& ins : c.particles.insert) rmax = std::max(rmax, max_radius(mats[s.material_index(ins.material)]));
 
@@ -226,7 +235,7 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     else s.wet.L.add(m0, 0, 0);
     if (k == Kind::Api && liquid > 0) s.wet_update_mass(s.p.size() - 1);
   };
-  for (const auto& e : c.particles.explicit_) {
+  for (const auto& e : given) {
     const int mi = s.material_index(e.material);
     const double r = e.radius ? *e.radius : mats[mi].radius;
     s.p.add(s.next_id++, mi, r, mats[mi].density, e.position, e.velocity, e.angular_velocity);

@@ -67,7 +67,50 @@ void System::initialize() {
   set_wall_time(time);
   build_list();
   compute_forces_dispatch();
+  if (capture_contacts) capture_contacts_now();
   initialized_ = true;
+}
+
+void System::capture_contacts_now() {
+  // Called right after the force evaluation, before the wet model may remove particles: the pair list,
+  // its per-pair forces and the wall slots all describe the positions now.
+  capture_contacts = false;
+  ContactRecord& c = contacts;
+  c = ContactRecord{};
+  c.time = time;
+  c.step = step_count;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) {
+      if (!list.active[q]) continue;
+      const int k = list.j[q];
+      const Vec3 d = p.x[i] - p.x[k];
+      const double dist = norm(d);
+      c.pp_id.push_back(p.id[i]);
+      c.pp_id.push_back(p.id[k]);
+      c.pp_overlap.push_back(p.r[i] + p.r[k] - dist);
+      c.pp_normal.push_back(dist > 0 ? d / dist : Vec3{0, 0, 1});
+      c.pp_force.push_back(list.f_i[q]);
+    }
+  for (std::size_t k = 0; k < p.size(); ++k)
+    for (int sl = 0; sl < WallHistory::kSlots; ++sl) {
+      const std::size_t q = k * WallHistory::kSlots + std::size_t(sl);
+      const int w = wall_hist.wall[q];
+      if (w < 0) break;
+      // The slot keeps wall, feature and force; overlap, normal and point come from the same wall query the
+      // force pass made (same positions, same wall time).
+      WallContactList wl;
+      wall_contacts(w, p.x[k], p.r[k], wl);
+      for (int e = 0; e < wl.n; ++e)
+        if (wl.items[e].feature == wall_hist.feature[q]) {
+          c.pw_id.push_back(p.id[k]);
+          c.pw_wall.push_back(w);
+          c.pw_overlap.push_back(wl.items[e].delta);
+          c.pw_normal.push_back(wl.items[e].normal);
+          c.pw_point.push_back(wl.items[e].point);
+          c.pw_force.push_back(wall_hist.force[q]);
+          break;
+        }
+    }
 }
 
 void System::compute_forces_dispatch() {
@@ -350,6 +393,7 @@ void System::step() {
     throw InstabilityError(os.str());
   }
   check_state();
+  if (capture_contacts) capture_contacts_now();
   wet_transfer();
 }
 

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "granulate/errors.hpp"
+#include "granulate/text.hpp"
 #include "granulate/log.hpp"
 #include "granulate/outdir.hpp"
 #include "granulate/pbm/integrate.hpp"
@@ -117,22 +118,13 @@ std::vector<double> read_kernel_table(const std::string& path, std::size_t n) {
     if (!in) throw std::runtime_error(path + ": cannot open kernel file");
     std::string line;
     int lineno = 0;
-    auto trim = [](const std::string& x) {
-      const auto b = x.find_first_not_of(" \t\r"), e = x.find_last_not_of(" \t\r");
-      return b == std::string::npos ? std::string() : x.substr(b, e - b + 1);
-    };
     while (std::getline(in, line)) {
       ++lineno;
-      const std::string body = trim(line);
-      if (body.empty() || body[0] == '#') continue;  // blank lines and (indented) comments
-      std::stringstream ss(body);
-      std::string cell;
+      if (text::is_blank_or_comment(line)) continue;  // blank lines and (indented) comments
       std::size_t cols = 0;
-      while (std::getline(ss, cell, ',')) {
-        const std::string c = trim(cell);
+      for (const std::string& c : text::split(text::trim(line), ',')) {
         double v = 0;
-        const auto r = std::from_chars(c.data(), c.data() + c.size(), v);
-        if (c.empty() || r.ec != std::errc() || r.ptr != c.data() + c.size())
+        if (!text::parse_number(c, v))
           throw std::runtime_error(path + ":" + std::to_string(lineno) + ": not a number: '" + clip(c, 60) + "' (column " + std::to_string(cols) +
                                    ", 0-based)");
         t.push_back(v);

@@ -14,6 +14,7 @@ namespace granulate::dem {
 struct RunCounters {
   long long outputs_written = 0;      // index of the next output time
   long long checkpoints_written = 0;  // index of the next checkpoint time
+  long long snapshots_written = 0;    // index of the next snapshot time
 };
 
 std::uint64_t fnv1a(const std::string& text);

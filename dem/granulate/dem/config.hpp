@@ -324,12 +324,33 @@ struct ExplicitParticle {
   }
 };
 
+/// Particles read from a file (docs/particle-files.md): a bed settled elsewhere.
+struct ParticleFileConfig {
+  std::string file;
+  std::string format = "auto";
+  std::vector<std::string> types;  // LIGGGHTS atom type t -> types[t - 1]
+  std::string material;            // CSV without a material column
+  template <class V>
+  void describe(V& v) {
+    v.text("file", file,
+           Spec("Particle file, relative to this configuration: a CSV table, `run.h5@TIME` (the snapshot at TIME s of an earlier run; "
+                "`run.h5` alone: its last snapshot), or a LIGGGHTS/LAMMPS `write_dump custom` text dump (`DUMP@STEP` for one timestep; "
+                "alone: the last one)").required());
+    v.choice("format", format, {"auto", "csv", "run", "liggghts"},
+             Spec("File format (docs/particle-files.md); `auto`: `.csv` is csv, `.h5` is run, anything else a LIGGGHTS dump."));
+    v.str_list("types", types, Spec("LIGGGHTS dumps: the material of atom type 1, 2, ... in order (required for that format)"));
+    v.text("material", material, Spec("CSV files without a `material` column: the material of every particle"));
+  }
+};
+
 struct ParticlesConfig {
   std::vector<ExplicitParticle> explicit_;
+  std::vector<ParticleFileConfig> from_file;
   std::vector<InsertConfig> insert;
   template <class V>
   void describe(V& v) {
     v.list("explicit", explicit_, Spec("Particles given one by one (verification scenes)"));
+    v.list("from_file", from_file, Spec("Particles read from files (CSV, a snapshot of an earlier run.h5, a LIGGGHTS dump), placed as given"));
     v.list("insert", insert, Spec("Random non-overlapping insertion, one entry per material and region"));
   }
 };
@@ -388,14 +409,19 @@ struct NozzleConfig {
 
 struct OutputConfig {
   double interval = 0.01;
+  std::optional<double> snapshot_interval;  // s; default: interval
   double checkpoint_interval = 0;
   bool snapshots = true;
+  bool contacts = false;
   double progress_interval = 2.0;
+  double snapshot_dt() const { return snapshot_interval ? *snapshot_interval : interval; }
   template <class V>
   void describe(V& v) {
-    v.num("interval", interval, Spec("Simulated time between outputs (time series and snapshots)").unit("s").gt(0));
+    v.num("interval", interval, Spec("Simulated time between time-series rows (and between snapshots unless `snapshot_interval` is given)").unit("s").gt(0));
+    v.opt_num("snapshot_interval", snapshot_interval, Spec("Simulated time between particle snapshots; default `interval`").unit("s").gt(0));
     v.num("checkpoint_interval", checkpoint_interval, Spec("Simulated time between checkpoints; 0 = only at the end and on SIGINT/SIGTERM").unit("s").ge(0));
     v.flag("snapshots", snapshots, Spec("Write particle snapshots (the time series is always written)"));
+    v.flag("contacts", contacts, Spec("With every snapshot, write its contacts: particle pairs and particle-wall contacts with overlap, normal and contact force (docs/output.md)"));
     v.num("progress_interval", progress_interval, Spec("Wall-clock seconds between progress lines").unit("s").gt(0));
   }
 };

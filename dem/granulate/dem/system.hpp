@@ -88,6 +88,25 @@ struct Diagnostics {
   double impeller_power = 0;   // W, drive power needed against the particles
 };
 
+/// The contacts of one force evaluation, for output (`output.contacts`): solid contact forces only (the
+/// liquid bridge forces of wet scenes are not in them). Particle pairs: ids (i, j), overlap, unit normal
+/// from j towards i, and the force on i (j receives its opposite). Particle-wall contacts: particle id,
+/// global wall index (planes, cylinders, meshes), overlap, unit normal from the wall towards the particle,
+/// contact point on the wall, and the force on the particle.
+struct ContactRecord {
+  double time = 0;
+  long long step = -1;  // -1: nothing captured
+  std::vector<std::int64_t> pp_id;  // 2 per contact
+  std::vector<double> pp_overlap;
+  std::vector<Vec3> pp_normal, pp_force;
+  std::vector<std::int64_t> pw_id;
+  std::vector<int> pw_wall;
+  std::vector<double> pw_overlap;
+  std::vector<Vec3> pw_normal, pw_point, pw_force;
+  std::size_t pairs() const { return pp_overlap.size(); }
+  std::size_t walls() const { return pw_overlap.size(); }
+};
+
 class System {
  public:
   // ---- set-up -----------------------------------------------------------------------------------------
@@ -115,6 +134,10 @@ class System {
   WallHistory wall_hist;
   Timers timers;
   WetModel wet;  // liquid, bridges, spray (enabled by a `liquid` section)
+  /// Set before a step (or initialize()) to keep that force evaluation's contacts in `contacts`; costs one
+  /// pass over the pair list then, nothing otherwise. Cleared by the capture.
+  bool capture_contacts = false;
+  ContactRecord contacts;
 
   PairParams pair(int a, int b) const { return pairs.get(a, b); }
   int wall_count() const { return int(planes.size() + cylinders.size() + meshes.size()); }
@@ -161,6 +184,7 @@ class System {
   void set_wall_time(double t);
   void remove_outside();
   void check_state();
+  void capture_contacts_now();
   // Wet model (wet.cpp): bridge forces (added to f, t after the contact passes), liquid transfer after the
   // step (absorption, dissolution, bridge formation and rupture, penetration), spray insertion, and the
   // compaction that removes absorbed droplets and dissolved binder.
