@@ -5,6 +5,7 @@
 #include <H5Cpp.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <sstream>
 
@@ -188,6 +189,7 @@ TEST(ParticleFiles, ASnapshotOfAnEarlierRunStartsANewRunFromTheSameBed) {
   // The new run takes off from that state: its kinetic energy at t = 0 is the earlier run's at t = 0.01 s.
   const auto ka = h5_doubles(a, "/timeseries/kinetic_energy"), kb = h5_doubles(b, "/timeseries/kinetic_energy");
   EXPECT_DOUBLE_EQ(kb.front(), ka[2]);
+  std::printf("measured: %zu particles from run.h5@0.01, state bit-identical; kinetic energy %.6g J = %.6g J\n", mb.size(), kb.front(), ka[2]);
 
   // A time without a snapshot, a missing file, and a run file with a material the scene lacks are refused.
   write_file(d + "/c.yaml", kSceneHead + "particles:\n  from_file:\n    - file: a/run.h5@0.007\n");
@@ -275,6 +277,8 @@ TEST(OutputOptions, ContactForcesOfTwoStackedSpheresAtRestAreTheirWeightsAndHert
   const double Epp = E / (2 * (1 - nu * nu)), Epw = E / (1 - nu * nu);
   const double dpp = std::pow(3 * m * g / (4 * Epp * std::sqrt(r / 2)), 2.0 / 3.0);
   const double dpw = std::pow(3 * 2 * m * g / (4 * Epw * std::sqrt(r)), 2.0 / 3.0);
+  std::printf("measured: pair force / m g = %.9f, floor force / 2 m g = %.9f, overlaps / Hertz = %.9f (pair), %.9f (floor)\n",
+              pp_fn[0] / (m * g), pw_fn[0] / (2 * m * g), pp_ov[0] / dpp, pw_ov[0] / dpw);
   EXPECT_NEAR(pp_ov[0] / dpp, 1.0, 1e-6) << pp_ov[0] << " vs " << dpp;
   EXPECT_NEAR(pw_ov[0] / dpw, 1.0, 1e-6) << pw_ov[0] << " vs " << dpw;
   // The index pairs point into the snapshot's arrays, and ParaView gets the pairs as line segments.
@@ -305,4 +309,6 @@ TEST(OutputOptions, SnapshotIntervalIsApartFromTheTimeSeriesAndSurvivesAResume) 
     EXPECT_EQ(h5_doubles(part, "/snapshots/" + s + "/contact_forces/pp_force"), h5_doubles(full, "/snapshots/" + s + "/contact_forces/pp_force")) << s;
   }
   EXPECT_EQ(slurp(d + "/part/run.xmf"), slurp(d + "/full/run.xmf"));
+  std::printf("measured: %llu rows, %zu snapshots; resumed at 0.007 s: rows, snapshots, positions, contact forces and run.xmf identical\n",
+              (unsigned long long)h5_rows(part), snapshot_names(part).size());
 }
