@@ -13,7 +13,7 @@ namespace granulate::dem {
 
 namespace {
 constexpr char kMagic[8] = {'G', 'R', 'N', 'L', 'C', 'K', 'P', 'T'};
-constexpr std::uint32_t kVersion = 6;  // 4: wet model state; 5: payload length and CRC-32C; 6: snapshot counter
+constexpr std::uint32_t kVersion = 6;  // 4: wet model state; 5: payload length and CRC-32C; 6: snapshot counter, pair contact flags, collision tally of the run
 
 // CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), table-driven: every bit flip in the payload and
 // every burst up to 32 bits is detected.
@@ -116,7 +116,7 @@ void state_fields(IO& io, Sys& s, Counters& rc, History& history) {
   io.vec(w.L.ew); io.vec(w.L.eb); io.vec(w.L.iw); io.vec(w.L.ib); io.vec(w.L.solid); io.vec(w.L.bridged); io.vec(w.L.bridges);
   io.vec(w.bridges);
   io.pod(w.water_lost); io.pod(w.binder_lost); io.pod(w.binder_initial); io.pod(w.water_initial);
-  io.pod(w.powder_initial); io.pod(w.collisions[0]); io.pod(w.collisions[1]); io.pod(w.collisions[2]); io.pod(w.collisions_since);
+  io.pod(w.powder_initial); io.pod(rc.collisions.api[0]); io.pod(rc.collisions.api[1]); io.pod(rc.collisions.api[2]); io.pod(rc.collisions.since);
   io.pod(w.absorbed); io.pod(w.bounced); io.pod(w.dissolved_particles); io.pod(w.bridges_formed); io.pod(w.bridges_ruptured); io.pod(w.implicit_limited);
   for (auto& nz : w.nozzles) {
     io.pod(nz.inserted_mass); io.pod(nz.inserted); io.pod(nz.deferred); io.pod(nz.next_insert);

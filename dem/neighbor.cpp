@@ -12,10 +12,13 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
   const std::size_t n = x.size();
   std::vector<int> old_offset = std::move(offset), old_j = std::move(j);
   std::vector<Vec3> old_xi = std::move(xi);
+  std::vector<std::uint8_t> old_active = std::move(active);
   offset.assign(n + 1, 0);
   j.clear();
   xi.clear();
   x_ref = x;
+  r_ref = r;
+  max_growth = 0;
   ++builds;
   if (n == 0) {
     build_incidence(0);
@@ -101,33 +104,41 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
     j.insert(j.end(), part_j[t].begin(), part_j[t].end());
   }
   xi.assign(j.size(), Vec3{});
+  active.assign(j.size(), 0);
   if (has_pending_) {
     set_history(pending_);
     pending_.clear();
     has_pending_ = false;
   } else if (old_offset.size() >= 2 && old_offset.size() <= n + 1) {  // same particles, maybe some appended
-    carry_history(old_offset, old_j, old_xi);
+    carry_history(old_offset, old_j, old_xi, old_active);
   }
   // Per-pair results are written by the force pass before they are read (only for pairs in contact), so
   // they need no clearing here; resize keeps the old storage.
   f_i.resize(j.size());
   t_i.resize(j.size());
   t_j.resize(j.size());
-  // A pair with a stored spring was in contact: flag it, so the force pass clears the spring if the
+  // A pair with a stored spring was in contact: flag it too, so the force pass clears the spring if the
   // contact has just ended (the pass only clears flagged pairs).
-  active.assign(j.size(), 0);
-  for (std::size_t q = 0; q < j.size(); ++q) active[q] = norm2(xi[q]) > 0 ? 1 : 0;
+  for (std::size_t q = 0; q < j.size(); ++q)
+    if (norm2(xi[q]) > 0) active[q] = 1;
   build_incidence(n);
 }
 
-void PairList::carry_history(const std::vector<int>& old_offset, const std::vector<int>& old_j, const std::vector<Vec3>& old_xi) {
+void PairList::carry_history(const std::vector<int>& old_offset, const std::vector<int>& old_j, const std::vector<Vec3>& old_xi,
+                             const std::vector<std::uint8_t>& old_active) {
+  const bool flags = old_active.size() == old_j.size();
   const std::size_t n = old_offset.size() - 1;  // particles appended since have no history
 #pragma omp parallel for schedule(static) if (n >= kMinParallel)
   for (std::size_t i = 0; i < n; ++i) {
     int a = old_offset[i], b = offset[i];
     const int ae = old_offset[i + 1], be = offset[i + 1];
     while (a < ae && b < be) {  // both sorted by partner
-      if (old_j[a] == j[b]) { xi[b] = old_xi[a]; ++a; ++b; }
+      if (old_j[a] == j[b]) {
+        xi[b] = old_xi[a];
+        if (flags) active[b] = old_active[a] ? 1 : 0;
+        ++a;
+        ++b;
+      }
       else if (old_j[a] < j[b]) ++a;  // pair left the list: it was not in contact (history zero)
       else ++b;
     }
@@ -155,7 +166,9 @@ void PairList::build_incidence(std::size_t n) {
 
 bool PairList::needs_rebuild(const std::vector<Vec3>& x) const {
   if (x.size() != x_ref.size()) return true;
-  const double lim2 = 0.25 * skin * skin;
+  const double lim = 0.5 * skin - max_growth;
+  if (!(lim > 0)) return true;
+  const double lim2 = lim * lim;
   bool need = false;
   const std::size_t n = x.size();
 #pragma omp parallel for schedule(static) reduction(|| : need) if (n >= kMinParallel)
@@ -169,7 +182,14 @@ std::vector<PairList::HistoryEntry> PairList::history() const {
   if (has_pending_) return pending_;
   for (std::size_t i = 0; i + 1 < offset.size(); ++i)
     for (int p = offset[i]; p < offset[i + 1]; ++p)
-      if (norm2(xi[p]) > 0) h.push_back({int(i), j[p], xi[p]});
+      if (norm2(xi[p]) > 0 || (p < int(active.size()) && active[p])) {
+        HistoryEntry e;
+        e.i = int(i);
+        e.j = j[p];
+        e.xi = xi[p];
+        e.in_contact = p < int(active.size()) && active[p] ? 1 : 0;
+        h.push_back(e);
+      }
   return h;
 }
 
@@ -183,7 +203,10 @@ void PairList::set_history(const std::vector<HistoryEntry>& h) {
     if (e.i < 0 || std::size_t(e.i) + 1 >= offset.size()) continue;
     auto b = j.begin() + offset[e.i], en = j.begin() + offset[e.i + 1];
     auto it = std::lower_bound(b, en, e.j);
-    if (it != en && *it == e.j) xi[it - j.begin()] = e.xi;
+    if (it != en && *it == e.j) {
+      xi[it - j.begin()] = e.xi;
+      if (e.in_contact && active.size() == j.size()) active[it - j.begin()] = 1;
+    }
   }
 }
 
@@ -193,12 +216,16 @@ void PairList::remap(const std::vector<int>& map) {
   for (auto e : h) {
     const int a = map[e.i], b = map[e.j];
     if (a < 0 || b < 0) continue;
-    out.push_back({std::min(a, b), std::max(a, b), e.xi});  // order is preserved by compaction, so a < b
+    HistoryEntry m = e;  // order is preserved by compaction, so a < b
+    m.i = std::min(a, b);
+    m.j = std::max(a, b);
+    out.push_back(m);
   }
   offset.clear();
   j.clear();
   xi.clear();
   x_ref.clear();
+  r_ref.clear();
   pending_ = std::move(out);
   has_pending_ = true;
 }

@@ -175,7 +175,7 @@ void RunWriter::truncate_after(long long step) {
   file_->flush(H5F_SCOPE_GLOBAL);
 }
 
-void RunWriter::append_row(const System& s) {
+void RunWriter::append_row(const System& s, const CollisionTally& collisions) {
   const Diagnostics d = s.diagnostics();
   std::vector<double> row = {d.time, double(d.step), d.kinetic_energy, d.rotational_energy, d.mean_speed, d.max_speed,
                              double(d.particles), double(d.pp_contacts), double(d.pw_contacts), double(d.removed),
@@ -190,7 +190,7 @@ void RunWriter::append_row(const System& s) {
                            b.binder_lost, b.water_error, b.binder_error, double(s.wet.bridges.size()), double(droplets),
                            double(s.wet.absorbed), double(s.wet.bounced), double(s.wet.dissolved_particles), double(s.wet.bridges_formed), double(s.wet.bridges_ruptured),
                            double(s.wet.implicit_limited)});
-    wd.emplace(s.wet_diagnostics(s.bowl_height, s.bowl_radius, b));
+    wd.emplace(s.wet_diagnostics(s.bowl_height, s.bowl_radius, b, collisions));
     const WetDiagnostics& g = *wd;
     row.insert(row.end(), {g.frac_high, g.frac_low, g.frac_dry, g.mu_high, g.mu_low, g.mu_all, g.liquid_external, g.liquid_internal,
                            g.liquid_droplets, g.liquid_bridges, g.undissolved_binder, g.speed_high, g.speed_low, g.speed_dry,
@@ -332,7 +332,7 @@ long long RunWriter::write_contacts(H5::Group& snap, const System& s) {
   return (long long)np;
 }
 
-void RunWriter::write(const System& s, bool row, bool snapshot) {
+void RunWriter::write(const System& s, bool row, bool snapshot, const CollisionTally& collisions) {
   // Room first: what this output may add (the last output's growth twice, at least one chunk per series and
   // the snapshot's arrays) plus 1 MiB, so that a full disk stops the run between outputs, never half-way.
   std::error_code ec;
@@ -340,7 +340,7 @@ void RunWriter::write(const System& s, bool row, bool snapshot) {
   const std::uintmax_t snap = snapshot ? std::uintmax_t(s.p.size()) * 30 * 8 + (contacts_ ? std::uintmax_t(s.contacts.pairs() + s.contacts.walls()) * 20 * 8 : 0) : 0;
   const std::uintmax_t need = std::max<std::uintmax_t>(2 * last_growth_, snap + 65536 * (series_.size() + profiles_.size() + 4)) + (1u << 20);
   ensure_room(h5_path_, need, "the next output");
-  if (row) append_row(s);
+  if (row) append_row(s, collisions);
   if (snapshot) write_snapshot(s);
   file_->flush(H5F_SCOPE_GLOBAL);
   if (snapshot) append_xdmf();

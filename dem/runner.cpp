@@ -12,6 +12,7 @@
 #include "granulate/dem/config.hpp"
 #include "granulate/dem/output.hpp"
 #include "granulate/dem/setup.hpp"
+#include "granulate/dem/window.hpp"
 #include "granulate/errors.hpp"
 #include "granulate/log.hpp"
 #include "granulate/outdir.hpp"
@@ -68,6 +69,129 @@ std::vector<std::string> pair_coefficient_lines(const System& s, const SceneConf
   if (count > limit) out.push_back("... and " + std::to_string(count - limit) + " more pairs");
   return out;
 }
+
+namespace {
+
+// ---- the observers `granulate run` is made of (window.hpp) -------------------------------------------------
+
+/// Due times are counted (index x interval), never accumulated, so they do not drift; a step that ends
+/// within half a step of a due time writes it.
+bool due(const System& s, double t, long long index, double interval) { return t >= double(index) * interval - 0.5 * s.dt; }
+
+/// Time-series rows every output.interval, snapshots every output.snapshot_interval (with their contacts
+/// when output.contacts: captured by the step that ends at the snapshot), and the wet collision tally.
+class OutputObserver : public StepObserver {
+ public:
+  OutputObserver(RunWriter& w, const OutputConfig& c, RunCounters& rc, bool wet) : w_(w), c_(c), rc_(rc), wet_(wet) {}
+  bool wants_contact_events() const override { return wet_; }  // the collision tally of the wet time series
+  void write_initial(System& s) {
+    w_.write(s, true, c_.snapshots, rc_.collisions);
+    rc_.outputs_written = 1;
+    rc_.snapshots_written = c_.snapshots ? 1 : 0;
+    rc_.collisions = CollisionTally{{0, 0, 0}, s.time};
+  }
+  void before_step(System& s) override {
+    // The same arithmetic as the test after the step (time += dt), so the prediction cannot disagree.
+    s.capture_contacts = c_.snapshots && c_.contacts && due(s, s.time + s.dt, rc_.snapshots_written, c_.snapshot_dt());
+  }
+  bool after_step(System& s) override {
+    s.tally_api_collisions(rc_.collisions);
+    const bool row = due(s, s.time, rc_.outputs_written, c_.interval);
+    const bool snap = c_.snapshots && due(s, s.time, rc_.snapshots_written, c_.snapshot_dt());
+    if (row || snap) {
+      const double ta = omp_get_wtime();
+      w_.write(s, row, snap, rc_.collisions);
+      s.timers.output += omp_get_wtime() - ta;
+      rc_.outputs_written += row;
+      rc_.snapshots_written += snap;
+      if (row) rc_.collisions = CollisionTally{{0, 0, 0}, s.time};
+    }
+    return true;
+  }
+
+ private:
+  RunWriter& w_;
+  const OutputConfig& c_;
+  RunCounters& rc_;
+  bool wet_;
+};
+
+/// A checkpoint every output.checkpoint_interval (0: none during the run).
+class CheckpointObserver : public StepObserver {
+ public:
+  CheckpointObserver(std::string path, double interval, RunCounters& rc, std::uint64_t hash)
+      : path_(std::move(path)), dt_(interval), rc_(rc), hash_(hash) {}
+  bool after_step(System& s) override {
+    if (dt_ > 0 && due(s, s.time, rc_.checkpoints_written, dt_)) {
+      ++rc_.checkpoints_written;
+      save_checkpoint(path_, s, rc_, hash_);
+    }
+    return true;
+  }
+
+ private:
+  std::string path_;
+  double dt_;
+  RunCounters& rc_;
+  std::uint64_t hash_;
+};
+
+/// SIGINT / SIGTERM: checkpoint, say how to continue, end the window.
+class SignalObserver : public StepObserver {
+ public:
+  SignalObserver(std::string path, RunCounters& rc, std::uint64_t hash, std::string resume_command)
+      : path_(std::move(path)), rc_(rc), hash_(hash), resume_(std::move(resume_command)) {}
+  bool after_step(System& s) override {
+    if (stop_signal() == 0) return true;
+    signal_ = stop_signal();
+    save_checkpoint(path_, s, rc_, hash_);
+    Log::get().warn("interrupted by signal " + std::to_string(signal_) + " at step " + std::to_string(s.step_count) + ", t = " +
+                    std::to_string(s.time) + " s; checkpoint written. Continue with: " + resume_);
+    return false;
+  }
+  int signal() const { return signal_; }
+
+ private:
+  std::string path_;
+  RunCounters& rc_;
+  std::uint64_t hash_;
+  std::string resume_;
+  int signal_ = 0;
+};
+
+/// A progress line every progress_interval wall-clock seconds.
+class ProgressObserver : public StepObserver {
+ public:
+  ProgressObserver(double interval, double t_end) : interval_(interval), t_end_(t_end) {}
+  void start(const System& s) {
+    wall0_ = last_ = std::chrono::steady_clock::now();
+    step0_ = s.step_count;
+    time0_ = s.time;
+  }
+  bool after_step(System& s) override {
+    const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - last_).count() < interval_) return true;
+    last_ = now;
+    const double el = std::chrono::duration<double>(now - wall0_).count();
+    const double sps = double(s.step_count - step0_) / el;
+    const double eta = (t_end_ - s.time) / (s.time - time0_) * el;
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "t = %.4f / %.4f s (%5.1f %%)  %.0f steps/s  %.3g particle-steps/s  %zu particles  ETA %s", s.time,
+                  t_end_, 100 * s.time / t_end_, sps, sps * double(s.p.size()), s.p.size(), human_seconds(eta).c_str());
+    Log::get().progress(buf);
+    return true;
+  }
+  double elapsed() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count(); }
+  long long first_step() const { return step0_; }
+
+ private:
+  double interval_, t_end_;
+  std::chrono::steady_clock::time_point wall0_, last_;
+  long long step0_ = 0;
+  double time0_ = 0;
+};
+
+}  // namespace
 
 int run_scene(const RunOptions& opt) {
   Log& log = Log::get();
@@ -136,63 +260,22 @@ int run_scene(const RunOptions& opt) {
   }
 
   install_stop_handlers();
-  const double out_dt = c.output.interval, snap_dt = c.output.snapshot_dt(), ck_dt = c.output.checkpoint_interval, t_end = c.simulation.end_time;
-  const bool snapshots = c.output.snapshots;
-  // Due times are counted (index x interval), never accumulated, so they do not drift; a step that ends
-  // within half a step of a due time writes it. The contacts of a snapshot are captured by the step that
-  // ends at it (the prediction below uses the same arithmetic as the test after the step).
-  auto due = [&](double t, long long index, double interval) { return t >= double(index) * interval - 0.5 * s.dt; };
-  auto wall0 = std::chrono::steady_clock::now();
-  auto last_progress = wall0;
-  const long long step0 = s.step_count;
-  const double time0 = s.time;
+  const double t_end = c.simulation.end_time;
+  OutputObserver output(*writer, c.output, rc, s.wet.enabled);
+  CheckpointObserver checkpoints(ckpt, c.output.checkpoint_interval, rc, hash);
+  SignalObserver signals(ckpt, rc, hash, "granulate run " + opt.config_path + " --resume " + dir);
+  ProgressObserver progress(c.output.progress_interval, t_end);
   int code = 0;
   try {
     if (!resume) {
-      s.capture_contacts = snapshots && c.output.contacts;
+      s.capture_contacts = c.output.snapshots && c.output.contacts;
       s.initialize();
-      writer->write(s, true, snapshots);
-      rc.outputs_written = 1;
+      output.write_initial(s);
       rc.checkpoints_written = 1;
-      rc.snapshots_written = snapshots ? 1 : 0;
     }
-    while (s.time < t_end - 0.5 * s.dt) {
-      s.capture_contacts = snapshots && c.output.contacts && due(s.time + s.dt, rc.snapshots_written, snap_dt);
-      s.step();
-      test_hold_point();
-      const bool row = due(s.time, rc.outputs_written, out_dt), snap = snapshots && due(s.time, rc.snapshots_written, snap_dt);
-      if (row || snap) {
-        const double ta = omp_get_wtime();
-        writer->write(s, row, snap);
-        s.timers.output += omp_get_wtime() - ta;
-        rc.outputs_written += row;
-        rc.snapshots_written += snap;
-      }
-      if (ck_dt > 0 && s.time >= rc.checkpoints_written * ck_dt - 0.5 * s.dt) {
-        ++rc.checkpoints_written;
-        save_checkpoint(ckpt, s, rc, hash);
-      }
-      if (stop_signal() != 0) {
-        save_checkpoint(ckpt, s, rc, hash);
-        log.warn("interrupted by signal " + std::to_string(stop_signal()) + " at step " + std::to_string(s.step_count) +
-                 ", t = " + std::to_string(s.time) + " s; checkpoint written. Continue with: granulate run " + opt.config_path +
-                 " --resume " + dir);
-        code = 130;
-        break;
-      }
-      const auto now = std::chrono::steady_clock::now();
-      const double since = std::chrono::duration<double>(now - last_progress).count();
-      if (since >= c.output.progress_interval) {
-        last_progress = now;
-        const double el = std::chrono::duration<double>(now - wall0).count();
-        const double sps = double(s.step_count - step0) / el;
-        const double eta = (t_end - s.time) / (s.time - time0) * el;
-        char buf[256];
-        std::snprintf(buf, sizeof buf, "t = %.4f / %.4f s (%5.1f %%)  %.0f steps/s  %.3g particle-steps/s  %zu particles  ETA %s",
-                      s.time, t_end, 100 * s.time / t_end, sps, sps * double(s.p.size()), s.p.size(), human_seconds(eta).c_str());
-        log.progress(buf);
-      }
-    }
+    progress.start(s);
+    const WindowResult w = run_until(s, t_end, {&output, &checkpoints, &signals, &progress});
+    if (w.stopped && signals.signal() != 0) code = exit_code::kInterrupted;
     if (code == 0) save_checkpoint(ckpt, s, rc, hash);
   } catch (const InstabilityError& e) {
     log.error("run stopped, unstable: " + std::string(e.what()));
@@ -211,8 +294,8 @@ int run_scene(const RunOptions& opt) {
     }
     return failed;
   }
-  const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  const long long steps = s.step_count - step0;
+  const double el = progress.elapsed();
+  const long long steps = s.step_count - progress.first_step();
   std::ostringstream os;
   os << "done: t = " << s.time << " s, " << steps << " steps in " << human_seconds(el) << " ("
      << (el > 0 ? double(steps) * double(s.p.size()) / el : 0.0) << " particle-steps/s), " << s.p.size() << " particles, "

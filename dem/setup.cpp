@@ -215,6 +215,7 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
         reach = std::max(reach, bridge::rupture_distance(0.5 * m.max_liquid_retention * mass / lc.density, lc.contact_angle));
       }
   }
+  s.wall_reach_margin = reach;
   for (auto& m : s.meshes) m.prepare(std::max(rmax + reach, 1e-6));
   if (c.safety.domain) {
     s.has_domain = true;

@@ -61,6 +61,67 @@ void System::check_finite_properties() const {
   }
 }
 
+void System::apply(const ParticleUpdate& u) {
+  const std::size_t n = u.index.size();
+  auto bad = [](const std::string& what) { throw std::invalid_argument("particle update: " + what); };
+  auto sized = [&](const std::vector<double>& v, const char* name, bool required) {
+    if ((required || !v.empty()) && v.size() != n)
+      bad(std::string(name) + " has " + std::to_string(v.size()) + " values for " + std::to_string(n) + " particles");
+  };
+  sized(u.radius, "radius", true);
+  sized(u.solid_mass, "solid_mass", false);
+  const std::vector<double>* liquid[4] = {&u.external_water, &u.external_binder, &u.internal_water, &u.internal_binder};
+  const char* liquid_name[4] = {"external_water", "external_binder", "internal_water", "internal_binder"};
+  bool any_liquid = false;
+  for (int k = 0; k < 4; ++k) {
+    sized(*liquid[k], liquid_name[k], false);
+    any_liquid = any_liquid || !liquid[k]->empty();
+  }
+  if (any_liquid && !wet.enabled) bad("liquid given in a dry scene");
+  // Everything is checked before anything changes.
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t i = u.index[k];
+    const std::string at = "entry " + std::to_string(k) + " (slot " + std::to_string(i) + ")";
+    if (i >= p.size()) bad(at + ": no such particle (" + std::to_string(p.size()) + " particles)");
+    if (!(u.radius[k] > 0) || !std::isfinite(u.radius[k])) bad(at + ": radius must be finite and > 0");
+    if (!u.solid_mass.empty() && (!(u.solid_mass[k] > 0) || !std::isfinite(u.solid_mass[k]))) bad(at + ": solid_mass must be finite and > 0");
+    for (int q = 0; q < 4; ++q)
+      if (!liquid[q]->empty() && (!((*liquid[q])[k] >= 0) || !std::isfinite((*liquid[q])[k])))
+        bad(at + ": " + liquid_name[q] + " must be finite and >= 0");
+    if (wet.enabled) {
+      const Kind kind = wet.kind(p.mat[i]);
+      if (kind == Kind::Binder || kind == Kind::Droplet) bad(at + ": binder and droplet radii follow their mass; they are not updated");
+      if (any_liquid && kind != Kind::Api) bad(at + ": only API particles hold liquid");
+    }
+  }
+  const bool tracked = list.r_ref.size() == p.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t i = u.index[k];
+    const double r = u.radius[k];
+    const double solid = u.solid_mass.empty() ? materials[std::size_t(p.mat[i])].density * 4.0 / 3.0 * M_PI * r * r * r : u.solid_mass[k];
+    if (tracked) list.max_growth = std::max(list.max_growth, r - list.r_ref[i]);
+    p.r[i] = r;
+    p.m[i] = solid;
+    p.inv_m[i] = 1 / solid;
+    p.inv_I[i] = 1 / (0.4 * solid * r * r);
+    if (wet.enabled) {
+      LiquidState& L = wet.L;
+      L.solid[i] = solid;
+      if (!u.external_water.empty()) L.ew[i] = u.external_water[k];
+      if (!u.external_binder.empty()) L.eb[i] = u.external_binder[k];
+      if (!u.internal_water.empty()) L.iw[i] = u.internal_water[k];
+      if (!u.internal_binder.empty()) L.ib[i] = u.internal_binder[k];
+      wet_update_mass(i);  // an API moves with its liquid
+    }
+  }
+  if (!tracked) force_rebuild_ = true;  // no list yet, or particles added since: rebuilt at the next step anyway
+  double rmax = 0;
+  for (double r : p.r) rmax = std::max(rmax, r);
+  for (auto& m : meshes)
+    if (rmax + wall_reach_margin > m.reach()) m.prepare(rmax + wall_reach_margin);
+  check_finite_properties();
+}
+
 void System::initialize() {
   check_finite_properties();
   if (wall_hist.wall.size() != p.size() * WallHistory::kSlots) wall_hist.resize(p.size());
@@ -137,6 +198,12 @@ void System::compute_forces() {
   const bool parallel = n >= kMinParallel;
   const double t0 = omp_get_wtime();
   double max_ov = 0;
+  const bool record = record_contact_events || wet.enabled;  // the wet model counts bounces from the events
+  if (record) {
+    const std::size_t nt = std::size_t(omp_get_max_threads());
+    if (event_buffers_.size() < nt) event_buffers_.resize(nt);
+    for (auto& b : event_buffers_) b.clear();
+  }
   // ---- pass 1: every listed pair once (half list), results stored per pair -----------------------------
 #pragma omp parallel for schedule(static) if (parallel) reduction(max : max_ov)
   for (std::size_t i = 0; i < n; ++i) {
@@ -183,8 +250,21 @@ void System::compute_forces() {
       list.f_i[q] = cf.force;
       list.t_i[q] = ti;
       list.t_j[q] = tk;
-      list.active[q] = list.active[q] ? 1 : 2;  // 2: the contact began at this evaluation
+      if (!list.active[q]) {  // the contact began at this evaluation
+        list.active[q] = 1;
+        if (record)
+          event_buffers_[std::size_t(omp_get_thread_num())].push_back(
+              ContactEvent{int(i), k, p.id[i], p.id[k], -dot(vrel, nrm)});
+      }
     }
+  }
+  if (record) {
+    // schedule(static) gives each thread one contiguous, ascending block of i, in thread order: the
+    // concatenation is ordered by (i, j) for any thread count.
+    contact_events.clear();
+    for (const auto& b : event_buffers_) contact_events.insert(contact_events.end(), b.begin(), b.end());
+  } else if (!contact_events.empty()) {
+    contact_events.clear();
   }
   const double t1 = omp_get_wtime();
   // ---- pass 2: per particle, gather pair results in fixed order, then walls -----------------------------

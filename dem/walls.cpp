@@ -14,6 +14,7 @@ void MeshWall::prepare(double r_max) {
   if (!std::isfinite(r_max) || !(r_max > 0))
     throw InputError("mesh wall '" + name + "': the reach of particles and wall bridges, " + std::to_string(r_max) +
                      " m, is not a finite positive length (a material property beyond the floating-point range?)");
+  reach_ = r_max;
   mesh.build_topology();
   if (mesh.triangles.empty()) throw std::runtime_error("mesh wall '" + name + "' has no triangles");
   // A triangle is registered in every cell its bounding box, grown by r_max, touches; a particle then only

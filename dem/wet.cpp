@@ -250,6 +250,15 @@ void System::wet_transfer() {
   };
   std::vector<Bridge>& formed = wet.formed;
   formed.clear();
+  // Contacts that began in this step (System::contact_events, ordered by (i, j) as this loop is): a
+  // cursor walks them alongside.
+  const std::vector<ContactEvent>& began = contact_events;
+  std::size_t cursor = 0;
+  auto just_began = [&](std::size_t i, std::size_t k) {
+    while (cursor < began.size() && (std::size_t(began[cursor].i) < i || (std::size_t(began[cursor].i) == i && std::size_t(began[cursor].j) < k)))
+      ++cursor;
+    return cursor < began.size() && std::size_t(began[cursor].i) == i && std::size_t(began[cursor].j) == k;
+  };
   for (std::size_t i = 0; i < n; ++i) {
     if (dead[i]) continue;
     const Kind ki = wet.kind(p.mat[i]);
@@ -258,10 +267,6 @@ void System::wet_transfer() {
       const std::size_t k = std::size_t(list.j[q]);
       if (dead[k] || dead[i]) continue;
       const Kind kk = wet.kind(p.mat[k]);
-      if (list.active[q] == 2 && ki == Kind::Api && kk == Kind::Api) {
-        ++wet.collisions[wet.viscosity_class(i)];
-        ++wet.collisions[wet.viscosity_class(k)];
-      }
       std::size_t a = i, c = k;  // ordered so that kind(a) <= kind(c)
       Kind ka = ki, kc = kk;
       if (ka > kc) { std::swap(a, c); std::swap(ka, kc); }
@@ -269,7 +274,7 @@ void System::wet_transfer() {
         // Absorption up to the retention limit; the API takes the droplet's momentum with its liquid.
         const double room = room_of(a), md = L.ew[c] + L.eb[c];
         if (room <= 0 || md <= 0) {  // saturated: the contact force bounces the droplet
-          if (list.active[q] == 2) ++wet.bounced;
+          if (just_began(i, k)) ++wet.bounced;
           continue;
         }
         double take = std::min(room, md);
@@ -426,6 +431,10 @@ void System::wet_remove(const std::vector<char>& keep) {
     if (b.j >= 0) b.j = map[b.j];
   }
   wet.bridges = std::move(kept);
+  for (ContactEvent& e : contact_events) {  // observers read the events after the step
+    e.i = map[std::size_t(e.i)];
+    e.j = map[std::size_t(e.j)];
+  }
   list.remap(map);
   wall_hist.compact(map, p.size());
   wet.incidence_stale = true;

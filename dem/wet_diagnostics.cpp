@@ -7,7 +7,17 @@
 
 namespace granulate::dem {
 
-WetDiagnostics System::wet_diagnostics(double bin_height, double bin_radius, const WetBalance& b) const {
+void System::tally_api_collisions(CollisionTally& t) const {
+  if (!wet.enabled) return;
+  for (const ContactEvent& e : contact_events) {
+    if (e.i < 0 || e.j < 0) continue;  // a member removed in the step (a droplet) was no API
+    if (wet.kind(p.mat[std::size_t(e.i)]) != Kind::Api || wet.kind(p.mat[std::size_t(e.j)]) != Kind::Api) continue;
+    ++t.api[wet.viscosity_class(std::size_t(e.i))];
+    ++t.api[wet.viscosity_class(std::size_t(e.j))];
+  }
+}
+
+WetDiagnostics System::wet_diagnostics(double bin_height, double bin_radius, const WetBalance& b, const CollisionTally& tally) const {
   WetDiagnostics d;
   const int nb = WetDiagnostics::kBins;
   d.mu_height.assign(nb, 0.0);
@@ -96,14 +106,12 @@ WetDiagnostics System::wet_diagnostics(double bin_height, double bin_radius, con
     d.bridge_force_per_api = force / double(n_api);
     d.bridges_per_api = double(ends) / double(n_api);
   }
-  const double span = time - wet.collisions_since;
+  const double span = time - tally.since;
   if (span > 0) {
-    d.collisions_high = double(wet.collisions[0]) / span;
-    d.collisions_low = double(wet.collisions[1]) / span;
-    d.collisions_dry = double(wet.collisions[2]) / span;
+    d.collisions_high = double(tally.api[0]) / span;
+    d.collisions_low = double(tally.api[1]) / span;
+    d.collisions_dry = double(tally.api[2]) / span;
   }
-  wet.collisions[0] = wet.collisions[1] = wet.collisions[2] = 0;
-  wet.collisions_since = time;
   return d;
 }
 

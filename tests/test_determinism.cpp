@@ -76,7 +76,9 @@ TEST(Checkpoint, ResumedRunIsBitIdentical) {
   System first = build(c, 2e-5);
   first.advance_to(0.03);
   const std::string path = granulate::test::temp_dir() + "/ck.bin";
-  RunCounters rc{3, 1};
+  RunCounters rc;
+  rc.outputs_written = 3;
+  rc.checkpoints_written = 1;
   save_checkpoint(path, first, rc, 42);
 
   SceneConfig cc = c;

@@ -15,6 +15,7 @@ struct RunCounters {
   long long outputs_written = 0;      // index of the next output time
   long long checkpoints_written = 0;  // index of the next checkpoint time
   long long snapshots_written = 0;    // index of the next snapshot time
+  CollisionTally collisions;          // wet scenes: API collisions since the last time-series row
 };
 
 std::uint64_t fnv1a(const std::string& text);

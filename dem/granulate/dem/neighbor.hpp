@@ -26,6 +26,8 @@ class PairList {
   // thread count and of when the list was rebuilt.
   std::vector<int> inc_offset, incidence;
   std::vector<Vec3> x_ref;  // positions at the last build
+  std::vector<double> r_ref;  // radii at the last build
+  double max_growth = 0;      // largest radius growth over r_ref since the last build (System::apply), m
   double skin = 0;
   long long builds = 0;
 
@@ -34,20 +36,26 @@ class PairList {
   /// appended since the last build). Pairs of two particles with no_pair[i] != 0 are not listed (droplets
   /// pass through each other).
   void build(const std::vector<Vec3>& x, const std::vector<double>& r, double skin_, const std::uint8_t* no_pair = nullptr);
-  /// True when some particle moved more than skin/2 since the last build.
+  /// True when some particle's displacement plus the largest radius growth since the last build exceeds
+  /// skin/2: a pair that was not listed (farther apart than r_i + r_j + skin) cannot have come into contact
+  /// before that.
   bool needs_rebuild(const std::vector<Vec3>& x) const;
   /// Renumbers after particle removal (map old -> new, -1 removed); the list must be rebuilt afterwards.
   void remap(const std::vector<int>& map);
-  /// History as (i, j, xi) triples for checkpoints, and its restoration.
+  /// History of every pair in contact (or holding a spring): (i, j, xi, in contact) for checkpoints, and
+  /// its restoration. Carrying "in contact" matters for contact events: a contact whose spring is zero
+  /// (frictionless, head-on) must not count as beginning again at every rebuild.
   struct HistoryEntry {
-    int i, j;
+    std::int32_t i = 0, j = 0;
     Vec3 xi;
+    std::int32_t in_contact = 0, reserved = 0;  // explicit: no padding bytes in a checkpoint
   };
   std::vector<HistoryEntry> history() const;
   void set_history(const std::vector<HistoryEntry>& h);
 
  private:
-  void carry_history(const std::vector<int>& old_offset, const std::vector<int>& old_j, const std::vector<Vec3>& old_xi);
+  void carry_history(const std::vector<int>& old_offset, const std::vector<int>& old_j, const std::vector<Vec3>& old_xi,
+                     const std::vector<std::uint8_t>& old_active);
   void build_incidence(std::size_t n);
   std::vector<HistoryEntry> pending_;  // history waiting for the next build (after remap / restore)
   bool has_pending_ = false;

@@ -25,13 +25,14 @@ class RunWriter {
   RunWriter(const RunWriter&) = delete;
   RunWriter& operator=(const RunWriter&) = delete;
 
-  /// Appends a time-series row (if `row`) and a particle snapshot (if `snapshot`); flushes the file.
-  void write(const System& s, bool row, bool snapshot);
+  /// Appends a time-series row (if `row`; its collision frequencies from `collisions`) and a particle
+  /// snapshot (if `snapshot`); flushes the file.
+  void write(const System& s, bool row, bool snapshot, const CollisionTally& collisions = {});
   const std::string& path() const { return h5_path_; }
   long long snapshots() const { return nsnap_; }
 
  private:
-  void append_row(const System& s);
+  void append_row(const System& s, const CollisionTally& collisions);
   void write_snapshot(const System& s);
   long long write_contacts(H5::Group& g, const System& s);  // returns the particle pairs written
   void write_xdmf();   // the whole index

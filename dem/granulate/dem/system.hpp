@@ -88,6 +88,15 @@ struct Diagnostics {
   double impeller_power = 0;   // W, drive power needed against the particles
 };
 
+/// A particle-particle contact that began in the last step (its pair was not in contact at the force
+/// evaluation before). Slots are valid after the step: if the wet model removed particles in that step,
+/// they are renumbered, and -1 for a removed particle.
+struct ContactEvent {
+  int i = 0, j = 0;                 // slots, i < j at the time of the contact
+  std::int64_t id_i = 0, id_j = 0;  // permanent ids
+  double approach_speed = 0;        // m/s: -(v_rel . n) at the first evaluation in contact, n from j to i (> 0 approaching)
+};
+
 /// The contacts of one force evaluation, for output (`output.contacts`): solid contact forces only (the
 /// liquid bridge forces of wet scenes are not in them). Particle pairs: ids (i, j), overlap, unit normal
 /// from j towards i, and the force on i (j receives its opposite). Particle-wall contacts: particle id,
@@ -105,6 +114,16 @@ struct ContactRecord {
   std::vector<Vec3> pw_normal, pw_point, pw_force;
   std::size_t pairs() const { return pp_overlap.size(); }
   std::size_t walls() const { return pw_overlap.size(); }
+};
+
+/// A change made to some particles from outside the engine (a population balance's state, a test),
+/// applied between steps by System::apply. Optional arrays are empty (unchanged) or one value per index.
+struct ParticleUpdate {
+  std::vector<std::size_t> index;  // slots
+  std::vector<double> radius;      // m, > 0, one per index
+  std::vector<double> solid_mass;  // kg, > 0; empty: the material's density x the new volume
+  // Wet scenes, API particles only: liquid on the surface and in the pores (kg, >= 0); empty: unchanged.
+  std::vector<double> external_water, external_binder, internal_water, internal_binder;
 };
 
 class System {
@@ -134,6 +153,11 @@ class System {
   WallHistory wall_hist;
   Timers timers;
   WetModel wet;  // liquid, bridges, spray (enabled by a `liquid` section)
+  /// When set (by the window runner for an observer that asks, or by a wet scene, which counts bounces),
+  /// every step fills `contact_events` with the contacts that began in it, ordered by (i, j) whatever the
+  /// thread count; costs nothing when not set.
+  bool record_contact_events = false;
+  std::vector<ContactEvent> contact_events;
   /// Set before a step (or initialize()) to keep that force evaluation's contacts in `contacts`; costs one
   /// pass over the pair list then, nothing otherwise. Cleared by the capture.
   bool capture_contacts = false;
@@ -170,10 +194,19 @@ class System {
   void resize_wall_history() { wall_hist.resize(p.size()); }
   /// Water and binder balances of the wet model (SPEC §5), computed now.
   WetBalance wet_balance() const;
-  /// SPEC §7 diagnostics now, with b = wet_balance() of this state; resets the collision counters (call
-  /// once per output). bin_height and bin_radius: extent of the profile bins (the bowl), 0 = from the
-  /// particles.
-  WetDiagnostics wet_diagnostics(double bin_height, double bin_radius, const WetBalance& b) const;
+  /// SPEC §7 diagnostics now, with b = wet_balance() of this state and the collisions counted since
+  /// c.since. bin_height and bin_radius: extent of the profile bins (the bowl), 0 = from the particles.
+  WetDiagnostics wet_diagnostics(double bin_height, double bin_radius, const WetBalance& b, const CollisionTally& c) const;
+  /// Adds this step's API-API contact events to t (call after each step; needs record_contact_events or a
+  /// wet scene).
+  void tally_api_collisions(CollisionTally& t) const;
+  /// Applies u: radii, masses, inertias and liquid of the listed particles. The pair list is rebuilt
+  /// before a grown particle can miss a contact (PairList::max_growth), the cell grid then follows the
+  /// largest radius, and mesh walls re-grid when a particle outgrows their reach. Binder and droplet
+  /// particles (whose radius follows their mass) cannot be updated. Throws std::invalid_argument naming
+  /// the entry for a bad update, before changing anything.
+  void apply(const ParticleUpdate& u);
+  double wall_reach_margin = 0;  // m: how far beyond a particle's radius wall contacts and bridges reach (setup)
   /// Recomputes mass, inertia and (droplet, binder) radius of particle i from its liquid state.
   void wet_update_mass(std::size_t i);
 
@@ -195,6 +228,7 @@ class System {
   void wet_build_incidence();
   bool wet_wall_gap(std::size_t i, int wall, double reach, double& gap, Vec3& normal, Vec3& point, Vec3& wall_velocity) const;
   bool force_rebuild_ = false;
+  std::vector<std::vector<ContactEvent>> event_buffers_;  // one per thread, concatenated in thread order
   std::vector<std::uint8_t> no_pair_;  // particles whose mutual pairs are not listed (droplets)
   void build_list();
   bool initialized_ = false;

@@ -83,6 +83,8 @@ class MeshWall {
 
   /// Builds topology and the broad-phase grid for particles of radius up to r_max.
   void prepare(double r_max);
+  /// The r_max of the last prepare(): particles (and bridges) reaching farther may miss triangles.
+  double reach() const { return reach_; }
   /// Sets the pose for time t (angle and angular velocity).
   void set_time(double t);
   double angle() const { return angle_; }
@@ -99,6 +101,7 @@ class MeshWall {
     return v * c + cross(axis, v) * s + axis * (dot(axis, v) * (1 - c));
   }
   double angle_ = 0, omega_now_ = 0, c_ = 1, s_ = 0;
+  double reach_ = 0;
   Vec3 lo_;
   double cell_ = 1;
   int nx_ = 0, ny_ = 0, nz_ = 0;

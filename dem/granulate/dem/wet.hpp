@@ -123,6 +123,14 @@ struct WetDiagnostics {
   double bin_height = 0, bin_radius = 0;                   // extent of the bins, m
 };
 
+/// New API-API contacts (System::contact_events) since `since`, counted once per member in that member's
+/// viscosity class at the end of the step (0 high, 1 low, 2 dry): the collision frequencies of the wet
+/// time series. Kept by the run (and its checkpoint), not by the engine.
+struct CollisionTally {
+  long long api[3] = {0, 0, 0};
+  double since = 0;  // s, start of the counting interval
+};
+
 /// Per-term wall-clock seconds of the wet model (the benchmark's breakdown).
 struct WetTimers {
   double bridges = 0, transfer = 0, spray = 0;
@@ -141,11 +149,6 @@ struct WetModel {
   // particles: accounted so the balances close.
   double water_lost = 0, binder_lost = 0, binder_initial = 0, water_initial = 0, powder_initial = 0;
   long long absorbed = 0, bounced = 0, dissolved_particles = 0, bridges_formed = 0, bridges_ruptured = 0, implicit_limited = 0;
-  // New API-API contacts since the last output, counted once per member in that member's class
-  // (0 high, 1 low, 2 dry): the collision frequencies of the diagnostics.
-  // (mutable: reading the diagnostics at an output starts the next counting window)
-  mutable long long collisions[3] = {0, 0, 0};
-  mutable double collisions_since = 0;  // time of the last diagnostics output
   WetTimers timers;
   std::vector<char> changed, dead;  // scratch of wet_transfer
   std::vector<Bridge> formed;
