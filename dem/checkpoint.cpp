@@ -104,16 +104,13 @@ void state_fields(IO& io, Sys& s, Counters& rc, History& history) {
   io.pod(rc.outputs_written);
   io.pod(rc.checkpoints_written);
   io.pod(rc.snapshots_written);
-  auto& p = s.p;
-  io.vec(p.x); io.vec(p.v); io.vec(p.w); io.vec(p.f); io.vec(p.t);
-  io.vec(p.r); io.vec(p.m); io.vec(p.inv_m); io.vec(p.inv_I);
-  io.vec(p.mat); io.vec(p.id); io.vec(p.contacts);
+  s.p.fields([&](const FieldInfo&, auto& a) { io.vec(a); });
   io.vec(history);
   io.vec(s.wall_hist.wall); io.vec(s.wall_hist.feature); io.vec(s.wall_hist.xi); io.vec(s.wall_hist.force);
   io.vec(s.wall_hist.torque);
   // Wet model: liquid per particle, bridges, balances' counters, nozzles (their random streams as text).
   auto& w = s.wet;
-  io.vec(w.L.ew); io.vec(w.L.eb); io.vec(w.L.iw); io.vec(w.L.ib); io.vec(w.L.solid); io.vec(w.L.bridged); io.vec(w.L.bridges);
+  w.L.fields([&](const FieldInfo&, auto& a) { io.vec(a); });
   io.vec(w.bridges);
   io.pod(w.water_lost); io.pod(w.binder_lost); io.pod(w.binder_initial); io.pod(w.water_initial);
   io.pod(w.powder_initial); io.pod(rc.collisions.api[0]); io.pod(rc.collisions.api[1]); io.pod(rc.collisions.api[2]); io.pod(rc.collisions.since);
@@ -191,14 +188,12 @@ void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::u
   if (i.peek() != std::char_traits<char>::eof()) throw InputError(path + ": checkpoint is inconsistent (data left over)");
   const auto& p = s.p;
   const std::size_t n = p.x.size(), ns = n * WallHistory::kSlots;
-  if (p.v.size() != n || p.w.size() != n || p.f.size() != n || p.t.size() != n || p.r.size() != n || p.m.size() != n ||
-      p.inv_m.size() != n || p.inv_I.size() != n || p.mat.size() != n || p.id.size() != n || p.contacts.size() != n ||
-      s.wall_hist.wall.size() != ns || s.wall_hist.feature.size() != ns || s.wall_hist.xi.size() != ns || s.wall_hist.force.size() != ns ||
+  if (!p.consistent() || s.wall_hist.wall.size() != ns || s.wall_hist.feature.size() != ns || s.wall_hist.xi.size() != ns || s.wall_hist.force.size() != ns ||
       s.wall_hist.torque.size() != ns)
     throw InputError(path + ": checkpoint is inconsistent (array sizes differ)");
   for (int m : p.mat)
     if (m < 0 || std::size_t(m) >= s.materials.size()) throw InputError(path + ": checkpoint is inconsistent (material index)");
-  if (s.wet.enabled && s.wet.L.size() != n) throw InputError(path + ": checkpoint is inconsistent (liquid state size)");
+  if (s.wet.enabled && (s.wet.L.size() != n || !s.wet.L.consistent())) throw InputError(path + ": checkpoint is inconsistent (liquid state size)");
   for (const auto& b : s.wet.bridges)
     if (b.i < 0 || std::size_t(b.i) >= n || b.j >= int(n)) throw InputError(path + ": checkpoint is inconsistent (bridge index)");
   s.wet.incidence_stale = true;

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <type_traits>
 #include <unordered_map>
 
 #include "granulate/dem/binder_solution.hpp"
@@ -226,13 +227,12 @@ void RunWriter::write_snapshot(const System& s) {
   h5::attr(g, "step", s.step_count);
   const auto& p = s.p;
   const hsize_t n = p.size();
-  write_array<std::int64_t>(g, "id", p.id.data(), n, 1);
-  write_array<int>(g, "material", p.mat.data(), n, 1);
-  write_array<double>(g, "radius", p.r.data(), n, 1);
-  write_vec3(g, "position", p.x);
-  write_vec3(g, "velocity", p.v);
-  write_vec3(g, "angular_velocity", p.w);
-  write_array<int>(g, "contacts", p.contacts.data(), n, 1);
+  p.fields([&](const FieldInfo& f, const auto& a) {
+    if (!f.snapshot) return;
+    using T = typename std::decay_t<decltype(a)>::value_type;
+    if constexpr (std::is_same_v<T, Vec3>) write_vec3(g, f.snapshot, a);
+    else write_array<T>(g, f.snapshot, a.data(), n, 1);
+  });
   if (s.wet.enabled) {
     const LiquidState& L = s.wet.L;
     std::vector<int> kind(n);
@@ -367,12 +367,12 @@ std::string RunWriter::xdmf_grid(const SnapInfo& sn) const {
     if (cols > 1) x << " " << cols;
     x << "\" NumberType=\"" << nt << "\" Precision=\"" << prec << "\" Format=\"HDF\">" << base << name << "</DataItem></Attribute>\n";
   };
-  attr("id", "Scalar", 1, "Int", 8);
-  attr("material", "Scalar", 1, "Int", 4);
-  attr("radius", "Scalar", 1, "Float", 8);
-  attr("velocity", "Vector", 3, "Float", 8);
-  attr("angular_velocity", "Vector", 3, "Float", 8);
-  attr("contacts", "Scalar", 1, "Int", 4);
+  Particles{}.fields([&](const FieldInfo& f, const auto& a) {  // every snapshot field but the geometry
+    if (!f.snapshot || std::string(f.snapshot) == "position") return;
+    using T = typename std::decay_t<decltype(a)>::value_type;
+    if constexpr (std::is_same_v<T, Vec3>) attr(f.snapshot, "Vector", 3, "Float", 8);
+    else attr(f.snapshot, "Scalar", 1, std::is_floating_point_v<T> ? "Float" : "Int", int(sizeof(T)));
+  });
   if (wet_) {
     attr("kind", "Scalar", 1, "Int", 4);
     for (const char* f : {"liquid_external", "liquid_internal", "concentration", "viscosity", "surface_tension", "solid_mass"}) attr(f, "Scalar", 1, "Float", 8);

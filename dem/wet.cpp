@@ -425,7 +425,7 @@ void System::wet_remove(const std::vector<char>& keep) {
     if (wet.kind(p.mat[i]) == Kind::Binder) wet.binder_lost += L.solid[i];
   }
   const std::vector<int> map = p.compact(keep);
-  L.compact(map, p.size());
+  L.compact(keep);
   for (Bridge& b : kept) {  // compaction keeps the order of slots, so i < j still holds
     b.i = map[b.i];
     if (b.j >= 0) b.j = map[b.j];

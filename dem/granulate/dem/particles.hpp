@@ -3,12 +3,32 @@
 // are contiguous per quantity; x, v, w, f, t are arrays of xyz triples so that one neighbour gather reads one
 // cache line. Index i is the particle's slot (changes when particles are removed); id is permanent.
 // Flat arrays keep the door open for an MPI decomposition (exchange slots) and a GPU backend (copy arrays).
+//
+// Every per-particle array is listed once, in fields(): adding, compacting, checkpointing, checking a
+// restored state and writing snapshots all walk that list, so a new field is one line there.
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "granulate/vec3.hpp"
 
 namespace granulate::dem {
+
+/// How a per-particle array appears outside the engine: its snapshot dataset (nullptr: not written) and
+/// unit (docs/output.md).
+struct FieldInfo {
+  const char* snapshot;
+  const char* unit;
+};
+
+/// Keeps the entries with keep[i] != 0, in order (the compaction of every per-particle array).
+template <class T>
+void compact_array(std::vector<T>& v, const std::vector<char>& keep) {
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < v.size(); ++i)
+    if (keep[i]) v[k++] = v[i];
+  v.resize(k);
+}
 
 struct Particles {
   // hot
@@ -20,31 +40,51 @@ struct Particles {
   std::vector<std::int64_t> id;
   std::vector<int> contacts;  // contacts (particles + walls) at the last force evaluation
 
+  /// Calls fn(FieldInfo, array) for every per-particle array, in checkpoint order.
+  template <class Fn>
+  void fields(Fn&& fn) {
+    fn(FieldInfo{"position", "m"}, x);
+    fn(FieldInfo{"velocity", "m/s"}, v);
+    fn(FieldInfo{"angular_velocity", "rad/s"}, w);
+    fn(FieldInfo{nullptr, "N"}, f);
+    fn(FieldInfo{nullptr, "N m"}, t);
+    fn(FieldInfo{"radius", "m"}, r);
+    fn(FieldInfo{nullptr, "kg"}, m);
+    fn(FieldInfo{nullptr, "1/kg"}, inv_m);
+    fn(FieldInfo{nullptr, "1/(kg m^2)"}, inv_I);
+    fn(FieldInfo{"material", "-"}, mat);
+    fn(FieldInfo{"id", "-"}, id);
+    fn(FieldInfo{"contacts", "-"}, contacts);
+  }
+  template <class Fn>
+  void fields(Fn&& fn) const {
+    const_cast<Particles*>(this)->fields([&](const FieldInfo& info, auto& a) { fn(info, std::as_const(a)); });
+  }
+
   std::size_t size() const { return x.size(); }
+  /// True when every per-particle array has size() entries (a restored or updated state).
+  bool consistent() const {
+    bool ok = true;
+    fields([&](const FieldInfo&, const auto& a) { ok = ok && a.size() == size(); });
+    return ok;
+  }
   void add(std::int64_t pid, int material, double radius, double density, const Vec3& pos, const Vec3& vel, const Vec3& omega) {
+    const std::size_t k = size();
+    fields([&](const FieldInfo&, auto& a) { a.resize(k + 1); });  // value-initialised: forces, contacts 0
     const double vol = 4.0 / 3.0 * M_PI * radius * radius * radius;
     const double mass = density * vol;
-    x.push_back(pos); v.push_back(vel); w.push_back(omega);
-    f.push_back({}); t.push_back({});
-    r.push_back(radius); m.push_back(mass); inv_m.push_back(1.0 / mass);
-    inv_I.push_back(1.0 / (0.4 * mass * radius * radius));  // solid sphere, I = 2/5 m r^2
-    mat.push_back(material); id.push_back(pid); contacts.push_back(0);
+    x[k] = pos; v[k] = vel; w[k] = omega;
+    r[k] = radius; m[k] = mass; inv_m[k] = 1.0 / mass;
+    inv_I[k] = 1.0 / (0.4 * mass * radius * radius);  // solid sphere, I = 2/5 m r^2
+    mat[k] = material; id[k] = pid;
   }
   /// Keeps the particles with keep[i] != 0, in order; returns the old-to-new index map (-1 = removed).
   std::vector<int> compact(const std::vector<char>& keep) {
     std::vector<int> map(size(), -1);
-    std::size_t k = 0;
-    for (std::size_t i = 0; i < size(); ++i) {
-      if (!keep[i]) continue;
-      map[i] = static_cast<int>(k);
-      x[k] = x[i]; v[k] = v[i]; w[k] = w[i]; f[k] = f[i]; t[k] = t[i];
-      r[k] = r[i]; m[k] = m[i]; inv_m[k] = inv_m[i]; inv_I[k] = inv_I[i];
-      mat[k] = mat[i]; id[k] = id[i]; contacts[k] = contacts[i];
-      ++k;
-    }
-    x.resize(k); v.resize(k); w.resize(k); f.resize(k); t.resize(k);
-    r.resize(k); m.resize(k); inv_m.resize(k); inv_I.resize(k);
-    mat.resize(k); id.resize(k); contacts.resize(k);
+    int k = 0;
+    for (std::size_t i = 0; i < size(); ++i)
+      if (keep[i]) map[i] = k++;
+    fields([&](const FieldInfo&, auto& a) { compact_array(a, keep); });
     return map;
   }
 };

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "granulate/dem/particles.hpp"
 #include "granulate/vec3.hpp"
 
 namespace granulate::dem {
@@ -61,24 +62,41 @@ struct LiquidState {
   std::vector<double> solid;     // API: dry mass; binder: powder left; droplet: 0
   std::vector<double> bridged;   // liquid this particle has given to its current bridges (water + binder)
   std::vector<int> bridges;      // number of bridges
+  /// Calls fn(FieldInfo, array) for every per-particle array, in checkpoint order (particles.hpp). The
+  /// snapshot writes derived quantities of these (docs/output.md), so none is written as it is.
+  template <class Fn>
+  void fields(Fn&& fn) {
+    fn(FieldInfo{nullptr, "kg"}, ew);
+    fn(FieldInfo{nullptr, "kg"}, eb);
+    fn(FieldInfo{nullptr, "kg"}, iw);
+    fn(FieldInfo{nullptr, "kg"}, ib);
+    fn(FieldInfo{nullptr, "kg"}, solid);
+    fn(FieldInfo{nullptr, "kg"}, bridged);
+    fn(FieldInfo{nullptr, "-"}, bridges);
+  }
+  template <class Fn>
+  void fields(Fn&& fn) const {
+    const_cast<LiquidState*>(this)->fields([&](const FieldInfo& info, auto& a) { fn(info, std::as_const(a)); });
+  }
   std::size_t size() const { return ew.size(); }
+  bool consistent() const {
+    bool ok = true;
+    fields([&](const FieldInfo&, const auto& a) { ok = ok && a.size() == size(); });
+    return ok;
+  }
   void add(double solid_mass, double water, double binder) {
-    ew.push_back(water); eb.push_back(binder); iw.push_back(0); ib.push_back(0);
-    solid.push_back(solid_mass); bridged.push_back(0); bridges.push_back(0);
+    const std::size_t k = size();
+    fields([&](const FieldInfo&, auto& a) { a.resize(k + 1); });
+    ew[k] = water; eb[k] = binder; solid[k] = solid_mass;
   }
   /// A bridge's liquid back to the side(s) that gave it (rupture, or a member leaving).
   void take_back(const Bridge& b) {
     ew[b.i] += b.wi; eb[b.i] += b.bi; bridged[b.i] -= b.wi + b.bi;
     if (b.j >= 0) { ew[b.j] += b.wj; eb[b.j] += b.bj; bridged[b.j] -= b.wj + b.bj; }
   }
-  void compact(const std::vector<int>& map, std::size_t n) {
-    for (std::size_t i = 0; i < map.size(); ++i) {
-      const int k = map[i];
-      if (k < 0 || std::size_t(k) == i) continue;
-      ew[k] = ew[i]; eb[k] = eb[i]; iw[k] = iw[i]; ib[k] = ib[i];
-      solid[k] = solid[i]; bridged[k] = bridged[i]; bridges[k] = bridges[i];
-    }
-    ew.resize(n); eb.resize(n); iw.resize(n); ib.resize(n); solid.resize(n); bridged.resize(n); bridges.resize(n);
+  /// Keeps the particles with keep[i] != 0, in order (as Particles::compact).
+  void compact(const std::vector<char>& keep) {
+    fields([&](const FieldInfo&, auto& a) { compact_array(a, keep); });
   }
 };
 
