@@ -56,6 +56,15 @@ void Network2D::set_kernel(std::size_t c, const Kernel& k) {
     for (std::size_t j = 0; j < n; ++j) beta_[c][i * n + j] = k(i, j, g_.x[i], g_.x[j]);
 }
 
+void Network2D::apply(const KernelUpdate& u) {
+  if (u.exchange) validate_exchange(*u.exchange, comps_.size(), class_scale_, g_.size());
+  for (const auto& [c, r] : u.spray_rates)
+    if (c >= comps_.size() || !(r >= 0) || !std::isfinite(r)) throw std::invalid_argument("kernel update: bad spray rate or compartment");
+  for (const auto& [c, k] : u.kernels) set_kernel(c, k);
+  if (u.exchange) exchange_ = *u.exchange;
+  for (const auto& [c, r] : u.spray_rates) comps_[c].spray_rate = r;
+}
+
 void Network2D::aggregation_pairwise(std::size_t c, const double* N, double* dndt, Aggregation2D::Losses& loss) const {
   if (comps_.at(c).kernel) agg_.add_rhs_pairwise(beta_[c].data(), N, dndt, loss);
 }

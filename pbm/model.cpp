@@ -49,6 +49,13 @@ Network::Network(Grid g, std::vector<Compartment> comps, std::vector<std::vector
   validate_exchange(exchange_, nc, class_scale_, grid_.size());
 }
 
+void Network::apply(const KernelUpdate& u) {
+  if (!u.spray_rates.empty()) throw std::invalid_argument("kernel update: a spray rate needs a liquid grid (2-D model)");
+  if (u.exchange) validate_exchange(*u.exchange, comps_.size(), class_scale_, grid_.size());
+  for (const auto& [c, k] : u.kernels) set_kernel(c, k);
+  if (u.exchange) exchange_ = *u.exchange;
+}
+
 Network::Network(Grid g, std::optional<Aggregation> agg, std::optional<Breakage> brk)
     : Network(std::move(g), std::vector<Compartment>{Compartment{std::move(agg), std::move(brk)}}) {}
 

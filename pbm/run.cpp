@@ -180,16 +180,15 @@ std::string solver_advice(const std::string& message) {
   return "check the kernel scale and the solver settings";
 }
 
-int run_pbm(const std::string& config_path, const std::string& out_dir, bool overwrite) {
-  Log& log = Log::get();
-  PbmConfig c;
-  Grid grid;
+PbmModel build_model(const PbmConfig& c, const std::string& config_path) {
+  PbmModel m;
+  m.config = c;
+  Grid& grid = m.grid;
   std::vector<Network::Compartment> comps;
   std::vector<std::optional<Kernel>> kernels;  // per compartment, for the 2-D model
-  std::vector<double> N0;
+  std::vector<double>& N0 = m.N0;
   AggregationMethod method = AggregationMethod::CellAverage;
-  try {
-    c = load_pbm_config(config_path);
+  {
     grid = Grid::geometric(c.grid.v_min, c.grid.ratio, std::size_t(c.grid.classes));
     const std::size_t n = grid.size();
     method = c.method == "fixed_pivot" ? AggregationMethod::FixedPivot : AggregationMethod::CellAverage;
@@ -254,12 +253,6 @@ int run_pbm(const std::string& config_path, const std::string& out_dir, bool ove
       }
       N0.insert(N0.end(), init.begin(), init.end());
     }
-  } catch (const cfg::ConfigError& e) {
-    log.error(e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    log.error(config_path + ": " + e.what());
-    return 2;
   }
   const std::size_t n = grid.size(), nc = comps.size();
   std::vector<std::vector<double>> E(nc, std::vector<double>(nc, 0.0));
@@ -270,8 +263,8 @@ int run_pbm(const std::string& config_path, const std::string& out_dir, bool ove
   };
   for (const auto& e : c.exchange) E[index(e.from)][index(e.to)] += e.rate;
   const bool two_d = bool(c.liquid_grid);
-  std::optional<Network> net1;
-  std::optional<Network2D> net2;
+  std::optional<Network>& net1 = m.net1;
+  std::optional<Network2D>& net2 = m.net2;
   std::size_t nl = 1;
   if (two_d) {
     const LiquidGrid lg = LiquidGrid::make(c.liquid_grid->l_min, c.liquid_grid->ratio, std::size_t(c.liquid_grid->classes));
@@ -294,14 +287,40 @@ int run_pbm(const std::string& config_path, const std::string& out_dir, bool ove
   } else {
     net1.emplace(grid, comps, E);
   }
-  const OutputTimes times = OutputTimes::uniform(c.output_interval, c.end_time);  // generated lazily
-  SolverOptions opt;
+  SolverOptions& opt = m.solver;
   opt.rtol = c.solver.rtol;
   opt.atol_scale = c.solver.atol;
   opt.max_steps = c.solver.max_steps;
   if (c.solver.linear == "dense") opt.linear = LinearSolver::Dense;
   if (c.solver.linear == "spgmr") opt.linear = LinearSolver::Spgmr;
-  Triggers tr{c.triggers.mean_size_change, c.triggers.class_number_change, c.triggers.liquid_content_change};
+  m.triggers = Triggers{c.triggers.mean_size_change, c.triggers.class_number_change, c.triggers.liquid_content_change};
+  return m;
+}
+
+int run_pbm(const std::string& config_path, const std::string& out_dir, bool overwrite) {
+  Log& log = Log::get();
+  PbmConfig c;
+  PbmModel model;
+  try {
+    c = load_pbm_config(config_path);
+    model = build_model(c, config_path);
+  } catch (const cfg::ConfigError& e) {
+    log.error(e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    log.error(config_path + ": " + e.what());
+    return 2;
+  }
+  const Grid& grid = model.grid;
+  std::optional<Network>& net1 = model.net1;
+  std::optional<Network2D>& net2 = model.net2;
+  std::vector<double>& N0 = model.N0;
+  const std::size_t n = grid.size(), nc = model.compartments();
+  const bool two_d = bool(net2);
+  const std::size_t nl = two_d ? net2->liquid_grid().size() : 1;
+  const OutputTimes times = OutputTimes::uniform(c.output_interval, c.end_time);  // generated lazily
+  SolverOptions opt = model.solver;
+  const Triggers tr = model.triggers;
 
   opt.keep_history = false;  // the writer streams every output: the run's memory does not grow with its length
   opt.should_stop = [] {  // checked in every RHS: a signal stops even a long CVODE call at once

@@ -604,12 +604,13 @@ TEST(PbmTriggers, KernelUpdateAtATriggerRestartsCleanly) {
   o.rtol = 1e-10;
   o.atol_scale = 1e-14;
   int switches = 0;
-  const auto s = integrate_model(net, e, {0.0, T}, o, tr, [&](double, const std::vector<double>&) {
-    if (switches++ == 0) {
-      Kernel k2;
-      k2.beta0 = beta2;
-      net.set_kernel(0, k2);
-    }
+  const auto s = integrate_model(net, e, {0.0, T}, o, tr, [&](double, const std::vector<double>&) -> std::optional<KernelUpdate> {
+    if (switches++ != 0) return std::nullopt;
+    Kernel k2;
+    k2.beta0 = beta2;
+    KernelUpdate u;
+    u.kernels.push_back({0, k2});
+    return u;
   });
   ASSERT_GE(s.trigger_times.size(), 1u);
   const double M00 = moments(g, e).m0, t1 = s.trigger_times[0];

@@ -7,9 +7,10 @@
 // The state is scaled by the initial number and each extra by its own scale, so that absolute tolerances
 // mean the same for every run.
 //
-// At every trigger the optional hook runs with the time and the numbers reached, before the integrator is
-// re-initialised there: this is where the coupling updates the model's kernels from a new DEM window
-// (through its own non-const reference to the model), and the restart picks the change up cleanly.
+// At every trigger the optional hook runs with the time and the numbers reached, and may return a
+// KernelUpdate (new kernels from a fresh DEM window, a new exchange matrix, spray rates): integrate_model
+// applies it to the model (which must then be passed non-const) and re-initialises the integrator from the
+// same state, so the moments are continuous across the change.
 //
 // After every output time the optional output hook runs with the solution so far and the solver statistics
 // up to now (the writer appends and flushes there); returning false stops the run there (an interrupt), and
@@ -18,6 +19,8 @@
 #include <cmath>
 #include <functional>
 #include <initializer_list>
+#include <optional>
+#include <type_traits>
 #include <string>
 #include <vector>
 
@@ -43,11 +46,11 @@ inline void accumulate(CvodeStats& a, const CvodeStats& b) {
 /// interrupted.
 struct StopRequested {};
 
-using TriggerHook = std::function<void(double t, const std::vector<double>& N)>;
+using TriggerHook = std::function<std::optional<KernelUpdate>(double t, const std::vector<double>& N)>;
 using OutputHook = std::function<bool(const Solution& so_far, const CvodeStats& stats_so_far)>;
 
 template <class Model>
-Solution integrate_model(const Model& c, const std::vector<double>& N0, const OutputTimes& times, const SolverOptions& opt,
+Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTimes& times, const SolverOptions& opt,
                          const Triggers& trig, const TriggerHook& on_trigger = {}, const OutputHook& on_output = {}) {
   const std::size_t ns = c.state_size(), ne = c.extra_size();
   if (N0.size() != ns) throw CvodeError("initial state: " + std::to_string(ns) + " values expected, got " + std::to_string(N0.size()));
@@ -183,9 +186,12 @@ Solution integrate_model(const Model& c, const std::vector<double>& N0, const Ou
         if (on_trigger) {
           std::vector<double> Nt(ns);
           for (std::size_t q = 0; q < ns; ++q) Nt[q] = y[q] * Nref;
-          on_trigger(t, Nt);  // the caller may change the model's kernels here
+          if (const std::optional<KernelUpdate> upd = on_trigger(t, Nt); upd && !upd->empty()) {
+            if constexpr (std::is_const_v<Model>) throw std::invalid_argument("a kernel update needs a non-const model");
+            else c.apply(*upd);
+          }
         }
-        yref = y;  // a caller would refresh kernels here; standalone: re-arm and restart cleanly
+        yref = y;  // re-arm the triggers at this state and restart cleanly (with the new kernels, if any)
         rearm();
         cv.init(t, y);
       }

@@ -3,6 +3,8 @@
 // coalescence efficiency.
 #include <cmath>
 #include <string>
+#include <optional>
+#include <utility>
 #include <vector>
 
 namespace granulate::pbm {
@@ -34,5 +36,15 @@ inline double stokes_efficiency(double rho, double u, double r1, double r2, doub
   const double st_crit = (1 + 1 / e) * std::log(h / h_a);
   return st < st_crit ? 1.0 : 0.0;
 }
+
+/// What a trigger changes in a model (integrate_model's hook returns it, the model applies it, and the
+/// integrator restarts from the same state): new aggregation kernels of some compartments, a new exchange
+/// matrix, new spray rates (liquid models). Nothing else about the model changes at a restart.
+struct KernelUpdate {
+  std::vector<std::pair<std::size_t, Kernel>> kernels;          // (compartment, kernel)
+  std::optional<std::vector<std::vector<double>>> exchange;     // from x to, 1/s
+  std::vector<std::pair<std::size_t, double>> spray_rates;      // (compartment, m^3/s)
+  bool empty() const { return kernels.empty() && !exchange && spray_rates.empty(); }
+};
 
 }  // namespace granulate::pbm

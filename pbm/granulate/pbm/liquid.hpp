@@ -40,6 +40,8 @@ class Network2D {
   std::size_t compartments() const { return comps_.size(); }
   /// Replaces (or switches on) the aggregation kernel of compartment c; see integrate_model's trigger hook.
   void set_kernel(std::size_t c, const Kernel& k);
+  /// Applies a trigger's update (kernels, exchange, spray rates).
+  void apply(const KernelUpdate& u);
   std::size_t state_size() const { return comps_.size() * g_.size() * l_.size(); }
   std::size_t extra_size() const { return 4 + comps_.size(); }
   double solid_volume(std::size_t q) const { return g_.x[(q / l_.size()) % g_.size()]; }

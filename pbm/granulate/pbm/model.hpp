@@ -105,6 +105,8 @@ class Network {
     if (c >= comps_.size() || !comps_[c].agg) throw std::invalid_argument("set_kernel: compartment without aggregation");
     comps_[c].agg->set_kernel(k);
   }
+  /// Applies a trigger's update (kernels, exchange); a spray rate is refused (no liquid coordinate).
+  void apply(const KernelUpdate& u);
   /// dN/dt for N (compartment-major, nc x n); writes the volume loss rate of each compartment into lost
   /// (may be null); returns the total loss rate.
   double rhs(const double* N, double* dndt, double* lost) const;

@@ -4,8 +4,12 @@
 #include <string>
 #include <vector>
 
+#include <optional>
+
 #include "granulate/pbm/config.hpp"
 #include "granulate/pbm/grid.hpp"
+#include "granulate/pbm/liquid.hpp"
+#include "granulate/pbm/model.hpp"
 
 namespace granulate::pbm {
 
@@ -15,6 +19,25 @@ std::vector<double> read_kernel_table(const std::string& path, std::size_t n);
 
 /// Volume-based percentile diameters (equivalent spheres) of a class distribution, p in (0, 1).
 double percentile_diameter(const Grid& g, const double* N, double p);
+
+/// A population balance built from its configuration: what `granulate pbm` integrates and what the
+/// coupling drives, made by one function for both. Exactly one of net1 (solid volume only) and net2
+/// (solid x liquid, when the configuration has a liquid_grid) is set; N0 is its initial state.
+struct PbmModel {
+  PbmConfig config;
+  Grid grid;
+  std::optional<Network> net1;
+  std::optional<Network2D> net2;
+  std::vector<double> N0;
+  SolverOptions solver;
+  Triggers triggers;
+  std::size_t compartments() const { return config.compartments.size(); }
+};
+
+/// Builds the model of a loaded configuration (`config_path` for messages). Throws cfg::ConfigError for
+/// problems only visible now (a grid that does not hold the initial distribution) and std::runtime_error
+/// for an unreadable kernel file.
+PbmModel build_model(const PbmConfig& c, const std::string& config_path);
 
 /// Exit codes: 0 done (also `complete with warnings`), 2 bad configuration or input, 3 solver failure (the outputs reached are still written, with
 /// root attribute status = "failed: ..."), 4 I/O error, 130 interrupted (SIGINT/SIGTERM; outputs kept).
