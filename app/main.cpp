@@ -11,6 +11,7 @@
 #include "granulate/errors.hpp"
 #include "granulate/log.hpp"
 #include "granulate/dem/config.hpp"
+#include "granulate/coupling/statistics.hpp"
 #include "granulate/dem/runner.hpp"
 #include "granulate/dem/scale.hpp"
 #include "granulate/pbm/config.hpp"
@@ -159,6 +160,13 @@ int real_main(int argc, char** argv) {
     if (o.config_path.empty()) return usage_error("run needs a CONFIG file", kRunHelp);
     if (!o.out_dir.empty() && !o.resume_dir.empty()) return usage_error("give either --out or --resume", kRunHelp);
     if (o.overwrite && !o.resume_dir.empty()) return usage_error("--overwrite starts a new run: it cannot go with --resume", kRunHelp);
+    // A scene with a `coupling` section gathers the DEM statistics of a population balance (kernels.h5).
+    o.observers = [](const granulate::dem::SceneConfig& c, const granulate::dem::System& s, const std::string& dir, bool resume,
+                     std::uint64_t hash) {
+      std::vector<std::unique_ptr<granulate::dem::StepObserver>> v;
+      if (c.coupling) v.push_back(std::make_unique<granulate::coupling::KernelStatistics>(*c.coupling, s, dir + "/kernels.h5", resume, hash));
+      return v;
+    };
     return granulate::dem::run_scene(o);
   }
   if (cmd == "check") {

@@ -111,6 +111,17 @@ void validate_scene(const SceneConfig& c, cfg::Diagnostics& d) {
     const fs::path f = resolve_particle_file(pf, c.base_dir).path;
     if (!fs::is_regular_file(f)) d.error(p + ".file", pf.file, "an existing file (looked for " + f.string() + ")");
   }
+  if (c.coupling) {
+    const auto& cp = *c.coupling;
+    if (cp.compartments.mode == "dynamic" && !c.liquid)
+      d.error("coupling.compartments.mode", "dynamic", "a wet scene (a `liquid` section) for compartments by viscosity; or mode: static");
+    if (cp.compartments.zone.box) {
+      const auto& b = *cp.compartments.zone.box;
+      if (!(b.max.x > b.min.x && b.max.y > b.min.y && b.max.z > b.min.z)) d.error("coupling.compartments.zone.box.max", "", "max > min in every coordinate");
+    }
+    if (cp.window.max_relative_error > 0 && cp.window.max_length < cp.window.length)
+      d.error("coupling.window.max_length", cfg::format_number(cp.window.max_length), "max_length >= length");
+  }
   for (std::size_t i = 0; i < c.particles.insert.size(); ++i) {
     const auto& ins = c.particles.insert[i];
     const std::string p = "particles.insert[" + std::to_string(i) + "]";

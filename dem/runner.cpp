@@ -237,6 +237,7 @@ int run_scene(const RunOptions& opt) {
                          cfg::format_number(c.simulation.end_time) + " s; give a later --end-time");
     } else {
       std::vector<std::string> files = {"run.h5", "run.xmf", "run.log", "checkpoint.bin"};
+      if (c.coupling) files.push_back("kernels.h5");
       for (const auto& nm : stl) files.push_back(nm.name + ".stl");
       prepare_output_dir(dir, files, opt.overwrite);
     }
@@ -251,9 +252,11 @@ int run_scene(const RunOptions& opt) {
   for (const auto& w : rep.warnings) log.warn(w);
 
   std::unique_ptr<RunWriter> writer;
+  std::vector<std::unique_ptr<StepObserver>> extra;
   try {
     for (const auto& nm : stl) write_stl_binary(dir + "/" + nm.name + ".stl", nm.mesh, nm.name);
     writer = std::make_unique<RunWriter>(dir, s, resolved, resume, s.step_count, c.output.contacts);
+    if (opt.observers) extra = opt.observers(c, s, dir, resume, hash);
   } catch (...) {
     log.error("cannot write the output in " + dir);
     return report_exception(opt.config_path);
@@ -274,7 +277,10 @@ int run_scene(const RunOptions& opt) {
       rc.checkpoints_written = 1;
     }
     progress.start(s);
-    const WindowResult w = run_until(s, t_end, {&output, &checkpoints, &signals, &progress});
+    std::vector<StepObserver*> observers = {&output};
+    for (auto& e : extra) observers.push_back(e.get());
+    observers.insert(observers.end(), {&checkpoints, &signals, &progress});
+    const WindowResult w = run_until(s, t_end, observers);
     if (w.stopped && signals.signal() != 0) code = exit_code::kInterrupted;
     if (code == 0) save_checkpoint(ckpt, s, rc, hash);
   } catch (const InstabilityError& e) {

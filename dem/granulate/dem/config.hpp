@@ -8,6 +8,8 @@
 #include <vector>
 
 #include "granulate/config.hpp"
+#include "granulate/box.hpp"
+#include "granulate/coupling/config.hpp"
 #include "granulate/vec3.hpp"
 
 namespace granulate::dem {
@@ -259,14 +261,7 @@ struct GranulatorConfig {
   }
 };
 
-struct BoxRegion {
-  Vec3 min{0, 0, 0}, max{0, 0, 0};
-  template <class V>
-  void describe(V& v) {
-    v.vec3("min", min, Spec("Lower corner").unit("m"));
-    v.vec3("max", max, Spec("Upper corner").unit("m"));
-  }
-};
+using granulate::BoxRegion;
 
 struct CylinderRegion {
   Vec3 center{0, 0, 0};  // axis along z through center, z from z_min to z_max
@@ -451,6 +446,7 @@ struct SceneConfig {
   std::vector<NozzleConfig> nozzles;
   OutputConfig output;
   SafetyConfig safety;
+  std::optional<coupling::CouplingConfig> coupling;
   std::string base_dir = ".";  // folder of the configuration file (relative paths), not a key
   std::string source_file;     // the configuration file itself, for messages, not a key
   std::shared_ptr<cfg::Locations> locations = std::make_shared<cfg::Locations>();  // line of every key read
@@ -469,6 +465,8 @@ struct SceneConfig {
     v.list("nozzles", nozzles, Spec("Spray nozzles (need a `liquid` section)"));
     v.section("output", output, Spec("Output and checkpoints"));
     v.section("safety", safety, Spec("Instability detection and domain"));
+    v.optional_section("coupling", coupling,
+                       Spec("DEM statistics for a population balance per compartment and window, written to kernels.h5 (docs/coupling.md)"));
   }
 };
 

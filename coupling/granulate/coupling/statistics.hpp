@@ -1,0 +1,92 @@
+#pragma once
+// DEM statistics for a population balance (docs/coupling.md): an observer of the window runner that,
+// per window and per compartment, counts granule-granule collisions by size class (from the engine's
+// contact events), averages the class populations, and turns both into the collision frequency matrix
+// C_ij, the aggregation rate constant beta_ij with batch-means and Poisson errors, impact-speed
+// histograms, the exchange rates between compartments and the compartment populations. Each finished
+// window is written to kernels.h5.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "granulate/coupling/config.hpp"
+#include "granulate/dem/system.hpp"
+#include "granulate/dem/window.hpp"
+
+namespace granulate::coupling {
+
+/// The statistics of one window (all per-compartment matrices n x n, row-major, symmetric).
+struct WindowStats {
+  double start = 0, end = 0;
+  long long steps = 0, batches = 0;
+  std::string reason;  // why the window ended: "length", "converged", "max_length", "end of run"
+  std::size_t classes = 0, compartments = 2;
+  struct Compartment {
+    std::vector<double> collisions;  // collisions counted (numbers), n x n (i != j: the unordered pair in both cells)
+    std::vector<double> C, C_err, C_poisson_err;  // collision frequency, 1/s; batch-means and Poisson standard errors
+    std::vector<double> beta, beta_err;           // aggregation rate constant, m^3/s; its standard error
+    std::vector<std::uint8_t> beta_measured;      // 1 where collisions >= min_collisions
+    std::vector<double> N_mean;                   // window-mean number per class
+    std::vector<double> NN_mean;                  // window mean of N_i N_j (i != j) and N_i (N_i - 1) (i == j)
+    std::vector<double> speed_mean;               // mean normal impact speed per class pair, m/s
+    std::vector<double> speed_hist;               // n x n x bins, counts
+    double number = 0, solid_volume = 0, volume = 0;  // window means: granules, their solid volume (m^3), solid / solid_fraction
+  };
+  std::vector<Compartment> comp;
+  std::vector<double> exchange;     // nc x nc: transitions per second from a to b / window-mean population of a, 1/s
+  std::vector<double> transitions;  // nc x nc: transition counts
+  std::vector<double> cross;        // n x n: collisions between granules in different compartments
+  long long out_of_range = 0;       // granule-steps outside the classes
+  long long other_contacts = 0;     // contacts that involve a non-granule (binder, droplet)
+};
+
+/// Size class of a solid volume on the geometric classes (-1 below, count above... both reported as -1).
+int size_class(double volume, const ClassesConfig& c);
+
+/// The observer. Granules are the particles of kind api or solid (not binder powder, not droplets).
+class KernelStatistics : public dem::StepObserver {
+ public:
+  /// `file`: kernels.h5 to create (or, when resuming, to open and truncate after resume_time); empty: no
+  /// file (tests read windows()).
+  KernelStatistics(const CouplingConfig& c, const dem::System& s, std::string file, bool resume, std::uint64_t config_hash);
+  ~KernelStatistics() override;
+  bool wants_contact_events() const override { return true; }
+  bool after_step(dem::System& s) override;
+  void end_window(dem::System& s, bool stopped) override;
+  const std::vector<WindowStats>& windows() const { return done_; }
+  /// Compartment of slot i now (-1: not a granule), for tests.
+  int compartment(std::size_t i) const { return i < comp_.size() ? comp_[i] : -1; }
+
+ private:
+  struct Writer;
+  void begin(const dem::System& s);
+  void track(const dem::System& s);  // ids to slots after particle removal
+  int evaluate(const dem::System& s, std::size_t i, int previous) const;
+  void finish(const dem::System& s, const std::string& reason);
+  bool converged() const;
+  double volume_of(const dem::System& s, std::size_t i) const;
+
+  CouplingConfig c_;
+  double threshold_ = 0;  // dynamic mode, Pa s
+  std::unique_ptr<Writer> writer_;
+  std::vector<WindowStats> done_;
+  // window in progress
+  bool open_ = false;
+  double t0_ = 0, z_cut_ = 0, band_ = 0, batch_len_ = 0;
+  long long steps_ = 0;
+  std::vector<std::int64_t> ids_;  // id of each slot when last seen
+  std::vector<int> comp_, cls_;     // compartment and class of each slot
+  std::size_t n_ = 0;
+  std::vector<std::vector<double>> count_;      // per compartment n x n
+  std::vector<std::vector<double>> batch_;      // per compartment: batches x n x n
+  std::vector<std::vector<double>> speed_sum_, hist_;
+  std::vector<std::vector<double>> N_sum_, NN_sum_;
+  std::vector<double> pop_n_, pop_v_, cross_, trans_;
+  long long out_of_range_ = 0, other_ = 0;
+  std::unordered_map<std::uint64_t, double> last_start_;  // pair key -> start of its last contact
+  std::vector<int> occupied_;
+};
+
+}  // namespace granulate::coupling

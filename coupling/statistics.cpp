@@ -1,0 +1,391 @@
+#include "granulate/coupling/statistics.hpp"
+
+#include <H5Cpp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <stdexcept>
+
+#include "granulate/coupling/compartments.hpp"
+#include "granulate/dem/binder_solution.hpp"
+#include "granulate/errors.hpp"
+#include "granulate/h5.hpp"
+#include "granulate/version.hpp"
+
+namespace granulate::coupling {
+
+using dem::Kind;
+using dem::System;
+
+int size_class(double volume, const ClassesConfig& c) {
+  if (!(volume >= c.v_min)) return -1;
+  const double k = std::floor(std::log(volume / c.v_min) / std::log(c.ratio));
+  if (!(k < double(c.count))) return -1;
+  // Guard the edges against rounding in the logarithm: the class is the one whose [edge, edge ratio) holds v.
+  long i = long(k);
+  const double lo = c.v_min * std::pow(c.ratio, double(i));
+  if (volume < lo && i > 0) --i;
+  else if (volume >= lo * c.ratio && i + 1 < c.count) ++i;
+  return int(i);
+}
+
+// ---- kernels.h5 ------------------------------------------------------------------------------------------
+
+struct KernelStatistics::Writer {
+  std::unique_ptr<H5::H5File> file;
+  long long next = 0;
+  std::size_t n = 0;
+  Writer(const std::string& path, const CouplingConfig& c, bool resume, double resume_time, std::uint64_t hash) {
+    H5::Exception::dontPrint();
+    n = std::size_t(c.classes.count);
+    if (resume && std::filesystem::exists(path)) {
+      file = std::make_unique<H5::H5File>(path, H5F_ACC_RDWR);
+      H5::Group w = file->openGroup("/windows");
+      std::vector<std::string> names;
+      for (hsize_t i = 0; i < w.getNumObjs(); ++i) names.push_back(w.getObjnameByIdx(i));
+      std::sort(names.begin(), names.end());
+      for (const auto& nm : names) {
+        double end = 0;
+        w.openGroup(nm).openAttribute("end").read(H5::PredType::NATIVE_DOUBLE, &end);
+        if (end > resume_time + 1e-12) w.unlink(nm);  // written after the checkpoint: the resumed run writes it again
+        else ++next;
+      }
+      file->flush(H5F_SCOPE_GLOBAL);
+      return;
+    }
+    file = std::make_unique<H5::H5File>(path, H5F_ACC_TRUNC);
+    H5::Group root = file->openGroup("/");
+    h5::attr(root, "format", std::string("granulate-kernels"));
+    h5::attr(root, "schema_version", 1LL);
+    h5::attr(root, "granulate_version", std::string(kVersion));
+    char hb[32];
+    std::snprintf(hb, sizeof hb, "%016llx", (unsigned long long)hash);
+    h5::attr(root, "config_hash", std::string(hb));
+    h5::attr(root, "compartment_mode", c.compartments.mode);
+    h5::attr(root, "solid_fraction", c.solid_fraction);
+    h5::attr(root, "separation_time", c.separation_time);
+    H5::Group cl = file->createGroup("/classes");
+    std::vector<double> edges(n + 1), pivots(n);
+    for (std::size_t i = 0; i <= n; ++i) edges[i] = c.classes.v_min * std::pow(c.classes.ratio, double(i));
+    for (std::size_t i = 0; i < n; ++i) pivots[i] = edges[i] * std::sqrt(c.classes.ratio);
+    h5::dataset(cl, "edges", edges, {n + 1});
+    h5::dataset(cl, "pivots", pivots, {n});
+    file->createGroup("/windows");
+    file->flush(H5F_SCOPE_GLOBAL);
+  }
+  void write(const WindowStats& w, std::size_t bins) {
+    char name[32];
+    std::snprintf(name, sizeof name, "/windows/w%05lld", next++);
+    H5::Group g = file->createGroup(name);
+    h5::attr(g, "start", w.start);
+    h5::attr(g, "end", w.end);
+    h5::attr(g, "steps", w.steps);
+    h5::attr(g, "batches", w.batches);
+    h5::attr(g, "reason", w.reason);
+    h5::attr(g, "out_of_range_granule_steps", w.out_of_range);
+    h5::attr(g, "other_contacts", w.other_contacts);
+    const std::size_t nc = w.compartments;
+    h5::dataset(g, "exchange", w.exchange, {nc, nc});
+    h5::dataset(g, "transitions", w.transitions, {nc, nc});
+    h5::dataset(g, "cross_collisions", w.cross, {n, n});
+    for (std::size_t k = 0; k < nc; ++k) {
+      const auto& c = w.comp[k];
+      char cname[32];
+      std::snprintf(cname, sizeof cname, "c%zu", k);  // (not "c" + to_string: GCC 12's -Wrestrict false positive)
+      H5::Group cg = g.createGroup(cname);
+      h5::attr(cg, "number", c.number);
+      h5::attr(cg, "solid_volume", c.solid_volume);
+      h5::attr(cg, "volume", c.volume);
+      h5::dataset(cg, "collisions", c.collisions, {n, n});
+      h5::dataset(cg, "C", c.C, {n, n});
+      h5::dataset(cg, "C_err", c.C_err, {n, n});
+      h5::dataset(cg, "C_poisson_err", c.C_poisson_err, {n, n});
+      h5::dataset(cg, "beta", c.beta, {n, n});
+      h5::dataset(cg, "beta_err", c.beta_err, {n, n});
+      std::vector<double> measured(c.beta_measured.begin(), c.beta_measured.end());
+      h5::dataset(cg, "beta_measured", measured, {n, n});
+      h5::dataset(cg, "N_mean", c.N_mean, {n});
+      h5::dataset(cg, "NN_mean", c.NN_mean, {n, n});
+      h5::dataset(cg, "impact_speed_mean", c.speed_mean, {n, n});
+      h5::dataset(cg, "impact_speed_histogram", c.speed_hist, {n, n, bins});
+    }
+    file->flush(H5F_SCOPE_GLOBAL);
+  }
+};
+
+// ---- the observer ----------------------------------------------------------------------------------------
+
+KernelStatistics::KernelStatistics(const CouplingConfig& c, const System& s, std::string file, bool resume, std::uint64_t hash) : c_(c) {
+  n_ = std::size_t(c.classes.count);
+  if (c.compartments.mode == "dynamic") {
+    if (!s.wet.enabled) throw InputError("coupling.compartments.mode: dynamic compartments need a wet scene (a `liquid` section)");
+    threshold_ = c.compartments.viscosity ? *c.compartments.viscosity : s.wet.liq.high_viscosity;
+  }
+  if (!file.empty()) writer_ = std::make_unique<Writer>(file, c, resume, s.time, hash);
+}
+
+KernelStatistics::~KernelStatistics() = default;
+
+double KernelStatistics::volume_of(const System& s, std::size_t i) const {
+  if (s.wet.enabled && s.wet.kind(s.p.mat[i]) == Kind::Api) return s.wet.L.solid[i] / s.wet.mat[std::size_t(s.p.mat[i])].density;
+  const double r = s.p.r[i];
+  return 4.0 / 3.0 * M_PI * r * r * r;
+}
+
+int KernelStatistics::evaluate(const System& s, std::size_t i, int previous) const {
+  if (s.wet.enabled) {
+    const Kind k = s.wet.kind(s.p.mat[i]);
+    if (k != Kind::Api && k != Kind::Solid) return -1;  // not a granule
+  }
+  if (c_.compartments.mode == "dynamic") {
+    const auto& L = s.wet.L;
+    const double ext = L.ew[i] + L.eb[i];
+    const double mu = ext > 0 ? dem::binder::viscosity(L.eb[i] / ext) : 0.0;
+    return zone_by_viscosity(mu, threshold_, c_.compartments.hysteresis, previous);
+  }
+  if (c_.compartments.zone.box) return zone_by_box(s.p.x[i], c_.compartments.zone.box->min, c_.compartments.zone.box->max, band_, previous);
+  return zone_by_height(s.p.x[i].z, z_cut_, band_, previous);
+}
+
+void KernelStatistics::track(const System& s) {
+  // Slots change when particles are removed (absorbed droplets, particles leaving the domain) and grow
+  // when droplets are sprayed: the compartments follow the ids.
+  const std::size_t np = s.p.size();
+  if (ids_.size() == np && std::equal(ids_.begin(), ids_.end(), s.p.id.begin())) return;
+  std::unordered_map<std::int64_t, int> old;
+  old.reserve(ids_.size());
+  for (std::size_t i = 0; i < ids_.size(); ++i) old.emplace(ids_[i], comp_[i]);
+  ids_.assign(s.p.id.begin(), s.p.id.end());
+  comp_.assign(np, -1);
+  for (std::size_t i = 0; i < np; ++i) {
+    const auto it = old.find(ids_[i]);
+    if (it != old.end()) comp_[i] = it->second;
+  }
+  cls_.assign(np, -1);
+}
+
+void KernelStatistics::begin(const System& s) {
+  open_ = true;
+  t0_ = s.time;
+  steps_ = 0;
+  const std::size_t nc = 2, nn = n_ * n_;
+  batch_len_ = c_.window.length / double(c_.window.batches);
+  const auto& z = c_.compartments.zone;
+  if (c_.compartments.mode == "static") {
+    if (z.box) {
+      const Vec3 d = z.box->max - z.box->min;
+      band_ = c_.compartments.hysteresis * std::min({d.x, d.y, d.z});
+    } else {
+      std::vector<double> h;
+      for (std::size_t i = 0; i < s.p.size(); ++i)
+        if (!s.wet.enabled || s.wet.kind(s.p.mat[i]) == Kind::Api || s.wet.kind(s.p.mat[i]) == Kind::Solid) h.push_back(s.p.x[i].z);
+      const double H = height_quantile(h, 0.99);
+      z_cut_ = (1 - z.upper_fraction) * H;
+      band_ = c_.compartments.hysteresis * H;
+    }
+  }
+  // The zone may move with the window (the bed height is measured anew): membership is re-evaluated here,
+  // keeping each granule's side within the band, and a change of definition is not counted as exchange.
+  for (std::size_t i = 0; i < comp_.size() && i < s.p.size(); ++i) comp_[i] = evaluate(s, i, comp_[i]);
+  count_.assign(nc, std::vector<double>(nn, 0.0));
+  batch_.assign(nc, std::vector<double>(std::size_t(c_.window.batches) * nn, 0.0));
+  speed_sum_.assign(nc, std::vector<double>(nn, 0.0));
+  hist_.assign(nc, std::vector<double>(nn * std::size_t(c_.speed_bins), 0.0));
+  N_sum_.assign(nc, std::vector<double>(n_, 0.0));
+  NN_sum_.assign(nc, std::vector<double>(nn, 0.0));
+  pop_n_.assign(nc, 0.0);
+  pop_v_.assign(nc, 0.0);
+  cross_.assign(nn, 0.0);
+  trans_.assign(nc * nc, 0.0);
+  out_of_range_ = other_ = 0;
+}
+
+bool KernelStatistics::after_step(System& s) {
+  if (!open_) {
+    if (s.time < c_.window.start - 0.5 * s.dt) return true;
+    track(s);
+    std::fill(comp_.begin(), comp_.end(), -1);  // first evaluation: each granule on the side of the boundary itself
+    begin(s);
+    return true;
+  }
+  track(s);
+  const std::size_t np = s.p.size(), nc = 2;
+  // Membership, classes, transitions and the populations of this step.
+  std::vector<double> Nk(nc * n_, 0.0);
+  for (std::size_t i = 0; i < np; ++i) {
+    const int prev = comp_[i];
+    const int k = evaluate(s, i, prev);
+    if (k < 0) {
+      comp_[i] = -1;
+      cls_[i] = -1;
+      continue;
+    }
+    if (prev >= 0 && prev != k) trans_[std::size_t(prev) * nc + std::size_t(k)] += 1;
+    comp_[i] = k;
+    const double v = volume_of(s, i);
+    const int c = size_class(v, c_.classes);
+    cls_[i] = c;
+    pop_n_[std::size_t(k)] += 1;
+    pop_v_[std::size_t(k)] += v;
+    if (c < 0) {
+      ++out_of_range_;
+      continue;
+    }
+    Nk[std::size_t(k) * n_ + std::size_t(c)] += 1;
+  }
+  for (std::size_t k = 0; k < nc; ++k) {
+    occupied_.clear();
+    for (std::size_t i = 0; i < n_; ++i)
+      if (Nk[k * n_ + i] > 0) occupied_.push_back(int(i));
+    for (int a : occupied_) {
+      const double na = Nk[k * n_ + std::size_t(a)];
+      N_sum_[k][std::size_t(a)] += na;
+      for (int b : occupied_) NN_sum_[k][std::size_t(a) * n_ + std::size_t(b)] += a == b ? na * (na - 1) : na * Nk[k * n_ + std::size_t(b)];
+    }
+  }
+  // Collisions: contacts that began in this step, between granules, not within separation_time of the
+  // same pair's previous contact.
+  const long long batch = std::min<long long>(c_.window.batches - 1, (long long)std::floor((s.time - t0_) / batch_len_));
+  const std::size_t nn = n_ * n_, bins = std::size_t(c_.speed_bins);
+  for (const dem::ContactEvent& e : s.contact_events) {
+    if (e.i < 0 || e.j < 0) continue;
+    const int ki = comp_[std::size_t(e.i)], kj = comp_[std::size_t(e.j)];
+    if (ki < 0 || kj < 0) {
+      ++other_;
+      continue;
+    }
+    const std::uint64_t key = (std::uint64_t(e.id_i) << 32) ^ std::uint64_t(std::uint32_t(e.id_j));
+    auto [it, fresh] = last_start_.try_emplace(key, s.time);
+    if (!fresh) {
+      const double since = s.time - it->second;
+      it->second = s.time;
+      if (since < c_.separation_time) continue;  // chatter within one impact
+    }
+    const int ci = cls_[std::size_t(e.i)], cj = cls_[std::size_t(e.j)];
+    if (ci < 0 || cj < 0) continue;  // out of the classes (counted in out_of_range)
+    const std::size_t a = std::size_t(ci), b = std::size_t(cj);
+    if (ki != kj) {
+      cross_[a * n_ + b] += 1;
+      if (a != b) cross_[b * n_ + a] += 1;
+      continue;
+    }
+    const std::size_t k = std::size_t(ki);
+    const double v = std::max(0.0, e.approach_speed);
+    const std::size_t bin = std::min(bins - 1, std::size_t(v / c_.speed_max * double(bins)));
+    for (const auto& [x, y] : {std::pair{a, b}, std::pair{b, a}}) {
+      count_[k][x * n_ + y] += 1;
+      batch_[k][std::size_t(batch) * nn + x * n_ + y] += 1;
+      speed_sum_[k][x * n_ + y] += v;
+      hist_[k][(x * n_ + y) * bins + bin] += 1;
+      if (a == b) break;
+    }
+  }
+  ++steps_;
+  if (steps_ % 1000 == 0)  // forget pairs whose last contact is long past
+    for (auto it = last_start_.begin(); it != last_start_.end();)
+      it = s.time - it->second > c_.separation_time ? last_start_.erase(it) : std::next(it);
+  const double elapsed = s.time - t0_, half = 0.5 * s.dt;
+  if (c_.window.max_relative_error <= 0) {
+    if (elapsed >= c_.window.length - half) finish(s, "length");
+  } else if (elapsed >= c_.window.length - half && converged()) {
+    finish(s, "converged");
+  } else if (elapsed >= c_.window.max_length - half) {
+    finish(s, "max_length");
+  }
+  return true;
+}
+
+bool KernelStatistics::converged() const {
+  // Batch means over the batches so far (the batch length grows with the window: see finish()).
+  bool any = false;
+  for (std::size_t k = 0; k < count_.size(); ++k)
+    for (std::size_t a = 0; a < n_; ++a)
+      for (std::size_t b = a; b < n_; ++b) {
+        if (count_[k][a * n_ + b] < double(c_.window.min_collisions)) continue;
+        any = true;
+        const double rel = 1 / std::sqrt(count_[k][a * n_ + b]);  // Poisson bound first (cheap)
+        if (rel > c_.window.max_relative_error) return false;
+      }
+  return any;
+}
+
+void KernelStatistics::finish(const System& s, const std::string& reason) {
+  WindowStats w;
+  w.start = t0_;
+  w.end = s.time;
+  w.steps = steps_;
+  w.reason = reason;
+  w.classes = n_;
+  w.compartments = 2;
+  const double T = w.end - w.start;
+  const std::size_t nc = 2, nn = n_ * n_, bins = std::size_t(c_.speed_bins);
+  const long long B = c_.window.batches;
+  // With a window longer than `length` (convergence rule) the last batch holds the extra time.
+  w.batches = B;
+  const double steps = double(std::max<long long>(steps_, 1));
+  w.comp.resize(nc);
+  for (std::size_t k = 0; k < nc; ++k) {
+    WindowStats::Compartment& c = w.comp[k];
+    c.collisions = count_[k];
+    c.C.assign(nn, 0.0);
+    c.C_err.assign(nn, 0.0);
+    c.C_poisson_err.assign(nn, 0.0);
+    c.beta.assign(nn, 0.0);
+    c.beta_err.assign(nn, 0.0);
+    c.beta_measured.assign(nn, 0);
+    c.N_mean.assign(n_, 0.0);
+    c.NN_mean.assign(nn, 0.0);
+    c.speed_mean.assign(nn, 0.0);
+    c.speed_hist = hist_[k];
+    c.number = pop_n_[k] / steps;
+    c.solid_volume = pop_v_[k] / steps;
+    c.volume = c.solid_volume / c_.solid_fraction;
+    for (std::size_t i = 0; i < n_; ++i) c.N_mean[i] = N_sum_[k][i] / steps;
+    for (std::size_t q = 0; q < nn; ++q) {
+      c.NN_mean[q] = NN_sum_[k][q] / steps;
+      const double cnt = count_[k][q];
+      c.C[q] = T > 0 ? cnt / T : 0.0;
+      c.C_poisson_err[q] = T > 0 ? std::sqrt(cnt) / T : 0.0;
+      c.speed_mean[q] = cnt > 0 ? speed_sum_[k][q] / cnt : 0.0;
+      // Batch means: each batch's frequency over its own duration (the last one to the window's end).
+      double mean = 0, m2 = 0;
+      for (long long b = 0; b < B; ++b) {
+        const double len = b + 1 < B ? batch_len_ : T - double(B - 1) * batch_len_;
+        const double f = len > 0 ? batch_[k][std::size_t(b) * nn + q] / len : 0.0;
+        mean += f;
+        m2 += f * f;
+      }
+      mean /= double(B);
+      const double var = std::max(0.0, (m2 / double(B) - mean * mean) * double(B) / double(B - 1));
+      c.C_err[q] = std::sqrt(var / double(B));
+      const std::size_t i = q / n_, j = q % n_;
+      if (c.NN_mean[q] > 0) {
+        c.beta[q] = (i == j ? 2.0 : 1.0) * c.C[q] * c.volume / c.NN_mean[q];
+        c.beta_err[q] = c.C[q] > 0 ? c.beta[q] * c.C_err[q] / c.C[q] : 0.0;
+      }
+      c.beta_measured[q] = cnt >= double(c_.window.min_collisions) ? 1 : 0;
+    }
+  }
+  w.transitions = trans_;
+  w.exchange.assign(nc * nc, 0.0);
+  for (std::size_t a = 0; a < nc; ++a)
+    for (std::size_t b = 0; b < nc; ++b)
+      if (a != b && w.comp[a].number > 0 && T > 0) w.exchange[a * nc + b] = trans_[a * nc + b] / T / w.comp[a].number;
+  w.cross = cross_;
+  w.out_of_range = out_of_range_;
+  w.other_contacts = other_;
+  if (writer_) writer_->write(w, bins);
+  done_.push_back(std::move(w));
+  begin(s);  // the next window starts here
+}
+
+void KernelStatistics::end_window(System& s, bool stopped) {
+  // At the run's end a window in progress is written as it stands (marked); after a signal it is not:
+  // the resumed run starts a new window at the checkpoint.
+  if (open_ && !stopped && steps_ > 0) finish(s, "end of run");
+  open_ = false;
+}
+
+}  // namespace granulate::coupling

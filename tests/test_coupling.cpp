@@ -1,0 +1,248 @@
+// The coupling's DEM statistics: compartments as pure functions, exchange counted on scripted
+// trajectories, and the collision frequency against Enskog's kinetic theory of a dilute hard-sphere gas.
+#include <gtest/gtest.h>
+
+#include <H5Cpp.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "cli_helpers.hpp"
+#include "granulate/coupling/compartments.hpp"
+#include "granulate/coupling/statistics.hpp"
+#include "granulate/dem/window.hpp"
+#include "helpers.hpp"
+
+using namespace granulate;
+using namespace granulate::coupling;
+using namespace granulate::dem;
+using namespace granulate::dem::test;
+
+TEST(Compartments, BandsKeepTheSideAndFirstEvaluationsTakeTheBoundary) {
+  // Height zone: cut 10 mm, band 1 mm.
+  EXPECT_EQ(zone_by_height(0.0125, 0.01, 0.001, 0), 1);   // above the band: in, whatever before
+  EXPECT_EQ(zone_by_height(0.0085, 0.01, 0.001, 1), 0);   // below the band: out
+  EXPECT_EQ(zone_by_height(0.0105, 0.01, 0.001, 0), 0);   // in the band: keeps its side
+  EXPECT_EQ(zone_by_height(0.0095, 0.01, 0.001, 1), 1);
+  EXPECT_EQ(zone_by_height(0.0105, 0.01, 0.001, -1), 1);  // first evaluation: the boundary itself
+  EXPECT_EQ(zone_by_height(0.0095, 0.01, 0.001, -1), 0);
+  // A granule rattling within the band never changes compartment.
+  int k = 1;
+  int changes = 0;
+  for (int s = 0; s < 1000; ++s) {
+    const int nk = zone_by_height(0.01 + 0.0009 * std::sin(0.37 * s), 0.01, 0.001, k);
+    changes += nk != k;
+    k = nk;
+  }
+  EXPECT_EQ(changes, 0);
+  // Box zone: depth inside the box against a shell of half-width band.
+  const Vec3 lo{0, 0, 0}, hi{0.02, 0.02, 0.02};
+  EXPECT_EQ(zone_by_box({0.01, 0.01, 0.01}, lo, hi, 0.001, 0), 1);
+  EXPECT_EQ(zone_by_box({0.01, 0.01, 0.0205}, lo, hi, 0.001, 1), 1);  // 0.5 mm outside: in the band
+  EXPECT_EQ(zone_by_box({0.01, 0.01, 0.0215}, lo, hi, 0.001, 1), 0);
+  EXPECT_EQ(zone_by_box({0.01, 0.0195, 0.01}, lo, hi, 0.001, 0), 0);  // 0.5 mm inside: in the band
+  // Viscosity: relative band, dry granules always out.
+  EXPECT_EQ(zone_by_viscosity(0.021, 0.02, 0.1, 0), 0);
+  EXPECT_EQ(zone_by_viscosity(0.023, 0.02, 0.1, 0), 1);
+  EXPECT_EQ(zone_by_viscosity(0.019, 0.02, 0.1, 1), 1);
+  EXPECT_EQ(zone_by_viscosity(0.0, 0.02, 0.1, 1), 0);
+  // Quantile (nearest rank) and the size classes.
+  EXPECT_EQ(height_quantile({5, 1, 4, 2, 3}, 0.99), 5);
+  EXPECT_EQ(height_quantile({5, 1, 4, 2, 3}, 0.5), 3);
+  ClassesConfig cl;
+  cl.v_min = 1e-9;
+  cl.ratio = 2;
+  cl.count = 4;
+  EXPECT_EQ(size_class(0.99e-9, cl), -1);
+  EXPECT_EQ(size_class(1e-9, cl), 0);
+  EXPECT_EQ(size_class(2e-9, cl), 1);
+  EXPECT_EQ(size_class(7.99e-9, cl), 2);
+  EXPECT_EQ(size_class(15.9e-9, cl), 3);
+  EXPECT_EQ(size_class(16e-9, cl), -1);
+}
+
+TEST(CouplingStatistics, ExchangeOnScriptedTrajectoriesIsExact) {
+  // Ten particles far apart, no gravity, moving up at 0.1 m/s out of a box zone whose top is at 20 mm,
+  // from heights 15.55..20.05 mm: particle k leaves in the middle of a known step. Transitions and the window-mean population
+  // of the zone are counted here independently from the same step times.
+  SceneConfig c = basic_scene();
+  const double v = 0.1, top = 0.02, dt = 1e-4;
+  for (int k = 0; k < 10; ++k) add_particle(c, {0.01 * k, 0, 0.01555 + 0.0005 * k}, {0, 0, v});
+  System s = build(c, dt);
+  CouplingConfig cc;
+  cc.compartments.zone.box = BoxRegion{{-1, -1, 0}, {1, 1, top}};
+  cc.compartments.hysteresis = 0;
+  cc.classes.v_min = 1e-9;
+  cc.classes.count = 4;
+  cc.window.start = 0;
+  cc.window.length = 0.05;
+  KernelStatistics st(cc, s, "", false, 0);
+  run_until(s, 0.0500001, {&st});
+  ASSERT_EQ(st.windows().size(), 1u);
+  const WindowStats& w = st.windows()[0];
+  // Independent count: the window opens after step 1 (membership evaluated there) and takes steps 2..N.
+  double inside = 0, left = 0;
+  long long steps = 0;
+  for (long long n = 2; n * dt <= 0.05 + 0.5 * dt; ++n, ++steps)
+    for (int k = 0; k < 10; ++k) {
+      const double z = 0.01555 + 0.0005 * k + v * (double(n) * dt);
+      const double z_prev = z - v * dt;
+      const bool in = top - z >= 0, was = top - z_prev >= 0;
+      inside += in;
+      left += was && !in;
+    }
+  EXPECT_EQ(w.steps, steps);
+  EXPECT_EQ(w.transitions[1 * 2 + 0], left);
+  EXPECT_EQ(w.transitions[0 * 2 + 1], 0);
+  const double T = w.end - w.start, n1 = inside / double(steps);
+  EXPECT_NEAR(w.comp[1].number, n1, 1e-12);
+  EXPECT_NEAR(w.exchange[1 * 2 + 0], left / T / n1, 1e-9 * left / T / n1);
+  std::printf("measured: %g transitions out of the zone, exchange %.6f 1/s (independent count %.6f)\n", w.transitions[2],
+              w.exchange[2], left / T / n1);
+}
+
+namespace {
+/// A dilute gas of elastic, frictionless spheres in a closed box without gravity, Maxwellian velocities.
+struct GasRun {
+  double C = 0, C_err = 0, expected = 0, n = 0, kT_m = 0, collisions = 0;
+};
+
+GasRun gas(unsigned seed) {
+  const int N = 500;
+  const double r = 1e-3, d = 2 * r, phi = 0.05, sigma = 3.0;  // sigma: m/s per velocity component
+  const double vp = 4.0 / 3.0 * M_PI * r * r * r, L = std::cbrt(N * vp / phi);
+  SceneConfig c = basic_scene(1.0, 0.0, 0.0);
+  c.materials[0].shear_modulus = 1e9;
+  c.simulation.seed = seed;
+  for (const auto& [p, nrm] : {std::pair{Vec3{0, 0, 0}, Vec3{1, 0, 0}}, std::pair{Vec3{L, 0, 0}, Vec3{-1, 0, 0}},
+                               std::pair{Vec3{0, 0, 0}, Vec3{0, 1, 0}}, std::pair{Vec3{0, L, 0}, Vec3{0, -1, 0}},
+                               std::pair{Vec3{0, 0, 0}, Vec3{0, 0, 1}}, std::pair{Vec3{0, 0, L}, Vec3{0, 0, -1}}}) {
+    WallConfig w;
+    w.plane = PlaneWallConfig{p, nrm};
+    c.walls.push_back(w);
+  }
+  InsertConfig ins;
+  ins.material = "glass";
+  ins.count = N;
+  ins.region.box = BoxRegion{{0, 0, 0}, {L, L, L}};
+  c.particles.insert.push_back(ins);
+  System s = build(c, 1.5e-6);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, sigma);
+  for (auto& v : s.p.v) v = {g(rng), g(rng), g(rng)};
+  // Let the gas forget its start (a few collision times), then count in the bulk: a central cube two
+  // diameters away from where the centres can reach the walls.
+  run_until(s, 0.005, {});
+  const double margin = r + 2 * d, a = L - 2 * margin;
+  CouplingConfig cc;
+  cc.compartments.zone.box = BoxRegion{{margin, margin, margin}, {L - margin, L - margin, L - margin}};
+  cc.compartments.hysteresis = 0;
+  cc.classes.v_min = 0.9 * vp;
+  cc.classes.ratio = 2;
+  cc.classes.count = 1;
+  cc.window.start = 0;
+  cc.window.length = 0.035;
+  cc.window.batches = 10;
+  cc.separation_time = 0;
+  KernelStatistics st(cc, s, "", false, 0);
+  // Temperature from the same steps: kT/m = <c^2>/3 over the particles, sampled every 50 steps.
+  struct Temp : StepObserver {
+    double sum = 0;
+    long long n = 0, k = 0;
+    bool after_step(System& sy) override {
+      if (++k % 50) return true;
+      double c2 = 0;
+      for (const auto& v : sy.p.v) c2 += norm2(v);
+      sum += c2 / double(sy.p.size()) / 3;
+      ++n;
+      return true;
+    }
+  } temp;
+  run_until(s, s.time + cc.window.length + 0.5 * s.dt, {&st, &temp});
+  EXPECT_EQ(st.windows().size(), 1u);
+  const WindowStats& w = st.windows().at(0);
+  GasRun out;
+  out.C = w.comp[1].C[0];
+  out.C_err = w.comp[1].C_err[0];
+  out.collisions = w.comp[1].collisions[0];
+  out.n = w.comp[1].N_mean[0] / (a * a * a);
+  out.kT_m = temp.sum / double(temp.n);
+  // Enskog: Z = 2 n^2 d^2 g0 sqrt(pi kT / m) collisions per unit volume and time, g0 Carnahan-Starling at
+  // the bulk solid fraction. Counted: pairs with both centres in the cube; at contact their separation is
+  // d along an isotropic direction w, so the midpoints lie in a box of sides a - d |w_k|: the volume is
+  // the average of prod_k (a - d |w_k|) over the sphere (quadrature below).
+  const double phib = out.n * vp, g0 = (1 - phib / 2) / std::pow(1 - phib, 3);
+  const double Z = 2 * out.n * out.n * d * d * g0 * std::sqrt(M_PI * out.kT_m);
+  double Veff = 0, wsum = 0;
+  const int nt = 400, np = 400;
+  for (int i = 0; i < nt; ++i) {
+    const double ct = -1 + (i + 0.5) * 2.0 / nt, st2 = std::sqrt(1 - ct * ct);  // uniform in cos(theta)
+    for (int j = 0; j < np; ++j) {
+      const double ph = (j + 0.5) * 2 * M_PI / np;
+      Veff += (a - d * std::fabs(st2 * std::cos(ph))) * (a - d * std::fabs(st2 * std::sin(ph))) * (a - d * std::fabs(ct));
+      wsum += 1;
+    }
+  }
+  Veff /= wsum;
+  out.expected = Z * Veff;
+  return out;
+}
+}  // namespace
+
+TEST(CouplingStatistics, CollisionFrequencyOfADiluteGasIsEnskogs) {
+  // Tolerance 5 %: the statistical error of one run is ~1.5 % (about 4,000 collisions); the soft contacts
+  // last ~2 % of a free flight. The reported batch-means errors are checked against the spread of the
+  // five seeds with a chi-square test (4 degrees of freedom, 99 % interval [0.21, 14.9]).
+  std::vector<GasRun> runs;
+  for (unsigned seed : {1u, 2u, 3u, 4u, 5u}) runs.push_back(gas(seed));
+  double mean = 0;
+  for (const auto& g : runs) mean += g.C / g.expected / double(runs.size());
+  double chi2 = 0;
+  for (const auto& g : runs) {
+    const double ratio = g.C / g.expected;
+    std::printf("measured: C = %.1f +- %.1f 1/s (%.0f collisions), Enskog %.1f 1/s, ratio %.4f (n = %.4g 1/m^3, kT/m = %.4f m^2/s^2)\n", g.C,
+                g.C_err, g.collisions, g.expected, ratio, g.n, g.kT_m);
+    EXPECT_NEAR(ratio, 1.0, 0.05);
+    chi2 += std::pow((g.C - mean * g.expected) / g.C_err, 2);
+  }
+  std::printf("measured: mean ratio %.4f over 5 seeds, chi-square of the reported errors %.2f (4 degrees of freedom)\n", mean, chi2);
+  EXPECT_NEAR(mean, 1.0, 0.03);
+  EXPECT_GT(chi2, 0.21);
+  EXPECT_LT(chi2, 14.9);
+}
+
+TEST(CouplingStatistics, ARunWithACouplingSectionWritesKernelsFile) {
+  const std::string d = granulate::test::cli_dir("coupling_run");
+  std::string scene = granulate::test::box_scene("0.2", 300, "0.05");
+  scene += "coupling:\n  classes: {v_min: 1.0e-8, ratio: 2, count: 8}\n  window: {start: 0.1, length: 0.05, batches: 5}\n";
+  const std::string cfg = granulate::test::write_file(d + "/s.yaml", scene);
+  ASSERT_EQ(granulate::test::run_program({"run", cfg, "--out", d + "/r", "--quiet"}, d + "/r.txt"), 0) << granulate::test::slurp(d + "/r.txt");
+  H5::H5File f(d + "/r/kernels.h5", H5F_ACC_RDONLY);
+  H5::Group ws = f.openGroup("/windows");
+  ASSERT_EQ(ws.getNumObjs(), 2u);  // [0.1, 0.15], [0.15, 0.2]
+  H5::Group w = ws.openGroup("w00000");
+  double start = 0, end = 0;
+  w.openAttribute("start").read(H5::PredType::NATIVE_DOUBLE, &start);
+  w.openAttribute("end").read(H5::PredType::NATIVE_DOUBLE, &end);
+  EXPECT_NEAR(start, 0.1, 1e-9);
+  EXPECT_NEAR(end, 0.15, 1e-9);
+  auto read = [&](const std::string& ds) {
+    H5::DataSet x = w.openDataSet(ds);
+    std::vector<double> v(std::size_t(x.getSpace().getSimpleExtentNpoints()));
+    x.read(v.data(), H5::PredType::NATIVE_DOUBLE);
+    return v;
+  };
+  // beta_ij = C_ij V_c / <N_i N_j> (i != j), 2 C_ii V_c / <N_i (N_i - 1)>: the file's numbers agree.
+  const auto C = read("c0/C"), beta = read("c0/beta"), NN = read("c0/NN_mean");
+  double V = 0;
+  w.openGroup("c0").openAttribute("volume").read(H5::PredType::NATIVE_DOUBLE, &V);
+  ASSERT_EQ(C.size(), 64u);
+  double collisions = 0;
+  for (double x : read("c0/collisions")) collisions += x;
+  EXPECT_GT(collisions, 0);
+  for (std::size_t q = 0; q < 64; ++q)
+    if (NN[q] > 0) {
+      EXPECT_NEAR(beta[q], (q / 8 == q % 8 ? 2 : 1) * C[q] * V / NN[q], 1e-12 * std::fabs(beta[q]));
+    }
+}
