@@ -11,6 +11,7 @@
 #include "granulate/errors.hpp"
 #include "granulate/log.hpp"
 #include "granulate/dem/config.hpp"
+#include "granulate/coupling/export.hpp"
 #include "granulate/coupling/statistics.hpp"
 #include "granulate/dem/runner.hpp"
 #include "granulate/dem/scale.hpp"
@@ -29,6 +30,8 @@ commands:
   check CONFIG    validate a scene and print the resolved configuration
   pbm CONFIG      run a standalone population balance (see `granulate pbm --help`)
   scale [CONFIG]  scale-down calculator of thesis section 2.2 (see `granulate scale --help`)
+  export-kernel RUN_DIR
+                  one kernel of a run's kernels.h5 for other PBM codes (see `granulate export-kernel --help`)
   config-docs     print the reference of every configuration key (Markdown, docs/config.md);
                   `config-docs pbm` / `config-docs scale` for the population balance and scale keys
 
@@ -82,6 +85,25 @@ outputs reached kept, status `interrupted ...`).
 exit codes: 0 done (status `complete`, or `complete with warnings: ...` when more than
 lost_volume_warning of the volume left the grid), 1 internal error, 2 bad configuration, 3 solver
 failure, 4 I/O error, 130 interrupted
+)";
+
+const char* kExportHelp = R"(usage: granulate export-kernel RUN_DIR --out FILE [--window K|mean] [--compartment 0|1]
+                                [--format csv|hdf5|json] [--per-pair] [--overwrite]
+
+Writes the aggregation kernel beta of one compartment, measured by a run with a `coupling` section
+(RUN_DIR/kernels.h5, docs/coupling.md), in a versioned schema (docs/kernels.md). CSV holds beta alone and
+is read by `granulate pbm` as a table; HDF5 and JSON add its errors, C, the populations, the exchange
+rates, the grid and the provenance.
+
+options:
+  --out FILE        the file to write (refused if it exists, unless --overwrite)
+  --window K|mean   window K (0-based) or the mean of all windows (default: mean)
+  --compartment C   0 or 1 (default 0)
+  --format F        csv, hdf5 or json (default: from the extension of FILE)
+  --per-pair        beta / compartment volume: 1/s per pair, for numbers per compartment (default m^3/s)
+  --overwrite       replace FILE
+
+exit codes: 0 done, 2 bad input (no kernels.h5, no such window), 4 cannot write
 )";
 
 const char* kScaleHelp = R"(usage: granulate scale [CONFIG]
@@ -205,6 +227,32 @@ int real_main(int argc, char** argv) {
     }
     if (config.empty()) return usage_error("pbm needs a CONFIG file", kPbmHelp);
     return granulate::pbm::run_pbm(config, out, overwrite);
+  }
+  if (cmd == "export-kernel") {
+    if (has_help(rest)) { std::cout << kExportHelp; return 0; }
+    granulate::coupling::ExportOptions o;
+    for (std::size_t i = 0; i < rest.size(); ++i) {
+      const std::string& a = rest[i];
+      const bool has_value = i + 1 < rest.size();
+      if ((a == "--out" || a == "--window" || a == "--compartment" || a == "--format") && !has_value)
+        return usage_error(a + " needs a value", kExportHelp);
+      if (a == "--out") o.out = rest[++i];
+      else if (a == "--window") o.window = rest[++i];
+      else if (a == "--format") o.format = rest[++i];
+      else if (a == "--compartment") {
+        const std::string v = rest[++i];
+        if (v != "0" && v != "1") return usage_error("--compartment needs 0 or 1, got '" + granulate::clip(v, 20) + "'", kExportHelp);
+        o.compartment = v == "1" ? 1 : 0;
+      }
+      else if (a == "--per-pair") o.per_pair = true;
+      else if (a == "--overwrite") o.overwrite = true;
+      else if (!a.empty() && a[0] == '-') return usage_error("unknown option " + a, kExportHelp);
+      else if (o.run_dir.empty()) o.run_dir = a;
+      else return usage_error("more than one RUN_DIR given", kExportHelp);
+    }
+    if (o.run_dir.empty()) return usage_error("export-kernel needs a RUN_DIR", kExportHelp);
+    if (o.out.empty()) return usage_error("export-kernel needs --out FILE", kExportHelp);
+    return granulate::coupling::export_kernel(o);
   }
   if (cmd == "scale") {
     if (has_help(rest)) { std::cout << kScaleHelp; return 0; }

@@ -66,6 +66,7 @@ struct KernelStatistics::Writer {
     h5::attr(root, "compartment_mode", c.compartments.mode);
     h5::attr(root, "solid_fraction", c.solid_fraction);
     h5::attr(root, "separation_time", c.separation_time);
+    h5::attr(root, "min_collisions", double(c.window.min_collisions));
     H5::Group cl = file->createGroup("/classes");
     std::vector<double> edges(n + 1), pivots(n);
     for (std::size_t i = 0; i <= n; ++i) edges[i] = c.classes.v_min * std::pow(c.classes.ratio, double(i));

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <sstream>
 
 #include "cli_helpers.hpp"
 #include "granulate/coupling/compartments.hpp"
@@ -245,4 +246,109 @@ TEST(CouplingStatistics, ARunWithACouplingSectionWritesKernelsFile) {
     if (NN[q] > 0) {
       EXPECT_NEAR(beta[q], (q / 8 == q % 8 ? 2 : 1) * C[q] * V / NN[q], 1e-12 * std::fabs(beta[q]));
     }
+}
+
+TEST(CouplingStatistics, ExportedKernelsMatchTheRunAndRoundTripThroughGranulatePbm) {
+  using namespace granulate::test;
+  const std::string d = cli_dir("coupling_export");
+  std::string scene = box_scene("0.2", 300, "0.05");
+  scene += "coupling:\n  classes: {v_min: 1.0e-8, ratio: 2, count: 8}\n  window: {start: 0.1, length: 0.05, batches: 5}\n";
+  const std::string cfg = write_file(d + "/s.yaml", scene);
+  ASSERT_EQ(run_program({"run", cfg, "--out", d + "/r", "--quiet"}, d + "/r.txt"), 0) << slurp(d + "/r.txt");
+  const std::string run = d + "/r";
+  for (const char* f : {"w0.csv", "w0.json", "w0.h5", "mean.csv"}) {
+    const std::string w = std::string(f).starts_with("mean") ? "mean" : "0";
+    ASSERT_EQ(run_program({"export-kernel", run, "--window", w, "--out", d + "/" + f}, d + "/e.txt"), 0) << slurp(d + "/e.txt");
+  }
+  // The CSV holds window 0's beta of compartment 0 to all 17 digits.
+  H5::H5File k(run + "/kernels.h5", H5F_ACC_RDONLY);
+  auto read = [&](const std::string& ds) {
+    H5::DataSet x = k.openDataSet(ds);
+    std::vector<double> v(std::size_t(x.getSpace().getSimpleExtentNpoints()));
+    x.read(v.data(), H5::PredType::NATIVE_DOUBLE);
+    return v;
+  };
+  auto csv = [&](const std::string& path) {
+    std::vector<double> v;
+    std::istringstream in(slurp(path));
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream ls(line);
+      std::string cell;
+      while (std::getline(ls, cell, ',')) v.push_back(std::stod(cell));
+    }
+    return v;
+  };
+  const auto b0 = read("/windows/w00000/c0/beta"), e0 = csv(d + "/w0.csv");
+  ASSERT_EQ(e0.size(), 64u);
+  for (std::size_t q = 0; q < 64; ++q) EXPECT_EQ(e0[q], b0[q]) << q;
+  EXPECT_NE(slurp(d + "/w0.json").find("\"schema\": \"granulate-kernel\""), std::string::npos);
+  {
+    H5::H5File h(d + "/w0.h5", H5F_ACC_RDONLY);
+    H5::DataSet x = h.openDataSet("/collision_frequency");
+    std::vector<double> v(64);
+    x.read(v.data(), H5::PredType::NATIVE_DOUBLE);
+    EXPECT_EQ(v, b0);
+  }
+  // The mean: collisions and time-weighted populations of both windows, then beta = C V / NN.
+  double T = 0, V = 0;
+  std::vector<double> coll(64, 0.0), NN(64, 0.0);
+  for (const char* w : {"w00000", "w00001"}) {
+    H5::Group g = k.openGroup(std::string("/windows/") + w);
+    double t0 = 0, t1 = 0, vol = 0;
+    g.openAttribute("start").read(H5::PredType::NATIVE_DOUBLE, &t0);
+    g.openAttribute("end").read(H5::PredType::NATIVE_DOUBLE, &t1);
+    g.openGroup("c0").openAttribute("volume").read(H5::PredType::NATIVE_DOUBLE, &vol);
+    const auto c = read(std::string("/windows/") + w + "/c0/collisions"), nn = read(std::string("/windows/") + w + "/c0/NN_mean");
+    for (std::size_t q = 0; q < 64; ++q) {
+      coll[q] += c[q];
+      NN[q] += nn[q] * (t1 - t0);
+    }
+    V += vol * (t1 - t0);
+    T += t1 - t0;
+  }
+  const auto em = csv(d + "/mean.csv");
+  for (std::size_t q = 0; q < 64; ++q) {
+    const double expect = NN[q] > 0 ? (q / 8 == q % 8 ? 2 : 1) * (coll[q] / T) * (V / T) / (NN[q] / T) : 0.0;
+    EXPECT_NEAR(em[q], expect, 1e-12 * std::fabs(expect)) << q;
+  }
+  // Bad input: no kernels file, no such window, an existing output, an unknown format.
+  EXPECT_EQ(run_program({"export-kernel", d, "--out", d + "/x.csv"}, d + "/bad1.txt"), 2);
+  EXPECT_NE(slurp(d + "/bad1.txt").find("no kernels file"), std::string::npos);
+  EXPECT_EQ(run_program({"export-kernel", run, "--window", "7", "--out", d + "/x.csv"}, d + "/bad2.txt"), 2);
+  EXPECT_NE(slurp(d + "/bad2.txt").find("window index 0 to 1"), std::string::npos) << slurp(d + "/bad2.txt");
+  EXPECT_EQ(run_program({"export-kernel", run, "--out", d + "/w0.csv"}, d + "/bad3.txt"), 2);
+  EXPECT_NE(slurp(d + "/bad3.txt").find("--overwrite"), std::string::npos);
+  EXPECT_EQ(run_program({"export-kernel", run, "--out", d + "/x.txt"}, d + "/bad4.txt"), 2);
+
+  // Round trip: `granulate pbm` reads the exported table (per pair, numbers per compartment). Start
+  // monodisperse in the best-sampled class k: over a short time the number falls at the rate
+  // beta_kk N^2 / 2 (the first aggregates are too few to aggregate again), so M0(T) tells the kernel
+  // entry that was used.
+  ASSERT_EQ(run_program({"export-kernel", run, "--window", "0", "--per-pair", "--out", d + "/pair.csv"}, d + "/e2.txt"), 0) << slurp(d + "/e2.txt");
+  const auto bp = csv(d + "/pair.csv");
+  const auto cnt = read("/windows/w00000/c0/collisions");
+  std::size_t kk = 0;
+  for (std::size_t i = 0; i < 8; ++i)
+    if (cnt[i * 9] > cnt[kk * 9]) kk = i;
+  ASSERT_GT(bp[kk * 9], 0);
+  const double N0 = 1000, beta = bp[kk * 9], Tp = 1e-4 / (beta * N0 / 2), pivot = 1e-8 * std::pow(2.0, double(kk)) * std::sqrt(2.0);
+  char pcfg[1024];
+  std::snprintf(pcfg, sizeof pcfg,
+                "grid: {v_min: 1.0e-8, ratio: 2, classes: 8}\ncompartments:\n  - name: bed\n    kernel: {type: table, file: pair.csv}\n"
+                "    initial: {distribution: monodisperse, number: %.17g, mean_volume: %.17g}\nend_time: %.17g\noutput_interval: %.17g\n"
+                "solver: {rtol: 1.0e-10}\n",
+                N0, pivot, Tp, Tp);
+  write_file(d + "/pbm.yaml", pcfg);
+  ASSERT_EQ(run_program({"pbm", d + "/pbm.yaml", "--out", d + "/p"}, d + "/p.txt"), 0) << slurp(d + "/p.txt");
+  H5::H5File p(d + "/p/pbm.h5", H5F_ACC_RDONLY);
+  H5::DataSet m = p.openDataSet("/moments");
+  std::vector<double> mom(std::size_t(m.getSpace().getSimpleExtentNpoints()));
+  m.read(mom.data(), H5::PredType::NATIVE_DOUBLE);
+  const double M0T = mom[mom.size() - 3];
+  const double expected = N0 / (1 + beta * N0 * Tp / 2);
+  std::printf("measured: exported beta_%zu%zu = %.6g 1/s per pair; granulate pbm M0(T) = %.9f, single-class solution %.9f\n", kk, kk, beta, M0T,
+              expected);
+  EXPECT_NEAR((N0 - M0T) / (N0 - expected), 1.0, 1e-3);
 }
