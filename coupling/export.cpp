@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "granulate/coupling/rates.hpp"
 #include "granulate/errors.hpp"
 #include "granulate/h5.hpp"
 #include "granulate/log.hpp"
@@ -148,8 +149,8 @@ ExportedKernel read_kernel(const std::string& run_dir, const std::string& window
       k.C[q] = T > 0 ? coll[q] / T : 0;
       k.C_err[q] = T > 0 ? std::sqrt(err2[q]) / T : 0;
       const double nnm = T > 0 ? NN[q] / T : 0;
-      if (nnm > 0) k.beta[q] = (q / n == q % n ? 2.0 : 1.0) * k.C[q] * k.volume / nnm;
-      if (k.C[q] > 0) k.beta_err[q] = k.beta[q] * k.C_err[q] / k.C[q];
+      k.beta[q] = aggregation_rate_constant(k.C[q], k.volume, nnm, q / n == q % n);
+      k.beta_err[q] = proportional_error(k.beta[q], k.C[q], k.C_err[q]);
       k.beta_measured[q] = coll[q] >= min_collisions ? 1 : 0;
     }
     k.exchange.assign(4, 0.0);

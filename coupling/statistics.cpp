@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "granulate/coupling/compartments.hpp"
+#include "granulate/coupling/rates.hpp"
 #include "granulate/dem/binder_solution.hpp"
 #include "granulate/errors.hpp"
 #include "granulate/h5.hpp"
@@ -362,10 +363,8 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
       const double var = std::max(0.0, (m2 / double(B) - mean * mean) * double(B) / double(B - 1));
       c.C_err[q] = std::sqrt(var / double(B));
       const std::size_t i = q / n_, j = q % n_;
-      if (c.NN_mean[q] > 0) {
-        c.beta[q] = (i == j ? 2.0 : 1.0) * c.C[q] * c.volume / c.NN_mean[q];
-        c.beta_err[q] = c.C[q] > 0 ? c.beta[q] * c.C_err[q] / c.C[q] : 0.0;
-      }
+      c.beta[q] = aggregation_rate_constant(c.C[q], c.volume, c.NN_mean[q], i == j);
+      c.beta_err[q] = proportional_error(c.beta[q], c.C[q], c.C_err[q]);
       c.beta_measured[q] = cnt >= double(c_.window.min_collisions) ? 1 : 0;
     }
   }
