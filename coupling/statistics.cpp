@@ -112,7 +112,20 @@ struct KernelStatistics::Writer {
       h5::dataset(cg, "NN_mean", c.NN_mean, {n, n});
       h5::dataset(cg, "impact_speed_mean", c.speed_mean, {n, n});
       h5::dataset(cg, "impact_speed_histogram", c.speed_hist, {n, n, bins});
+      if (!c.C_wet.empty()) {
+        h5::attr(cg, "spray_received", c.spray_received);
+        h5::dataset(cg, "wet_collisions", c.wet_collisions, {n, n});
+        h5::dataset(cg, "C_wet", c.C_wet, {n, n});
+        h5::dataset(cg, "bridges_per_granule", c.bridges_per_granule, {n});
+        h5::dataset(cg, "bridge_force_mean", c.bridge_force_mean, {n});
+        h5::dataset(cg, "capillary_number_mean", c.capillary_number_mean, {n});
+        h5::dataset(cg, "liquid_external", c.liquid_external, {n});
+        h5::dataset(cg, "liquid_internal", c.liquid_internal, {n});
+        h5::dataset(cg, "viscosity_mean", c.viscosity_mean, {n});
+        h5::dataset(cg, "surface_tension_mean", c.surface_tension_mean, {n});
+      }
     }
+    if (!w.spray_split.empty()) h5::dataset(g, "spray_split", w.spray_split, {nc});
     file->flush(H5F_SCOPE_GLOBAL);
   }
 };
@@ -156,21 +169,33 @@ void KernelStatistics::track(const System& s) {
   // when droplets are sprayed: the compartments follow the ids.
   const std::size_t np = s.p.size();
   if (ids_.size() == np && std::equal(ids_.begin(), ids_.end(), s.p.id.begin())) return;
-  std::unordered_map<std::int64_t, int> old;
+  std::unordered_map<std::int64_t, std::size_t> old;
   old.reserve(ids_.size());
-  for (std::size_t i = 0; i < ids_.size(); ++i) old.emplace(ids_[i], comp_[i]);
-  ids_.assign(s.p.id.begin(), s.p.id.end());
-  comp_.assign(np, -1);
+  for (std::size_t i = 0; i < ids_.size(); ++i) old.emplace(ids_[i], i);
+  std::vector<int> comp(np, -1);
+  std::vector<double> water(np, -1.0);  // -1: not known yet (a new particle)
   for (std::size_t i = 0; i < np; ++i) {
-    const auto it = old.find(ids_[i]);
-    if (it != old.end()) comp_[i] = it->second;
+    const auto it = old.find(s.p.id[i]);
+    if (it == old.end()) continue;
+    comp[i] = comp_[it->second];
+    if (it->second < water_.size()) water[i] = water_[it->second];
   }
+  ids_.assign(s.p.id.begin(), s.p.id.end());
+  comp_ = std::move(comp);
+  water_ = std::move(water);
   cls_.assign(np, -1);
 }
 
 void KernelStatistics::begin(const System& s) {
   open_ = true;
   t0_ = s.time;
+  // Fixed windows end on a counted schedule (start + k length, as the output rows are), so that window
+  // boundaries and rows meet at the same steps and never drift.
+  // The schedule starts at window.start, or where the first window really began if that was later (a
+  // resumed run, a system already past the start).
+  if (begun_ == 0) anchor_ = s.time > c_.window.start + s.dt ? s.time : c_.window.start;
+  ++begun_;
+  due_ = c_.window.max_relative_error > 0 ? t0_ + c_.window.length : anchor_ + double(begun_) * c_.window.length;
   steps_ = 0;
   const std::size_t nc = 2, nn = n_ * n_;
   batch_len_ = c_.window.length / double(c_.window.batches);
@@ -202,6 +227,70 @@ void KernelStatistics::begin(const System& s) {
   cross_.assign(nn, 0.0);
   trans_.assign(nc * nc, 0.0);
   out_of_range_ = other_ = 0;
+  wet_.assign(s.wet.enabled ? nc : 0, WetSums{});
+  for (auto& w : wet_) {
+    for (auto* v : {&w.bridges, &w.bridge_force, &w.bridge_ends, &w.ca, &w.ext, &w.in, &w.visc, &w.gamma, &w.wet_granules, &w.granules})
+      v->assign(n_, 0.0);
+    w.wet_count.assign(nn, 0.0);
+  }
+}
+
+void KernelStatistics::water_now(const System& s, std::vector<double>& w) {
+  // Water a particle holds: on its surface, in its pores, and its share of each of its bridges.
+  const auto& L = s.wet.L;
+  w.assign(s.p.size(), 0.0);
+  for (std::size_t i = 0; i < w.size(); ++i) w[i] = L.ew[i] + L.iw[i];
+  for (const auto& b : s.wet.bridges) {
+    w[std::size_t(b.i)] += b.wi;
+    if (b.j >= 0) w[std::size_t(b.j)] += b.wj;
+  }
+}
+
+void KernelStatistics::wet_step(const System& s) {
+  // Per granule: its bridges (count, |force| and capillary number per end), its liquid, and the water it
+  // received since the last step. Water reaches a granule only by absorbing a droplet: bridges and
+  // penetration move it between places the sum below already counts (surface, pores, its share of each
+  // bridge), so a rise is spray received.
+  const std::size_t np = s.p.size();
+  const auto& L = s.wet.L;
+  scratch_force_.assign(np, 0.0);
+  scratch_ends_.assign(np, 0.0);
+  scratch_ca_.assign(np, 0.0);
+  water_now(s, scratch_water_);
+  for (const auto& b : s.wet.bridges) {
+    const double f = norm(b.fi);
+    scratch_force_[std::size_t(b.i)] += f;
+    scratch_ends_[std::size_t(b.i)] += 1;
+    scratch_ca_[std::size_t(b.i)] += b.ca;
+    if (b.j >= 0) {
+      scratch_force_[std::size_t(b.j)] += f;
+      scratch_ends_[std::size_t(b.j)] += 1;
+      scratch_ca_[std::size_t(b.j)] += b.ca;
+    }
+  }
+  if (water_.size() != np) water_.assign(np, -1.0);
+  for (std::size_t i = 0; i < np; ++i) {
+    const int k = comp_[i], c = cls_[i];
+    if (k >= 0 && water_[i] >= 0 && scratch_water_[i] > water_[i]) wet_[std::size_t(k)].received += scratch_water_[i] - water_[i];
+    water_[i] = scratch_water_[i];
+    if (k < 0 || c < 0) continue;
+    WetSums& w = wet_[std::size_t(k)];
+    const std::size_t a = std::size_t(c);
+    const double ext = L.ew[i] + L.eb[i];
+    w.granules[a] += 1;
+    w.bridges[a] += L.bridges[i];
+    w.bridge_force[a] += scratch_force_[i];
+    w.bridge_ends[a] += scratch_ends_[i];
+    w.ca[a] += scratch_ca_[i];
+    w.ext[a] += ext;
+    w.in[a] += L.iw[i] + L.ib[i];
+    if (ext > 0) {
+      const double conc = L.eb[i] / ext;
+      w.wet_granules[a] += 1;
+      w.visc[a] += dem::binder::viscosity(conc);
+      w.gamma[a] += dem::binder::surface_tension(conc);
+    }
+  }
 }
 
 bool KernelStatistics::after_step(System& s) {
@@ -210,6 +299,7 @@ bool KernelStatistics::after_step(System& s) {
     track(s);
     std::fill(comp_.begin(), comp_.end(), -1);  // first evaluation: each granule on the side of the boundary itself
     begin(s);
+    if (s.wet.enabled) water_now(s, water_);  // the water each granule holds as the window opens
     return true;
   }
   track(s);
@@ -247,6 +337,7 @@ bool KernelStatistics::after_step(System& s) {
       for (int b : occupied_) NN_sum_[k][std::size_t(a) * n_ + std::size_t(b)] += a == b ? na * (na - 1) : na * Nk[k * n_ + std::size_t(b)];
     }
   }
+  if (s.wet.enabled) wet_step(s);
   // Collisions: contacts that began in this step, between granules, not within separation_time of the
   // same pair's previous contact.
   const long long batch = std::min<long long>(c_.window.batches - 1, (long long)std::floor((s.time - t0_) / batch_len_));
@@ -276,7 +367,10 @@ bool KernelStatistics::after_step(System& s) {
     const std::size_t k = std::size_t(ki);
     const double v = std::max(0.0, e.approach_speed);
     const std::size_t bin = std::min(bins - 1, std::size_t(v / c_.speed_max * double(bins)));
+    const bool wet_pair = s.wet.enabled && s.wet.L.ew[std::size_t(e.i)] + s.wet.L.eb[std::size_t(e.i)] > 0 &&
+                          s.wet.L.ew[std::size_t(e.j)] + s.wet.L.eb[std::size_t(e.j)] > 0;
     for (const auto& [x, y] : {std::pair{a, b}, std::pair{b, a}}) {
+      if (wet_pair) wet_[k].wet_count[x * n_ + y] += 1;
       count_[k][x * n_ + y] += 1;
       batch_[k][std::size_t(batch) * nn + x * n_ + y] += 1;
       speed_sum_[k][x * n_ + y] += v;
@@ -290,7 +384,7 @@ bool KernelStatistics::after_step(System& s) {
       it = s.time - it->second > c_.separation_time ? last_start_.erase(it) : std::next(it);
   const double elapsed = s.time - t0_, half = 0.5 * s.dt;
   if (c_.window.max_relative_error <= 0) {
-    if (elapsed >= c_.window.length - half) finish(s, "length");
+    if (s.time >= due_ - half) finish(s, "length");
   } else if (elapsed >= c_.window.length - half && converged()) {
     finish(s, "converged");
   } else if (elapsed >= c_.window.max_length - half) {
@@ -323,8 +417,10 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
   w.compartments = 2;
   const double T = w.end - w.start;
   const std::size_t nc = 2, nn = n_ * n_, bins = std::size_t(c_.speed_bins);
-  const long long B = c_.window.batches;
-  // With a window longer than `length` (convergence rule) the last batch holds the extra time.
+  // Batches that began before the window's end (fewer than `batches` in a short last window); with a
+  // window longer than `length` (convergence rule) the last batch holds the extra time.
+  long long B = 0;
+  while (B < c_.window.batches && double(B) * batch_len_ < T - 0.5 * s.dt) ++B;
   w.batches = B;
   const double steps = double(std::max<long long>(steps_, 1));
   w.comp.resize(nc);
@@ -359,13 +455,44 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
         mean += f;
         m2 += f * f;
       }
-      mean /= double(B);
-      const double var = std::max(0.0, (m2 / double(B) - mean * mean) * double(B) / double(B - 1));
-      c.C_err[q] = std::sqrt(var / double(B));
+      if (B >= 2) {
+        mean /= double(B);
+        const double var = std::max(0.0, (m2 / double(B) - mean * mean) * double(B) / double(B - 1));
+        c.C_err[q] = std::sqrt(var / double(B));
+      } else {
+        c.C_err[q] = c.C_poisson_err[q];  // one batch: no spread to measure, the Poisson error stands in
+      }
       const std::size_t i = q / n_, j = q % n_;
       c.beta[q] = aggregation_rate_constant(c.C[q], c.volume, c.NN_mean[q], i == j);
       c.beta_err[q] = proportional_error(c.beta[q], c.C[q], c.C_err[q]);
       c.beta_measured[q] = cnt >= double(c_.window.min_collisions) ? 1 : 0;
+    }
+  }
+  if (!wet_.empty()) {
+    double received = 0;
+    for (const auto& x : wet_) received += x.received;
+    w.spray_split.assign(nc, 0.0);
+    for (std::size_t k = 0; k < nc; ++k) {
+      const WetSums& x = wet_[k];
+      WindowStats::Compartment& c = w.comp[k];
+      auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
+      c.wet_collisions = x.wet_count;
+      c.C_wet.assign(nn, 0.0);
+      for (std::size_t q = 0; q < nn; ++q) c.C_wet[q] = T > 0 ? x.wet_count[q] / T : 0.0;
+      for (auto* v : {&c.bridges_per_granule, &c.bridge_force_mean, &c.capillary_number_mean, &c.liquid_external, &c.liquid_internal,
+                      &c.viscosity_mean, &c.surface_tension_mean})
+        v->assign(n_, 0.0);
+      for (std::size_t a = 0; a < n_; ++a) {
+        c.bridges_per_granule[a] = ratio(x.bridges[a], x.granules[a]);
+        c.bridge_force_mean[a] = ratio(x.bridge_force[a], x.bridge_ends[a]);
+        c.capillary_number_mean[a] = ratio(x.ca[a], x.bridge_ends[a]);
+        c.liquid_external[a] = ratio(x.ext[a], x.granules[a]);
+        c.liquid_internal[a] = ratio(x.in[a], x.granules[a]);
+        c.viscosity_mean[a] = ratio(x.visc[a], x.wet_granules[a]);
+        c.surface_tension_mean[a] = ratio(x.gamma[a], x.wet_granules[a]);
+      }
+      c.spray_received = x.received;
+      w.spray_split[k] = received > 0 ? x.received / received : 0.0;
     }
   }
   w.transitions = trans_;
@@ -382,9 +509,10 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
 }
 
 void KernelStatistics::end_window(System& s, bool stopped) {
-  // At the run's end a window in progress is written as it stands (marked); after a signal it is not:
-  // the resumed run starts a new window at the checkpoint.
-  if (open_ && !stopped && steps_ > 0) finish(s, "end of run");
+  // At the run's end a window in progress is written as it stands (marked `end of run`) if it spans at
+  // least one batch; after a signal it is not: the resumed run starts a new window at the checkpoint.
+  // A remainder shorter than one batch (the run's end a few steps past a window's) is not a window.
+  if (open_ && !stopped && steps_ > 0 && s.time - t0_ >= batch_len_ - 0.5 * s.dt) finish(s, "end of run");
   open_ = false;
 }
 

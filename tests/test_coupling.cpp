@@ -109,7 +109,7 @@ struct GasRun {
   double C = 0, C_err = 0, expected = 0, n = 0, kT_m = 0, collisions = 0;
 };
 
-GasRun gas(unsigned seed) {
+GasRun gas(unsigned seed, double dt = 1.5e-6) {
   const int N = 500;
   const double r = 1e-3, d = 2 * r, phi = 0.05, sigma = 3.0;  // sigma: m/s per velocity component
   const double vp = 4.0 / 3.0 * M_PI * r * r * r, L = std::cbrt(N * vp / phi);
@@ -128,7 +128,7 @@ GasRun gas(unsigned seed) {
   ins.count = N;
   ins.region.box = BoxRegion{{0, 0, 0}, {L, L, L}};
   c.particles.insert.push_back(ins);
-  System s = build(c, 1.5e-6);
+  System s = build(c, dt);
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> g(0.0, sigma);
   for (auto& v : s.p.v) v = {g(rng), g(rng), g(rng)};
@@ -351,4 +351,66 @@ TEST(CouplingStatistics, ExportedKernelsMatchTheRunAndRoundTripThroughGranulateP
   std::printf("measured: exported beta_%zu%zu = %.6g 1/s per pair; granulate pbm M0(T) = %.9f, single-class solution %.9f\n", kk, kk, beta, M0T,
               expected);
   EXPECT_NEAR((N0 - M0T) / (N0 - expected), 1.0, 1e-3);
+}
+
+TEST(CouplingStatistics, CollisionFrequencyDoesNotDependOnTheTimeStep) {
+  // The same gas (seed) at the default step and at half of it: the trajectories part ways (chaos), so
+  // the two frequencies agree within their combined statistical error (3 sigma), not to round-off.
+  const GasRun a = gas(11), b = gas(11, 0.75e-6);
+  const double diff = std::fabs(a.C - b.C), sigma = std::hypot(a.C_err, b.C_err);
+  std::printf("measured: C = %.1f +- %.1f 1/s at dt = 1.5e-6 s, %.1f +- %.1f 1/s at 0.75e-6 s: difference %.2f sigma\n", a.C, a.C_err, b.C,
+              b.C_err, diff / sigma);
+  EXPECT_LT(diff, 3 * sigma);
+  EXPECT_NEAR(a.C / a.expected, b.C / b.expected, 3 * sigma / a.expected);
+}
+
+TEST(CouplingStatistics, SprayReceivedByTheCompartmentsIsTheWaterTheGranulesGained) {
+  // examples/wet-cup.yaml for 0.1 s with dynamic compartments: the water absorbed by the granules of both
+  // compartments in a window equals the rise of the run's water on API surfaces, in pores and in bridges
+  // between the rows at the window's ends (no water leaves a closed cup). Independent: the time series is
+  // the wet model's balance, the statistics sum per-granule increments.
+  using namespace granulate::test;
+  const std::string d = cli_dir("coupling_wet");
+  std::string scene = slurp(std::string(GRANULATE_SOURCE_DIR) + "/examples/wet-cup.yaml");
+  scene.replace(scene.find("end_time: 0.3"), 13, "end_time: 0.1");
+  scene += "coupling:\n  compartments: {mode: dynamic}\n  classes: {v_min: 1.0e-8, ratio: 2, count: 4}\n"
+           "  window: {start: 0.05, length: 0.05, batches: 5}\n";
+  const std::string cfg = write_file(d + "/s.yaml", scene);
+  ASSERT_EQ(run_program({"run", cfg, "--out", d + "/r", "--quiet"}, d + "/r.txt"), 0) << slurp(d + "/r.txt");
+  H5::H5File k(d + "/r/kernels.h5", H5F_ACC_RDONLY), r(d + "/r/run.h5", H5F_ACC_RDONLY);
+  ASSERT_EQ(k.openGroup("/windows").getNumObjs(), 1u) << "no one-step remainder window";
+  auto series = [&](const char* col) {
+    H5::DataSet x = r.openDataSet(std::string("/timeseries/") + col);
+    std::vector<double> v(std::size_t(x.getSpace().getSimpleExtentNpoints()));
+    x.read(v.data(), H5::PredType::NATIVE_DOUBLE);
+    return v;
+  };
+  const auto t = series("time"), we = series("water_external"), wi = series("water_internal"), wb = series("water_bridges");
+  H5::Group w = k.openGroup("/windows/w00000");
+  double start = 0, end = 0, rec0 = 0, rec1 = 0;
+  w.openAttribute("start").read(H5::PredType::NATIVE_DOUBLE, &start);
+  w.openAttribute("end").read(H5::PredType::NATIVE_DOUBLE, &end);
+  w.openGroup("c0").openAttribute("spray_received").read(H5::PredType::NATIVE_DOUBLE, &rec0);
+  w.openGroup("c1").openAttribute("spray_received").read(H5::PredType::NATIVE_DOUBLE, &rec1);
+  auto row = [&](double time) {
+    std::size_t best = 0;
+    for (std::size_t i = 0; i < t.size(); ++i)
+      if (std::fabs(t[i] - time) < std::fabs(t[best] - time)) best = i;
+    EXPECT_NEAR(t[best], time, 1e-9);
+    return we[best] + wi[best] + wb[best];
+  };
+  const double gained = row(end) - row(start);
+  std::printf("measured: spray received %.9g kg (c0 %.4g, c1 %.4g); time series rise %.9g kg\n", rec0 + rec1, rec0, rec1, gained);
+  ASSERT_GT(gained, 0);
+  EXPECT_NEAR(rec0 + rec1, gained, 1e-9 * gained);
+  H5::DataSet sp = w.openDataSet("spray_split");
+  double split[2];
+  sp.read(split, H5::PredType::NATIVE_DOUBLE);
+  EXPECT_NEAR(split[0] + split[1], 1.0, 1e-12);
+  // Wet collisions are a part of all collisions.
+  H5::DataSet cw = w.openDataSet("c0/C_wet"), ca = w.openDataSet("c0/C");
+  std::vector<double> a(16), b(16);
+  cw.read(a.data(), H5::PredType::NATIVE_DOUBLE);
+  ca.read(b.data(), H5::PredType::NATIVE_DOUBLE);
+  for (std::size_t q = 0; q < 16; ++q) EXPECT_LE(a[q], b[q]);
 }

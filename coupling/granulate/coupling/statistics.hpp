@@ -33,11 +33,20 @@ struct WindowStats {
     std::vector<double> speed_mean;               // mean normal impact speed per class pair, m/s
     std::vector<double> speed_hist;               // n x n x bins, counts
     double number = 0, solid_volume = 0, volume = 0;  // window means: granules, their solid volume (m^3), solid / solid_fraction
+    // Wet scenes (empty otherwise): per class, means over the window's granule-steps of that class.
+    std::vector<double> wet_collisions, C_wet;    // n x n: collisions of two granules that both carry external liquid, and their frequency
+    std::vector<double> bridges_per_granule;      // n
+    std::vector<double> bridge_force_mean;        // n: |bridge force| per bridge end on granules of the class, N
+    std::vector<double> capillary_number_mean;    // n: over the bridge ends on granules of the class
+    std::vector<double> liquid_external, liquid_internal;  // n: kg per granule
+    std::vector<double> viscosity_mean, surface_tension_mean;  // n: of the external liquid, over the wet granules of the class
+    double spray_received = 0;                    // water absorbed by this compartment's granules in the window, kg
   };
   std::vector<Compartment> comp;
   std::vector<double> exchange;     // nc x nc: transitions per second from a to b / window-mean population of a, 1/s
   std::vector<double> transitions;  // nc x nc: transition counts
   std::vector<double> cross;        // n x n: collisions between granules in different compartments
+  std::vector<double> spray_split;  // wet: fraction of the water absorbed in the window that each compartment received
   long long out_of_range = 0;       // granule-steps outside the classes
   long long other_contacts = 0;     // contacts that involve a non-granule (binder, droplet)
 };
@@ -74,7 +83,8 @@ class KernelStatistics : public dem::StepObserver {
   std::vector<WindowStats> done_;
   // window in progress
   bool open_ = false;
-  double t0_ = 0, z_cut_ = 0, band_ = 0, batch_len_ = 0;
+  double t0_ = 0, z_cut_ = 0, band_ = 0, batch_len_ = 0, due_ = 0, anchor_ = 0;
+  long long begun_ = 0;  // windows begun (the schedule of fixed windows)
   long long steps_ = 0;
   std::vector<std::int64_t> ids_;  // id of each slot when last seen
   std::vector<int> comp_, cls_;     // compartment and class of each slot
@@ -86,6 +96,16 @@ class KernelStatistics : public dem::StepObserver {
   std::vector<double> pop_n_, pop_v_, cross_, trans_;
   long long out_of_range_ = 0, other_ = 0;
   std::unordered_map<std::uint64_t, double> last_start_;  // pair key -> start of its last contact
+  // wet accumulators, per compartment
+  struct WetSums {
+    std::vector<double> wet_count, bridges, bridge_force, bridge_ends, ca, ext, in, visc, gamma, wet_granules, granules;
+    double received = 0;
+  };
+  std::vector<WetSums> wet_;
+  std::vector<double> water_;  // water each slot held (surface, pores, its share of bridges) after the last step
+  std::vector<double> scratch_force_, scratch_ends_, scratch_ca_, scratch_water_;
+  void wet_step(const dem::System& s);
+  static void water_now(const dem::System& s, std::vector<double>& w);
   std::vector<int> occupied_;
 };
 
