@@ -3,6 +3,9 @@
 // counting every element present (API, binder, droplets) over the timed windows of all systems given.
 // Usage: granulate_bench_wet WINDOW_S CONFIG... (environment GRANULATE_BENCH_WARM: seconds of spraying
 // before the window, default 0.02)
+// The coupling's statistics (coupling::KernelStatistics, static and dynamic compartments) watch the timed
+// window as they would in a run with a `coupling` section; their own time is measured around their calls
+// and reported as a share of the window ("extraction").
 #include <omp.h>
 #include <sys/resource.h>
 
@@ -11,6 +14,7 @@
 #include <cstdlib>
 #include <string>
 
+#include "granulate/coupling/statistics.hpp"
 #include "granulate/dem/config.hpp"
 #include "granulate/dem/setup.hpp"
 
@@ -43,26 +47,45 @@ int main(int argc, char** argv) {
     const double t0 = omp_get_wtime();
     const double t_end = std::min(warm + window, c.simulation.end_time);
     long long steps = 0;
+    coupling::CouplingConfig stat;
+    stat.classes = coupling::ClassesConfig{1e-8, 2, 8};  // 2 mm MCC (3.35e-8 m^3) in class 1
+    stat.window.start = 0;
+    stat.window.length = window / 2;
+    coupling::KernelStatistics by_zone(stat, s, "", false, 0);
+    stat.compartments.mode = "dynamic";
+    coupling::KernelStatistics by_viscosity(stat, s, "", false, 0);
+    s.record_contact_events = true;  // as the window runner does for them (a wet scene records anyway)
+    double t_stats[2] = {0, 0};
     while (s.time < t_end - 0.5 * s.dt) {
       ps += double(s.p.size());
       s.step();
       ++steps;
+      double ta = omp_get_wtime();
+      by_zone.after_step(s);
+      const double tb = omp_get_wtime();
+      by_viscosity.after_step(s);
+      t_stats[0] += tb - ta;
+      t_stats[1] += omp_get_wtime() - tb;
     }
     const double el = omp_get_wtime() - t0;
     const Timers& t = s.timers;
     const WetTimers& w = s.wet.timers;
-    const double other = el - (t.pairs + t.walls_gather + t.neighbor + t.integrate + w.bridges + w.transfer + w.spray);
+    const double step_time = el - t_stats[0] - t_stats[1];  // the wet step alone (the rates below)
+    const double other = el - (t.pairs + t.walls_gather + t.neighbor + t.integrate + w.bridges + w.transfer + w.spray + t_stats[0] + t_stats[1]);
     std::printf("  window %.3f s of spraying: %lld steps in %.2f s, %.4g element-steps/s; %zu elements, %zu bridges at the end\n",
-                s.time - warm, steps, el, ps / el, s.p.size(), s.wet.bridges.size());
+                s.time - warm, steps, step_time, ps / step_time, s.p.size(), s.wet.bridges.size());
     std::printf("  per term (s): contacts %.2f (pairs %.2f, walls+gather %.2f), bridges %.2f, liquid transfer %.2f, spray %.2f, "
                 "neighbour search %.2f (%lld builds), integration %.2f, other %.2f\n",
                 t.pairs + t.walls_gather, t.pairs, t.walls_gather, w.bridges, w.transfer, w.spray, t.neighbor, s.list.builds - b0,
                 t.integrate, other);
     std::printf("  events: %lld bridges formed, %lld droplets absorbed\n", s.wet.bridges_formed - f0, s.wet.absorbed - a0);
+    std::printf("  extraction (coupling statistics, %zu windows each): static compartments %.3f s = %.2f %% of a wet step, dynamic %.3f s = "
+                "%.2f %%\n",
+                by_zone.windows().size(), t_stats[0], 100 * t_stats[0] / step_time, t_stats[1], 100 * t_stats[1] / step_time);
     const double full_steps = 44.0 / s.dt;
-    std::printf("  projected full 44 s run at this rate with %zu elements: %.1f h\n", s.p.size(), full_steps * double(s.p.size()) / (ps / el) / 3600);
+    std::printf("  projected full 44 s run at this rate with %zu elements: %.1f h\n", s.p.size(), full_steps * double(s.p.size()) / (ps / step_time) / 3600);
     total_ps += ps;
-    total_s += el;
+    total_s += step_time;
   }
   struct rusage ru;
   getrusage(RUSAGE_SELF, &ru);

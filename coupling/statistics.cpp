@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "granulate/coupling/compartments.hpp"
+#include "granulate/coupling/granules.hpp"
 #include "granulate/coupling/rates.hpp"
 #include "granulate/dem/binder_solution.hpp"
 #include "granulate/errors.hpp"
@@ -123,6 +124,10 @@ struct KernelStatistics::Writer {
         h5::dataset(cg, "liquid_internal", c.liquid_internal, {n});
         h5::dataset(cg, "viscosity_mean", c.viscosity_mean, {n});
         h5::dataset(cg, "surface_tension_mean", c.surface_tension_mean, {n});
+        h5::dataset(cg, "dem_granules", c.dem_granules, {n});
+        h5::dataset(cg, "dem_granule_members", c.dem_granule_members, {WindowStats::kMaxMembers});
+        h5::attr(cg, "dem_granules_total", c.dem_granules_total);
+        h5::attr(cg, "dem_granules_out_of_range", c.dem_granules_out_of_range);
       }
     }
     if (!w.spray_split.empty()) h5::dataset(g, "spray_split", w.spray_split, {nc});
@@ -393,6 +398,36 @@ bool KernelStatistics::after_step(System& s) {
   return true;
 }
 
+void KernelStatistics::dem_granules(const System& s, WindowStats& w) const {
+  const std::size_t np = s.p.size();
+  std::vector<BridgeLink> links;
+  for (const auto& b : s.wet.bridges)
+    if (b.j >= 0 && comp_[std::size_t(b.i)] >= 0 && comp_[std::size_t(b.j)] >= 0) links.push_back({b.i, b.j, s.time - b.formed_at});
+  const std::vector<int> label = bridge_components(np, links, c_.persistence_time);
+  // Per component (keyed by its label): solid volume, members, and the members in compartment 1.
+  std::vector<double> vol(np, 0.0), members(np, 0.0), in1(np, 0.0);
+  for (std::size_t i = 0; i < np; ++i) {
+    if (comp_[i] < 0) continue;
+    const std::size_t r = std::size_t(label[i]);
+    vol[r] += volume_of(s, i);
+    members[r] += 1;
+    in1[r] += comp_[i] == 1;
+  }
+  for (auto& c : w.comp) {
+    c.dem_granules.assign(n_, 0.0);
+    c.dem_granule_members.assign(WindowStats::kMaxMembers, 0.0);
+  }
+  for (std::size_t r = 0; r < np; ++r) {
+    if (members[r] == 0) continue;
+    WindowStats::Compartment& c = w.comp[2 * in1[r] > members[r] ? 1 : 0];
+    c.dem_granules_total += 1;
+    c.dem_granule_members[std::min(WindowStats::kMaxMembers, std::size_t(members[r])) - 1] += 1;
+    const int k = size_class(vol[r], c_.classes);
+    if (k < 0) c.dem_granules_out_of_range += 1;
+    else c.dem_granules[std::size_t(k)] += 1;
+  }
+}
+
 bool KernelStatistics::converged() const {
   // Batch means over the batches so far (the batch length grows with the window: see finish()).
   bool any = false;
@@ -495,6 +530,7 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
       w.spray_split[k] = received > 0 ? x.received / received : 0.0;
     }
   }
+  if (!wet_.empty()) dem_granules(s, w);
   w.transitions = trans_;
   w.exchange.assign(nc * nc, 0.0);
   for (std::size_t a = 0; a < nc; ++a)

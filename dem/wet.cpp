@@ -352,6 +352,7 @@ void System::wet_transfer() {
     }
   }
   if (!formed.empty()) {
+    for (Bridge& b : formed) b.formed_at = time;
     wet.bridges_formed += (long long)formed.size();
     wet.bridges.insert(wet.bridges.end(), formed.begin(), formed.end());
     bridges_changed = true;

@@ -11,6 +11,7 @@
 
 #include "cli_helpers.hpp"
 #include "granulate/coupling/compartments.hpp"
+#include "granulate/coupling/granules.hpp"
 #include "granulate/coupling/statistics.hpp"
 #include "granulate/dem/window.hpp"
 #include "helpers.hpp"
@@ -413,4 +414,31 @@ TEST(CouplingStatistics, SprayReceivedByTheCompartmentsIsTheWaterTheGranulesGain
   cw.read(a.data(), H5::PredType::NATIVE_DOUBLE);
   ca.read(b.data(), H5::PredType::NATIVE_DOUBLE);
   for (std::size_t q = 0; q < 16; ++q) EXPECT_LE(a[q], b[q]);
+  // DEM granules: every API particle is in exactly one (60 APIs; binder crumbs are no granules).
+  double particles = 0, granules = 0;
+  for (const char* c : {"c0", "c1"}) {
+    H5::DataSet m = w.openDataSet(std::string(c) + "/dem_granule_members");
+    std::vector<double> v(64);
+    m.read(v.data(), H5::PredType::NATIVE_DOUBLE);
+    for (std::size_t q = 0; q < 64; ++q) {
+      particles += double(q + 1) * v[q];
+      granules += v[q];
+    }
+  }
+  EXPECT_EQ(particles, 60);
+  std::printf("measured: %g DEM granules of the 60 API particles at t = %.3f s\n", granules, end);
+}
+
+TEST(Compartments, DemGranulesAreTheComponentsOfPersistentBridges) {
+  // A chain 0-1-2-3, a ring 4-5-6-4, a pair 7-8 whose bridge is too young, a lone 9, and links to
+  // nodes that do not exist (a wall, a removed particle): ignored.
+  const std::vector<BridgeLink> links = {{2, 3, 0.1}, {0, 1, 0.1}, {1, 2, 0.1}, {5, 6, 0.1}, {6, 4, 0.1}, {4, 5, 0.1},
+                                         {7, 8, 0.001}, {9, -1, 0.1}, {9, 12, 0.1}};
+  const auto label = bridge_components(10, links, 0.01);
+  EXPECT_EQ(label, (std::vector<int>{0, 0, 0, 0, 4, 4, 4, 7, 8, 9}));
+  // With no persistence required the young bridge joins 7 and 8.
+  EXPECT_EQ(bridge_components(10, links, 0.0)[8], 7);
+  // The labels do not depend on the order of the links.
+  std::vector<BridgeLink> reversed(links.rbegin(), links.rend());
+  EXPECT_EQ(bridge_components(10, reversed, 0.01), label);
 }

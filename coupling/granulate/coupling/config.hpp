@@ -87,6 +87,7 @@ struct CouplingConfig {
   WindowConfig window;
   double separation_time = 1e-4;  // s
   double solid_fraction = 0.6;
+  double persistence_time = 0.005;  // s
   long long speed_bins = 20;
   double speed_max = 5;  // m/s
   template <class V>
@@ -99,6 +100,8 @@ struct CouplingConfig {
                "impact counts once)")
               .unit("s")
               .ge(0));
+    v.num("persistence_time", persistence_time,
+          Spec("DEM granules: particles joined by liquid bridges that have lived at least this long are one granule").unit("s").ge(0));
     v.num("solid_fraction", solid_fraction, Spec("Solid fraction of the bed: a compartment's volume is its solid volume / solid_fraction").gt(0).le(1));
     v.integer("speed_bins", speed_bins, Spec("Bins of the impact-speed histograms, uniform on [0, speed_max]").ge(1).le(1000));
     v.num("speed_max", speed_max, Spec("Upper end of the impact-speed histograms (faster impacts fall in the last bin)").unit("m/s").gt(0));

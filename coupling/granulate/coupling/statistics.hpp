@@ -41,7 +41,13 @@ struct WindowStats {
     std::vector<double> liquid_external, liquid_internal;  // n: kg per granule
     std::vector<double> viscosity_mean, surface_tension_mean;  // n: of the external liquid, over the wet granules of the class
     double spray_received = 0;                    // water absorbed by this compartment's granules in the window, kg
+    // DEM granules at the window's end (wet scenes): components of the bridge graph (bridges older than
+    // persistence_time), each in the compartment most of its particles are in.
+    std::vector<double> dem_granules;             // n: DEM granules per class of their total solid volume (out of range: not counted)
+    std::vector<double> dem_granule_members;      // kMaxMembers: DEM granules of 1, 2, ... particles (the last bin: that many or more)
+    double dem_granules_total = 0, dem_granules_out_of_range = 0;
   };
+  static constexpr std::size_t kMaxMembers = 64;
   std::vector<Compartment> comp;
   std::vector<double> exchange;     // nc x nc: transitions per second from a to b / window-mean population of a, 1/s
   std::vector<double> transitions;  // nc x nc: transition counts
@@ -105,6 +111,7 @@ class KernelStatistics : public dem::StepObserver {
   std::vector<double> water_;  // water each slot held (surface, pores, its share of bridges) after the last step
   std::vector<double> scratch_force_, scratch_ends_, scratch_ca_, scratch_water_;
   void wet_step(const dem::System& s);
+  void dem_granules(const dem::System& s, WindowStats& w) const;
   static void water_now(const dem::System& s, std::vector<double>& w);
   std::vector<int> occupied_;
 };

@@ -48,6 +48,7 @@ struct Bridge {
   double wi = 0, bi = 0, wj = 0, bj = 0;  // water and binder given by i and j, kg
   double mu = 0, gamma = 0;               // viscosity and surface tension of the bridge liquid
   double rupture = 0;                     // rupture distance S_c, m
+  double formed_at = 0;                   // simulated time the bridge formed, s (DEM granules: its age)
   // Last evaluation (diagnostics and the force gather):
   Vec3 fi, ti, tj;                        // force on i, torques on i and j
   double fcap = 0, ca = 0, gap = 0;
