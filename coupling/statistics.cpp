@@ -1,11 +1,13 @@
 #include "granulate/coupling/statistics.hpp"
 
 #include <H5Cpp.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <stdexcept>
 
 #include "granulate/coupling/compartments.hpp"
@@ -139,9 +141,30 @@ struct KernelStatistics::Writer {
 
 KernelStatistics::KernelStatistics(const CouplingConfig& c, const System& s, std::string file, bool resume, std::uint64_t hash) : c_(c) {
   n_ = std::size_t(c.classes.count);
-  if (c.compartments.mode == "dynamic") {
+  dynamic_ = c.compartments.mode == "dynamic";
+  box_ = bool(c.compartments.zone.box);
+  if (box_) {
+    box_lo_ = c.compartments.zone.box->min;
+    box_hi_ = c.compartments.zone.box->max;
+  }
+  if (dynamic_) {
     if (!s.wet.enabled) throw InputError("coupling.compartments.mode: dynamic compartments need a wet scene (a `liquid` section)");
     threshold_ = c.compartments.viscosity ? *c.compartments.viscosity : s.wet.liq.high_viscosity;
+    // The viscosity rises with the binder concentration (binder_solution.hpp), so the band's edges are
+    // concentrations, found once here by bisection: a granule is then classified by one division per step.
+    auto conc_at = [](double mu) {
+      if (mu <= dem::binder::viscosity(0.0)) return 0.0;
+      if (mu > dem::binder::viscosity(dem::binder::kMaxConcentration)) return std::numeric_limits<double>::infinity();
+      double lo = 0, hi = dem::binder::kMaxConcentration;
+      for (int it = 0; it < 200 && hi - lo > 1e-15; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (dem::binder::viscosity(mid) >= mu ? hi : lo) = mid;
+      }
+      return hi;
+    };
+    const double band = c.compartments.hysteresis * threshold_;
+    c_hi_ = conc_at(threshold_ + band);
+    c_lo_ = conc_at(threshold_ - band);
   }
   if (!file.empty()) writer_ = std::make_unique<Writer>(file, c, resume, s.time, hash);
 }
@@ -159,17 +182,23 @@ int KernelStatistics::evaluate(const System& s, std::size_t i, int previous) con
     const Kind k = s.wet.kind(s.p.mat[i]);
     if (k != Kind::Api && k != Kind::Solid) return -1;  // not a granule
   }
-  if (c_.compartments.mode == "dynamic") {
+  if (dynamic_) {
+    // zone_by_viscosity(viscosity(c), threshold, hysteresis, previous), with the band in concentration.
     const auto& L = s.wet.L;
     const double ext = L.ew[i] + L.eb[i];
-    const double mu = ext > 0 ? dem::binder::viscosity(L.eb[i] / ext) : 0.0;
-    return zone_by_viscosity(mu, threshold_, c_.compartments.hysteresis, previous);
+    if (!(ext > 0)) return 0;
+    const double conc = L.eb[i] / ext;
+    if (conc >= c_hi_) return 1;
+    if (conc < c_lo_) return 0;
+    if (previous >= 0) return previous;
+    return dem::binder::viscosity(conc) >= threshold_ ? 1 : 0;
   }
-  if (c_.compartments.zone.box) return zone_by_box(s.p.x[i], c_.compartments.zone.box->min, c_.compartments.zone.box->max, band_, previous);
+  if (box_) return zone_by_box(s.p.x[i], box_lo_, box_hi_, band_, previous);
   return zone_by_height(s.p.x[i].z, z_cut_, band_, previous);
 }
 
 void KernelStatistics::track(const System& s) {
+  new_slots_ = false;
   // Slots change when particles are removed (absorbed droplets, particles leaving the domain) and grow
   // when droplets are sprayed: the compartments follow the ids.
   const std::size_t np = s.p.size();
@@ -177,23 +206,29 @@ void KernelStatistics::track(const System& s) {
   std::unordered_map<std::int64_t, std::size_t> old;
   old.reserve(ids_.size());
   for (std::size_t i = 0; i < ids_.size(); ++i) old.emplace(ids_[i], i);
-  std::vector<int> comp(np, -1);
-  std::vector<double> water(np, -1.0);  // -1: not known yet (a new particle)
+  std::vector<int> comp(np, -1), cls(np, -1);
+  std::vector<double> water(np, -1.0), vol(np, -1.0);  // -1: not known yet (a new particle)
   for (std::size_t i = 0; i < np; ++i) {
     const auto it = old.find(s.p.id[i]);
     if (it == old.end()) continue;
-    comp[i] = comp_[it->second];
-    if (it->second < water_.size()) water[i] = water_[it->second];
+    const std::size_t o = it->second;
+    comp[i] = comp_[o];
+    if (o < water_.size()) water[i] = water_[o];
+    if (o < vol_.size()) vol[i] = vol_[o];
+    if (o < cls_.size()) cls[i] = cls_[o];
   }
   ids_.assign(s.p.id.begin(), s.p.id.end());
+  new_slots_ = true;
   comp_ = std::move(comp);
   water_ = std::move(water);
-  cls_.assign(np, -1);
+  vol_ = std::move(vol);
+  cls_ = std::move(cls);
 }
 
 void KernelStatistics::begin(const System& s) {
   open_ = true;
   t0_ = s.time;
+  samples_ = 0;
   // Fixed windows end on a counted schedule (start + k length, as the output rows are), so that window
   // boundaries and rows meet at the same steps and never drift.
   // The schedule starts at window.start, or where the first window really began if that was later (a
@@ -238,6 +273,41 @@ void KernelStatistics::begin(const System& s) {
       v->assign(n_, 0.0);
     w.wet_count.assign(nn, 0.0);
   }
+}
+
+void KernelStatistics::sample(const System& s) {
+  // Class populations (their window means and pair products) and, in wet scenes, the per-class liquid
+  // means, the spray received and the bridges: every sample_interval steps and at the window's end.
+  const std::size_t np = s.p.size(), nc = 2;
+  Nk_.assign(nc * n_, 0.0);
+  for (std::size_t i = 0; i < np; ++i) {
+    const int k = comp_[i];
+    if (k < 0) continue;
+    const double v = volume_of(s, i);  // a size changed from outside (System::apply) moves class here
+    if (v != vol_[i]) {
+      vol_[i] = v;
+      cls_[i] = size_class(v, c_.classes);
+    }
+    pop_n_[std::size_t(k)] += 1;
+    pop_v_[std::size_t(k)] += vol_[i];
+    if (cls_[i] < 0) {
+      ++out_of_range_;
+      continue;
+    }
+    Nk_[std::size_t(k) * n_ + std::size_t(cls_[i])] += 1;
+  }
+  for (std::size_t k = 0; k < nc; ++k) {
+    occupied_.clear();
+    for (std::size_t i = 0; i < n_; ++i)
+      if (Nk_[k * n_ + i] > 0) occupied_.push_back(int(i));
+    for (int a : occupied_) {
+      const double na = Nk_[k * n_ + std::size_t(a)];
+      N_sum_[k][std::size_t(a)] += na;
+      for (int b : occupied_) NN_sum_[k][std::size_t(a) * n_ + std::size_t(b)] += a == b ? na * (na - 1) : na * Nk_[k * n_ + std::size_t(b)];
+    }
+  }
+  ++samples_;
+  if (s.wet.enabled) wet_step(s);
 }
 
 void KernelStatistics::water_now(const System& s, std::vector<double>& w) {
@@ -309,40 +379,48 @@ bool KernelStatistics::after_step(System& s) {
   }
   track(s);
   const std::size_t np = s.p.size(), nc = 2;
-  // Membership, classes, transitions and the populations of this step.
-  std::vector<double> Nk(nc * n_, 0.0);
+  // Membership and transitions, every step, in parallel like the engine's passes (the counts are
+  // integers: the sums do not depend on the thread count). Size classes are refreshed at the samples
+  // (sizes change only from outside the engine, between steps; a logarithm per granule per step would cost
+  // more than the rest together).
+  if (vol_.size() != np) vol_.assign(np, -1.0);
+  long long t01 = 0, t10 = 0;
+  const bool evaluate_now = steps_ % c_.evaluation_interval == 0;
+  if (evaluate_now) {
+#pragma omp parallel for schedule(static) if (np >= dem::kMinParallel) reduction(+ : t01, t10)
   for (std::size_t i = 0; i < np; ++i) {
     const int prev = comp_[i];
     const int k = evaluate(s, i, prev);
+    comp_[i] = k;
     if (k < 0) {
-      comp_[i] = -1;
       cls_[i] = -1;
       continue;
     }
-    if (prev >= 0 && prev != k) trans_[std::size_t(prev) * nc + std::size_t(k)] += 1;
-    comp_[i] = k;
-    const double v = volume_of(s, i);
-    const int c = size_class(v, c_.classes);
-    cls_[i] = c;
-    pop_n_[std::size_t(k)] += 1;
-    pop_v_[std::size_t(k)] += v;
-    if (c < 0) {
-      ++out_of_range_;
-      continue;
-    }
-    Nk[std::size_t(k) * n_ + std::size_t(c)] += 1;
-  }
-  for (std::size_t k = 0; k < nc; ++k) {
-    occupied_.clear();
-    for (std::size_t i = 0; i < n_; ++i)
-      if (Nk[k * n_ + i] > 0) occupied_.push_back(int(i));
-    for (int a : occupied_) {
-      const double na = Nk[k * n_ + std::size_t(a)];
-      N_sum_[k][std::size_t(a)] += na;
-      for (int b : occupied_) NN_sum_[k][std::size_t(a) * n_ + std::size_t(b)] += a == b ? na * (na - 1) : na * Nk[k * n_ + std::size_t(b)];
+    t01 += prev == 0 && k == 1;
+    t10 += prev == 1 && k == 0;
+    if (vol_[i] < 0) {  // a granule not seen before: its class now (volume changes are caught by sample())
+      vol_[i] = volume_of(s, i);
+      cls_[i] = size_class(vol_[i], c_.classes);
     }
   }
-  if (s.wet.enabled) wet_step(s);
+  } else if (new_slots_) {
+    // Between evaluations only granules not seen before (new slots) need a compartment and a class.
+    for (std::size_t i = 0; i < np; ++i)
+      if (vol_[i] < 0) {
+        comp_[i] = evaluate(s, i, comp_[i]);
+        if (comp_[i] >= 0) {
+          vol_[i] = volume_of(s, i);
+          cls_[i] = size_class(vol_[i], c_.classes);
+        }
+      }
+  }
+  trans_[0 * nc + 1] += double(t01);
+  trans_[1 * nc + 0] += double(t10);
+  const double half_step = 0.5 * s.dt;
+  const bool ending = c_.window.max_relative_error <= 0 ? s.time >= due_ - half_step
+                                                       : (s.time - t0_ >= c_.window.max_length - half_step ||
+                                                          (s.time - t0_ >= c_.window.length - half_step && converged()));
+  if (steps_ % c_.sample_interval == 0 || ending) sample(s);
   // Collisions: contacts that began in this step, between granules, not within separation_time of the
   // same pair's previous contact.
   const long long batch = std::min<long long>(c_.window.batches - 1, (long long)std::floor((s.time - t0_) / batch_len_));
@@ -387,13 +465,9 @@ bool KernelStatistics::after_step(System& s) {
   if (steps_ % 1000 == 0)  // forget pairs whose last contact is long past
     for (auto it = last_start_.begin(); it != last_start_.end();)
       it = s.time - it->second > c_.separation_time ? last_start_.erase(it) : std::next(it);
-  const double elapsed = s.time - t0_, half = 0.5 * s.dt;
-  if (c_.window.max_relative_error <= 0) {
-    if (s.time >= due_ - half) finish(s, "length");
-  } else if (elapsed >= c_.window.length - half && converged()) {
-    finish(s, "converged");
-  } else if (elapsed >= c_.window.max_length - half) {
-    finish(s, "max_length");
+  if (ending) {
+    const double elapsed = s.time - t0_;
+    finish(s, c_.window.max_relative_error <= 0 ? "length" : elapsed >= c_.window.length - half_step && converged() ? "converged" : "max_length");
   }
   return true;
 }
@@ -457,7 +531,7 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
   long long B = 0;
   while (B < c_.window.batches && double(B) * batch_len_ < T - 0.5 * s.dt) ++B;
   w.batches = B;
-  const double steps = double(std::max<long long>(steps_, 1));
+  const double steps = double(std::max<long long>(samples_, 1));  // population means are over the samples
   w.comp.resize(nc);
   for (std::size_t k = 0; k < nc; ++k) {
     WindowStats::Compartment& c = w.comp[k];

@@ -6,6 +6,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <omp.h>
+
 #include <random>
 #include <sstream>
 
@@ -79,6 +81,8 @@ TEST(CouplingStatistics, ExchangeOnScriptedTrajectoriesIsExact) {
   cc.classes.count = 4;
   cc.window.start = 0;
   cc.window.length = 0.05;
+  cc.sample_interval = 1;      // the population every step, as counted below
+  cc.evaluation_interval = 1;  // and the membership
   KernelStatistics st(cc, s, "", false, 0);
   run_until(s, 0.0500001, {&st});
   ASSERT_EQ(st.windows().size(), 1u);
@@ -441,4 +445,84 @@ TEST(Compartments, DemGranulesAreTheComponentsOfPersistentBridges) {
   // The labels do not depend on the order of the links.
   std::vector<BridgeLink> reversed(links.rbegin(), links.rend());
   EXPECT_EQ(bridge_components(10, reversed, 0.01), label);
+}
+
+TEST(CouplingStatistics, StatisticsAreBitIdenticalForOneAndTwoThreads) {
+  // 600 particles poured onto a floor (more than kMinParallel: the passes run threaded), polydisperse,
+  // static zone compartments: every number of the windows is the same to the bit.
+  SceneConfig c = basic_scene(0.6, 0.3, 0.01);
+  c.materials[0].shear_modulus = 1e6;
+  c.materials[0].radius_distribution = RadiusDistribution{"uniform", 0.7e-3, 1.3e-3, 0.0, 0.0};
+  c.simulation.gravity = {0, 0, -9.81};
+  add_floor(c);
+  InsertConfig ins;
+  ins.material = "glass";
+  ins.count = 600;
+  ins.region.box = BoxRegion{{-0.01, -0.01, 0.0015}, {0.01, 0.01, 0.03}};
+  c.particles.insert.push_back(ins);
+  CouplingConfig cc;
+  cc.classes = ClassesConfig{1e-9, 1.5, 8};
+  cc.window.start = 0.02;
+  cc.window.length = 0.02;
+  const int saved = omp_get_max_threads();
+  std::vector<WindowStats> w[2];
+  for (int t = 0; t < 2; ++t) {
+    omp_set_num_threads(t + 1);
+    System s = build(c, 2e-5);
+    KernelStatistics st(cc, s, "", false, 0);
+    run_until(s, 0.06, {&st});
+    w[t] = st.windows();
+  }
+  omp_set_num_threads(saved);
+  ASSERT_EQ(w[0].size(), 2u);
+  ASSERT_EQ(w[1].size(), 2u);
+  double collisions = 0;
+  for (std::size_t k = 0; k < 2; ++k) {
+    EXPECT_TRUE(same_bits(w[0][k].transitions, w[1][k].transitions));
+    for (std::size_t q = 0; q < 2; ++q) {
+      const auto &a = w[0][k].comp[q], &b = w[1][k].comp[q];
+      for (const auto& [x, y] : {std::pair{&a.collisions, &b.collisions}, std::pair{&a.C_err, &b.C_err}, std::pair{&a.beta, &b.beta},
+                                 std::pair{&a.NN_mean, &b.NN_mean}, std::pair{&a.speed_hist, &b.speed_hist}, std::pair{&a.speed_mean, &b.speed_mean}})
+        EXPECT_TRUE(same_bits(*x, *y));
+      for (double v : a.collisions) collisions += v;
+    }
+  }
+  EXPECT_GT(collisions, 100);
+  std::printf("measured: %.0f collisions in 2 windows, every statistic bit-identical for 1 and 2 threads\n", collisions);
+}
+
+TEST(CouplingStatistics, ExchangeDoesNotDependOnTheEvaluationInterval) {
+  // Particles poured through the upper zone onto a floor: the same trajectories (the statistics do not
+  // act on the bed) with membership evaluated every step and every 5 steps. A granule moves far less
+  // than the band in 5 steps, so the transitions agree within their Poisson error.
+  SceneConfig c = basic_scene(0.6, 0.3, 0.01);
+  c.materials[0].shear_modulus = 1e6;
+  c.simulation.gravity = {0, 0, -9.81};
+  add_floor(c);
+  InsertConfig ins;
+  ins.material = "glass";
+  ins.count = 600;
+  ins.region.box = BoxRegion{{-0.01, -0.01, 0.0015}, {0.01, 0.01, 0.03}};
+  c.particles.insert.push_back(ins);
+  double transitions[2] = {0, 0}, rate[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    CouplingConfig cc;
+    cc.classes = ClassesConfig{1e-9, 2, 4};
+    cc.compartments.zone.box = BoxRegion{{-1, -1, 0.006}, {1, 1, 1}};  // above 6 mm
+    cc.compartments.hysteresis = 5e-4;                                   // band 0.5 mm (of the 0.994 m side)
+    cc.window.start = 0;
+    cc.window.length = 0.08;
+    cc.evaluation_interval = k == 0 ? 1 : 5;
+    System s = build(c, 2e-5);
+    KernelStatistics st(cc, s, "", false, 0);
+    run_until(s, 0.08, {&st});
+    ASSERT_EQ(st.windows().size(), 1u);
+    transitions[k] = st.windows()[0].transitions[2] + st.windows()[0].transitions[1];
+    rate[k] = st.windows()[0].exchange[2];
+  }
+  std::printf("measured: %g transitions evaluated every step, %g every 5 steps; exchange 1->0 %.4g and %.4g 1/s\n", transitions[0],
+              transitions[1], rate[0], rate[1]);
+  ASSERT_GT(transitions[0], 100);
+  EXPECT_LT(std::fabs(transitions[0] - transitions[1]), 2 * std::sqrt(transitions[0]));
+  EXPECT_NEAR(rate[1] / rate[0], 1.0, 2 / std::sqrt(transitions[0]));
 }

@@ -88,6 +88,8 @@ struct CouplingConfig {
   double separation_time = 1e-4;  // s
   double solid_fraction = 0.6;
   double persistence_time = 0.005;  // s
+  long long sample_interval = 10;   // steps
+  long long evaluation_interval = 5;  // steps
   long long speed_bins = 20;
   double speed_max = 5;  // m/s
   template <class V>
@@ -102,6 +104,16 @@ struct CouplingConfig {
               .ge(0));
     v.num("persistence_time", persistence_time,
           Spec("DEM granules: particles joined by liquid bridges that have lived at least this long are one granule").unit("s").ge(0));
+    v.integer("evaluation_interval", evaluation_interval,
+              Spec("Compartment membership is evaluated every this many steps (SPEC §8 allows an interval: a granule moves far less "
+                   "than the hysteresis band in a few steps; the exchange counted does not depend on it beyond its statistical error)")
+                  .ge(1)
+                  .le(1000000));
+    v.integer("sample_interval", sample_interval,
+              Spec("Class populations and the wet per-class means are sampled every this many steps (compartments, exchange and "
+                   "collisions are evaluated every step)")
+                  .ge(1)
+                  .le(1000000));
     v.num("solid_fraction", solid_fraction, Spec("Solid fraction of the bed: a compartment's volume is its solid volume / solid_fraction").gt(0).le(1));
     v.integer("speed_bins", speed_bins, Spec("Bins of the impact-speed histograms, uniform on [0, speed_max]").ge(1).le(1000));
     v.num("speed_max", speed_max, Spec("Upper end of the impact-speed histograms (faster impacts fall in the last bin)").unit("m/s").gt(0));

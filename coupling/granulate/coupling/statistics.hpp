@@ -85,6 +85,8 @@ class KernelStatistics : public dem::StepObserver {
 
   CouplingConfig c_;
   double threshold_ = 0;  // dynamic mode, Pa s
+  bool dynamic_ = false, box_ = false;  // the mode, decided once (not per granule and step)
+  Vec3 box_lo_, box_hi_;
   std::unique_ptr<Writer> writer_;
   std::vector<WindowStats> done_;
   // window in progress
@@ -114,6 +116,11 @@ class KernelStatistics : public dem::StepObserver {
   void dem_granules(const dem::System& s, WindowStats& w) const;
   static void water_now(const dem::System& s, std::vector<double>& w);
   std::vector<int> occupied_;
+  std::vector<double> Nk_, vol_;       // scratch: numbers per (compartment, class); cached solid volume per slot
+  long long samples_ = 0;             // population samples in the window
+  bool new_slots_ = false;            // track() renumbered the slots in this step
+  double c_hi_ = 0, c_lo_ = 0;         // dynamic mode: the band edges as concentrations (viscosity rises with it)
+  void sample(const dem::System& s);
 };
 
 }  // namespace granulate::coupling
