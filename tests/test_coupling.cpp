@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <omp.h>
 
 #include <random>
@@ -525,4 +526,51 @@ TEST(CouplingStatistics, ExchangeDoesNotDependOnTheEvaluationInterval) {
   ASSERT_GT(transitions[0], 100);
   EXPECT_LT(std::fabs(transitions[0] - transitions[1]), 2 * std::sqrt(transitions[0]));
   EXPECT_NEAR(rate[1] / rate[0], 1.0, 2 / std::sqrt(transitions[0]));
+}
+
+TEST(CouplingStatistics, APythonPbmOfItsOwnMatchesGranulatePbmOnAnExportedPolydisperseKernel) {
+  // examples/kernel-export/own_pbm.py (numpy, scipy, h5py only; no code of this project) integrates its
+  // own fixed-pivot population balance on a kernel exported from a polydisperse run; granulate pbm does
+  // the same from the same start. M0 must agree within 1e-3 at every output time.
+  using namespace granulate::test;
+  const std::string d = cli_dir("coupling_python");
+  std::string scene = box_scene("0.2", 400, "0.05");
+  scene.replace(scene.find("    radius: 0.002\n"), 18, "    radius: 0.002\n    radius_distribution: {kind: uniform, min: 0.001, max: 0.003}\n");
+  scene += "coupling:\n  classes: {v_min: 4.0e-9, ratio: 1.6, count: 10}\n  window: {start: 0.02, length: 0.06, batches: 5}\n";
+  const std::string cfg = write_file(d + "/s.yaml", scene);
+  ASSERT_EQ(run_program({"run", cfg, "--out", d + "/r", "--quiet"}, d + "/r.txt"), 0) << slurp(d + "/r.txt");
+  ASSERT_EQ(run_program({"export-kernel", d + "/r", "--per-pair", "--out", d + "/beta.h5"}, d + "/e.txt"), 0) << slurp(d + "/e.txt");
+  H5::H5File k(d + "/beta.h5", H5F_ACC_RDONLY);
+  std::vector<double> beta(100), coll(100);
+  k.openDataSet("/collision_frequency").read(beta.data(), H5::PredType::NATIVE_DOUBLE);
+  k.openDataSet("/collisions").read(coll.data(), H5::PredType::NATIVE_DOUBLE);
+  int classes_measured = 0;
+  std::size_t kk = 0;
+  for (std::size_t i = 0; i < 10; ++i) {
+    bool any = false;
+    for (std::size_t j = 0; j < 10; ++j) any = any || beta[i * 10 + j] > 0;
+    classes_measured += any;
+    if (coll[i * 11] > coll[kk * 11]) kk = i;
+  }
+  EXPECT_GE(classes_measured, 8) << "a polydisperse kernel";
+  // Start: N0 in the best-sampled class, run until about a third of them have aggregated.
+  const double N0 = 1000, T = 1.0 / (beta[kk * 11] * N0 / 2), pivot = 4e-9 * std::pow(1.6, double(kk)) * std::sqrt(1.6);
+  char pcfg[1024];
+  std::snprintf(pcfg, sizeof pcfg,
+                "grid: {v_min: 4.0e-9, ratio: 1.6, classes: 10}\nmethod: fixed_pivot\ncompartments:\n  - name: bed\n"
+                "    kernel: {type: table, file: beta.h5}\n    initial: {distribution: monodisperse, number: %.17g, mean_volume: %.17g}\n"
+                "end_time: %.17g\noutput_interval: %.17g\nsolver: {rtol: 1.0e-10}\n",
+                N0, pivot, T, T / 20);
+  write_file(d + "/pbm.yaml", pcfg);
+  ASSERT_EQ(run_program({"pbm", d + "/pbm.yaml", "--out", d + "/p"}, d + "/p.txt"), 0) << slurp(d + "/p.txt");
+  char cmd[2048];
+  std::snprintf(cmd, sizeof cmd, "/usr/bin/python3 %s/examples/kernel-export/own_pbm.py %s/beta.h5 --number %.17g --cls %zu --end %.17g "
+                "--compare %s/p/pbm.h5 > %s/py.txt 2>&1", GRANULATE_SOURCE_DIR, d.c_str(), N0, kk, T, d.c_str(), d.c_str());
+  ASSERT_EQ(std::system(cmd), 0) << slurp(d + "/py.txt");
+  const std::string out = slurp(d + "/py.txt");
+  const auto at = out.rfind("max relative M0 difference: ");
+  ASSERT_NE(at, std::string::npos) << out;
+  const double diff = std::stod(out.substr(at + 28));
+  std::printf("measured: %d classes in the kernel; own_pbm.py against granulate pbm: max relative M0 difference %.3g\n", classes_measured, diff);
+  EXPECT_LT(diff, 1e-3) << out;
 }

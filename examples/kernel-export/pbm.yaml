@@ -6,6 +6,6 @@ compartments:
   - name: bed
     kernel: {type: table, file: ../../runs/kernel-export/beta.h5}
     initial: {distribution: monodisperse, number: 2000, mean_volume: 2.07e-8}
-end_time: 2.0
-output_interval: 0.05
+end_time: 0.01
+output_interval: 0.0005
 solver: {rtol: 1.0e-9}
