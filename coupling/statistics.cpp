@@ -143,6 +143,8 @@ KernelStatistics::KernelStatistics(const CouplingConfig& c, const System& s, std
   n_ = std::size_t(c.classes.count);
   dynamic_ = c.compartments.mode == "dynamic";
   box_ = bool(c.compartments.zone.box);
+  cyl_ = bool(c.compartments.zone.cylinder);
+  if (cyl_) cyl_zone_ = *c.compartments.zone.cylinder;
   if (box_) {
     box_lo_ = c.compartments.zone.box->min;
     box_hi_ = c.compartments.zone.box->max;
@@ -194,6 +196,7 @@ int KernelStatistics::evaluate(const System& s, std::size_t i, int previous) con
     return dem::binder::viscosity(conc) >= threshold_ ? 1 : 0;
   }
   if (box_) return zone_by_box(s.p.x[i], box_lo_, box_hi_, band_, previous);
+  if (cyl_) return zone_by_annulus(s.p.x[i], cyl_zone_.r_min, cyl_zone_.r_max, cyl_zone_.z_min, cyl_zone_.z_max, band_, previous);
   return zone_by_height(s.p.x[i].z, z_cut_, band_, previous);
 }
 
@@ -244,6 +247,8 @@ void KernelStatistics::begin(const System& s) {
     if (z.box) {
       const Vec3 d = z.box->max - z.box->min;
       band_ = c_.compartments.hysteresis * std::min({d.x, d.y, d.z});
+    } else if (z.cylinder) {
+      band_ = c_.compartments.hysteresis * std::min(z.cylinder->r_max - z.cylinder->r_min, z.cylinder->z_max - z.cylinder->z_min);
     } else {
       std::vector<double> h;
       for (std::size_t i = 0; i < s.p.size(); ++i)
@@ -257,7 +262,11 @@ void KernelStatistics::begin(const System& s) {
   // keeping each granule's side within the band, and a change of definition is not counted as exchange.
   for (std::size_t i = 0; i < comp_.size() && i < s.p.size(); ++i) comp_[i] = evaluate(s, i, comp_[i]);
   count_.assign(nc, std::vector<double>(nn, 0.0));
-  batch_.assign(nc, std::vector<double>(std::size_t(c_.window.batches) * nn, 0.0));
+  // Batches of length/batches; a window under the convergence rule may run to max_length, so it has room
+  // for the batches that fit there.
+  nbatch_ = c_.window.max_relative_error > 0 ? std::max<long long>(c_.window.batches, (long long)std::ceil(c_.window.max_length / batch_len_) + 1)
+                                             : c_.window.batches;
+  batch_.assign(nc, std::vector<double>(std::size_t(nbatch_) * nn, 0.0));
   speed_sum_.assign(nc, std::vector<double>(nn, 0.0));
   hist_.assign(nc, std::vector<double>(nn * std::size_t(c_.speed_bins), 0.0));
   N_sum_.assign(nc, std::vector<double>(n_, 0.0));
@@ -419,11 +428,11 @@ bool KernelStatistics::after_step(System& s) {
   const double half_step = 0.5 * s.dt;
   const bool ending = c_.window.max_relative_error <= 0 ? s.time >= due_ - half_step
                                                        : (s.time - t0_ >= c_.window.max_length - half_step ||
-                                                          (s.time - t0_ >= c_.window.length - half_step && converged()));
+                                                          (s.time - t0_ >= c_.window.length - half_step && converged(s)));
   if (steps_ % c_.sample_interval == 0 || ending) sample(s);
   // Collisions: contacts that began in this step, between granules, not within separation_time of the
   // same pair's previous contact.
-  const long long batch = std::min<long long>(c_.window.batches - 1, (long long)std::floor((s.time - t0_) / batch_len_));
+  const long long batch = std::min<long long>(nbatch_ - 1, (long long)std::floor((s.time - t0_) / batch_len_));
   const std::size_t nn = n_ * n_, bins = std::size_t(c_.speed_bins);
   for (const dem::ContactEvent& e : s.contact_events) {
     if (e.i < 0 || e.j < 0) continue;
@@ -467,7 +476,7 @@ bool KernelStatistics::after_step(System& s) {
       it = s.time - it->second > c_.separation_time ? last_start_.erase(it) : std::next(it);
   if (ending) {
     const double elapsed = s.time - t0_;
-    finish(s, c_.window.max_relative_error <= 0 ? "length" : elapsed >= c_.window.length - half_step && converged() ? "converged" : "max_length");
+    finish(s, c_.window.max_relative_error <= 0 ? "length" : elapsed >= c_.window.length - half_step && converged(s) ? "converged" : "max_length");
   }
   return true;
 }
@@ -502,15 +511,28 @@ void KernelStatistics::dem_granules(const System& s, WindowStats& w) const {
   }
 }
 
-bool KernelStatistics::converged() const {
-  // Batch means over the batches so far (the batch length grows with the window: see finish()).
+bool KernelStatistics::converged(const System& s) const {
+  // Every pair with at least min_collisions collisions must be known to max_relative_error: the larger
+  // of its Poisson and batch-means relative errors, over the batches completed so far (at least 2).
+  const long long done = std::min<long long>(nbatch_, (long long)std::floor((s.time - t0_ + 0.5 * s.dt) / batch_len_));
+  if (done < 2) return false;
+  const std::size_t nn = n_ * n_;
   bool any = false;
   for (std::size_t k = 0; k < count_.size(); ++k)
     for (std::size_t a = 0; a < n_; ++a)
       for (std::size_t b = a; b < n_; ++b) {
-        if (count_[k][a * n_ + b] < double(c_.window.min_collisions)) continue;
+        const std::size_t q = a * n_ + b;
+        if (count_[k][q] < double(c_.window.min_collisions)) continue;
         any = true;
-        const double rel = 1 / std::sqrt(count_[k][a * n_ + b]);  // Poisson bound first (cheap)
+        double mean = 0, m2 = 0;
+        for (long long t = 0; t < done; ++t) {
+          const double f = batch_[k][std::size_t(t) * nn + q] / batch_len_;
+          mean += f;
+          m2 += f * f;
+        }
+        mean /= double(done);
+        const double var = std::max(0.0, (m2 / double(done) - mean * mean) * double(done) / double(done - 1));
+        const double rel = std::max(1 / std::sqrt(count_[k][q]), mean > 0 ? std::sqrt(var / double(done)) / mean : 1.0);
         if (rel > c_.window.max_relative_error) return false;
       }
   return any;
@@ -529,7 +551,7 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
   // Batches that began before the window's end (fewer than `batches` in a short last window); with a
   // window longer than `length` (convergence rule) the last batch holds the extra time.
   long long B = 0;
-  while (B < c_.window.batches && double(B) * batch_len_ < T - 0.5 * s.dt) ++B;
+  while (B < nbatch_ && double(B) * batch_len_ < T - 0.5 * s.dt) ++B;
   w.batches = B;
   const double steps = double(std::max<long long>(samples_, 1));  // population means are over the samples
   w.comp.resize(nc);

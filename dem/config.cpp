@@ -119,6 +119,12 @@ void validate_scene(const SceneConfig& c, cfg::Diagnostics& d) {
       const auto& b = *cp.compartments.zone.box;
       if (!(b.max.x > b.min.x && b.max.y > b.min.y && b.max.z > b.min.z)) d.error("coupling.compartments.zone.box.max", "", "max > min in every coordinate");
     }
+    if (cp.compartments.zone.box && cp.compartments.zone.cylinder)
+      d.error("coupling.compartments.zone", "", "at most one of box and cylinder");
+    if (const auto& cz = cp.compartments.zone.cylinder) {
+      if (!(cz->r_max > cz->r_min)) d.error("coupling.compartments.zone.cylinder.r_max", cfg::format_number(cz->r_max), "r_max > r_min");
+      if (!(cz->z_max > cz->z_min)) d.error("coupling.compartments.zone.cylinder.z_max", cfg::format_number(cz->z_max), "z_max > z_min");
+    }
     if (cp.window.max_relative_error > 0 && cp.window.max_length < cp.window.length)
       d.error("coupling.window.max_length", cfg::format_number(cp.window.max_length), "max_length >= length");
   }

@@ -47,6 +47,10 @@ TEST(Compartments, BandsKeepTheSideAndFirstEvaluationsTakeTheBoundary) {
   EXPECT_EQ(zone_by_box({0.01, 0.01, 0.0205}, lo, hi, 0.001, 1), 1);  // 0.5 mm outside: in the band
   EXPECT_EQ(zone_by_box({0.01, 0.01, 0.0215}, lo, hi, 0.001, 1), 0);
   EXPECT_EQ(zone_by_box({0.01, 0.0195, 0.01}, lo, hi, 0.001, 0), 0);  // 0.5 mm inside: in the band
+  // Annulus 30..60 mm, z 0..80 mm, band 1 mm.
+  EXPECT_EQ(zone_by_annulus({0.045, 0, 0.01}, 0.03, 0.06, 0, 0.08, 0.001, 0), 1);
+  EXPECT_EQ(zone_by_annulus({0, 0.02, 0.01}, 0.03, 0.06, 0, 0.08, 0.001, 1), 0);
+  EXPECT_EQ(zone_by_annulus({0.0295, 0, 0.01}, 0.03, 0.06, 0, 0.08, 0.001, 1), 1);  // in the band: keeps its side
   // Viscosity: relative band, dry granules always out.
   EXPECT_EQ(zone_by_viscosity(0.021, 0.02, 0.1, 0), 0);
   EXPECT_EQ(zone_by_viscosity(0.023, 0.02, 0.1, 0), 1);
@@ -573,4 +577,46 @@ TEST(CouplingStatistics, APythonPbmOfItsOwnMatchesGranulatePbmOnAnExportedPolydi
   const double diff = std::stod(out.substr(at + 28));
   std::printf("measured: %d classes in the kernel; own_pbm.py against granulate pbm: max relative M0 difference %.3g\n", classes_measured, diff);
   EXPECT_LT(diff, 1e-3) << out;
+}
+
+TEST(CouplingStatistics, TheConvergenceRuleEndsAWindowWhenItsErrorsAreReached) {
+  // The poured bed: a window may run past `length` until every pair with at least min_collisions has a
+  // Poisson and batch-means relative error below the target, or to max_length.
+  SceneConfig c = basic_scene(0.6, 0.3, 0.01);
+  c.materials[0].shear_modulus = 1e6;
+  c.simulation.gravity = {0, 0, -9.81};
+  add_floor(c);
+  InsertConfig ins;
+  ins.material = "glass";
+  ins.count = 600;
+  ins.region.box = BoxRegion{{-0.01, -0.01, 0.0015}, {0.01, 0.01, 0.03}};
+  c.particles.insert.push_back(ins);
+  std::string reason[2];
+  double rel[2] = {0, 0}, length[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    CouplingConfig cc;
+    cc.classes = ClassesConfig{1e-9, 2, 4};
+    cc.window.start = 0.02;
+    cc.window.length = 0.004;
+    cc.window.batches = 4;
+    cc.window.max_length = 0.04;
+    cc.window.min_collisions = 50;
+    cc.window.max_relative_error = k == 0 ? 0.15 : 1e-4;  // reachable, and not
+    System s = build(c, 2e-5);
+    KernelStatistics st(cc, s, "", false, 0);
+    run_until(s, 0.07, {&st});
+    ASSERT_GE(st.windows().size(), 1u);
+    const WindowStats& w = st.windows()[0];
+    reason[k] = w.reason;
+    length[k] = w.end - w.start;
+    for (std::size_t q = 0; q < 16; ++q)
+      if (w.comp[0].collisions[q] >= 50) rel[k] = std::max(rel[k], std::max(w.comp[0].C_err[q], w.comp[0].C_poisson_err[q]) / w.comp[0].C[q]);
+  }
+  std::printf("measured: target 0.15 -> '%s' after %.4f s (largest relative error %.3f); target 1e-4 -> '%s' after %.4f s\n", reason[0].c_str(),
+              length[0], rel[0], reason[1].c_str(), length[1]);
+  EXPECT_EQ(reason[0], "converged");
+  EXPECT_LT(length[0], 0.04 - 1e-9);
+  EXPECT_LE(rel[0], 0.15 * 1.5) << "the final errors (with the last partial batch) are near the target";
+  EXPECT_EQ(reason[1], "max_length");
+  EXPECT_NEAR(length[1], 0.04, 1e-4);
 }

@@ -3,6 +3,7 @@
 // hysteresis band, so that a granule rattling on a boundary does not count as exchange (docs/coupling.md).
 // Two compartments: 0 (the bulk / low viscosity) and 1 (the zone / high viscosity).
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "granulate/vec3.hpp"
@@ -27,6 +28,14 @@ inline int zone_by_height(double z, double z_cut, double band, int previous) { r
 /// around the box surface.
 inline int zone_by_box(const Vec3& x, const Vec3& lo, const Vec3& hi, double band, int previous) {
   const double depth = std::min({x.x - lo.x, hi.x - x.x, x.y - lo.y, hi.y - x.y, x.z - lo.z, hi.z - x.z});
+  return banded(depth, 0.0, band, previous);
+}
+
+/// Static mode, annulus zone about the z axis: 1 inside r_min <= r <= r_max, z_min <= z <= z_max, with
+/// the band a shell of half-width `band` (m) around its surface (as zone_by_box).
+inline int zone_by_annulus(const Vec3& x, double r_min, double r_max, double z_min, double z_max, double band, int previous) {
+  const double r = std::hypot(x.x, x.y);
+  const double depth = std::min({r - r_min, r_max - r, x.z - z_min, z_max - x.z});
   return banded(depth, 0.0, band, previous);
 }
 

@@ -14,9 +14,22 @@ namespace granulate::coupling {
 
 using cfg::Spec;
 
+/// An annulus about the z axis (the bowl's), e.g. the ring the bed forms against the wall at speed.
+struct CylinderZone {
+  double r_min = 0, r_max = 1, z_min = -1, z_max = 1;  // m
+  template <class V>
+  void describe(V& v) {
+    v.num("r_min", r_min, Spec("Inner radius (0: a full cylinder)").unit("m").ge(0));
+    v.num("r_max", r_max, Spec("Outer radius").unit("m").gt(0));
+    v.num("z_min", z_min, Spec("Bottom").unit("m"));
+    v.num("z_max", z_max, Spec("Top").unit("m"));
+  }
+};
+
 struct StaticZoneConfig {
   double upper_fraction = 0.3;  // SPEC §8: the upper 30 % of the bed height is the spray / viscous zone
   std::optional<BoxRegion> box;
+  std::optional<CylinderZone> cylinder;
   template <class V>
   void describe(V& v) {
     v.num("upper_fraction", upper_fraction,
@@ -24,6 +37,7 @@ struct StaticZoneConfig {
               .gt(0)
               .lt(1));
     v.optional_section("box", box, Spec("Zone = this box instead (fixed in the lab frame)"));
+    v.optional_section("cylinder", cylinder, Spec("Zone = this annulus about the z axis instead (give at most one of box, cylinder)"));
   }
 };
 

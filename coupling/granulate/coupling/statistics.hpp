@@ -80,19 +80,21 @@ class KernelStatistics : public dem::StepObserver {
   void track(const dem::System& s);  // ids to slots after particle removal
   int evaluate(const dem::System& s, std::size_t i, int previous) const;
   void finish(const dem::System& s, const std::string& reason);
-  bool converged() const;
+  bool converged(const dem::System& s) const;
   double volume_of(const dem::System& s, std::size_t i) const;
 
   CouplingConfig c_;
   double threshold_ = 0;  // dynamic mode, Pa s
-  bool dynamic_ = false, box_ = false;  // the mode, decided once (not per granule and step)
+  bool dynamic_ = false, box_ = false, cyl_ = false;  // the mode, decided once (not per granule and step)
+  CylinderZone cyl_zone_;
   Vec3 box_lo_, box_hi_;
   std::unique_ptr<Writer> writer_;
   std::vector<WindowStats> done_;
   // window in progress
   bool open_ = false;
   double t0_ = 0, z_cut_ = 0, band_ = 0, batch_len_ = 0, due_ = 0, anchor_ = 0;
-  long long begun_ = 0;  // windows begun (the schedule of fixed windows)
+  long long begun_ = 0;   // windows begun (the schedule of fixed windows)
+  long long nbatch_ = 0;  // batches the window has room for
   long long steps_ = 0;
   std::vector<std::int64_t> ids_;  // id of each slot when last seen
   std::vector<int> comp_, cls_;     // compartment and class of each slot
