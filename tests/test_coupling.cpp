@@ -620,3 +620,103 @@ TEST(CouplingStatistics, TheConvergenceRuleEndsAWindowWhenItsErrorsAreReached) {
   EXPECT_EQ(reason[1], "max_length");
   EXPECT_NEAR(length[1], 0.04, 1e-4);
 }
+
+TEST(CouplingStatistics, CollisionFrequenciesOfABimodalGasAreEnskogs) {
+  // 250 spheres of r = 1 mm and 250 of r = 1.5 mm, elastic and frictionless, 5 % solids, in a closed box
+  // without gravity. Per pair type (i, j) Enskog gives Z_ij = n_i n_j pi d_ij^2 g_ij <v_rel> per unit
+  // volume (halved for i = j), d_ij = r_i + r_j, <v_rel> = sqrt(8/pi (kT_i/m_i + kT_j/m_j)) from each
+  // species' measured temperature, g_ij the BMCSL contact value at the measured bulk densities; counted in
+  // the central cube as in the one-size test (the midpoint volume for the pair's contact distance).
+  const int Ns = 250, Nl = 250;
+  const double rs = 1e-3, rl = 1.5e-3, phi = 0.05, sigma = 3.0;
+  const double vs = 4.0 / 3.0 * M_PI * rs * rs * rs, vl = 4.0 / 3.0 * M_PI * rl * rl * rl;
+  const double L = std::cbrt((Ns * vs + Nl * vl) / phi);
+  SceneConfig c = basic_scene(1.0, 0.0, 0.0);
+  c.materials[0].shear_modulus = 1e9;
+  MaterialConfig large = c.materials[0];
+  large.name = "large";
+  large.radius = rl;
+  c.materials.push_back(large);
+  for (const auto& [p, nrm] : {std::pair{Vec3{0, 0, 0}, Vec3{1, 0, 0}}, std::pair{Vec3{L, 0, 0}, Vec3{-1, 0, 0}},
+                               std::pair{Vec3{0, 0, 0}, Vec3{0, 1, 0}}, std::pair{Vec3{0, L, 0}, Vec3{0, -1, 0}},
+                               std::pair{Vec3{0, 0, 0}, Vec3{0, 0, 1}}, std::pair{Vec3{0, 0, L}, Vec3{0, 0, -1}}}) {
+    WallConfig w;
+    w.plane = PlaneWallConfig{p, nrm};
+    c.walls.push_back(w);
+  }
+  for (const auto& [mat, count] : {std::pair{std::string("large"), Nl}, std::pair{std::string("glass"), Ns}}) {
+    InsertConfig ins;
+    ins.material = mat;
+    ins.count = count;
+    ins.region.box = BoxRegion{{0, 0, 0}, {L, L, L}};
+    c.particles.insert.push_back(ins);
+  }
+  System s = build(c, 1.5e-6);
+  std::mt19937_64 rng(21);
+  std::normal_distribution<double> g(0.0, sigma);
+  for (std::size_t i = 0; i < s.p.size(); ++i) {
+    const double scale = std::sqrt(s.p.m[0] / s.p.m[i]);  // the same temperature for both species
+    s.p.v[i] = Vec3{g(rng), g(rng), g(rng)} * scale;
+  }
+  run_until(s, 0.005, {});
+  const double margin = rl + 2 * (2 * rl), a = L - 2 * margin;
+  CouplingConfig cc;
+  cc.compartments.zone.box = BoxRegion{{margin, margin, margin}, {L - margin, L - margin, L - margin}};
+  cc.compartments.hysteresis = 0;
+  cc.evaluation_interval = 1;
+  cc.classes = ClassesConfig{3e-9, 2, 4};  // small in class 0, large in class 2
+  cc.window.start = 0;
+  cc.window.length = 0.07;
+  cc.separation_time = 0;
+  KernelStatistics st(cc, s, "", false, 0);
+  struct Temp : StepObserver {  // kT/m per species, sampled every 50 steps
+    double sum[2] = {0, 0};
+    long long n[2] = {0, 0}, k = 0;
+    bool after_step(System& sy) override {
+      if (++k % 50) return true;
+      for (std::size_t i = 0; i < sy.p.size(); ++i) {
+        const int sp = sy.p.r[i] > 1.2e-3 ? 1 : 0;
+        sum[sp] += norm2(sy.p.v[i]) * sy.p.m[i] / 3;  // kT
+        ++n[sp];
+      }
+      return true;
+    }
+  } temp;
+  run_until(s, s.time + cc.window.length + 0.5 * s.dt, {&st, &temp});
+  ASSERT_EQ(st.windows().size(), 1u);
+  const WindowStats::Compartment& w = st.windows()[0].comp[1];
+  const double kT[2] = {temp.sum[0] / double(temp.n[0]), temp.sum[1] / double(temp.n[1])};
+  const double m[2] = {2500 * vs, 2500 * vl}, r[2] = {rs, rl};
+  const std::size_t cls[2] = {0, 2};
+  const double n[2] = {w.N_mean[0] / (a * a * a), w.N_mean[2] / (a * a * a)};
+  // BMCSL contact values.
+  double xi2 = 0, xi3 = 0;
+  for (int i = 0; i < 2; ++i) {
+    xi2 += M_PI / 6 * n[i] * std::pow(2 * r[i], 2);
+    xi3 += M_PI / 6 * n[i] * std::pow(2 * r[i], 3);
+  }
+  auto veff = [&](double dist) {  // volume of the midpoints of pairs with both centres in the cube
+    double sum = 0, cnt = 0;
+    for (int i = 0; i < 200; ++i) {
+      const double ct = -1 + (i + 0.5) / 100.0, st2 = std::sqrt(1 - ct * ct);
+      for (int j = 0; j < 200; ++j) {
+        const double ph = (j + 0.5) * 2 * M_PI / 200;
+        sum += (a - dist * std::fabs(st2 * std::cos(ph))) * (a - dist * std::fabs(st2 * std::sin(ph))) * (a - dist * std::fabs(ct));
+        cnt += 1;
+      }
+    }
+    return sum / cnt;
+  };
+  for (int i = 0; i < 2; ++i)
+    for (int j = i; j < 2; ++j) {
+      const double di = 2 * r[i], dj = 2 * r[j], dij = r[i] + r[j], h = di * dj / (di + dj);
+      const double gij = 1 / (1 - xi3) + 3 * xi2 / std::pow(1 - xi3, 2) * h + 2 * xi2 * xi2 / std::pow(1 - xi3, 3) * h * h;
+      const double vrel = std::sqrt(8 / M_PI * (kT[i] / m[i] + kT[j] / m[j]));
+      const double Z = (i == j ? 0.5 : 1.0) * n[i] * n[j] * M_PI * dij * dij * gij * vrel;
+      const double expected = Z * veff(dij), got = w.C[cls[i] * 4 + cls[j]];
+      std::printf("measured: pair (%s, %s): C = %.1f +- %.1f 1/s (%.0f collisions), Enskog/BMCSL %.1f 1/s (g = %.4f), ratio %.4f\n",
+                  i ? "large" : "small", j ? "large" : "small", got, w.C_err[cls[i] * 4 + cls[j]], w.collisions[cls[i] * 4 + cls[j]], expected,
+                  gij, got / expected);
+      EXPECT_NEAR(got / expected, 1.0, 0.05);
+    }
+}
