@@ -54,7 +54,7 @@ granulator:
     start_time: 0.15     # after 0.15 s of settling
 nozzles:
   - material: droplet
-    position: [0.025, 0.0, 0.075]  # above the bed, off-centre (SPEC §6), below the lid
+    position: [0.045, 0.0, 0.075]  # over the moving bed (the ring at r > 35 mm at 443 rpm; SPEC §6, docs/wet.md), below the lid
     direction: [0, 0, -1]
     cone_angle: 30
     spray_radius: 0.004
