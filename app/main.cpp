@@ -88,7 +88,7 @@ failure, 4 I/O error, 130 interrupted
 )";
 
 const char* kExportHelp = R"(usage: granulate export-kernel RUN_DIR --out FILE [--window K|mean] [--compartment 0|1]
-                                [--format csv|hdf5|json] [--per-pair] [--overwrite]
+                                [--format csv|hdf5|json] [--per-pair] [--fill] [--overwrite]
 
 Writes the aggregation kernel beta of one compartment, measured by a run with a `coupling` section
 (RUN_DIR/kernels.h5, docs/coupling.md), in a versioned schema (docs/kernels.md). CSV holds beta alone and
@@ -101,6 +101,8 @@ options:
   --compartment C   0 or 1 (default 0)
   --format F        csv, hdf5 or json (default: from the extension of FILE)
   --per-pair        beta / compartment volume: 1/s per pair, for numbers per compartment (default m^3/s)
+  --fill            class pairs with fewer than window.min_collisions collisions from a power law
+                    beta = K (d_i + d_j)^p fitted to the measured pairs (default: as counted, flagged)
   --overwrite       replace FILE
 
 exit codes: 0 done, 2 bad input (no kernels.h5, no such window), 4 cannot write
@@ -245,6 +247,7 @@ int real_main(int argc, char** argv) {
         o.compartment = v == "1" ? 1 : 0;
       }
       else if (a == "--per-pair") o.per_pair = true;
+      else if (a == "--fill") o.fill = true;
       else if (a == "--overwrite") o.overwrite = true;
       else if (!a.empty() && a[0] == '-') return usage_error("unknown option " + a, kExportHelp);
       else if (o.run_dir.empty()) o.run_dir = a;

@@ -153,6 +153,12 @@ ExportedKernel read_kernel(const std::string& run_dir, const std::string& window
       k.beta_err[q] = proportional_error(k.beta[q], k.C[q], k.C_err[q]);
       k.beta_measured[q] = coll[q] >= min_collisions ? 1 : 0;
     }
+    {
+      const BetaFit fit = fit_beta(k.beta, k.beta_measured, k.collisions, k.pivots);
+      k.beta_filled = fill_beta(k.beta, k.beta_measured, fit, k.pivots);
+      k.fit_K = fit.K;
+      k.fit_exponent = fit.p;
+    }
     k.exchange.assign(4, 0.0);
     for (int a = 0; a < 2; ++a)
       for (int b = 0; b < 2; ++b)
@@ -177,7 +183,7 @@ int export_kernel(const ExportOptions& o) {
     if (fs::exists(o.out) && !o.overwrite) throw InputError(o.out + " exists: give --overwrite to replace it");
     ExportedKernel k = read_kernel(o.run_dir, o.window, o.compartment);
     const std::size_t n = k.n;
-    std::vector<double> beta = k.beta, beta_err = k.beta_err;
+    std::vector<double> beta = o.fill ? k.beta_filled : k.beta, beta_err = k.beta_err;
     if (o.per_pair && k.volume > 0)
       for (std::size_t q = 0; q < n * n; ++q) {
         beta[q] /= k.volume;
@@ -192,7 +198,10 @@ int export_kernel(const ExportOptions& o) {
         << "# grid v_min=" << num(k.edges.front()) << " ratio=" << num(ratio) << " classes=" << n << " (m^3, solid volume; rows and columns 0-based)\n"
         << "# compartment " << o.compartment << " (" << k.compartment_mode << "), " << k.window_label << ", t = [" << num(k.start) << ", "
         << num(k.end) << "] s, compartment volume " << num(k.volume) << " m^3\n"
-        << "# source " << o.run_dir << "/kernels.h5, config hash " << k.config_hash << ", granulate " << k.granulate_version << "\n";
+        << "# source " << o.run_dir << "/kernels.h5, config hash " << k.config_hash << ", granulate " << k.granulate_version << "\n"
+        << (o.fill ? "# pairs with fewer than min_collisions collisions filled from beta = " + num(k.fit_K) + " (d_i + d_j)^" + num(k.fit_exponent) +
+                         " (d in m, fitted to the measured pairs)\n"
+                   : std::string());
       for (std::size_t i = 0; i < n; ++i) {
         for (std::size_t j = 0; j < n; ++j) f << (j ? "," : "") << num(beta[i * n + j]);
         f << "\n";
@@ -210,7 +219,8 @@ int export_kernel(const ExportOptions& o) {
         << ", \"windows\": " << k.windows << "},\n"
         << "  \"volume\": " << num(k.volume) << ",\n"
         << "  \"beta\": " << json_array(beta, n) << ",\n  \"beta_err\": " << json_array(beta_err, n) << ",\n"
-        << "  \"beta_measured\": " << json_array(k.beta_measured, n) << ",\n  \"C\": " << json_array(k.C, n) << ",\n"
+        << "  \"beta_measured\": " << json_array(k.beta_measured, n) << ",\n  \"filled\": " << (o.fill ? "true" : "false")
+        << ", \"fit\": {\"K\": " << num(k.fit_K) << ", \"exponent\": " << num(k.fit_exponent) << "},\n  \"C\": " << json_array(k.C, n) << ",\n"
         << "  \"C_err\": " << json_array(k.C_err, n) << ",\n  \"collisions\": " << json_array(k.collisions, n) << ",\n"
         << "  \"N_mean\": " << json_array(k.N_mean, 1) << ",\n  \"exchange\": " << json_array(k.exchange, 2) << ",\n"
         << "  \"provenance\": {\"source\": " << json_string(o.run_dir + "/kernels.h5") << ", \"config_hash\": " << json_string(k.config_hash)
@@ -232,6 +242,9 @@ int export_kernel(const ExportOptions& o) {
         h5::attr(root, "volume", k.volume);
         h5::attr(root, "config_hash", k.config_hash);
         h5::attr(root, "granulate_version", k.granulate_version);
+        h5::attr(root, "filled", (long long)(o.fill ? 1 : 0));
+        h5::attr(root, "fit_K", k.fit_K);
+        h5::attr(root, "fit_exponent", k.fit_exponent);
         h5::dataset(root, "collision_frequency", beta, {n, n});  // the name `granulate pbm` reads: beta
         h5::dataset(root, "beta_err", beta_err, {n, n});
         h5::dataset(root, "beta_measured", k.beta_measured, {n, n});

@@ -111,6 +111,9 @@ struct KernelStatistics::Writer {
       h5::dataset(cg, "beta_err", c.beta_err, {n, n});
       std::vector<double> measured(c.beta_measured.begin(), c.beta_measured.end());
       h5::dataset(cg, "beta_measured", measured, {n, n});
+      h5::dataset(cg, "beta_filled", c.beta_filled, {n, n});
+      h5::attr(cg, "fit_K", c.fit_K);
+      h5::attr(cg, "fit_exponent", c.fit_exponent);
       h5::dataset(cg, "N_mean", c.N_mean, {n});
       h5::dataset(cg, "NN_mean", c.NN_mean, {n, n});
       h5::dataset(cg, "impact_speed_mean", c.speed_mean, {n, n});
@@ -598,6 +601,12 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
       c.beta_err[q] = proportional_error(c.beta[q], c.C[q], c.C_err[q]);
       c.beta_measured[q] = cnt >= double(c_.window.min_collisions) ? 1 : 0;
     }
+    std::vector<double> pivots(n_), measured(c.beta_measured.begin(), c.beta_measured.end());
+    for (std::size_t i = 0; i < n_; ++i) pivots[i] = c_.classes.v_min * std::pow(c_.classes.ratio, double(i) + 0.5);
+    const BetaFit fit = fit_beta(c.beta, measured, c.collisions, pivots);
+    c.beta_filled = fill_beta(c.beta, measured, fit, pivots);
+    c.fit_K = fit.K;
+    c.fit_exponent = fit.p;
   }
   if (!wet_.empty()) {
     double received = 0;

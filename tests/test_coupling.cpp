@@ -15,6 +15,7 @@
 #include "cli_helpers.hpp"
 #include "granulate/coupling/compartments.hpp"
 #include "granulate/coupling/granules.hpp"
+#include "granulate/coupling/rates.hpp"
 #include "granulate/coupling/statistics.hpp"
 #include "granulate/dem/window.hpp"
 #include "helpers.hpp"
@@ -331,6 +332,24 @@ TEST(CouplingStatistics, ExportedKernelsMatchTheRunAndRoundTripThroughGranulateP
   EXPECT_EQ(run_program({"export-kernel", run, "--out", d + "/w0.csv"}, d + "/bad3.txt"), 2);
   EXPECT_NE(slurp(d + "/bad3.txt").find("--overwrite"), std::string::npos);
   EXPECT_EQ(run_program({"export-kernel", run, "--out", d + "/x.txt"}, d + "/bad4.txt"), 2);
+  // --fill: measured pairs as before, the others from the power law written in the file.
+  ASSERT_EQ(run_program({"export-kernel", run, "--window", "0", "--fill", "--out", d + "/filled.h5"}, d + "/e3.txt"), 0) << slurp(d + "/e3.txt");
+  {
+    H5::H5File h(d + "/filled.h5", H5F_ACC_RDONLY);
+    std::vector<double> v(64), m(64), piv(8);
+    h.openDataSet("/collision_frequency").read(v.data(), H5::PredType::NATIVE_DOUBLE);
+    h.openDataSet("/beta_measured").read(m.data(), H5::PredType::NATIVE_DOUBLE);
+    h.openDataSet("/pivots").read(piv.data(), H5::PredType::NATIVE_DOUBLE);
+    double K = 0, p = 0;
+    h.openAttribute("fit_K").read(H5::PredType::NATIVE_DOUBLE, &K);
+    h.openAttribute("fit_exponent").read(H5::PredType::NATIVE_DOUBLE, &p);
+    ASSERT_GT(K, 0);
+    for (std::size_t q = 0; q < 64; ++q) {
+      const double dsum = std::cbrt(6 * piv[q / 8] / M_PI) + std::cbrt(6 * piv[q % 8] / M_PI);
+      if (m[q] != 0) EXPECT_EQ(v[q], b0[q]);
+      else EXPECT_NEAR(v[q], K * std::pow(dsum, p), 1e-12 * K * std::pow(dsum, p));
+    }
+  }
 
   // Round trip: `granulate pbm` reads the exported table (per pair, numbers per compartment). Start
   // monodisperse in the best-sampled class k: over a short time the number falls at the rate
@@ -719,4 +738,32 @@ TEST(CouplingStatistics, CollisionFrequenciesOfABimodalGasAreEnskogs) {
                   gij, got / expected);
       EXPECT_NEAR(got / expected, 1.0, 0.05);
     }
+}
+
+TEST(Compartments, UnmeasuredPairsAreFilledFromAPowerLawOfTheMeasuredOnes) {
+  // beta = K (d_i + d_j)^p exactly on the measured pairs (the small classes); the fit recovers K and p and
+  // fills the rest with the same law; measured entries stay as they were.
+  const std::size_t n = 5;
+  std::vector<double> pivots(n), beta(n * n, 0.0), measured(n * n, 0.0), coll(n * n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) pivots[i] = 1e-9 * std::pow(2.0, double(i) + 0.5);
+  const double K = 3.7e2, p = 1.3;
+  auto d = [&](std::size_t i) { return std::cbrt(6 * pivots[i] / M_PI); };
+  for (std::size_t i = 0; i < 3; ++i)
+    for (std::size_t j = 0; j < 3; ++j) {
+      beta[i * n + j] = K * std::pow(d(i) + d(j), p);
+      measured[i * n + j] = 1;
+      coll[i * n + j] = 100 + double(10 * i + j);
+    }
+  const BetaFit f = fit_beta(beta, measured, coll, pivots);
+  ASSERT_TRUE(f.fitted);
+  EXPECT_NEAR(f.p, p, 1e-9);
+  EXPECT_NEAR(f.K / K, 1.0, 1e-8);
+  const auto filled = fill_beta(beta, measured, f, pivots);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j) EXPECT_NEAR(filled[i * n + j] / (K * std::pow(d(i) + d(j), p)), 1.0, 1e-8);
+  EXPECT_EQ(filled[0], beta[0]);
+  // Nothing measured: nothing to fit, the matrix is returned as it is.
+  const std::vector<double> none(n * n, 0.0);
+  EXPECT_FALSE(fit_beta(beta, none, coll, pivots).fitted);
+  EXPECT_EQ(fill_beta(beta, none, fit_beta(beta, none, coll, pivots), pivots), beta);
 }

@@ -15,6 +15,7 @@ struct ExportOptions {
   std::string out;
   bool overwrite = false;
   bool per_pair = false;        // beta / V_c (1/s per pair, numbers per compartment) instead of m^3/s
+  bool fill = false;            // unmeasured pairs from the power-law fit (rates.hpp) instead of as counted
 };
 
 /// One compartment's kernel of one window (or the mean), as exported.
@@ -24,6 +25,8 @@ struct ExportedKernel {
   std::vector<double> beta, beta_err, beta_measured, C, C_err, collisions, N_mean;
   std::vector<double> exchange;       // 2 x 2, 1/s
   double volume = 0, start = 0, end = 0;
+  double fit_K = 0, fit_exponent = 0;  // the power-law fit over the measured pairs (K = 0: none)
+  std::vector<double> beta_filled;
   long long windows = 0;              // windows averaged
   std::string window_label, config_hash, granulate_version, compartment_mode;
 };

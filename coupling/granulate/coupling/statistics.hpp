@@ -28,6 +28,8 @@ struct WindowStats {
     std::vector<double> C, C_err, C_poisson_err;  // collision frequency, 1/s; batch-means and Poisson standard errors
     std::vector<double> beta, beta_err;           // aggregation rate constant, m^3/s; its standard error
     std::vector<std::uint8_t> beta_measured;      // 1 where collisions >= min_collisions
+    std::vector<double> beta_filled;              // beta with the unmeasured pairs from the power-law fit (rates.hpp)
+    double fit_K = 0, fit_exponent = 0;           // that fit, beta = K (d_i + d_j)^p (d in m); K = 0: no measured pair
     std::vector<double> N_mean;                   // window-mean number per class
     std::vector<double> NN_mean;                  // window mean of N_i N_j (i != j) and N_i (N_i - 1) (i == j)
     std::vector<double> speed_mean;               // mean normal impact speed per class pair, m/s
