@@ -429,9 +429,15 @@ bool KernelStatistics::after_step(System& s) {
   trans_[0 * nc + 1] += double(t01);
   trans_[1 * nc + 0] += double(t10);
   const double half_step = 0.5 * s.dt;
-  const bool ending = c_.window.max_relative_error <= 0 ? s.time >= due_ - half_step
-                                                       : (s.time - t0_ >= c_.window.max_length - half_step ||
-                                                          (s.time - t0_ >= c_.window.length - half_step && converged(s)));
+  // Whether (and why) the window ends at this step, decided once, before this step's collisions count.
+  const char* ending = nullptr;
+  if (c_.window.max_relative_error <= 0) {
+    if (s.time >= due_ - half_step) ending = "length";
+  } else if (s.time - t0_ >= c_.window.length - half_step && converged(s)) {
+    ending = "converged";
+  } else if (s.time - t0_ >= c_.window.max_length - half_step) {
+    ending = "max_length";
+  }
   if (steps_ % c_.sample_interval == 0 || ending) sample(s);
   // Collisions: contacts that began in this step, between granules, not within separation_time of the
   // same pair's previous contact.
@@ -477,10 +483,7 @@ bool KernelStatistics::after_step(System& s) {
   if (steps_ % 1000 == 0)  // forget pairs whose last contact is long past
     for (auto it = last_start_.begin(); it != last_start_.end();)
       it = s.time - it->second > c_.separation_time ? last_start_.erase(it) : std::next(it);
-  if (ending) {
-    const double elapsed = s.time - t0_;
-    finish(s, c_.window.max_relative_error <= 0 ? "length" : elapsed >= c_.window.length - half_step && converged(s) ? "converged" : "max_length");
-  }
+  if (ending) finish(s, ending);
   return true;
 }
 

@@ -102,7 +102,7 @@ void validate_scene(const SceneConfig& c, cfg::Diagnostics& d) {
       known(p + ".types[" + std::to_string(t) + "]", pf.types[t]);
       not_rigid(p + ".types[" + std::to_string(t) + "]", pf.types[t]);
     }
-    const std::string format = particle_file_format(pf);
+    const std::string format = particle_file_format(pf, c.base_dir);
     if (format == "liggghts" && pf.types.empty())
       d.error(p + ".types", "[]", "the material of each LIGGGHTS atom type, e.g. types: [api, binder] for types 1 and 2");
     if (format != "liggghts" && !pf.types.empty()) d.error(p + ".types", "", "no `types` (they map LIGGGHTS atom types; this file is " + format + ")");

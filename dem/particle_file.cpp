@@ -58,17 +58,6 @@ int column(const std::map<std::string, int>& cols, std::initializer_list<const c
 
 }  // namespace
 
-std::string particle_file_format(const ParticleFileConfig& f) {
-  if (f.format != "auto") return f.format;
-  std::string file = f.file;
-  const auto atpos = file.rfind('@');
-  if (atpos != std::string::npos && !fs::exists(file)) file = file.substr(0, atpos);
-  const std::string ext = fs::path(file).extension().string();
-  if (ext == ".csv" || ext == ".CSV") return "csv";
-  if (ext == ".h5" || ext == ".hdf5") return "run";
-  return "liggghts";
-}
-
 ParticleFilePath resolve_particle_file(const ParticleFileConfig& f, const std::string& base_dir) {
   auto full = [&](const std::string& p) {
     fs::path q = p;
@@ -81,6 +70,16 @@ ParticleFilePath resolve_particle_file(const ParticleFileConfig& f, const std::s
   if (atpos == std::string::npos || atpos == 0) return r;
   return ParticleFilePath{full(f.file.substr(0, atpos)), f.file.substr(atpos + 1)};
 }
+
+std::string particle_file_format(const ParticleFileConfig& f, const std::string& base_dir) {
+  if (f.format != "auto") return f.format;
+  // The extension of the file itself, after the '@' selector is split off the same way it is read.
+  const std::string ext = fs::path(resolve_particle_file(f, base_dir).path).extension().string();
+  if (ext == ".csv" || ext == ".CSV") return "csv";
+  if (ext == ".h5" || ext == ".hdf5") return "run";
+  return "liggghts";
+}
+
 
 std::vector<ExplicitParticle> parse_particle_csv(std::istream& in, const std::string& name, const std::string& default_material,
                                                  const std::vector<std::string>& materials) {
@@ -357,7 +356,7 @@ FileParticles read_particle_file(const SceneConfig& c, std::size_t k) {
   const ParticleFileConfig& f = c.particles.from_file[k];
   const std::string key = "particles.from_file[" + std::to_string(k) + "]";
   const ParticleFilePath where = resolve_particle_file(f, c.base_dir);
-  const std::string format = particle_file_format(f);
+  const std::string format = particle_file_format(f, c.base_dir);
   std::vector<std::string> materials;
   for (const auto& m : c.materials)
     if (!m.rigid) materials.push_back(m.name);

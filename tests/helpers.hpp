@@ -50,6 +50,21 @@ inline void add_floor(SceneConfig& c, double z = 0) {
   c.walls.push_back(w);
 }
 
+/// 600 glass particles (G = 1e6 Pa, e = 0.6, mu_s = 0.3, mu_r = 0.01) poured from z_min..30 mm onto a
+/// floor under gravity, in a 20 mm square column: more than kMinParallel, so every pass runs threaded.
+inline SceneConfig poured_bed(double z_min = 0.0015) {
+  SceneConfig c = basic_scene(0.6, 0.3, 0.01);
+  c.materials[0].shear_modulus = 1e6;
+  c.simulation.gravity = {0, 0, -9.81};
+  add_floor(c);
+  InsertConfig ins;
+  ins.material = "glass";
+  ins.count = 600;
+  ins.region.box = BoxRegion{{-0.01, -0.01, z_min}, {0.01, 0.01, 0.03}};
+  c.particles.insert.push_back(ins);
+  return c;
+}
+
 /// Builds the system with a time step of `fraction` x the Rayleigh time (or dt if given). The default
 /// 0.02 resolves a 1 m/s impact of the test material with ~140 steps.
 inline System build(SceneConfig c, std::optional<double> dt = {}, double fraction = 0.02) {

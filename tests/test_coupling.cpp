@@ -474,16 +474,8 @@ TEST(Compartments, DemGranulesAreTheComponentsOfPersistentBridges) {
 TEST(CouplingStatistics, StatisticsAreBitIdenticalForOneAndTwoThreads) {
   // 600 particles poured onto a floor (more than kMinParallel: the passes run threaded), polydisperse,
   // static zone compartments: every number of the windows is the same to the bit.
-  SceneConfig c = basic_scene(0.6, 0.3, 0.01);
-  c.materials[0].shear_modulus = 1e6;
+  SceneConfig c = poured_bed();
   c.materials[0].radius_distribution = RadiusDistribution{"uniform", 0.7e-3, 1.3e-3, 0.0, 0.0};
-  c.simulation.gravity = {0, 0, -9.81};
-  add_floor(c);
-  InsertConfig ins;
-  ins.material = "glass";
-  ins.count = 600;
-  ins.region.box = BoxRegion{{-0.01, -0.01, 0.0015}, {0.01, 0.01, 0.03}};
-  c.particles.insert.push_back(ins);
   CouplingConfig cc;
   cc.classes = ClassesConfig{1e-9, 1.5, 8};
   cc.window.start = 0.02;
@@ -519,15 +511,7 @@ TEST(CouplingStatistics, ExchangeDoesNotDependOnTheEvaluationInterval) {
   // Particles poured through the upper zone onto a floor: the same trajectories (the statistics do not
   // act on the bed) with membership evaluated every step and every 5 steps. A granule moves far less
   // than the band in 5 steps, so the transitions agree within their Poisson error.
-  SceneConfig c = basic_scene(0.6, 0.3, 0.01);
-  c.materials[0].shear_modulus = 1e6;
-  c.simulation.gravity = {0, 0, -9.81};
-  add_floor(c);
-  InsertConfig ins;
-  ins.material = "glass";
-  ins.count = 600;
-  ins.region.box = BoxRegion{{-0.01, -0.01, 0.0015}, {0.01, 0.01, 0.03}};
-  c.particles.insert.push_back(ins);
+  SceneConfig c = poured_bed();
   double transitions[2] = {0, 0}, rate[2] = {0, 0};
   for (int k = 0; k < 2; ++k) {
     CouplingConfig cc;
@@ -601,15 +585,7 @@ TEST(CouplingStatistics, APythonPbmOfItsOwnMatchesGranulatePbmOnAnExportedPolydi
 TEST(CouplingStatistics, TheConvergenceRuleEndsAWindowWhenItsErrorsAreReached) {
   // The poured bed: a window may run past `length` until every pair with at least min_collisions has a
   // Poisson and batch-means relative error below the target, or to max_length.
-  SceneConfig c = basic_scene(0.6, 0.3, 0.01);
-  c.materials[0].shear_modulus = 1e6;
-  c.simulation.gravity = {0, 0, -9.81};
-  add_floor(c);
-  InsertConfig ins;
-  ins.material = "glass";
-  ins.count = 600;
-  ins.region.box = BoxRegion{{-0.01, -0.01, 0.0015}, {0.01, 0.01, 0.03}};
-  c.particles.insert.push_back(ins);
+  SceneConfig c = poured_bed();
   std::string reason[2];
   double rel[2] = {0, 0}, length[2] = {0, 0};
   for (int k = 0; k < 2; ++k) {

@@ -40,20 +40,6 @@ SceneConfig head_on(double v) {
   return c;
 }
 
-/// 600 particles falling onto a floor (more than kMinParallel, so both passes run threaded).
-SceneConfig falling_bed() {
-  SceneConfig c = basic_scene(0.6, 0.3, 0.01);
-  c.materials[0].shear_modulus = 1e6;
-  c.simulation.gravity = {0, 0, -9.81};
-  add_floor(c);
-  InsertConfig ins;
-  ins.material = "glass";
-  ins.count = 600;
-  ins.region.box = BoxRegion{{-0.01, -0.01, 0.001}, {0.01, 0.01, 0.03}};
-  c.particles.insert.push_back(ins);
-  return c;
-}
-
 }  // namespace
 
 TEST(EngineSeams, AContactBeginsOnceWithItsApproachSpeedAlsoThroughACheckpoint) {
@@ -88,7 +74,7 @@ TEST(EngineSeams, AContactBeginsOnceWithItsApproachSpeedAlsoThroughACheckpoint) 
 }
 
 TEST(EngineSeams, ContactEventsAreTheSameForOneAndTwoThreads) {
-  const SceneConfig c = falling_bed();
+  const SceneConfig c = poured_bed(0.001);
   const int saved = omp_get_max_threads();
   std::vector<ContactEvent> ev[2];
   for (int t = 0; t < 2; ++t) {

@@ -16,9 +16,6 @@
 
 namespace granulate::dem {
 
-/// The format of an entry: its `format`, or from the file name when `auto`.
-std::string particle_file_format(const ParticleFileConfig& f);
-
 /// The file of an entry (relative to the configuration's folder) and the selector after '@' if any
 /// (`run.h5@0.5`: time 0.5 s; `dump.liggghts@2000`: timestep 2000). A path that exists as written is
 /// never split, so a file name containing '@' still works.
@@ -27,6 +24,10 @@ struct ParticleFilePath {
   std::optional<std::string> selector;
 };
 ParticleFilePath resolve_particle_file(const ParticleFileConfig& f, const std::string& base_dir);
+
+/// The format of an entry: its `format`, or, when `auto`, from the extension of the file
+/// resolve_particle_file finds.
+std::string particle_file_format(const ParticleFileConfig& f, const std::string& base_dir);
 
 /// What one entry gave: the particles (as explicit particles: material, position, velocity, angular
 /// velocity, radius), a line for the run log, and warnings (state that was not carried over).
