@@ -9,4 +9,14 @@ target_link_libraries(granulate_tests PRIVATE granulate_dem granulate_pbm granul
 target_compile_definitions(granulate_tests PRIVATE GRANULATE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   GRANULATE_BINARY="$<TARGET_FILE:granulate>")
 add_dependencies(granulate_tests granulate)
-gtest_discover_tests(granulate_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+# Tests share the CI machine's two cores with each other (ctest -j2) and with other work: OpenMP threads that
+# spin at barriers while their partner is descheduled made a two-thread DEM test ten times slower there, so
+# the waiting threads sleep (OMP_WAIT_POLICY=PASSIVE). The timeout only guards against a hang; the sanitizer
+# build runs 10-20 times slower and gets a longer one.
+if(GRANULATE_SANITIZE)
+  set(GRANULATE_TEST_TIMEOUT 900)
+else()
+  set(GRANULATE_TEST_TIMEOUT 300)
+endif()
+gtest_discover_tests(granulate_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES TIMEOUT ${GRANULATE_TEST_TIMEOUT} ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")

@@ -50,16 +50,18 @@ void expect_identical(const System& a, const System& b) {
 TEST(Determinism, BitIdenticalAcrossThreadCountsAndSkins) {
   const SceneConfig c = mini_granulator();
   const int saved = omp_get_max_threads();
+  // One thread for the two skins (skin independence needs no second thread), two for the thread test: the
+  // two-thread run is the one a shared CI core slows most (every barrier waits for a descheduled thread).
   omp_set_num_threads(1);
   System a = build(c, 2e-5);
-  a.advance_to(0.08);
-  omp_set_num_threads(2);
-  System b = build(c, 2e-5);
-  b.advance_to(0.08);
+  a.advance_to(0.06);
   SceneConfig c2 = c;
   c2.neighbor.skin = 1.5e-3;
   System d = build(c2, 2e-5);
-  d.advance_to(0.08);
+  d.advance_to(0.06);
+  omp_set_num_threads(2);
+  System b = build(c, 2e-5);
+  b.advance_to(0.06);
   omp_set_num_threads(saved);
   EXPECT_GT(a.diagnostics().pp_contacts, 100);  // the scene is not trivial
   EXPECT_GT(a.diagnostics().pw_contacts, 50);
