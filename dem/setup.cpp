@@ -234,7 +234,7 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     if (k == Kind::Droplet) s.wet.L.add(0, m0 * (1 - conc), m0 * conc);
     else if (k == Kind::Api) s.wet.L.add(m0, liquid * (1 - conc), liquid * conc);
     else s.wet.L.add(m0, 0, 0);
-    if (k == Kind::Api && liquid > 0) s.wet_update_mass(s.p.size() - 1);
+    if (k == Kind::Api && liquid > 0) s.wet.update_mass(s.p, s.p.size() - 1);
   };
   for (const auto& e : given) {
     const int mi = s.material_index(e.material);

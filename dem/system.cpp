@@ -111,7 +111,7 @@ void System::apply(const ParticleUpdate& u) {
       if (!u.external_binder.empty()) L.eb[i] = u.external_binder[k];
       if (!u.internal_water.empty()) L.iw[i] = u.internal_water[k];
       if (!u.internal_binder.empty()) L.ib[i] = u.internal_binder[k];
-      wet_update_mass(i);  // an API moves with its liquid
+      wet.update_mass(p, i);  // an API moves with its liquid
     }
   }
   if (!tracked) force_rebuild_ = true;  // no list yet, or particles added since: rebuilt at the next step anyway
@@ -395,15 +395,58 @@ void System::remove_outside() {
       ++gone;
     }
   removed += gone;
-  if (wet.enabled) {  // also the liquid state and the bridges; the liquid that leaves is counted
-    wet_remove(keep);
-    return;
-  }
-  const std::vector<int> map = p.compact(keep);
-  list.remap(map);
-  wall_hist.compact(map, p.size());
+  remove_particles(keep);
 }
 
+void System::remove_particles(const std::vector<char>& keep) {
+  if (wet.enabled) wet.release_removed(p, keep);
+  const std::vector<int> map = p.compact(keep);
+  if (wet.enabled) wet.compact(keep, map);
+  for (ContactEvent& e : contact_events) {  // observers read the events after the step
+    e.i = map[std::size_t(e.i)];
+    e.j = map[std::size_t(e.j)];
+  }
+  list.remap(map);
+  wall_hist.compact(map, p.size());
+  force_rebuild_ = true;
+}
+
+bool System::wall_footing(std::size_t i, int wall, double reach, WallFooting& out) const {
+  // Query the wall with the radius inflated by `reach`: an overlap delta' of the inflated sphere means a gap
+  // of reach - delta' for the real one. The deepest feature of that wall is the bridge's footing.
+  WallContactList wl;
+  wall_contacts(wall, p.x[i], p.r[i] + reach, wl);
+  int best = -1;
+  for (int c = 0; c < wl.n; ++c)
+    if (best < 0 || wl.items[c].delta > wl.items[best].delta) best = c;
+  if (best < 0) return false;
+  out.gap = reach - wl.items[best].delta;
+  out.normal = wl.items[best].normal;
+  out.point = wl.items[best].point;
+  out.velocity = wl.items[best].wall_velocity;
+  return true;
+}
+
+void System::wet_forces() {
+  if (!wet.enabled) return;
+  wet.bridge_forces(p, dt, [this](std::size_t i, int wall, double reach, WallFooting& out) { return wall_footing(i, wall, reach, out); });
+}
+
+void System::wet_transfer() {
+  if (!wet.enabled) return;
+  const std::vector<char>& keep = wet.transfer(p, list, wall_hist, contact_events, time, dt);
+  if (!keep.empty()) {
+    const double t0 = omp_get_wtime();
+    remove_particles(keep);
+    wet.timers.transfer += omp_get_wtime() - t0;
+  }
+  if (wet.spray(p, next_id, gravity, time, [this](const Vec3& x, double r) { return touches_wall(x, r); })) {
+    wall_hist.resize_keep(p.size());
+    force_rebuild_ = true;
+  }
+}
+
+WetBalance System::wet_balance() const { return wet.balance(p); }
 
 void System::check_state() {
   if (last_max_overlap_ > max_overlap_ratio) {

@@ -195,7 +195,7 @@ TEST(WetDem, DilutionLetsASaturatedApiDissolveAgain) {
   EXPECT_EQ(s.wet.L.solid[1], powder0);  // saturated: takes nothing
   // Dilute: pour water onto the API's surface (as an absorbed droplet would).
   s.wet.L.ew[0] += 0.1 * kApiMass;
-  s.wet_update_mass(0);
+  s.wet.update_mass(s.p, 0);
   hold(2000);
   EXPECT_LT(s.wet.L.solid[1], powder0);
   std::printf("measured: diluted saturated API dissolved %.3e kg of binder in %.3f s\n", powder0 - s.wet.L.solid[1], 2000 * s.dt);

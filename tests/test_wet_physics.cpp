@@ -1,6 +1,7 @@
-// Wet granulation physics as pure functions (SPEC §4-5): binder solution properties at their anchors,
+// Wet granulation physics as pure functions (SPEC §3-5): binder solution properties at their anchors,
 // bridge volume, rupture distance, capillary and viscous forces against hand values, Washburn uptake and
-// dissolution against their exact solutions and an independent integration.
+// dissolution against their exact solutions and an independent integration, and the terms the wet model
+// applies in a step (wet_terms.hpp) against hand values, backward Euler and conservation.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,9 +9,16 @@
 
 #include "granulate/dem/binder_solution.hpp"
 #include "granulate/dem/bridge.hpp"
+#include "granulate/dem/wet_terms.hpp"
 
 namespace b = granulate::dem::binder;
 namespace br = granulate::dem::bridge;
+namespace wt = granulate::dem::wet;
+using granulate::Vec3;
+
+namespace {
+constexpr double kTheta = 1.0487;  // contact angle of both reference systems, rad (table 2.4)
+}
 
 TEST(BinderSolution, RegressionsPassThroughTheirAnchorsAndAreMonotone) {
   EXPECT_NEAR(b::viscosity(0.0), 8.9e-4, 1e-12 * 8.9e-4);
@@ -36,11 +44,11 @@ TEST(BinderSolution, WashburnFillTimesMatchHandValuesAndTheStepIsExact) {
   // K = c rho^2 gamma cos(theta) / (2 mu), c = 3.65e-17 m^5: water 0.014819 s, the WBA solution (5.547 wt %:
   // mu = 0.05, gamma = 0.0410319) 1.5035 s (hand values; SPEC §5 quotes ~0.015 s and ~1.5 s).
   const double wmax = 0.1 * 4.0 / 3.0 * M_PI * 8e-9 * 1000;
-  const double Kw = b::washburn_rate_constant(3.65e-17, 1000, 0.0741, b::kContactAngle, 8.9e-4);
-  const double Kb = b::washburn_rate_constant(3.65e-17, 1000, 0.0410319, b::kContactAngle, 0.05);
+  const double Kw = b::washburn_rate_constant(3.65e-17, 1000, 0.0741, kTheta, 8.9e-4);
+  const double Kb = b::washburn_rate_constant(3.65e-17, 1000, 0.0410319, kTheta, 0.05);
   EXPECT_NEAR(wmax * wmax / Kw, 0.014819319, 1e-8);
   EXPECT_NEAR(wmax * wmax / Kb, 1.5035048, 1e-6);
-  const double Ks = b::washburn_rate_constant(3.65e-17, 1000, b::surface_tension(0.12), b::kContactAngle, b::viscosity(0.12));
+  const double Ks = b::washburn_rate_constant(3.65e-17, 1000, b::surface_tension(0.12), kTheta, b::viscosity(0.12));
   std::printf("measured: pore fill times of a 2 mm API: water %.4f s, 5.547 wt %% %.3f s, 12 wt %% %.2f s\n", wmax * wmax / Kw,
               wmax * wmax / Kb, wmax * wmax / Ks);
   // The step integrates dw/dt = K / (2w) exactly: 1000 small steps = one large step = sqrt(K t).
@@ -100,13 +108,113 @@ TEST(Bridge, VolumeRuptureAndForcesMatchHandValues) {
   EXPECT_EQ(br::capillary_pp(2e-3, 2e-3, g, th, 1e-10, 0.0), br::capillary_pp(2e-3, 2e-3, g, th, 1e-10, br::kMinGap));
   // Decreasing with the gap.
   EXPECT_GT(br::capillary_pp(2e-3, 2e-3, g, th, 1e-10, 1e-5), br::capillary_pp(2e-3, 2e-3, g, th, 1e-10, 2e-5));
-  // Viscous: mu = 0.05, R* = 1 mm, v = 0.1 m/s, S = 10 um.
-  EXPECT_NEAR(br::lubrication_normal(0.05, 1e-3, 0.1, 1e-5), 9.42477796e-3, 1e-12);
-  EXPECT_NEAR(br::viscous_tangential(0.05, 1e-3, 0.1, 1e-5), 3.21845872e-4, 1e-12);
+  // Viscous dampers (force per relative speed): mu = 0.05, R* = 1 mm, S = 10 um; at v = 0.1 m/s Reynolds'
+  // 6 pi mu R*^2 v / S = 9.42477796e-3 N and Goldman-Cox-Brenner's (8/15 ln(R*/S) + 0.9588) 6 pi mu R* v =
+  // 3.21845872e-4 N.
+  EXPECT_NEAR(br::normal_damping(0.05, 1e-3, 1e-5) * 0.1, 9.42477796e-3, 1e-12);
+  EXPECT_NEAR(br::tangential_damping(0.05, 1e-3, 1e-5) * 0.1, 3.21845872e-4, 1e-12);
+  EXPECT_EQ(br::tangential_damping(0.05, 1e-3, 1.0), 0.0);  // the log form would turn negative: clamped
   EXPECT_NEAR(br::capillary_number(0.05, 0.1, 0.05), 0.1, 1e-15);
-  // Stable step of the normal damper at the worst case of the reference systems (12 wt %, S = S_min,
-  // two 2 mm API of 5.2e-5 kg): m*/c = 2.3e-6 s, below the thesis' 2.707e-6 s.
+  // Stiffness at the worst case of the reference systems (12 wt %, S = S_min, two 2 mm API of 5.2e-5 kg):
+  // m*/c = 2.3e-6 s, below the thesis' 2.707e-6 s step, so the damper is treated implicitly (WetTerms).
   const double m_api = 4.0 / 3.0 * M_PI * 8e-9 * 1557, c = br::normal_damping(b::viscosity(0.12), 1e-3, br::kMinGap);
-  std::printf("measured: lubrication at 12 wt %%, S_min: damping %.3f kg/s, stable step m*/c = %.3e s\n", c, br::stable_step(m_api / 2, c));
-  EXPECT_NEAR(br::stable_step(m_api / 2, c), m_api / 2 / (6 * M_PI * 0.59 * 1e-6 / 1e-6), 1e-15);
+  std::printf("measured: lubrication at 12 wt %%, S_min: damping %.3f kg/s, m*/c = %.3e s\n", c, m_api / 2 / c);
+  EXPECT_NEAR(c, 6 * M_PI * 0.59 * 1e-6 / 1e-6, 1e-12 * c);
+}
+
+TEST(WetTerms, ImplicitDamperIsBackwardEulerAndTheBridgeForceSplitsAsStated) {
+  // Backward Euler on m dv/dt = -c v: v' = v / (1 + c dt / m). An explicit step with the effective
+  // coefficient gives exactly that, for soft and for stiff dampers (c dt / m = 1e-6 ... 1e3).
+  const double m = 2.6e-5, dt = 2.7e-6, v = 0.3;
+  for (double ratio : {1e-6, 1e-2, 1.0, 1e3}) {
+    const double c = ratio * m / dt, ce = wt::implicit_damping(c, m, dt);
+    EXPECT_NEAR(v - ce * v * dt / m, v / (1 + ratio), 1e-15);
+    EXPECT_LE(ce, c);
+    EXPECT_LT(ce * dt / m, 1.0);  // never reverses the relative velocity, whatever c
+  }
+  EXPECT_NEAR(wt::implicit_damping(1e-6 * m / dt, m, dt) / (1e-6 * m / dt), 1 - 1e-6 + 1e-12, 1e-15);  // soft: c (1 - x + x^2)
+  EXPECT_NEAR(wt::implicit_damping(1e9, m, dt), m / dt, 1e-6 * m / dt);                          // stiff: m / dt
+  // Bridge force: capillary only below the switch; above it the normal part adds -c_n' v_n and the
+  // tangential part is -c_t' v_t (on 2/7 m*), perpendicular to the normal.
+  const Vec3 n{0, 0, 1}, vrel{0.05, 0.0, -0.2};
+  const double mu = 0.05, gamma = 0.04, Rs = 1e-3, S = 2e-5, fcap = 3e-4, ms = 2.6e-5;
+  const wt::BridgeForce slow = wt::bridge_force(n, vrel, S, fcap, mu, gamma, Rs, ms, dt, true, 1.0);  // Ca = 0.26 < 1
+  EXPECT_FALSE(slow.viscous);
+  EXPECT_EQ(slow.normal.z, -fcap);
+  EXPECT_EQ(norm(slow.tangential), 0.0);
+  EXPECT_NEAR(slow.ca, mu * norm(vrel) / gamma, 1e-15);
+  const wt::BridgeForce f = wt::bridge_force(n, vrel, S, fcap, mu, gamma, Rs, ms, dt, true, 1e-3);
+  EXPECT_TRUE(f.viscous);
+  const double cn = wt::implicit_damping(br::normal_damping(mu, Rs, S), ms, dt);
+  const double ct = wt::implicit_damping(br::tangential_damping(mu, Rs, S), 2.0 / 7.0 * ms, dt);
+  EXPECT_NEAR(f.normal.z, -fcap + cn * 0.2, 1e-15);
+  EXPECT_NEAR(f.tangential.x, -ct * 0.05, 1e-15);
+  EXPECT_EQ(f.tangential.z, 0.0);
+  EXPECT_EQ(f.stiff, br::normal_damping(mu, Rs, S) * dt > ms || br::tangential_damping(mu, Rs, S) * dt > 2.0 / 7.0 * ms);
+  const wt::BridgeForce off = wt::bridge_force(n, vrel, S, fcap, mu, gamma, Rs, ms, dt, false, 1e-3);  // liquid.viscous: false
+  EXPECT_FALSE(off.viscous);
+  std::printf("measured: c dt/m = 1e3 -> effective damper %.6g x m/dt; bridge normal force %.6e N (capillary %.1e)\n",
+              wt::implicit_damping(1e3 * m / dt, m, dt) * dt / m, f.normal.z, -fcap);
+}
+
+TEST(WetTerms, AbsorptionTakesWhatTheApiHasRoomForInTheDropletsProportions) {
+  const double rho = 1000, w = 3e-7, bnd = 1.8e-8, rmin = 1e-4;  // a droplet of 3.18e-7 kg, c = 0.0566
+  // Room for a third: taken in the droplet's proportions; the rest stays a droplet (r = 0.37 mm > rmin).
+  const wt::Absorption part = wt::absorb(1.06e-7, w, bnd, rmin, rho);
+  EXPECT_NEAR(part.mass, 1.06e-7, 1e-22);
+  EXPECT_NEAR(part.water + part.binder, part.mass, 1e-22);
+  EXPECT_NEAR(part.binder / part.mass, bnd / (w + bnd), 1e-14);
+  EXPECT_FALSE(part.whole);
+  // Room for all of it but 1e-12 kg: what would be left (r = 6.2 um) is below rmin, so all is taken.
+  const wt::Absorption nearly = wt::absorb(w + bnd - 1e-12, w, bnd, rmin, rho);
+  EXPECT_TRUE(nearly.whole);
+  EXPECT_EQ(nearly.water, w);
+  EXPECT_EQ(nearly.binder, bnd);
+  EXPECT_TRUE(wt::absorb(1.0, w, bnd, rmin, rho).whole);  // plenty of room
+  // Saturated API (room <= 0), or nothing to take: the droplet bounces.
+  EXPECT_EQ(wt::absorb(0.0, w, bnd, rmin, rho).mass, 0.0);
+  EXPECT_EQ(wt::absorb(-1e-9, w, bnd, rmin, rho).mass, 0.0);
+  EXPECT_EQ(wt::absorb(1e-7, 0, 0, rmin, rho).mass, 0.0);
+  // Retention room: MCC-like limit 1.2 kg/kg of 5.2e-5 kg solid, holding 4e-5 kg.
+  EXPECT_NEAR(wt::retention_room(1.2, 5.2e-5, 4e-5), 2.24e-5, 1e-20);
+  // Pore room: porosity 0.3 of a 1 mm sphere filled with water holds 1.2566371e-6 kg.
+  EXPECT_NEAR(wt::pore_room(0.3, 1e-3, rho, 0.0), 0.3 * 4.0 / 3.0 * M_PI * 1e-9 * rho, 1e-18);
+  EXPECT_NEAR(wt::pore_room(0.3, 1e-3, rho, 2e-7), 1.0566371e-6, 1e-13);
+}
+
+TEST(WetTerms, BridgesTakeTheirSharesAndMixViscosityAndSurfaceTensionByVolume) {
+  const double rho = 1000, r = 2e-3;
+  // Equal spheres with the same liquid: each gives 6.699 % (Shi & McCarthy), the bridge liquid is theirs.
+  const double w = 1e-7, bnd = 5.87e-9, c = bnd / (w + bnd);
+  const wt::BridgeLiquid same = wt::pair_bridge(w, bnd, r, w, bnd, r, rho, kTheta);
+  EXPECT_NEAR((same.wi + same.bi) / (w + bnd), 0.0669872981, 1e-10);
+  EXPECT_NEAR(same.bi / (same.wi + same.bi), c, 1e-14);  // each side gives in its own proportions
+  EXPECT_NEAR(same.mu, b::viscosity(c), 1e-15);
+  EXPECT_NEAR(same.gamma, b::surface_tension(c), 1e-15);
+  EXPECT_NEAR(same.rupture, (1 + kTheta / 2) * std::cbrt(2 * 0.0669872981 * (w + bnd) / rho), 1e-12);
+  // Water on one side, saturated binder solution (c = 0.12) on the other, twice the volume: the bridge's
+  // viscosity is the volume-weighted mean of 8.9e-4 and 0.59 Pa s (1/3, 2/3), not of their logarithms.
+  const double ws = 2e-7 * 0.88, bs = 2e-7 * 0.12;
+  const wt::BridgeLiquid mix = wt::pair_bridge(1e-7, 0, r, ws, bs, r, rho, kTheta);
+  const double va = mix.wi + mix.bi, vc = mix.wj + mix.bj;
+  EXPECT_NEAR(vc / va, 2.0, 1e-12);
+  EXPECT_EQ(mix.bi, 0.0);
+  EXPECT_NEAR(mix.mu, (8.9e-4 + 2 * 0.59) / 3, 1e-12);
+  EXPECT_NEAR(mix.gamma, (b::surface_tension(0) + 2 * b::surface_tension(0.12)) / 3, 1e-15);
+  // A smaller partner takes less of the larger sphere's liquid (V_i falls with r_j / (r_i + r_j)).
+  EXPECT_LT(wt::pair_bridge(w, 0, r, w, 0, 0.5e-3, rho, kTheta).wi, same.wi);
+  // Wall: half of the particle's liquid, its properties.
+  const wt::BridgeLiquid wall = wt::wall_bridge(w, bnd, rho, kTheta);
+  EXPECT_NEAR(wall.wi, w / 2, 1e-22);
+  EXPECT_NEAR(wall.bi, bnd / 2, 1e-22);
+  EXPECT_EQ(wall.wj + wall.bj, 0.0);
+  EXPECT_NEAR(wall.mu, b::viscosity(c), 1e-15);
+  EXPECT_NEAR(wall.rupture, (1 + kTheta / 2) * std::cbrt((w + bnd) / 2 / rho), 1e-12);
+  // Dissolution: a crumb that would be left below its stable radius goes whole.
+  const double k = b::dissolution_rate_constant(0.12);
+  const double gain = wt::dissolution(4e-6, 0, 0.12, k, 1e-3, 1.0, 1200, 1e-5);
+  EXPECT_NEAR(gain, b::dissolved_mass(4e-6, 0, 0.12, k, 1e-3, 1.0), 1e-20);
+  EXPECT_EQ(wt::dissolution(4e-6, 0, 0.12, k, 1e-3, gain * 1.001, 1200, 1e-5), gain * 1.001);
+  EXPECT_EQ(wt::dissolution(4e-6, 4e-6 * 0.12 / 0.88, 0.12, k, 1e-3, 1.0, 1200, 1e-5), 0.0);  // saturated
+  std::printf("measured: equal-sphere share %.7f; mixed bridge mu %.6f Pa s (volume mean 0.393627)\n", (same.wi + same.bi) / (w + bnd), mix.mu);
 }

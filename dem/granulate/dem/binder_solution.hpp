@@ -13,7 +13,6 @@ namespace granulate::dem::binder {
 constexpr double kMaxConcentration = 0.12;  // kg/kg, the solubility of HPC EXF (table 2.4)
 constexpr double kWaterViscosity = 8.9e-4;  // Pa s at 25 °C
 constexpr double kWaterSurfaceTension = 0.0741;  // N/m (table 2.4, DBA droplet)
-constexpr double kContactAngle = 1.0487;          // rad (table 2.4)
 
 /// Viscosity, Pa s: ln mu quadratic in c through SPEC §5's three anchors, mu(0) = 8.9e-4, mu(0.05547) = 0.05,
 /// mu(0.12) = 0.59 (the thesis fitted published data but printed no regression; these anchors are

@@ -9,7 +9,6 @@
 namespace granulate::dem::bridge {
 
 constexpr double kMinGap = 1e-6;          // S_min, m: surface roughness; gaps are clamped below at it
-constexpr double kViscousCapillary = 1e-3;  // Ca above which the viscous forces act (the thesis' switch)
 
 /// Reduced radius r_i r_j / (r_i + r_j), m.
 inline double reduced_radius(double ri, double rj) { return ri * rj / (ri + rj); }
@@ -51,27 +50,15 @@ inline double capillary_pw_rabinovich(double r, double gamma, double theta, doub
 /// Capillary number Ca = mu U / gamma, U the relative speed.
 inline double capillary_number(double mu, double U, double gamma) { return mu * U / gamma; }
 
-/// Normal lubrication force (Reynolds): 6 pi mu R*^2 v_n / S, R* the reduced radius (the radius for a
-/// wall), v_n the normal relative speed (m/s). Opposes the normal relative motion.
-inline double lubrication_normal(double mu, double Rs, double vn, double S) {
-  return 6 * M_PI * mu * Rs * Rs * vn / std::max(S, kMinGap);
-}
-
-/// Tangential viscous force (Goldman, Cox & Brenner 1967): (8/15 ln(R*/S) + 0.9588) 6 pi mu R* v_t.
-inline double viscous_tangential(double mu, double Rs, double vt, double S) {
-  const double s = std::max(S, kMinGap);
-  return (8.0 / 15.0 * std::log(Rs / s) + 0.9588) * 6 * M_PI * mu * Rs * vt;
-}
-
-/// Damping coefficients of the viscous forces (force per relative speed, kg/s) and the explicit time-step
-/// limit they impose. With the particles' reduced mass m*, a linear damper c = F/v integrated by velocity
-/// Verlet is stable for dt < 2 m* / c (the velocity update v - c v dt / m* must not overshoot zero by more
-/// than it started); the code uses dt <= m* / c, a factor 2 margin.
+/// Damping coefficients of the viscous forces (force per relative speed, kg/s), R* the reduced radius (the
+/// radius for a wall), gaps clamped below at S_min: Reynolds' normal lubrication 6 pi mu R*^2 / S, and
+/// Goldman, Cox & Brenner's (1967) tangential (8/15 ln(R*/S) + 0.9588) 6 pi mu R* (clamped at 0 where the
+/// log form would turn negative, S > 6 R*). At the reference systems' worst case they are stiffer than an
+/// explicit step allows (c dt > m*); the wet model applies them implicitly (wet::implicit_damping).
 inline double normal_damping(double mu, double Rs, double S) { return 6 * M_PI * mu * Rs * Rs / std::max(S, kMinGap); }
 inline double tangential_damping(double mu, double Rs, double S) {
   const double s = std::max(S, kMinGap);
   return std::max(0.0, (8.0 / 15.0 * std::log(Rs / s) + 0.9588) * 6 * M_PI * mu * Rs);
 }
-inline double stable_step(double reduced_mass, double damping) { return damping > 0 ? reduced_mass / damping : INFINITY; }
 
 }  // namespace granulate::dem::bridge

@@ -207,8 +207,10 @@ class System {
   /// the entry for a bad update, before changing anything.
   void apply(const ParticleUpdate& u);
   double wall_reach_margin = 0;  // m: how far beyond a particle's radius wall contacts and bridges reach (setup)
-  /// Recomputes mass, inertia and (droplet, binder) radius of particle i from its liquid state.
-  void wet_update_mass(std::size_t i);
+  /// Removes the particles with keep[i] == 0 (a wet model's bridges and liquid first, wet.hpp): particles,
+  /// liquid, pair list, wall history and this step's contact events are compacted with one map; the pair
+  /// list is rebuilt at the next step.
+  void remove_particles(const std::vector<char>& keep);
 
  private:
   template <class Law>
@@ -218,15 +220,12 @@ class System {
   void remove_outside();
   void check_state();
   void capture_contacts_now();
-  // Wet model (wet.cpp): bridge forces (added to f, t after the contact passes), liquid transfer after the
-  // step (absorption, dissolution, bridge formation and rupture, penetration), spray insertion, and the
-  // compaction that removes absorbed droplets and dissolved binder.
+  // The wet model's calls in a step (WetModel, wet.hpp): bridge forces after the contact passes; liquid
+  // transfer after the step, the removal of what it absorbed or dissolved, and spray insertion.
   void wet_forces();
   void wet_transfer();
-  void wet_spray();
-  void wet_remove(const std::vector<char>& keep);
-  void wet_build_incidence();
-  bool wet_wall_gap(std::size_t i, int wall, double reach, double& gap, Vec3& normal, Vec3& point, Vec3& wall_velocity) const;
+  /// WallFootingQuery for the wet model: the deepest feature of wall `wall` within `reach` of particle i.
+  bool wall_footing(std::size_t i, int wall, double reach, WallFooting& out) const;
   bool force_rebuild_ = false;
   std::vector<std::vector<ContactEvent>> event_buffers_;  // one per thread, concatenated in thread order
   std::vector<std::uint8_t> no_pair_;  // particles whose mutual pairs are not listed (droplets)

@@ -1,25 +1,32 @@
 #pragma once
-// State of the wet model (SPEC §3-5): element kinds, the liquid each particle carries, the liquid bridges,
-// the spray nozzles and the water / binder balances. The physics lives in binder_solution.hpp and
-// bridge.hpp as pure functions; System::wet_forces and System::wet_transfer (wet.cpp) apply them.
+// The wet model (SPEC §3-5), a component of the engine with a narrow interface: its state (element kinds,
+// the liquid each particle carries, the liquid bridges, the spray nozzles, the water / binder balances) and
+// the three things a step asks of it: bridge forces after the contact forces, liquid transfer after the
+// step (which names the particles to remove), and spray insertion. It sees the engine only through what
+// those calls pass: the particle arrays, the pair list of the contact pass, the wall contact slots, the
+// contacts that began in the step and two wall queries. Every physical term is a pure function of
+// wet_terms.hpp, bridge.hpp and binder_solution.hpp; wet.cpp gathers their inputs and applies them.
 //
 // Masses, all in kg. Liquid is tracked as water and dissolved binder separately, so the concentration of
 // any liquid is c = binder / (water + binder) (the convention of binder_solution.hpp).
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "granulate/dem/particles.hpp"
+#include "granulate/dem/wet_terms.hpp"
 #include "granulate/vec3.hpp"
 
 namespace granulate::dem {
 
-enum class Kind : std::uint8_t { Solid = 0, Api = 1, Binder = 2, Droplet = 3 };
+class PairList;
+struct WallHistory;
+struct ContactEvent;
 
-/// Radius of a sphere of this mass and density (shrinking droplets and binder), m.
-inline double sphere_radius(double mass, double density) { return std::cbrt(3 * mass / (4 * M_PI * density)); }
+enum class Kind : std::uint8_t { Solid = 0, Api = 1, Binder = 2, Droplet = 3 };
 
 struct WetMaterial {
   Kind kind = Kind::Solid;
@@ -155,6 +162,18 @@ struct WetTimers {
   double bridges = 0, transfer = 0, spray = 0;
 };
 
+/// Where a particle's bridge to a wall stands on it: the deepest feature of that wall within reach.
+struct WallFooting {
+  double gap = 0;       // surface gap, m (< 0: overlap)
+  Vec3 normal;          // unit, from the wall towards the particle
+  Vec3 point, velocity; // the wall point and its velocity, m/s
+};
+/// The engine's wall queries the wet model uses (System provides them): the footing of particle i's bridge
+/// on wall `wall` within `reach` of its surface (false: none within reach), and whether a sphere (x, r)
+/// touches any wall (spray placement). Called per wall bridge and per droplet placed, never per contact.
+using WallFootingQuery = std::function<bool(std::size_t i, int wall, double reach, WallFooting& out)>;
+using WallTouchQuery = std::function<bool(const Vec3& x, double r)>;
+
 struct WetModel {
   bool enabled = false;
   LiquidParams liq;
@@ -169,12 +188,43 @@ struct WetModel {
   double water_lost = 0, binder_lost = 0, binder_initial = 0, water_initial = 0, powder_initial = 0;
   long long absorbed = 0, bounced = 0, dissolved_particles = 0, bridges_formed = 0, bridges_ruptured = 0, implicit_limited = 0;
   WetTimers timers;
-  std::vector<char> changed, dead;  // scratch of wet_transfer
-  std::vector<Bridge> formed;
   Kind kind(int material) const { return mat[std::size_t(material)].kind; }
   /// Viscosity class of particle i (SPEC §7): 0 high (external liquid at or above liq.high_viscosity),
   /// 1 low (wet, below it), 2 dry (no external liquid).
   int viscosity_class(std::size_t i) const;
+
+  // ---- the step's calls (System::step) -------------------------------------------------------------
+  /// Adds the force and torque of every bridge to p.f, p.t (summed per particle in ascending bridge order:
+  /// independent of the thread count) and marks bridges stretched beyond their rupture distance.
+  void bridge_forces(Particles& p, double dt, const WallFootingQuery& footing);
+  /// Liquid transfer after the step, serially in pair-list order: ruptured bridges return their liquid,
+  /// contacts absorb droplets, dissolve binder and form bridges, wet API touching walls form wall bridges,
+  /// pores take up liquid, masses and radii follow. `list` and `walls` are the contact pass's; `began` the
+  /// contacts that began in this step (bounces are counted from them). A particle that disappears (droplet
+  /// absorbed whole, binder dissolved) takes its contact forces out of its partners' forces. Returns the
+  /// particles to keep (keep[i] = 0: remove them with remove_particles) or an empty vector when all stay.
+  const std::vector<char>& transfer(Particles& p, const PairList& list, const WallHistory& walls,
+                                    const std::vector<ContactEvent>& began, double time, double dt);
+  /// Before particles with keep[i] == 0 are compacted away: their bridges rupture (the partner gets its
+  /// liquid back, what they gave goes with them) and the liquid they carry is counted as lost.
+  void release_removed(Particles& p, const std::vector<char>& keep);
+  /// After Particles::compact(keep) returned `map` (old slot to new, -1 removed): the liquid state and the
+  /// bridges follow.
+  void compact(const std::vector<char>& keep, const std::vector<int>& map);
+  /// Inserts the droplets the nozzles owe at `time` into p (ids from next_id, at rest forces = weight);
+  /// returns true when any was inserted (the caller grows its per-particle structures and rebuilds pairs).
+  bool spray(Particles& p, std::int64_t& next_id, const Vec3& gravity, double time, const WallTouchQuery& touches_wall);
+  /// Recomputes mass, inertia and (droplet, binder) radius of particle i from its liquid state.
+  void update_mass(Particles& p, std::size_t i) const;
+  /// Water and binder balances (SPEC §5) of the state p.
+  WetBalance balance(const Particles& p) const;
+  /// Rebuilds the bridge incidence of n particles (and L.bridges).
+  void build_incidence(std::size_t n);
+
+ private:
+  std::vector<char> changed_, dead_, keep_;  // scratch of transfer (no allocation per step)
+  std::vector<Bridge> formed_;
+  bool has_bridge(int a, int c) const;
 };
 
 }  // namespace granulate::dem

@@ -1,0 +1,146 @@
+#pragma once
+// The terms the wet model applies in a step (SPEC §3-5), each a pure function of the quantities it needs:
+// the implicit viscous damper of a bridge, the bridge force, absorption of a droplet, bridge formation
+// between two particles and with a wall, the room an API has for liquid (retention limit) and in its pores
+// (Washburn), and dissolution of a binder crumb. WetModel (wet.hpp, wet.cpp) gathers their inputs from the
+// particle state and applies their results; tests/test_wet_physics.cpp checks each against hand values and
+// conservation. Masses in kg, lengths in m, SI throughout.
+//
+// Liquid is carried as water w and dissolved binder b (concentration c = b / (w + b), binder_solution.hpp).
+#include <algorithm>
+#include <cmath>
+
+#include "granulate/dem/binder_solution.hpp"
+#include "granulate/dem/bridge.hpp"
+#include "granulate/vec3.hpp"
+
+namespace granulate::dem::wet {
+
+/// Concentration b / (w + b) of a liquid, 0 for no liquid.
+inline double concentration(double w, double b) { return w + b > 0 ? b / (w + b) : 0.0; }
+
+/// Radius of a sphere of this mass and density (shrinking droplets and binder), m.
+inline double sphere_radius(double mass, double density) { return std::cbrt(3 * mass / (4 * M_PI * density)); }
+
+/// Effective coefficient of a linear damper c (kg/s) acting on the reduced mass m* (kg) over a step dt,
+/// treated implicitly in the relative velocity: backward Euler on m* dv/dt = -c v gives v' = v / (1 + c dt /
+/// m*), the same as an explicit step with c / (1 + c dt / m*). Stable for any c, equal to c where the
+/// explicit step is accurate (c dt << m*), and bounded by m* / dt where the damper is stiff.
+inline double implicit_damping(double c, double reduced_mass, double dt) { return c / (1 + c * dt / reduced_mass); }
+
+/// Force of one bridge on its first member, from the geometry of the last evaluation (SPEC §4).
+struct BridgeForce {
+  Vec3 normal, tangential;  // N: capillary + normal viscous along the normal, tangential viscous
+  double ca = 0;            // capillary number of the relative motion
+  bool viscous = false;     // the viscous forces acted (ca >= the switch)
+  bool stiff = false;       // c dt > m* for the normal or tangential damper (the implicit form mattered)
+};
+
+/// Capillary force fcap (N, attractive) plus the viscous forces of bridge liquid (mu, gamma) between two
+/// surfaces at gap S, with unit normal n from the partner to the first member and relative velocity vrel
+/// of the first member's surface point (m/s). Rs: reduced radius (the radius for a wall); ms: reduced mass
+/// (the mass for a wall). The viscous forces (Reynolds lubrication normally, Goldman-Cox-Brenner
+/// tangentially, bridge.hpp) act when Ca = mu |vrel| / gamma >= ca_switch (the thesis' switch) and
+/// `viscous`; both dampers are implicit (implicit_damping), the tangential one on 2/7 m*, the reduced
+/// mass of solid spheres rolling at the contact.
+inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, double S, double fcap, double mu, double gamma, double Rs,
+                                double ms, double dt, bool viscous, double ca_switch) {
+  BridgeForce out;
+  out.normal = n * -fcap;
+  out.ca = bridge::capillary_number(mu, norm(vrel), gamma);
+  if (viscous && out.ca >= ca_switch) {
+    const double vn = dot(vrel, n);
+    const Vec3 vt = vrel - n * vn;
+    const double cn = bridge::normal_damping(mu, Rs, S), ct = bridge::tangential_damping(mu, Rs, S);
+    const double mt = 2.0 / 7.0 * ms;
+    out.stiff = cn * dt > ms || ct * dt > mt;
+    out.normal -= n * (implicit_damping(cn, ms, dt) * vn);
+    out.tangential = vt * -implicit_damping(ct, mt, dt);
+    out.viscous = true;
+  }
+  return out;
+}
+
+/// Liquid an API can still take before its retention limit (SPEC §3): max_retention (kg liquid per kg of
+/// dry solid) x solid, less what it holds (external, internal and given to its bridges). May be < 0.
+inline double retention_room(double max_retention, double solid, double held) { return max_retention * solid - held; }
+
+/// Liquid the pores of an API of radius r and porosity can still take (kg): porosity x its volume x the
+/// liquid density, less the internal liquid. May be < 0.
+inline double pore_room(double porosity, double r, double liquid_density, double internal) {
+  return porosity * 4.0 / 3.0 * M_PI * r * r * r * liquid_density - internal;
+}
+
+/// What an API with `room` takes of a droplet of water w and binder b (SPEC §3).
+struct Absorption {
+  double mass = 0;            // taken, kg (0: the droplet bounces)
+  double water = 0, binder = 0;
+  bool whole = false;         // the droplet is gone
+};
+
+/// Absorption up to the retention limit, in the droplet's proportions. What would be left must stay a
+/// droplet of at least min_radius (the time step's limit); otherwise the API takes all of it, a little
+/// above its limit. A saturated API (room <= 0) or an empty droplet takes nothing: the droplet bounces.
+inline Absorption absorb(double room, double w, double b, double min_radius, double liquid_density) {
+  Absorption a;
+  const double md = w + b;
+  if (room <= 0 || md <= 0) return a;
+  a.mass = std::min(room, md);
+  if (sphere_radius(md - a.mass, liquid_density) < min_radius) a.mass = md;
+  const double f = a.mass / md;
+  a.water = w * f;
+  a.binder = b * f;
+  a.whole = f >= 1 - 1e-12;
+  return a;
+}
+
+/// The liquid a new bridge holds and its properties.
+struct BridgeLiquid {
+  double wi = 0, bi = 0, wj = 0, bj = 0;  // water and binder given by each side, kg
+  double mu = 0, gamma = 0;               // viscosity (Pa s) and surface tension (N/m) of the bridge liquid
+  double rupture = 0;                     // rupture distance S_c, m
+};
+
+/// A bridge between two wet particles a and c with external liquid (wa, ba) and (wc, bc) (SPEC §4): each
+/// side gives its Shi & McCarthy share of its liquid (bridge::volume_share, in its own proportions), and the
+/// bridge liquid's viscosity and surface tension are the volume-weighted means of the two sides'.
+inline BridgeLiquid pair_bridge(double wa, double ba, double ra, double wc, double bc, double rc, double liquid_density,
+                                double theta) {
+  BridgeLiquid out;
+  const double La = wa + ba, Lc = wc + bc;
+  const double sa = bridge::volume_share(La, ra, rc) / La, sc = bridge::volume_share(Lc, rc, ra) / Lc;
+  out.wi = wa * sa; out.bi = ba * sa;
+  out.wj = wc * sc; out.bj = bc * sc;
+  const double va = out.wi + out.bi, vc = out.wj + out.bj, ca = concentration(wa, ba), cc = concentration(wc, bc);
+  out.mu = (va * binder::viscosity(ca) + vc * binder::viscosity(cc)) / (va + vc);
+  out.gamma = (va * binder::surface_tension(ca) + vc * binder::surface_tension(cc)) / (va + vc);
+  out.rupture = bridge::rupture_distance((out.wi + out.bi + out.wj + out.bj) / liquid_density, theta);
+  return out;
+}
+
+/// A bridge between a wet particle with external liquid (w, b) and a wall: half of its liquid
+/// (bridge::wall_volume_share), with that liquid's viscosity and surface tension.
+inline BridgeLiquid wall_bridge(double w, double b, double liquid_density, double theta) {
+  BridgeLiquid out;
+  const double L = w + b, share = bridge::wall_volume_share(L) / L;
+  out.wi = w * share;
+  out.bi = b * share;
+  const double c = concentration(w, b);
+  out.mu = binder::viscosity(c);
+  out.gamma = binder::surface_tension(c);
+  out.rupture = bridge::rupture_distance((out.wi + out.bi + out.wj + out.bj) / liquid_density, theta);
+  return out;
+}
+
+/// Binder (kg) that a liquid of water w and binder b dissolves in dt from a crumb of `powder` kg
+/// (binder::dissolved_mass: first-order approach to the solubility c_sat); a crumb that would be left
+/// below min_radius (its material's density) dissolves whole, slightly past saturation.
+inline double dissolution(double w, double b, double c_sat, double k, double dt, double powder, double powder_density,
+                          double min_radius) {
+  double gain = binder::dissolved_mass(w, b, c_sat, k, dt, powder);
+  if (gain <= 0) return 0;
+  if (sphere_radius(powder - gain, powder_density) < min_radius) gain = powder;
+  return gain;
+}
+
+}  // namespace granulate::dem::wet
