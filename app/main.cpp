@@ -87,8 +87,8 @@ lost_volume_warning of the volume left the grid), 1 internal error, 2 bad config
 failure, 4 I/O error, 130 interrupted
 )";
 
-const char* kExportHelp = R"(usage: granulate export-kernel RUN_DIR --out FILE [--window K|mean] [--compartment 0|1]
-                                [--format csv|hdf5|json] [--per-pair] [--fill] [--overwrite]
+const char* kExportHelp = R"(usage: granulate export-kernel RUN_DIR --out FILE [--window K|mean] [--compartment C]
+                                [--partition NAME] [--format csv|hdf5|json] [--per-pair] [--fill] [--overwrite]
 
 Writes the aggregation kernel beta of one compartment, measured by a run with a `coupling` section
 (RUN_DIR/kernels.h5, docs/coupling.md), in a versioned schema (docs/kernels.md). CSV holds beta alone and
@@ -98,7 +98,8 @@ rates, the grid and the provenance.
 options:
   --out FILE        the file to write (refused if it exists, unless --overwrite)
   --window K|mean   window K (0-based) or the mean of all windows (default: mean)
-  --compartment C   0 or 1 (default 0)
+  --compartment C   0 to N-1 of the definition's N compartments (default 0)
+  --partition NAME  a compartment definition of coupling.compare (default: coupling.compartments)
   --format F        csv, hdf5 or json (default: from the extension of FILE)
   --per-pair        beta / compartment volume: 1/s per pair, for numbers per compartment (default m^3/s)
   --fill            class pairs with fewer than window.min_collisions collisions from a power law
@@ -188,7 +189,8 @@ int real_main(int argc, char** argv) {
     o.observers = [](const granulate::dem::SceneConfig& c, const granulate::dem::System& s, const std::string& dir, bool resume,
                      std::uint64_t hash) {
       std::vector<std::unique_ptr<granulate::dem::StepObserver>> v;
-      if (c.coupling) v.push_back(std::make_unique<granulate::coupling::KernelStatistics>(*c.coupling, s, dir + "/kernels.h5", resume, hash));
+      if (c.coupling)  // one observer per compartment definition, sharing kernels.h5
+        for (auto& k : granulate::coupling::kernel_statistics(*c.coupling, s, dir + "/kernels.h5", resume, hash)) v.push_back(std::move(k));
       return v;
     };
     return granulate::dem::run_scene(o);
@@ -236,16 +238,18 @@ int real_main(int argc, char** argv) {
     for (std::size_t i = 0; i < rest.size(); ++i) {
       const std::string& a = rest[i];
       const bool has_value = i + 1 < rest.size();
-      if ((a == "--out" || a == "--window" || a == "--compartment" || a == "--format") && !has_value)
+      if ((a == "--out" || a == "--window" || a == "--compartment" || a == "--partition" || a == "--format") && !has_value)
         return usage_error(a + " needs a value", kExportHelp);
       if (a == "--out") o.out = rest[++i];
       else if (a == "--window") o.window = rest[++i];
       else if (a == "--format") o.format = rest[++i];
       else if (a == "--compartment") {
         const std::string v = rest[++i];
-        if (v != "0" && v != "1") return usage_error("--compartment needs 0 or 1, got '" + granulate::clip(v, 20) + "'", kExportHelp);
-        o.compartment = v == "1" ? 1 : 0;
+        if (v.size() != 1 || v[0] < '0' || v[0] > '7')
+          return usage_error("--compartment needs a compartment index 0 to 7, got '" + granulate::clip(v, 20) + "'", kExportHelp);
+        o.compartment = v[0] - '0';
       }
+      else if (a == "--partition") o.partition = rest[++i];
       else if (a == "--per-pair") o.per_pair = true;
       else if (a == "--fill") o.fill = true;
       else if (a == "--overwrite") o.overwrite = true;

@@ -77,7 +77,7 @@ std::string json_string(const std::string& x) {
 
 }  // namespace
 
-ExportedKernel read_kernel(const std::string& run_dir, const std::string& window, int compartment) {
+ExportedKernel read_kernel(const std::string& run_dir, const std::string& window, int compartment, const std::string& partition) {
   const std::string path = run_dir + "/kernels.h5";
   if (!fs::exists(path)) throw InputError(path + ": no kernels file (run the scene with a `coupling` section, docs/coupling.md)");
   H5::Exception::dontPrint();
@@ -88,12 +88,31 @@ ExportedKernel read_kernel(const std::string& run_dir, const std::string& window
     if (read_text(root, "format") != "granulate-kernels") throw InputError(path + ": not a granulate kernels file");
     k.config_hash = read_text(root, "config_hash");
     k.granulate_version = read_text(root, "granulate_version");
-    k.compartment_mode = read_text(root, "compartment_mode");
+    // The first compartment definition sits at the root; the others of coupling.compare under
+    // /partitions/NAME (schema 2).
+    std::string base;
+    if (!partition.empty()) {
+      base = "/partitions/" + partition;
+      if (!f.nameExists("/partitions") || !f.nameExists(base)) {
+        std::string known;
+        if (f.nameExists("/partitions")) {
+          H5::Group ps = f.openGroup("/partitions");
+          for (hsize_t i = 0; i < ps.getNumObjs(); ++i) known += (known.empty() ? "" : ", ") + ps.getObjnameByIdx(i);
+        }
+        throw InputError("--partition " + clip(partition, 40) + ": " + path + " has " +
+                         (known.empty() ? std::string("no other compartment definitions (coupling.compare)") : "the definitions " + known));
+      }
+    }
+    H5::Group def = f.openGroup(base.empty() ? "/" : base);
+    k.compartment_mode = read_text(def, "compartment_mode");
+    k.partition = partition;
+    const std::size_t ncomp = def.attrExists("compartments") ? std::size_t(read_attr(def, "compartments")) : 2;
+    k.compartments = ncomp;
     const double min_collisions = root.attrExists("min_collisions") ? read_attr(root, "min_collisions") : 100;
     k.edges = read_doubles(f.openGroup("/classes"), "edges");
     k.pivots = read_doubles(f.openGroup("/classes"), "pivots");
     k.n = k.pivots.size();
-    H5::Group ws = f.openGroup("/windows");
+    H5::Group ws = f.openGroup(base + "/windows");
     std::vector<std::string> names;
     for (hsize_t i = 0; i < ws.getNumObjs(); ++i) names.push_back(ws.getObjnameByIdx(i));
     std::sort(names.begin(), names.end());
@@ -109,10 +128,12 @@ ExportedKernel read_kernel(const std::string& run_dir, const std::string& window
       pick.push_back(std::size_t(w));
       k.window_label = "window " + std::to_string(w);
     }
-    if (compartment < 0 || compartment > 1) throw InputError("--compartment " + std::to_string(compartment) + ": expected 0 or 1");
+    if (compartment < 0 || std::size_t(compartment) >= ncomp)
+      throw InputError("--compartment " + std::to_string(compartment) + ": expected 0 to " + std::to_string(ncomp - 1) + " (" +
+                       std::to_string(ncomp) + " compartments)");
     const std::size_t n = k.n, nn = n * n;
     const std::string cg = group_of(compartment);
-    std::vector<double> coll(nn, 0.0), NN(nn, 0.0), N(n, 0.0), err2(nn, 0.0), trans(4, 0.0), pop(2, 0.0);
+    std::vector<double> coll(nn, 0.0), NN(nn, 0.0), N(n, 0.0), err2(nn, 0.0), trans(ncomp * ncomp, 0.0), pop(ncomp, 0.0);
     double T = 0, V = 0;
     k.start = 1e300;
     k.end = -1e300;
@@ -131,8 +152,8 @@ ExportedKernel read_kernel(const std::string& run_dir, const std::string& window
       for (std::size_t i = 0; i < n; ++i) N[i] += nw[i] * dt;
       V += read_attr(c, "volume") * dt;
       const auto tr = read_doubles(g, "transitions");
-      for (std::size_t q = 0; q < 4; ++q) trans[q] += tr[q];
-      for (int a = 0; a < 2; ++a) pop[std::size_t(a)] += read_attr(g.openGroup(group_of(a)), "number") * dt;
+      for (std::size_t q = 0; q < ncomp * ncomp; ++q) trans[q] += tr[q];
+      for (std::size_t a = 0; a < ncomp; ++a) pop[a] += read_attr(g.openGroup(group_of(int(a))), "number") * dt;
       T += dt;
     }
     k.windows = (long long)pick.size();
@@ -159,10 +180,10 @@ ExportedKernel read_kernel(const std::string& run_dir, const std::string& window
       k.fit_K = fit.K;
       k.fit_exponent = fit.p;
     }
-    k.exchange.assign(4, 0.0);
-    for (int a = 0; a < 2; ++a)
-      for (int b = 0; b < 2; ++b)
-        if (a != b && pop[std::size_t(a)] > 0) k.exchange[std::size_t(a * 2 + b)] = trans[std::size_t(a * 2 + b)] / pop[std::size_t(a)];
+    k.exchange.assign(ncomp * ncomp, 0.0);
+    for (std::size_t a = 0; a < ncomp; ++a)
+      for (std::size_t b = 0; b < ncomp; ++b)
+        if (a != b && pop[a] > 0) k.exchange[a * ncomp + b] = trans[a * ncomp + b] / pop[a];
   } catch (const H5::Exception& e) {
     throw InputError(path + ": cannot read the kernels file (" + e.getDetailMsg() + ")");
   }
@@ -181,7 +202,7 @@ int export_kernel(const ExportOptions& o) {
     if (format != "csv" && format != "hdf5" && format != "json") throw InputError("--format " + clip(format, 20) + ": expected csv, hdf5 or json");
     if (o.out.empty()) throw InputError("--out FILE is required");
     if (fs::exists(o.out) && !o.overwrite) throw InputError(o.out + " exists: give --overwrite to replace it");
-    ExportedKernel k = read_kernel(o.run_dir, o.window, o.compartment);
+    ExportedKernel k = read_kernel(o.run_dir, o.window, o.compartment, o.partition);
     const std::size_t n = k.n;
     std::vector<double> beta = o.fill ? k.beta_filled : k.beta, beta_err = k.beta_err;
     if (o.per_pair && k.volume > 0)
@@ -196,7 +217,8 @@ int export_kernel(const ExportOptions& o) {
       std::ofstream f(tmp, std::ios::trunc);
       f << "# granulate kernel v1: aggregation rate constant beta, " << unit << ", " << n << " x " << n << "\n"
         << "# grid v_min=" << num(k.edges.front()) << " ratio=" << num(ratio) << " classes=" << n << " (m^3, solid volume; rows and columns 0-based)\n"
-        << "# compartment " << o.compartment << " (" << k.compartment_mode << "), " << k.window_label << ", t = [" << num(k.start) << ", "
+        << "# compartment " << o.compartment << " of " << k.compartments << " (" << k.compartment_mode
+        << (k.partition.empty() ? std::string() : ", partition " + k.partition) << "), " << k.window_label << ", t = [" << num(k.start) << ", "
         << num(k.end) << "] s, compartment volume " << num(k.volume) << " m^3\n"
         << "# source " << o.run_dir << "/kernels.h5, config hash " << k.config_hash << ", granulate " << k.granulate_version << "\n"
         << (o.fill ? "# pairs with fewer than min_collisions collisions filled from beta = " + num(k.fit_K) + " (d_i + d_j)^" + num(k.fit_exponent) +
@@ -210,11 +232,12 @@ int export_kernel(const ExportOptions& o) {
       if (!f) throw IoError(tmp + ": cannot write (disk full?)");
     } else if (format == "json") {
       std::ofstream f(tmp, std::ios::trunc);
-      f << "{\n  \"schema\": \"granulate-kernel\",\n  \"schema_version\": 1,\n"
+      f << "{\n  \"schema\": \"granulate-kernel\",\n  \"schema_version\": 2,\n"
         << "  \"units\": {\"beta\": " << json_string(unit) << ", \"C\": \"1/s\", \"volume\": \"m^3\", \"edges\": \"m^3\", \"exchange\": \"1/s\"},\n"
         << "  \"grid\": {\"v_min\": " << num(k.edges.front()) << ", \"ratio\": " << num(ratio) << ", \"classes\": " << n
         << ", \"edges\": " << json_array(k.edges, 1) << ", \"pivots\": " << json_array(k.pivots, 1) << "},\n"
-        << "  \"compartment\": " << o.compartment << ", \"compartment_mode\": " << json_string(k.compartment_mode) << ",\n"
+        << "  \"compartment\": " << o.compartment << ", \"compartments\": " << k.compartments << ", \"compartment_mode\": "
+        << json_string(k.compartment_mode) << ", \"partition\": " << json_string(k.partition) << ",\n"
         << "  \"window\": {\"label\": " << json_string(k.window_label) << ", \"start\": " << num(k.start) << ", \"end\": " << num(k.end)
         << ", \"windows\": " << k.windows << "},\n"
         << "  \"volume\": " << num(k.volume) << ",\n"
@@ -222,7 +245,7 @@ int export_kernel(const ExportOptions& o) {
         << "  \"beta_measured\": " << json_array(k.beta_measured, n) << ",\n  \"filled\": " << (o.fill ? "true" : "false")
         << ", \"fit\": {\"K\": " << num(k.fit_K) << ", \"exponent\": " << num(k.fit_exponent) << "},\n  \"C\": " << json_array(k.C, n) << ",\n"
         << "  \"C_err\": " << json_array(k.C_err, n) << ",\n  \"collisions\": " << json_array(k.collisions, n) << ",\n"
-        << "  \"N_mean\": " << json_array(k.N_mean, 1) << ",\n  \"exchange\": " << json_array(k.exchange, 2) << ",\n"
+        << "  \"N_mean\": " << json_array(k.N_mean, 1) << ",\n  \"exchange\": " << json_array(k.exchange, k.compartments) << ",\n"
         << "  \"provenance\": {\"source\": " << json_string(o.run_dir + "/kernels.h5") << ", \"config_hash\": " << json_string(k.config_hash)
         << ", \"granulate_version\": " << json_string(k.granulate_version) << "}\n}\n";
       f.flush();
@@ -233,9 +256,11 @@ int export_kernel(const ExportOptions& o) {
         H5::H5File f(tmp, H5F_ACC_TRUNC);
         H5::Group root = f.openGroup("/");
         h5::attr(root, "format", std::string("granulate-kernel"));
-        h5::attr(root, "schema_version", 1LL);
+        h5::attr(root, "schema_version", 2LL);
         h5::attr(root, "beta_unit", unit);
         h5::attr(root, "compartment", (long long)o.compartment);
+        h5::attr(root, "compartments", (long long)k.compartments);
+        h5::attr(root, "partition", k.partition);
         h5::attr(root, "window", k.window_label);
         h5::attr(root, "start", k.start);
         h5::attr(root, "end", k.end);
@@ -254,7 +279,7 @@ int export_kernel(const ExportOptions& o) {
         h5::dataset(root, "N_mean", k.N_mean, {n});
         h5::dataset(root, "edges", k.edges, {n + 1});
         h5::dataset(root, "pivots", k.pivots, {n});
-        h5::dataset(root, "exchange", k.exchange, {2, 2});
+        h5::dataset(root, "exchange", k.exchange, {k.compartments, k.compartments});
         f.close();
       } catch (const H5::Exception& e) {
         throw IoError(tmp + ": cannot write (" + e.getDetailMsg() + ")");

@@ -37,53 +37,123 @@ int size_class(double volume, const ClassesConfig& c) {
 
 // ---- kernels.h5 ------------------------------------------------------------------------------------------
 
-struct KernelStatistics::Writer {
+/// kernels.h5, shared by the observers of one run (the first compartment definition at the root, the
+/// others under /partitions/NAME).
+struct KernelFile {
   std::unique_ptr<H5::H5File> file;
+  bool resumed = false;
+  double resume_time = 0;
+};
+
+std::shared_ptr<KernelFile> open_kernel_file(const std::string& path, const CouplingConfig& c, bool resume, double resume_time,
+                                             std::uint64_t hash) {
+  H5::Exception::dontPrint();
+  auto k = std::make_shared<KernelFile>();
+  k->resume_time = resume_time;
+  if (resume && std::filesystem::exists(path)) {
+    k->file = std::make_unique<H5::H5File>(path, H5F_ACC_RDWR);
+    k->resumed = true;
+    return k;
+  }
+  const std::size_t n = std::size_t(c.classes.count);
+  k->file = std::make_unique<H5::H5File>(path, H5F_ACC_TRUNC);
+  H5::Group root = k->file->openGroup("/");
+  h5::attr(root, "format", std::string("granulate-kernels"));
+  h5::attr(root, "schema_version", 2LL);
+  h5::attr(root, "granulate_version", std::string(kVersion));
+  char hb[32];
+  std::snprintf(hb, sizeof hb, "%016llx", (unsigned long long)hash);
+  h5::attr(root, "config_hash", std::string(hb));
+  h5::attr(root, "solid_fraction", c.solid_fraction);
+  h5::attr(root, "separation_time", c.separation_time);
+  h5::attr(root, "min_collisions", double(c.window.min_collisions));
+  H5::Group cl = k->file->createGroup("/classes");
+  std::vector<double> edges(n + 1), pivots(n);
+  for (std::size_t i = 0; i <= n; ++i) edges[i] = c.classes.v_min * std::pow(c.classes.ratio, double(i));
+  for (std::size_t i = 0; i < n; ++i) pivots[i] = edges[i] * std::sqrt(c.classes.ratio);
+  h5::dataset(cl, "edges", edges, {n + 1});
+  h5::dataset(cl, "pivots", pivots, {n});
+  if (!c.compare.empty()) k->file->createGroup("/partitions");
+  k->file->flush(H5F_SCOPE_GLOBAL);
+  return k;
+}
+
+namespace {
+/// What kernels.h5 says of a compartment definition (attributes of its root group).
+std::string describe_definition(const CompartmentConfig& d) {
+  char buf[160];
+  if (d.mode == "dynamic") {
+    std::string t = "external-liquid viscosity";
+    if (!d.viscosities.empty()) {
+      t += " thresholds [";
+      for (std::size_t k = 0; k < d.viscosities.size(); ++k) {
+        std::snprintf(buf, sizeof buf, "%s%g", k ? ", " : "", d.viscosities[k]);
+        t += buf;
+      }
+      return t + "] Pa s";
+    }
+    if (d.viscosity) {
+      std::snprintf(buf, sizeof buf, " threshold %g Pa s", *d.viscosity);
+      return t + buf;
+    }
+    return t + " threshold liquid.high_viscosity";
+  }
+  const auto& z = d.zone;
+  if (z.box) return "box";
+  if (z.cylinder) return "annulus";
+  if (z.spray) {
+    std::snprintf(buf, sizeof buf, "spray cone footprint on the upper %g of the bed height", z.upper());
+    return buf;
+  }
+  if (!z.cuts.empty()) {
+    std::string t = "layers of the bed height, cuts at [";
+    for (std::size_t k = 0; k < z.cuts.size(); ++k) {
+      std::snprintf(buf, sizeof buf, "%s%g", k ? ", " : "", z.cuts[k]);
+      t += buf;
+    }
+    return t + "]";
+  }
+  std::snprintf(buf, sizeof buf, "upper %g of the bed height", z.upper());
+  return buf;
+}
+}  // namespace
+
+struct KernelStatistics::Writer {
+  std::shared_ptr<KernelFile> kf;
+  std::string root;  // "" (the file's root) or "/partitions/NAME"
   long long next = 0;
   std::size_t n = 0;
-  Writer(const std::string& path, const CouplingConfig& c, bool resume, double resume_time, std::uint64_t hash) {
-    H5::Exception::dontPrint();
+  Writer(std::shared_ptr<KernelFile> f, const std::string& partition, const CouplingConfig& c) : kf(std::move(f)) {
     n = std::size_t(c.classes.count);
-    if (resume && std::filesystem::exists(path)) {
-      file = std::make_unique<H5::H5File>(path, H5F_ACC_RDWR);
-      H5::Group w = file->openGroup("/windows");
+    root = partition.empty() ? "" : "/partitions/" + partition;
+    H5::H5File& file = *kf->file;
+    if (kf->resumed) {
+      H5::Group w = file.openGroup(root + "/windows");
       std::vector<std::string> names;
       for (hsize_t i = 0; i < w.getNumObjs(); ++i) names.push_back(w.getObjnameByIdx(i));
       std::sort(names.begin(), names.end());
       for (const auto& nm : names) {
         double end = 0;
         w.openGroup(nm).openAttribute("end").read(H5::PredType::NATIVE_DOUBLE, &end);
-        if (end > resume_time + 1e-12) w.unlink(nm);  // written after the checkpoint: the resumed run writes it again
+        if (end > kf->resume_time + 1e-12) w.unlink(nm);  // written after the checkpoint: the resumed run writes it again
         else ++next;
       }
-      file->flush(H5F_SCOPE_GLOBAL);
+      file.flush(H5F_SCOPE_GLOBAL);
       return;
     }
-    file = std::make_unique<H5::H5File>(path, H5F_ACC_TRUNC);
-    H5::Group root = file->openGroup("/");
-    h5::attr(root, "format", std::string("granulate-kernels"));
-    h5::attr(root, "schema_version", 1LL);
-    h5::attr(root, "granulate_version", std::string(kVersion));
-    char hb[32];
-    std::snprintf(hb, sizeof hb, "%016llx", (unsigned long long)hash);
-    h5::attr(root, "config_hash", std::string(hb));
-    h5::attr(root, "compartment_mode", c.compartments.mode);
-    h5::attr(root, "solid_fraction", c.solid_fraction);
-    h5::attr(root, "separation_time", c.separation_time);
-    h5::attr(root, "min_collisions", double(c.window.min_collisions));
-    H5::Group cl = file->createGroup("/classes");
-    std::vector<double> edges(n + 1), pivots(n);
-    for (std::size_t i = 0; i <= n; ++i) edges[i] = c.classes.v_min * std::pow(c.classes.ratio, double(i));
-    for (std::size_t i = 0; i < n; ++i) pivots[i] = edges[i] * std::sqrt(c.classes.ratio);
-    h5::dataset(cl, "edges", edges, {n + 1});
-    h5::dataset(cl, "pivots", pivots, {n});
-    file->createGroup("/windows");
-    file->flush(H5F_SCOPE_GLOBAL);
+    H5::Group g = partition.empty() ? file.openGroup("/") : file.createGroup(root);
+    h5::attr(g, "compartment_mode", c.compartments.mode);
+    h5::attr(g, "compartments", (long long)c.compartments.count());
+    h5::attr(g, "definition", describe_definition(c.compartments));
+    if (!partition.empty()) h5::attr(g, "name", partition);
+    file.createGroup(root + "/windows");
+    file.flush(H5F_SCOPE_GLOBAL);
   }
   void write(const WindowStats& w, std::size_t bins) {
     char name[32];
     std::snprintf(name, sizeof name, "/windows/w%05lld", next++);
-    H5::Group g = file->createGroup(name);
+    H5::H5File& file = *kf->file;
+    H5::Group g = file.createGroup(root + name);
     h5::attr(g, "start", w.start);
     h5::attr(g, "end", w.end);
     h5::attr(g, "steps", w.steps);
@@ -136,42 +206,83 @@ struct KernelStatistics::Writer {
       }
     }
     if (!w.spray_split.empty()) h5::dataset(g, "spray_split", w.spray_split, {nc});
-    file->flush(H5F_SCOPE_GLOBAL);
+    file.flush(H5F_SCOPE_GLOBAL);
   }
 };
 
 // ---- the observer ----------------------------------------------------------------------------------------
 
-KernelStatistics::KernelStatistics(const CouplingConfig& c, const System& s, std::string file, bool resume, std::uint64_t hash) : c_(c) {
+namespace {
+/// The concentration at which the binder solution reaches viscosity mu (the viscosity rises with it,
+/// binder_solution.hpp), by bisection; 0 below water's, infinity above the solubility's.
+double concentration_at(double mu) {
+  if (mu <= dem::binder::viscosity(0.0)) return 0.0;
+  if (mu > dem::binder::viscosity(dem::binder::kMaxConcentration)) return std::numeric_limits<double>::infinity();
+  double lo = 0, hi = dem::binder::kMaxConcentration;
+  for (int it = 0; it < 200 && hi - lo > 1e-15; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (dem::binder::viscosity(mid) >= mu ? hi : lo) = mid;
+  }
+  return hi;
+}
+
+CouplingConfig with_definition(const CouplingConfig& c, const std::string& partition) {
+  if (partition.empty()) return c;
+  for (const auto& d : c.compare)
+    if (d.name == partition) {
+      CouplingConfig out = c;
+      out.compartments = d;  // (the CompartmentConfig part)
+      return out;
+    }
+  throw std::invalid_argument("coupling.compare has no entry named '" + partition + "'");
+}
+}  // namespace
+
+KernelStatistics::KernelStatistics(const CouplingConfig& c, const System& s, std::string file, bool resume, std::uint64_t hash)
+    : KernelStatistics(c, s, file.empty() ? nullptr : open_kernel_file(file, c, resume, s.time, hash), "") {}
+
+KernelStatistics::KernelStatistics(const CouplingConfig& c, const System& s, std::shared_ptr<KernelFile> file, const std::string& partition)
+    : c_(with_definition(c, partition)), name_(partition) {
   n_ = std::size_t(c.classes.count);
-  dynamic_ = c.compartments.mode == "dynamic";
-  box_ = bool(c.compartments.zone.box);
-  cyl_ = bool(c.compartments.zone.cylinder);
-  if (cyl_) cyl_zone_ = *c.compartments.zone.cylinder;
+  const CompartmentConfig& d = c_.compartments;
+  nc_ = d.count();
+  dynamic_ = d.mode == "dynamic";
+  box_ = bool(d.zone.box);
+  cyl_ = bool(d.zone.cylinder);
+  spray_ = d.zone.spray;
+  if (cyl_) cyl_zone_ = *d.zone.cylinder;
   if (box_) {
-    box_lo_ = c.compartments.zone.box->min;
-    box_hi_ = c.compartments.zone.box->max;
+    box_lo_ = d.zone.box->min;
+    box_hi_ = d.zone.box->max;
+  }
+  if (spray_) {
+    for (const auto& nz : s.wet.nozzles) cones_.push_back(SprayCone{nz.position, normalized(nz.direction), nz.spray_radius, nz.half_angle});
+    if (cones_.empty()) throw InputError("coupling: zone.spray needs a spray nozzle");
   }
   if (dynamic_) {
     if (!s.wet.enabled) throw InputError("coupling.compartments.mode: dynamic compartments need a wet scene (a `liquid` section)");
-    threshold_ = c.compartments.viscosity ? *c.compartments.viscosity : s.wet.liq.high_viscosity;
-    // The viscosity rises with the binder concentration (binder_solution.hpp), so the band's edges are
-    // concentrations, found once here by bisection: a granule is then classified by one division per step.
-    auto conc_at = [](double mu) {
-      if (mu <= dem::binder::viscosity(0.0)) return 0.0;
-      if (mu > dem::binder::viscosity(dem::binder::kMaxConcentration)) return std::numeric_limits<double>::infinity();
-      double lo = 0, hi = dem::binder::kMaxConcentration;
-      for (int it = 0; it < 200 && hi - lo > 1e-15; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        (dem::binder::viscosity(mid) >= mu ? hi : lo) = mid;
-      }
-      return hi;
-    };
-    const double band = c.compartments.hysteresis * threshold_;
-    c_hi_ = conc_at(threshold_ + band);
-    c_lo_ = conc_at(threshold_ - band);
+    // Thresholds in viscosity, classified in concentration (one division per granule and step): each
+    // boundary's band edges are found once here.
+    std::vector<double> mus = d.viscosities;
+    if (mus.empty()) mus.push_back(d.viscosity ? *d.viscosity : s.wet.liq.high_viscosity);
+    threshold_ = mus.front();
+    for (double mu : mus) {
+      const double band = d.hysteresis * mu;
+      cut_.push_back(concentration_at(mu));
+      cut_lo_.push_back(concentration_at(mu - band));
+      cut_hi_.push_back(concentration_at(mu + band));
+    }
   }
-  if (!file.empty()) writer_ = std::make_unique<Writer>(file, c, resume, s.time, hash);
+  if (file) writer_ = std::make_unique<Writer>(std::move(file), partition, c_);
+}
+
+std::vector<std::unique_ptr<KernelStatistics>> kernel_statistics(const CouplingConfig& c, const System& s, const std::string& file, bool resume,
+                                                                 std::uint64_t hash) {
+  std::vector<std::unique_ptr<KernelStatistics>> out;
+  std::shared_ptr<KernelFile> kf = file.empty() ? nullptr : open_kernel_file(file, c, resume, s.time, hash);
+  out.push_back(std::make_unique<KernelStatistics>(c, s, kf, ""));
+  for (const auto& d : c.compare) out.push_back(std::make_unique<KernelStatistics>(c, s, kf, d.name));
+  return out;
 }
 
 KernelStatistics::~KernelStatistics() = default;
@@ -188,18 +299,17 @@ int KernelStatistics::evaluate(const System& s, std::size_t i, int previous) con
     if (k != Kind::Api && k != Kind::Solid) return -1;  // not a granule
   }
   if (dynamic_) {
-    // zone_by_viscosity(viscosity(c), threshold, hysteresis, previous), with the band in concentration.
+    // zone_by_viscosity(viscosity(c), threshold, hysteresis, previous) for each threshold, with the bands in
+    // concentration (`layered`); a dry granule is in compartment 0.
     const auto& L = s.wet.L;
     const double ext = L.ew[i] + L.eb[i];
     if (!(ext > 0)) return 0;
-    const double conc = L.eb[i] / ext;
-    if (conc >= c_hi_) return 1;
-    if (conc < c_lo_) return 0;
-    if (previous >= 0) return previous;
-    return dem::binder::viscosity(conc) >= threshold_ ? 1 : 0;
+    return layered(L.eb[i] / ext, cut_.data(), cut_lo_.data(), cut_hi_.data(), int(cut_.size()), previous);
   }
   if (box_) return zone_by_box(s.p.x[i], box_lo_, box_hi_, band_, previous);
   if (cyl_) return zone_by_annulus(s.p.x[i], cyl_zone_.r_min, cyl_zone_.r_max, cyl_zone_.z_min, cyl_zone_.z_max, band_, previous);
+  if (spray_) return zone_by_spray(s.p.x[i], cones_, z_cut_, band_, previous);
+  if (!cut_.empty()) return layered(s.p.x[i].z, cut_.data(), cut_lo_.data(), cut_hi_.data(), int(cut_.size()), previous);
   return zone_by_height(s.p.x[i].z, z_cut_, band_, previous);
 }
 
@@ -243,7 +353,7 @@ void KernelStatistics::begin(const System& s) {
   ++begun_;
   due_ = c_.window.max_relative_error > 0 ? t0_ + c_.window.length : anchor_ + double(begun_) * c_.window.length;
   steps_ = 0;
-  const std::size_t nc = 2, nn = n_ * n_;
+  const std::size_t nc = nc_, nn = n_ * n_;
   batch_len_ = c_.window.length / double(c_.window.batches);
   const auto& z = c_.compartments.zone;
   if (c_.compartments.mode == "static") {
@@ -257,8 +367,16 @@ void KernelStatistics::begin(const System& s) {
       for (std::size_t i = 0; i < s.p.size(); ++i)
         if (!s.wet.enabled || s.wet.kind(s.p.mat[i]) == Kind::Api || s.wet.kind(s.p.mat[i]) == Kind::Solid) h.push_back(s.p.x[i].z);
       const double H = height_quantile(h, 0.99);
-      z_cut_ = (1 - z.upper_fraction) * H;
+      z_cut_ = (1 - z.upper()) * H;
       band_ = c_.compartments.hysteresis * H;
+      cut_.clear();
+      cut_lo_.clear();
+      cut_hi_.clear();
+      for (double f : z.cuts) {  // layers: their boundaries at fractions of the bed height, each with the band
+        cut_.push_back(f * H);
+        cut_lo_.push_back(f * H - band_);
+        cut_hi_.push_back(f * H + band_);
+      }
     }
   }
   // The zone may move with the window (the bed height is measured anew): membership is re-evaluated here,
@@ -290,7 +408,7 @@ void KernelStatistics::begin(const System& s) {
 void KernelStatistics::sample(const System& s) {
   // Class populations (their window means and pair products) and, in wet scenes, the per-class liquid
   // means, the spray received and the bridges: every sample_interval steps and at the window's end.
-  const std::size_t np = s.p.size(), nc = 2;
+  const std::size_t np = s.p.size(), nc = nc_;
   Nk_.assign(nc * n_, 0.0);
   for (std::size_t i = 0; i < np; ++i) {
     const int k = comp_[i];
@@ -390,16 +508,16 @@ bool KernelStatistics::after_step(System& s) {
     return true;
   }
   track(s);
-  const std::size_t np = s.p.size(), nc = 2;
+  const std::size_t np = s.p.size(), nc = nc_;
   // Membership and transitions, every step, in parallel like the engine's passes (the counts are
   // integers: the sums do not depend on the thread count). Size classes are refreshed at the samples
   // (sizes change only from outside the engine, between steps; a logarithm per granule per step would cost
   // more than the rest together).
   if (vol_.size() != np) vol_.assign(np, -1.0);
-  long long t01 = 0, t10 = 0;
+  long long tr[kMaxCompartments * kMaxCompartments] = {};  // transitions a -> b in this step
   const bool evaluate_now = steps_ % c_.evaluation_interval == 0;
   if (evaluate_now) {
-#pragma omp parallel for schedule(static) if (np >= dem::kMinParallel) reduction(+ : t01, t10)
+#pragma omp parallel for schedule(static) if (np >= dem::kMinParallel) reduction(+ : tr[:kMaxCompartments * kMaxCompartments])
   for (std::size_t i = 0; i < np; ++i) {
     const int prev = comp_[i];
     const int k = evaluate(s, i, prev);
@@ -408,8 +526,7 @@ bool KernelStatistics::after_step(System& s) {
       cls_[i] = -1;
       continue;
     }
-    t01 += prev == 0 && k == 1;
-    t10 += prev == 1 && k == 0;
+    if (prev >= 0 && prev != k) tr[prev * int(kMaxCompartments) + k] += 1;
     if (vol_[i] < 0) {  // a granule not seen before: its class now (volume changes are caught by sample())
       vol_[i] = volume_of(s, i);
       cls_[i] = size_class(vol_[i], c_.classes);
@@ -426,8 +543,8 @@ bool KernelStatistics::after_step(System& s) {
         }
       }
   }
-  trans_[0 * nc + 1] += double(t01);
-  trans_[1 * nc + 0] += double(t10);
+  for (std::size_t a = 0; a < nc; ++a)
+    for (std::size_t b = 0; b < nc; ++b) trans_[a * nc + b] += double(tr[a * kMaxCompartments + b]);
   const double half_step = 0.5 * s.dt;
   // Whether (and why) the window ends at this step, decided once, before this step's collisions count.
   const char* ending = nullptr;
@@ -493,14 +610,15 @@ void KernelStatistics::dem_granules(const System& s, WindowStats& w) const {
   for (const auto& b : s.wet.bridges)
     if (b.j >= 0 && comp_[std::size_t(b.i)] >= 0 && comp_[std::size_t(b.j)] >= 0) links.push_back({b.i, b.j, s.time - b.formed_at});
   const std::vector<int> label = bridge_components(np, links, c_.persistence_time);
-  // Per component (keyed by its label): solid volume, members, and the members in compartment 1.
-  std::vector<double> vol(np, 0.0), members(np, 0.0), in1(np, 0.0);
+  // Per component (keyed by its label): solid volume, members, and the members in each compartment.
+  const std::size_t nc = nc_;
+  std::vector<double> vol(np, 0.0), members(np, 0.0), in(np * nc, 0.0);
   for (std::size_t i = 0; i < np; ++i) {
     if (comp_[i] < 0) continue;
     const std::size_t r = std::size_t(label[i]);
     vol[r] += volume_of(s, i);
     members[r] += 1;
-    in1[r] += comp_[i] == 1;
+    in[r * nc + std::size_t(comp_[i])] += 1;
   }
   for (auto& c : w.comp) {
     c.dem_granules.assign(n_, 0.0);
@@ -508,7 +626,11 @@ void KernelStatistics::dem_granules(const System& s, WindowStats& w) const {
   }
   for (std::size_t r = 0; r < np; ++r) {
     if (members[r] == 0) continue;
-    WindowStats::Compartment& c = w.comp[2 * in1[r] > members[r] ? 1 : 0];
+    // The compartment most of its members are in (a tie: the lower one).
+    std::size_t home = 0;
+    for (std::size_t k = 1; k < nc; ++k)
+      if (in[r * nc + k] > in[r * nc + home]) home = k;
+    WindowStats::Compartment& c = w.comp[home];
     c.dem_granules_total += 1;
     c.dem_granule_members[std::min(WindowStats::kMaxMembers, std::size_t(members[r])) - 1] += 1;
     const int k = size_class(vol[r], c_.classes);
@@ -551,9 +673,9 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
   w.steps = steps_;
   w.reason = reason;
   w.classes = n_;
-  w.compartments = 2;
+  w.compartments = nc_;
   const double T = w.end - w.start;
-  const std::size_t nc = 2, nn = n_ * n_, bins = std::size_t(c_.speed_bins);
+  const std::size_t nc = nc_, nn = n_ * n_, bins = std::size_t(c_.speed_bins);
   // Batches that began before the window's end (fewer than `batches` in a short last window); with a
   // window longer than `length` (convergence rule) the last batch holds the extra time.
   long long B = 0;

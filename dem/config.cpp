@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cctype>
 #include <filesystem>
 #include <set>
 
@@ -113,17 +114,60 @@ void validate_scene(const SceneConfig& c, cfg::Diagnostics& d) {
   }
   if (c.coupling) {
     const auto& cp = *c.coupling;
-    if (cp.compartments.mode == "dynamic" && !c.liquid)
-      d.error("coupling.compartments.mode", "dynamic", "a wet scene (a `liquid` section) for compartments by viscosity; or mode: static");
-    if (cp.compartments.zone.box) {
-      const auto& b = *cp.compartments.zone.box;
-      if (!(b.max.x > b.min.x && b.max.y > b.min.y && b.max.z > b.min.z)) d.error("coupling.compartments.zone.box.max", "", "max > min in every coordinate");
-    }
-    if (cp.compartments.zone.box && cp.compartments.zone.cylinder)
-      d.error("coupling.compartments.zone", "", "at most one of box and cylinder");
-    if (const auto& cz = cp.compartments.zone.cylinder) {
-      if (!(cz->r_max > cz->r_min)) d.error("coupling.compartments.zone.cylinder.r_max", cfg::format_number(cz->r_max), "r_max > r_min");
-      if (!(cz->z_max > cz->z_min)) d.error("coupling.compartments.zone.cylinder.z_max", cfg::format_number(cz->z_max), "z_max > z_min");
+    auto ascending = [](const std::vector<double>& x) {
+      for (std::size_t k = 1; k < x.size(); ++k)
+        if (!(x[k] > x[k - 1])) return false;
+      return true;
+    };
+    auto list_text = [](const std::vector<double>& x) {
+      std::string t = "[";
+      for (std::size_t k = 0; k < x.size(); ++k) t += (k ? ", " : "") + cfg::format_number(x[k]);
+      return t + "]";
+    };
+    constexpr std::size_t kMaxCompartments = 8;
+    auto compartments = [&](const std::string& p, const coupling::CompartmentConfig& cc) {
+      const auto& z = cc.zone;
+      const bool dynamic = cc.mode == "dynamic";
+      if (dynamic && !c.liquid)
+        d.error(p + ".mode", "dynamic", "a wet scene (a `liquid` section) for compartments by viscosity; or mode: static");
+      if (z.box) {
+        const auto& b = *z.box;
+        if (!(b.max.x > b.min.x && b.max.y > b.min.y && b.max.z > b.min.z)) d.error(p + ".zone.box.max", "", "max > min in every coordinate");
+      }
+      const int kinds = int(!z.cuts.empty()) + int(z.spray) + int(bool(z.box)) + int(bool(z.cylinder));
+      if (kinds > 1) d.error(p + ".zone", std::to_string(kinds) + " zone kinds", "at most one of cuts, spray, box and cylinder");
+      if (const auto& cz = z.cylinder) {
+        if (!(cz->r_max > cz->r_min)) d.error(p + ".zone.cylinder.r_max", cfg::format_number(cz->r_max), "r_max > r_min");
+        if (!(cz->z_max > cz->z_min)) d.error(p + ".zone.cylinder.z_max", cfg::format_number(cz->z_max), "z_max > z_min");
+      }
+      if (!z.cuts.empty()) {
+        if (!ascending(z.cuts) || !(z.cuts.front() > 0) || !(z.cuts.back() < 1))
+          d.error(p + ".zone.cuts", list_text(z.cuts), "ascending fractions of the bed height, each in (0, 1)");
+        if (z.cuts.size() + 1 > kMaxCompartments) d.error(p + ".zone.cuts", list_text(z.cuts), "at most 7 cuts (8 compartments)");
+        if (z.upper_fraction) d.error(p + ".zone.upper_fraction", cfg::format_number(*z.upper_fraction), "no upper_fraction with cuts (the cuts are the layers)");
+      }
+      if (z.spray && c.nozzles.empty()) d.error(p + ".zone.spray", "true", "a scene with a spray nozzle (`nozzles`)");
+      if (dynamic && (kinds > 0 || z.upper_fraction)) d.error(p + ".zone", "", "no zone keys in the dynamic mode (compartments follow the viscosity)");
+      if (!cc.viscosities.empty()) {
+        if (!dynamic) d.error(p + ".viscosities", list_text(cc.viscosities), "mode: dynamic (viscosity thresholds)");
+        if (cc.viscosity) d.error(p + ".viscosity", cfg::format_number(*cc.viscosity), "either viscosity (two compartments) or viscosities (N)");
+        if (!ascending(cc.viscosities) || !(cc.viscosities.front() > 0))
+          d.error(p + ".viscosities", list_text(cc.viscosities), "ascending positive viscosities");
+        if (cc.viscosities.size() + 1 > kMaxCompartments) d.error(p + ".viscosities", list_text(cc.viscosities), "at most 7 thresholds (8 compartments)");
+      }
+      if (cc.viscosity && !dynamic) d.error(p + ".viscosity", cfg::format_number(*cc.viscosity), "mode: dynamic (a viscosity threshold)");
+    };
+    compartments("coupling.compartments", cp.compartments);
+    for (std::size_t k = 0; k < cp.compare.size(); ++k) {
+      const std::string p = "coupling.compare[" + std::to_string(k) + "]";
+      const auto& nc = cp.compare[k];
+      compartments(p, nc);
+      const bool ok = !nc.name.empty() && std::all_of(nc.name.begin(), nc.name.end(), [](char ch) {
+        return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-';
+      });
+      if (!ok) d.error(p + ".name", nc.name, "a name of letters, digits, _ and -");
+      for (std::size_t q = 0; q < k; ++q)
+        if (cp.compare[q].name == nc.name) d.error(p + ".name", nc.name, "a name not used by another entry of coupling.compare");
     }
     if (cp.window.max_relative_error > 0 && cp.window.max_length < cp.window.length)
       d.error("coupling.window.max_length", cfg::format_number(cp.window.max_length), "max_length >= length");

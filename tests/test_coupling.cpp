@@ -72,6 +72,96 @@ TEST(Compartments, BandsKeepTheSideAndFirstEvaluationsTakeTheBoundary) {
   EXPECT_EQ(size_class(16e-9, cl), -1);
 }
 
+TEST(Compartments, LayersAndTheSprayFootprintAsPureFunctions) {
+  // One cut with a symmetric band is `banded`, for every value and previous side.
+  const double cut = 0.01, band = 0.001, lo = cut - band, hi = cut + band;
+  int mismatches = 0;
+  for (int q = 0; q <= 400; ++q)
+    for (int prev = -1; prev <= 1; ++prev) {
+      const double z = 0.005 + 1e-5 * q;
+      mismatches += layered(z, &cut, &lo, &hi, 1, prev) != banded(z, cut, band, prev);
+    }
+  EXPECT_EQ(mismatches, 0);
+  // Three layers, cuts at 10 and 20 mm with 1 mm bands.
+  const double cuts[2] = {0.01, 0.02}, los[2] = {0.009, 0.019}, his[2] = {0.011, 0.021};
+  EXPECT_EQ(layered(0.005, cuts, los, his, 2, -1), 0);
+  EXPECT_EQ(layered(0.015, cuts, los, his, 2, -1), 1);
+  EXPECT_EQ(layered(0.025, cuts, los, his, 2, -1), 2);
+  EXPECT_EQ(layered(0.0205, cuts, los, his, 2, 1), 1);   // in the upper band of layer 1: stays
+  EXPECT_EQ(layered(0.0195, cuts, los, his, 2, 2), 2);   // in the lower band of layer 2: stays
+  EXPECT_EQ(layered(0.0095, cuts, los, his, 2, 1), 1);   // in the lower band of layer 1: stays
+  EXPECT_EQ(layered(0.0215, cuts, los, his, 2, 1), 2);   // past the band: moves up
+  EXPECT_EQ(layered(0.025, cuts, los, his, 2, 0), 2);    // a jump over a whole layer lands in the right one
+  EXPECT_EQ(layered(0.0085, cuts, los, his, 2, 2), 0);
+  // Spray cone: nozzle at 75 mm pointing down, disc 4 mm, half angle 15 deg. At 45 mm below it the cone's
+  // radius is 4 + 45 tan 15 = 16.058 mm; a point 10 mm off the axis there is 6.058 mm inside.
+  const SprayCone cone{{0.045, 0, 0.075}, {0, 0, -1}, 0.004, 15 * M_PI / 180};
+  EXPECT_NEAR(cone_depth({0.055, 0, 0.03}, cone), 0.004 + 0.045 * std::tan(15 * M_PI / 180) - 0.01, 1e-15);
+  EXPECT_LT(cone_depth({0.045, 0, 0.08}, cone), 0);  // behind the nozzle
+  EXPECT_LT(cone_depth({0.0, 0, 0.03}, cone), 0);    // 45 mm off the axis
+  // Footprint: inside the cone and above the cut (z >= 25 mm), with a 1 mm shell of hysteresis.
+  const std::vector<SprayCone> cones{cone};
+  EXPECT_EQ(zone_by_spray({0.05, 0, 0.03}, cones, 0.025, 0.001, -1), 1);
+  EXPECT_EQ(zone_by_spray({0.05, 0, 0.02}, cones, 0.025, 0.001, -1), 0);   // under the cone, below the cut
+  EXPECT_EQ(zone_by_spray({0.0, 0, 0.03}, cones, 0.025, 0.001, -1), 0);    // above the cut, outside the cone
+  EXPECT_EQ(zone_by_spray({0.05, 0, 0.0245}, cones, 0.025, 0.001, 1), 1);  // in the shell: keeps its side
+  // Two nozzles: the union of their cones.
+  const std::vector<SprayCone> two{cone, SprayCone{{-0.045, 0, 0.075}, {0, 0, -1}, 0.004, 15 * M_PI / 180}};
+  EXPECT_EQ(zone_by_spray({-0.05, 0, 0.03}, two, 0.025, 0.001, -1), 1);
+}
+
+TEST(CouplingStatistics, ExchangeBetweenThreeLayersOnScriptedTrajectoriesIsExact) {
+  // Twelve particles far apart, no gravity, moving up at 0.2 m/s through three layers (cuts at 0.4 and 0.8
+  // of the bed height, measured when the window opens: the highest centre, nearest rank of 12). Every
+  // transition, by pair of layers, and each layer's window-mean population are counted here from the
+  // same step times.
+  SceneConfig c = basic_scene();
+  const double v = 0.2, dt = 1e-4, z0 = 0.004;
+  for (int k = 0; k < 12; ++k) add_particle(c, {0.01 * k, 0, z0 + 0.0025 * k}, {0, 0, v});
+  System s = build(c, dt);
+  CouplingConfig cc;
+  cc.compartments.zone.cuts = {0.4, 0.8};
+  cc.compartments.hysteresis = 0;
+  cc.classes.v_min = 1e-9;
+  cc.classes.count = 4;
+  cc.window.start = 0;
+  cc.window.length = 0.05;
+  cc.sample_interval = 1;
+  cc.evaluation_interval = 1;
+  KernelStatistics st(cc, s, "", false, 0);
+  ASSERT_EQ(st.compartments(), 3u);
+  run_until(s, 0.0500001, {&st});
+  ASSERT_EQ(st.windows().size(), 1u);
+  const WindowStats& w = st.windows()[0];
+  ASSERT_EQ(w.compartments, 3u);
+  // The window opens after step 1: bed height = the top particle then.
+  const double H = z0 + 0.0025 * 11 + v * dt, c1 = 0.4 * H, c2 = 0.8 * H;
+  auto layer = [&](double z) { return z >= c2 ? 2 : z >= c1 ? 1 : 0; };
+  double trans[9] = {}, inside[3] = {};
+  long long steps = 0;
+  for (long long n = 2; n * dt <= 0.05 + 0.5 * dt; ++n, ++steps)
+    for (int k = 0; k < 12; ++k) {
+      const double z = z0 + 0.0025 * k + v * (double(n) * dt), z_prev = z - v * dt;
+      const int a = layer(z_prev), b = layer(z);
+      inside[b] += 1;
+      if (a != b) trans[a * 3 + b] += 1;
+    }
+  EXPECT_EQ(w.steps, steps);
+  double total = 0;
+  for (int q = 0; q < 9; ++q) {
+    EXPECT_EQ(w.transitions[std::size_t(q)], trans[q]) << "transition " << q / 3 << " -> " << q % 3;
+    total += trans[q];
+  }
+  EXPECT_GT(trans[0 * 3 + 1], 0);
+  EXPECT_GT(trans[1 * 3 + 2], 0);
+  const double T = w.end - w.start;
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(w.comp[std::size_t(k)].number, inside[k] / double(steps), 1e-12);
+  const double n1 = inside[1] / double(steps);
+  EXPECT_NEAR(w.exchange[1 * 3 + 2], trans[1 * 3 + 2] / T / n1, 1e-9 * trans[1 * 3 + 2] / T / n1);
+  std::printf("measured: three layers, transitions 0->1 %g, 1->2 %g (independent count %g, %g), %g in all\n", w.transitions[1],
+              w.transitions[5], trans[1], trans[5], total);
+}
+
 TEST(CouplingStatistics, ExchangeOnScriptedTrajectoriesIsExact) {
   // Ten particles far apart, no gravity, moving up at 0.1 m/s out of a box zone whose top is at 20 mm,
   // from heights 15.55..20.05 mm: particle k leaves in the middle of a known step. Transitions and the window-mean population
@@ -257,6 +347,87 @@ TEST(CouplingStatistics, ARunWithACouplingSectionWritesKernelsFile) {
     if (NN[q] > 0) {
       EXPECT_NEAR(beta[q], (q / 8 == q % 8 ? 2 : 1) * C[q] * V / NN[q], 1e-12 * std::fabs(beta[q]));
     }
+}
+
+TEST(CouplingStatistics, SeveralCompartmentDefinitionsAreMeasuredInOneRun) {
+  // The first definition (upper 30 %) at the root of kernels.h5, two more from coupling.compare (a dry
+  // scene: three height layers, and a box). The partition does not change
+  // what is counted: the granules (sum of the compartments' populations) and the collisions (within the
+  // compartments plus across them) are the same in every definition, window by window.
+  const std::string d = granulate::test::cli_dir("coupling_compare");
+  std::string scene = granulate::test::box_scene("0.2", 300, "0.05");
+  scene += "coupling:\n  classes: {v_min: 1.0e-8, ratio: 2, count: 4}\n  window: {start: 0.1, length: 0.05, batches: 5}\n"
+           "  compare:\n    - {name: layers, zone: {cuts: [0.35, 0.7]}}\n"
+           "    - {name: corner, zone: {box: {min: [0, 0, 0], max: [0.025, 0.025, 0.1]}}}\n";
+  const std::string cfg = granulate::test::write_file(d + "/s.yaml", scene);
+  ASSERT_EQ(granulate::test::run_program({"run", cfg, "--out", d + "/r", "--quiet"}, d + "/r.txt"), 0) << granulate::test::slurp(d + "/r.txt");
+  H5::H5File f(d + "/r/kernels.h5", H5F_ACC_RDONLY);
+  auto attr_ll = [](const H5::Group& g, const char* name) {
+    long long v = 0;
+    g.openAttribute(name).read(H5::PredType::NATIVE_LLONG, &v);
+    return v;
+  };
+  auto vec = [](const H5::Group& g, const std::string& ds) {
+    H5::DataSet x = g.openDataSet(ds);
+    std::vector<double> v(std::size_t(x.getSpace().getSimpleExtentNpoints()));
+    x.read(v.data(), H5::PredType::NATIVE_DOUBLE);
+    return v;
+  };
+  struct Totals {
+    double number = 0, collisions = 0;
+  };
+  auto totals = [&](const std::string& root, std::size_t nc, int window) {
+    char wn[16];
+    std::snprintf(wn, sizeof wn, "w%05d", window);
+    H5::Group w = f.openGroup(root + "/windows/" + wn);
+    Totals t;
+    for (std::size_t k = 0; k < nc; ++k) {
+      char cn[8];
+      std::snprintf(cn, sizeof cn, "c%zu", k);
+      H5::Group c = w.openGroup(cn);
+      double num = 0;
+      c.openAttribute("number").read(H5::PredType::NATIVE_DOUBLE, &num);
+      t.number += num;
+      const auto col = vec(c, "collisions");
+      for (std::size_t a = 0; a < 4; ++a)
+        for (std::size_t b = a; b < 4; ++b) t.collisions += col[a * 4 + b];
+    }
+    const auto cross = vec(w, "cross_collisions");
+    for (std::size_t a = 0; a < 4; ++a)
+      for (std::size_t b = a; b < 4; ++b) t.collisions += cross[a * 4 + b];
+    return t;
+  };
+  EXPECT_EQ(attr_ll(f.openGroup("/"), "compartments"), 2);
+  EXPECT_EQ(attr_ll(f.openGroup("/partitions/layers"), "compartments"), 3);
+  EXPECT_EQ(attr_ll(f.openGroup("/partitions/corner"), "compartments"), 2);
+  ASSERT_EQ(f.openGroup("/partitions/layers/windows").getNumObjs(), 2u);
+  for (int w = 0; w < 2; ++w) {
+    const Totals a = totals("", 2, w), b = totals("/partitions/layers", 3, w), c = totals("/partitions/corner", 2, w);
+    EXPECT_GT(a.collisions, 100);
+    EXPECT_NEAR(b.number, a.number, 1e-9 * a.number);
+    EXPECT_NEAR(c.number, a.number, 1e-9 * a.number);
+    EXPECT_EQ(b.collisions, a.collisions);
+    EXPECT_EQ(c.collisions, a.collisions);
+    std::printf("measured: window %d: %g granules, %g collisions in each of the three definitions\n", w, a.number, a.collisions);
+  }
+  // export-kernel picks a definition by name and a compartment of it; a compartment it lacks is refused.
+  using granulate::test::run_program;
+  EXPECT_EQ(run_program({"export-kernel", d + "/r", "--partition", "layers", "--compartment", "2", "--out", d + "/k.json"}, d + "/e.txt"), 0)
+      << granulate::test::slurp(d + "/e.txt");
+  EXPECT_NE(granulate::test::slurp(d + "/k.json").find("\"compartments\": 3"), std::string::npos);
+  EXPECT_EQ(run_program({"export-kernel", d + "/r", "--partition", "corner", "--compartment", "2", "--out", d + "/k2.json"}, d + "/e2.txt"), 2);
+  EXPECT_NE(granulate::test::slurp(d + "/e2.txt").find("expected 0 to 1"), std::string::npos) << granulate::test::slurp(d + "/e2.txt");
+  EXPECT_EQ(run_program({"export-kernel", d + "/r", "--partition", "nope", "--out", d + "/k3.json"}, d + "/e3.txt"), 2);
+  EXPECT_NE(granulate::test::slurp(d + "/e3.txt").find("corner, layers"), std::string::npos) << granulate::test::slurp(d + "/e3.txt");
+  // Bad definitions are configuration errors with their key.
+  std::string bad = granulate::test::box_scene("0.2", 300, "0.05") +
+                    "coupling:\n  compare:\n    - {name: a, zone: {cuts: [0.7, 0.35]}}\n    - {name: a, mode: dynamic}\n";
+  const std::string bcfg = granulate::test::write_file(d + "/bad.yaml", bad);
+  EXPECT_EQ(run_program({"check", bcfg}, d + "/b.txt"), 2);
+  const std::string msg = granulate::test::slurp(d + "/b.txt");
+  EXPECT_NE(msg.find("coupling.compare[0].zone.cuts"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("coupling.compare[1].name"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("coupling.compare[1].mode"), std::string::npos) << msg;
 }
 
 TEST(CouplingStatistics, ExportedKernelsMatchTheRunAndRoundTripThroughGranulatePbm) {

@@ -27,17 +27,28 @@ struct CylinderZone {
 };
 
 struct StaticZoneConfig {
-  double upper_fraction = 0.3;  // SPEC §8: the upper 30 % of the bed height is the spray / viscous zone
+  std::optional<double> upper_fraction;  // SPEC §8: the upper 30 % of the bed height is the spray / viscous zone
+  std::vector<double> cuts;              // N layers: fractions of the bed height where they meet
+  bool spray = false;                    // the spray cone's footprint on the upper part of the bed
   std::optional<BoxRegion> box;
   std::optional<CylinderZone> cylinder;
+  /// The upper fraction in force (0.3 unless given).
+  double upper() const { return upper_fraction ? *upper_fraction : 0.3; }
   template <class V>
   void describe(V& v) {
-    v.num("upper_fraction", upper_fraction,
-          Spec("Zone = the upper fraction of the bed height (bed height: 99th percentile of the granule centres' heights at the window's start)")
-              .gt(0)
-              .lt(1));
+    v.opt_num("upper_fraction", upper_fraction,
+              Spec("Zone = the upper fraction of the bed height (bed height: 99th percentile of the granule centres' heights at the "
+                   "window's start); default 0.3. With `spray`: the depth of the footprint")
+                  .gt(0)
+                  .lt(1));
+    v.num_list("cuts", cuts,
+               Spec("N >= 2 compartments as layers instead: ascending fractions of the bed height in (0, 1) where consecutive layers "
+                    "meet; compartment 0 is the bottom layer (e.g. [0.35, 0.7]: three)"));
+    v.flag("spray", spray,
+           Spec("Zone = the spray cone's footprint: granules inside the cone of a nozzle (its disc widened by the half angle) within "
+                "the upper fraction of the bed"));
     v.optional_section("box", box, Spec("Zone = this box instead (fixed in the lab frame)"));
-    v.optional_section("cylinder", cylinder, Spec("Zone = this annulus about the z axis instead (give at most one of box, cylinder)"));
+    v.optional_section("cylinder", cylinder, Spec("Zone = this annulus about the z axis instead (give at most one of cuts, spray, box, cylinder)"));
   }
 };
 
@@ -45,19 +56,39 @@ struct CompartmentConfig {
   std::string mode = "static";
   StaticZoneConfig zone;
   std::optional<double> viscosity;  // Pa s; default liquid.high_viscosity
+  std::vector<double> viscosities;  // Pa s, ascending: N >= 2 dynamic compartments
   double hysteresis = 0.05;
+  /// Number of compartments this definition makes.
+  std::size_t count() const {
+    if (mode == "dynamic") return viscosities.empty() ? 2 : viscosities.size() + 1;
+    return zone.cuts.empty() ? 2 : zone.cuts.size() + 1;
+  }
   template <class V>
   void describe(V& v) {
     v.choice("mode", mode, {"static", "dynamic"},
-             Spec("`static`: compartment 1 is a fixed zone of the bowl, 0 the rest; `dynamic`: compartment 1 holds the granules whose "
-                  "external liquid is at least `viscosity`, 0 the rest (the thesis' viscous compartments)"));
+             Spec("`static`: compartment 1 is a fixed zone of the bowl, 0 the rest (or layers, `zone.cuts`); `dynamic`: compartment 1 "
+                  "holds the granules whose external liquid is at least `viscosity`, 0 the rest (the thesis' viscous compartments; "
+                  "or N by `viscosities`)"));
     v.section("zone", zone, Spec("The zone of the static mode"));
     v.opt_num("viscosity", viscosity, Spec("Dynamic mode threshold; default liquid.high_viscosity").unit("Pa s").gt(0));
+    v.num_list("viscosities", viscosities,
+               Spec("Dynamic mode with N >= 2 compartments: ascending thresholds (Pa s); compartment k holds the granules at or above "
+                    "k of them (dry granules: 0)"));
     v.num("hysteresis", hysteresis,
           Spec("Half-width of the band around a boundary inside which a granule keeps its compartment (static: fraction of the bed height "
                "or of the box's smallest side; dynamic: fraction of the threshold), so that rattling on a boundary is no exchange")
               .ge(0)
               .lt(0.5));
+  }
+};
+
+/// A further compartment definition measured in the same run (`coupling.compare`).
+struct NamedCompartments : CompartmentConfig {
+  std::string name;
+  template <class V>
+  void describe(V& v) {
+    v.text("name", name, Spec("Name of this definition: its statistics go to /partitions/NAME in kernels.h5 (letters, digits, _ and -)"));
+    CompartmentConfig::describe(v);
   }
 };
 
@@ -97,6 +128,7 @@ struct WindowConfig {
 /// The `coupling` section.
 struct CouplingConfig {
   CompartmentConfig compartments;
+  std::vector<NamedCompartments> compare;
   ClassesConfig classes;
   WindowConfig window;
   double separation_time = 1e-4;  // s
@@ -108,7 +140,10 @@ struct CouplingConfig {
   double speed_max = 5;  // m/s
   template <class V>
   void describe(V& v) {
-    v.section("compartments", compartments, Spec("Compartment definition (two compartments: 0 and 1)"));
+    v.section("compartments", compartments, Spec("Compartment definition (the one a coupled PBM uses): two compartments 0 and 1, or N"));
+    v.list("compare", compare,
+           Spec("Further compartment definitions measured in the same run and written beside the first (e.g. the dynamic mode "
+                "next to the static one); each entry: `name` and the keys of `compartments`"));
     v.section("classes", classes, Spec("Solid-volume size classes of the statistics (the PBM grid)"));
     v.section("window", window, Spec("Statistics windows"));
     v.num("separation_time", separation_time,

@@ -11,6 +11,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "granulate/coupling/compartments.hpp"
 #include "granulate/coupling/config.hpp"
 #include "granulate/dem/system.hpp"
 #include "granulate/dem/window.hpp"
@@ -22,7 +23,7 @@ struct WindowStats {
   double start = 0, end = 0;
   long long steps = 0, batches = 0;
   std::string reason;  // why the window ended: "length", "converged", "max_length", "end of run"
-  std::size_t classes = 0, compartments = 2;
+  std::size_t classes = 0, compartments = 2;  // compartments: CompartmentConfig::count()
   struct Compartment {
     std::vector<double> collisions;  // collisions counted (numbers), n x n (i != j: the unordered pair in both cells)
     std::vector<double> C, C_err, C_poisson_err;  // collision frequency, 1/s; batch-means and Poisson standard errors
@@ -62,13 +63,27 @@ struct WindowStats {
 /// Size class of a solid volume on the geometric classes (-1 below, count above... both reported as -1).
 int size_class(double volume, const ClassesConfig& c);
 
+/// kernels.h5 of a run, shared by its observers (opaque; statistics.cpp).
+struct KernelFile;
+/// Creates kernels.h5 (classes, provenance), or opens it when resuming (each observer then drops the
+/// windows that ended after resume_time, which the resumed run writes again).
+std::shared_ptr<KernelFile> open_kernel_file(const std::string& path, const CouplingConfig& c, bool resume, double resume_time,
+                                             std::uint64_t config_hash);
+
+constexpr std::size_t kMaxCompartments = 8;  // per definition (dem/config.cpp checks it)
+
 /// The observer. Granules are the particles of kind api or solid (not binder powder, not droplets).
 class KernelStatistics : public dem::StepObserver {
  public:
   /// `file`: kernels.h5 to create (or, when resuming, to open and truncate after resume_time); empty: no
-  /// file (tests read windows()).
+  /// file (tests read windows()). Measures the first compartment definition, c.compartments.
   KernelStatistics(const CouplingConfig& c, const dem::System& s, std::string file, bool resume, std::uint64_t config_hash);
+  /// Measures the definition `partition` of c.compare ("" : c.compartments) and writes its windows to
+  /// `file` (null: none), under /partitions/NAME (the first definition: at the root).
+  KernelStatistics(const CouplingConfig& c, const dem::System& s, std::shared_ptr<KernelFile> file, const std::string& partition);
   ~KernelStatistics() override;
+  const std::string& partition() const { return name_; }
+  std::size_t compartments() const { return nc_; }
   bool wants_contact_events() const override { return true; }
   bool after_step(dem::System& s) override;
   void end_window(dem::System& s, bool stopped) override;
@@ -85,9 +100,13 @@ class KernelStatistics : public dem::StepObserver {
   bool converged(const dem::System& s) const;
   double volume_of(const dem::System& s, std::size_t i) const;
 
-  CouplingConfig c_;
-  double threshold_ = 0;  // dynamic mode, Pa s
-  bool dynamic_ = false, box_ = false, cyl_ = false;  // the mode, decided once (not per granule and step)
+  CouplingConfig c_;      // with c_.compartments the definition measured
+  std::string name_;      // its name in c.compare ("" for the first)
+  std::size_t nc_ = 2;    // compartments
+  double threshold_ = 0;  // dynamic mode, Pa s (the first threshold)
+  bool dynamic_ = false, box_ = false, cyl_ = false, spray_ = false;  // the mode, decided once (not per granule and step)
+  std::vector<SprayCone> cones_;                  // spray footprint: the nozzles' cones
+  std::vector<double> cut_, cut_lo_, cut_hi_;     // layers: boundaries and their bands (heights, m; or concentrations)
   CylinderZone cyl_zone_;
   Vec3 box_lo_, box_hi_;
   std::unique_ptr<Writer> writer_;
@@ -123,8 +142,12 @@ class KernelStatistics : public dem::StepObserver {
   std::vector<double> Nk_, vol_;       // scratch: numbers per (compartment, class); cached solid volume per slot
   long long samples_ = 0;             // population samples in the window
   bool new_slots_ = false;            // track() renumbered the slots in this step
-  double c_hi_ = 0, c_lo_ = 0;         // dynamic mode: the band edges as concentrations (viscosity rises with it)
   void sample(const dem::System& s);
 };
+
+/// The observers of a run's `coupling` section: one per compartment definition (c.compartments, then each
+/// of c.compare), sharing kernels.h5 at `file` (empty: none).
+std::vector<std::unique_ptr<KernelStatistics>> kernel_statistics(const CouplingConfig& c, const dem::System& s, const std::string& file,
+                                                                 bool resume, std::uint64_t config_hash);
 
 }  // namespace granulate::coupling
