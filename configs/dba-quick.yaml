@@ -77,6 +77,9 @@ output:
   interval: 0.01
   checkpoint_interval: 0.1
 coupling:                # DEM statistics for a population balance -> kernels.h5 (docs/coupling.md)
-  compartments: {mode: dynamic}                 # granules whose surface liquid is >= liquid.high_viscosity; wba-quick: static
+  compartments: {mode: dynamic}                 # granules whose surface liquid is >= liquid.high_viscosity; compare: the others
   classes: {v_min: 1.0e-8, ratio: 2, count: 4}  # the 2 mm MCC sphere (3.35e-8 m^3) is class 1
   window: {start: 0.2, length: 0.1}             # three windows over the spraying
+  compare:                                      # measured in the same run -> kernels.h5 /partitions/NAME
+    - {name: upper, mode: static}               # the upper 30 % of the bed (as wba-quick's first)
+    - {name: spray, zone: {spray: true}}        # the spray cone's footprint on the upper 30 % of the bed

@@ -67,6 +67,9 @@ output:
   interval: 0.01
   checkpoint_interval: 0.1
 coupling:                # DEM statistics for a population balance -> kernels.h5 (docs/coupling.md)
-  compartments: {mode: static}                  # the upper 30 % of the bed (SPEC §8); dba-quick: dynamic
+  compartments: {mode: static}                  # the upper 30 % of the bed (SPEC §8); compare: the other two
   classes: {v_min: 1.0e-8, ratio: 2, count: 4}  # the 2 mm MCC sphere (3.35e-8 m^3) is class 1
   window: {start: 0.2, length: 0.1}             # three windows over the spraying
+  compare:                                      # measured in the same run -> kernels.h5 /partitions/NAME
+    - {name: viscous, mode: dynamic}            # the thesis' viscous compartments (as dba-quick's first)
+    - {name: spray, zone: {spray: true}}        # the spray cone's footprint on the upper 30 % of the bed

@@ -208,12 +208,15 @@ namespace {
 /// A dilute gas of elastic, frictionless spheres in a closed box without gravity, Maxwellian velocities.
 struct GasRun {
   double C = 0, C_err = 0, expected = 0, n = 0, kT_m = 0, collisions = 0;
+  double beta = 0, beta_err = 0;  // the compartment's, with V_c = the cube (see below), m^3/s
+  double g0 = 0;                  // Carnahan-Starling at the bulk solid fraction
 };
 
-GasRun gas(unsigned seed, double dt = 1.5e-6) {
-  const int N = 500;
-  const double r = 1e-3, d = 2 * r, phi = 0.05, sigma = 3.0;  // sigma: m/s per velocity component
-  const double vp = 4.0 / 3.0 * M_PI * r * r * r, L = std::cbrt(N * vp / phi);
+/// N spheres in a cube of side L (0: the side that gives 5 % solids with 500).
+GasRun gas(unsigned seed, double dt = 1.5e-6, int N = 500, double L = 0) {
+  const double r = 1e-3, d = 2 * r, sigma = 3.0;  // sigma: m/s per velocity component
+  const double vp = 4.0 / 3.0 * M_PI * r * r * r;
+  if (L <= 0) L = std::cbrt(500 * vp / 0.05);
   SceneConfig c = basic_scene(1.0, 0.0, 0.0);
   c.materials[0].shear_modulus = 1e9;
   c.simulation.seed = seed;
@@ -247,6 +250,7 @@ GasRun gas(unsigned seed, double dt = 1.5e-6) {
   cc.window.length = 0.035;
   cc.window.batches = 10;
   cc.separation_time = 0;
+  cc.solid_fraction = 1;
   KernelStatistics st(cc, s, "", false, 0);
   // Temperature from the same steps: kT/m = <c^2>/3 over the particles, sampled every 50 steps.
   struct Temp : StepObserver {
@@ -288,6 +292,12 @@ GasRun gas(unsigned seed, double dt = 1.5e-6) {
   }
   Veff /= wsum;
   out.expected = Z * Veff;
+  out.g0 = g0;
+  // beta = C V_c / <N (N - 1)/2> with V_c = solid volume / solid_fraction (1 here): rescaled to the cube's
+  // volume a^3, the compartment volume of a gas.
+  const double to_cube = a * a * a * cc.solid_fraction / w.comp[1].solid_volume;
+  out.beta = w.comp[1].beta[0] * to_cube;
+  out.beta_err = w.comp[1].beta_err[0] * to_cube;
   return out;
 }
 }  // namespace
@@ -312,6 +322,40 @@ TEST(CouplingStatistics, CollisionFrequencyOfADiluteGasIsEnskogs) {
   EXPECT_NEAR(mean, 1.0, 0.03);
   EXPECT_GT(chi2, 0.21);
   EXPECT_LT(chi2, 14.9);
+}
+
+TEST(CouplingStatistics, TwoFillLevelsOfTheSameBoxGiveTheSameBetaBeyondExcludedVolume) {
+  // beta is a rate constant: per pair and per volume it must not depend on how many granules share the
+  // compartment. The same box at 2.5 % and 5 % solids (250 and 500 spheres, same temperature), three seeds
+  // each: beta = C V / <N (N - 1) / 2> with V the counting cube's volume. Kinetic theory leaves one real
+  // dependence on the fill, the contact value g0 of the pair distribution (excluded volume: Carnahan-Starling
+  // 1.07 at 2.5 %, 1.14 at 5 %), and sqrt(kT) (equal here by construction): beta / (g0 sqrt(kT/m)) must
+  // agree within 3 standard errors (the batch-means errors of beta, combined over the seeds).
+  const double L = std::cbrt(500 * 4.0 / 3.0 * M_PI * 1e-9 / 0.05);
+  struct Level {
+    double b = 0, b_err2 = 0, raw = 0, raw_err2 = 0, g0 = 0;
+  };
+  auto level = [&](int N) {
+    Level out;
+    const unsigned seeds[3] = {11u, 12u, 13u};
+    for (unsigned seed : seeds) {
+      const GasRun g = gas(seed, 1.5e-6, N, L);
+      const double scale = 1 / (g.g0 * std::sqrt(g.kT_m));
+      out.b += g.beta * scale / 3;
+      out.b_err2 += std::pow(g.beta_err * scale / 3, 2);
+      out.raw += g.beta / 3;
+      out.raw_err2 += std::pow(g.beta_err / 3, 2);
+      out.g0 += g.g0 / 3;
+    }
+    return out;
+  };
+  const Level lo = level(250), hi = level(500);
+  const double ratio = hi.b / lo.b, err = ratio * std::sqrt(hi.b_err2 / (hi.b * hi.b) + lo.b_err2 / (lo.b * lo.b));
+  const double raw = hi.raw / lo.raw, raw_err = raw * std::sqrt(hi.raw_err2 / (hi.raw * hi.raw) + lo.raw_err2 / (lo.raw * lo.raw));
+  std::printf("measured: beta(5 %%) / beta(2.5 %%) = %.4f +- %.4f as counted (g0 ratio %.4f); after g0 sqrt(kT/m): %.4f +- %.4f\n", raw,
+              raw_err, hi.g0 / lo.g0, ratio, err);
+  EXPECT_NEAR(ratio, 1.0, 3 * err);
+  EXPECT_LT(err, 0.05);  // the test can tell a 15 % dependence on the fill apart from none
 }
 
 TEST(CouplingStatistics, ARunWithACouplingSectionWritesKernelsFile) {
