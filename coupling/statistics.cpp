@@ -366,7 +366,19 @@ void KernelStatistics::begin(const System& s) {
       std::vector<double> h;
       for (std::size_t i = 0; i < s.p.size(); ++i)
         if (!s.wet.enabled || s.wet.kind(s.p.mat[i]) == Kind::Api || s.wet.kind(s.p.mat[i]) == Kind::Solid) h.push_back(s.p.x[i].z);
-      const double H = height_quantile(h, 0.99);
+      double H = height_quantile(h, 0.99);
+      if (spray_) {
+        // The footprint's depth is measured from the bed under the spray, not from the bed's highest part
+        // (at speed the bed is a ring whose height varies with the radius): the bed height inside the cones.
+        std::vector<double> hc;
+        for (std::size_t i = 0; i < s.p.size(); ++i) {
+          if (s.wet.enabled && s.wet.kind(s.p.mat[i]) != Kind::Api && s.wet.kind(s.p.mat[i]) != Kind::Solid) continue;
+          double inside = -1;
+          for (const SprayCone& cone : cones_) inside = std::max(inside, cone_depth(s.p.x[i], cone));
+          if (inside >= 0) hc.push_back(s.p.x[i].z);
+        }
+        if (!hc.empty()) H = height_quantile(hc, 0.99);
+      }
       z_cut_ = (1 - z.upper()) * H;
       band_ = c_.compartments.hysteresis * H;
       cut_.clear();

@@ -722,32 +722,35 @@ TEST(CouplingStatistics, StatisticsAreBitIdenticalForOneAndTwoThreads) {
   std::printf("measured: %.0f collisions in 2 windows, every statistic bit-identical for 1 and 2 threads\n", collisions);
 }
 
-TEST(CouplingStatistics, ExchangeDoesNotDependOnTheEvaluationInterval) {
-  // Particles poured through the upper zone onto a floor: the same trajectories (the statistics do not
-  // act on the bed) with membership evaluated every step and every 5 steps. A granule moves far less
-  // than the band in 5 steps, so the transitions agree within their Poisson error.
+TEST(CouplingStatistics, ExchangeDoesNotDependOnTheEvaluationIntervalOrTheTimeStep) {
+  // Particles poured through the upper zone onto a floor, membership evaluated every step and every 5
+  // steps on the same trajectories (the statistics do not act on the bed): a granule moves far less than
+  // the band in 5 steps, so the transitions agree within their Poisson error. Then the time step halved:
+  // the trajectories differ (a granular flow is chaotic), so the counts agree as two independent
+  // samples do, within 3 standard errors of their difference.
   SceneConfig c = poured_bed();
-  double transitions[2] = {0, 0}, rate[2] = {0, 0};
-  for (int k = 0; k < 2; ++k) {
+  double transitions[3] = {0, 0, 0}, rate[3] = {0, 0, 0};
+  for (int k = 0; k < 3; ++k) {
     CouplingConfig cc;
     cc.classes = ClassesConfig{1e-9, 2, 4};
     cc.compartments.zone.box = BoxRegion{{-1, -1, 0.006}, {1, 1, 1}};  // above 6 mm
     cc.compartments.hysteresis = 5e-4;                                   // band 0.5 mm (of the 0.994 m side)
     cc.window.start = 0;
     cc.window.length = 0.08;
-    cc.evaluation_interval = k == 0 ? 1 : 5;
-    System s = build(c, 2e-5);
+    cc.evaluation_interval = k == 1 ? 5 : 1;
+    System s = build(c, k == 2 ? 1e-5 : 2e-5);
     KernelStatistics st(cc, s, "", false, 0);
     run_until(s, 0.08, {&st});
     ASSERT_EQ(st.windows().size(), 1u);
     transitions[k] = st.windows()[0].transitions[2] + st.windows()[0].transitions[1];
     rate[k] = st.windows()[0].exchange[2];
   }
-  std::printf("measured: %g transitions evaluated every step, %g every 5 steps; exchange 1->0 %.4g and %.4g 1/s\n", transitions[0],
-              transitions[1], rate[0], rate[1]);
+  std::printf("measured: %g transitions evaluated every step, %g every 5 steps, %g at dt / 2; exchange 1->0 %.4g, %.4g and %.4g 1/s\n",
+              transitions[0], transitions[1], transitions[2], rate[0], rate[1], rate[2]);
   ASSERT_GT(transitions[0], 100);
   EXPECT_LT(std::fabs(transitions[0] - transitions[1]), 2 * std::sqrt(transitions[0]));
   EXPECT_NEAR(rate[1] / rate[0], 1.0, 2 / std::sqrt(transitions[0]));
+  EXPECT_LT(std::fabs(transitions[0] - transitions[2]), 3 * std::sqrt(transitions[0] + transitions[2]));
 }
 
 TEST(CouplingStatistics, APythonPbmOfItsOwnMatchesGranulatePbmOnAnExportedPolydisperseKernel) {

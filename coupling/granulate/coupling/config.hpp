@@ -46,7 +46,7 @@ struct StaticZoneConfig {
                     "meet; compartment 0 is the bottom layer (e.g. [0.35, 0.7]: three)"));
     v.flag("spray", spray,
            Spec("Zone = the spray cone's footprint: granules inside the cone of a nozzle (its disc widened by the half angle) within "
-                "the upper fraction of the bed"));
+                "the upper fraction of the bed under it (its height: the 99th percentile of the heights of the granules in the cones)"));
     v.optional_section("box", box, Spec("Zone = this box instead (fixed in the lab frame)"));
     v.optional_section("cylinder", cylinder, Spec("Zone = this annulus about the z axis instead (give at most one of cuts, spray, box, cylinder)"));
   }
