@@ -1,0 +1,53 @@
+#pragma once
+// From one window's DEM statistics to what a population balance integrates (docs/coupling.md, "Kernels for
+// a PBM"): per compartment the aggregation kernel beta_ij psi_ij, with beta from the collisions of wet
+// granule pairs and psi_ij the coalescence efficiency over that pair's measured impact speeds; the exchange
+// matrix; and the split of the sprayed liquid among the compartments. Pure functions of WindowStats.
+#include <cstddef>
+#include <vector>
+
+#include "granulate/coupling/statistics.hpp"
+#include "granulate/pbm/kernels.hpp"
+
+namespace granulate::coupling {
+
+/// Viscous Stokes coalescence (Ennis, Tardos & Pfeffer 1991): two wet granules coalesce when St_v =
+/// 8 rho u r~ / (9 mu) < St* = (1 + 1/e) ln(h / h_a), r~ = 2 r_i r_j / (r_i + r_j) the harmonic-mean radius,
+/// u the normal impact speed, mu the viscosity and h the thickness of the liquid layer, h_a the surface
+/// asperities; never where h <= h_a.
+struct CoalescenceParams {
+  double density = 1557;    // granule density, kg/m^3
+  double restitution = 0.575;
+  double asperity = 1e-5;   // h_a, m
+  double liquid_density = 1000;
+};
+
+/// The speed below which an impact coalesces (m/s): St* 9 mu / (8 rho r~); 0 where h <= h_a.
+double critical_speed(const CoalescenceParams& p, double r_i, double r_j, double mu, double h);
+
+/// Fraction of the impacts of a histogram (bins uniform on [0, speed_max], the last bin holding the faster
+/// ones too, counted as spread over its nominal width) slower than u_crit; 0 for an empty histogram. A bin
+/// cut by u_crit counts in proportion (impacts uniform within it).
+double fraction_below(const double* hist, std::size_t bins, double speed_max, double u_crit);
+
+/// The inputs a PBM takes from one window.
+struct PbmKernels {
+  std::size_t classes = 0, compartments = 0;
+  std::vector<std::vector<double>> beta;  // per compartment n x n: wet-pair beta x psi, m^3/s
+  std::vector<std::vector<double>> psi;   // per compartment n x n: the efficiency used
+  std::vector<std::vector<double>> beta_wet;  // per compartment n x n: beta of the wet pairs (C_wet V / NN)
+  std::vector<double> exchange;           // nc x nc, 1/s
+  std::vector<double> spray_split;        // nc, sums to 1 (or empty: no spray in the window)
+};
+
+/// From a window: per compartment and class pair, beta_wet = C_wet V_c / <N_i N_j> (2 C V / <N_i(N_i-1)> on
+/// the diagonal), psi from the pair's impact-speed histogram against critical_speed, with the pair's
+/// viscosity and liquid layer the means of its two classes' (layer = external liquid volume / surface of
+/// the class's pivot sphere), r from the pivots. `speed_max` is the histograms' (coupling.speed_max).
+PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, const CoalescenceParams& p, double speed_max);
+
+/// The KernelUpdate of integrate_model: tabulated kernels per compartment, the exchange matrix, and the
+/// spray rates (sprayed liquid volume rate, m^3/s, times the split; none when the split is empty).
+pbm::KernelUpdate kernel_update(const PbmKernels& k, double sprayed_volume_rate);
+
+}  // namespace granulate::coupling

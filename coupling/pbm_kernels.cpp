@@ -1,0 +1,85 @@
+#include "granulate/coupling/pbm_kernels.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "granulate/coupling/rates.hpp"
+
+namespace granulate::coupling {
+
+double critical_speed(const CoalescenceParams& p, double r_i, double r_j, double mu, double h) {
+  if (!(h > p.asperity) || !(mu > 0)) return 0;
+  const double rt = 2 * r_i * r_j / (r_i + r_j);
+  const double st_crit = (1 + 1 / p.restitution) * std::log(h / p.asperity);
+  return st_crit * 9 * mu / (8 * p.density * rt);
+}
+
+double fraction_below(const double* hist, std::size_t bins, double speed_max, double u_crit) {
+  double total = 0, below = 0;
+  const double width = speed_max / double(bins);
+  for (std::size_t b = 0; b < bins; ++b) {
+    total += hist[b];
+    const double lo = double(b) * width;
+    const double f = std::clamp((u_crit - lo) / width, 0.0, 1.0);
+    below += f * hist[b];
+  }
+  return total > 0 ? below / total : 0.0;
+}
+
+PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, const CoalescenceParams& p, double speed_max) {
+  PbmKernels out;
+  const std::size_t n = pivots.size(), nn = n * n, nc = w.comp.size();
+  out.classes = n;
+  out.compartments = nc;
+  std::vector<double> radius(n);
+  for (std::size_t i = 0; i < n; ++i) radius[i] = std::cbrt(3 * pivots[i] / (4 * M_PI));
+  const double T = w.end - w.start;
+  for (std::size_t k = 0; k < nc; ++k) {
+    const WindowStats::Compartment& c = w.comp[k];
+    std::vector<double> beta(nn, 0.0), psi(nn, 0.0), bw(nn, 0.0);
+    const bool wet = !c.C_wet.empty();
+    const std::size_t bins = n > 0 ? c.speed_hist.size() / nn : 0;
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = 0; j < n; ++j) {
+        const std::size_t q = i * n + j;
+        if (!wet) continue;  // a dry scene: no liquid, no coalescence
+        bw[q] = aggregation_rate_constant(T > 0 ? c.wet_collisions[q] / T : 0.0, c.volume, c.NN_mean[q], i == j);
+        // The pair's liquid: the means of its classes' (viscosity over their wet granules, layer from the
+        // external liquid per granule spread over the pivot sphere's surface).
+        const double mu = 0.5 * (c.viscosity_mean[i] + c.viscosity_mean[j]);
+        auto layer = [&](std::size_t a) { return c.liquid_external[a] / p.liquid_density / (4 * M_PI * radius[a] * radius[a]); };
+        const double h = 0.5 * (layer(i) + layer(j));
+        const double u = critical_speed(p, radius[i], radius[j], mu, h);
+        psi[q] = bins > 0 ? fraction_below(&c.speed_hist[q * bins], bins, speed_max, u) : 0.0;
+        beta[q] = bw[q] * psi[q];
+      }
+    out.beta.push_back(std::move(beta));
+    out.psi.push_back(std::move(psi));
+    out.beta_wet.push_back(std::move(bw));
+  }
+  out.exchange = w.exchange;
+  out.spray_split = w.spray_split;
+  return out;
+}
+
+pbm::KernelUpdate kernel_update(const PbmKernels& k, double sprayed_volume_rate) {
+  pbm::KernelUpdate u;
+  for (std::size_t c = 0; c < k.compartments; ++c) {
+    pbm::Kernel kern;
+    kern.kind = pbm::KernelKind::Tabulated;
+    kern.n = k.classes;
+    kern.table = k.beta[c];
+    u.kernels.emplace_back(c, std::move(kern));
+  }
+  if (k.exchange.size() == k.compartments * k.compartments && k.compartments > 1) {
+    std::vector<std::vector<double>> ex(k.compartments, std::vector<double>(k.compartments, 0.0));
+    for (std::size_t a = 0; a < k.compartments; ++a)
+      for (std::size_t b = 0; b < k.compartments; ++b) ex[a][b] = a == b ? 0.0 : k.exchange[a * k.compartments + b];
+    u.exchange = std::move(ex);
+  }
+  if (!k.spray_split.empty())
+    for (std::size_t c = 0; c < k.compartments; ++c) u.spray_rates.emplace_back(c, sprayed_volume_rate * k.spray_split[c]);
+  return u;
+}
+
+}  // namespace granulate::coupling

@@ -1,0 +1,94 @@
+// Coupling, part 2: what a population balance takes from a DEM window (pbm_kernels.hpp): the coalescence
+// efficiency over measured impact speeds against hand values, and the assembled kernels, exchange and
+// spray split of a window built by hand.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "granulate/coupling/pbm_kernels.hpp"
+
+using namespace granulate::coupling;
+
+TEST(DemKernels, CriticalSpeedAndTheFractionOfSlowImpactsMatchHandValues) {
+  CoalescenceParams p;  // MCC 1557 kg/m^3, e = 0.575, h_a = 10 um
+  // Two 2 mm granules (harmonic-mean radius 2 mm), mu = 0.05 Pa s, layer 100 um: St* = (1 + 1/0.575) ln 10
+  // = 6.30708, u* = St* 9 mu / (8 rho r~) = 0.113928 m/s.
+  const double st = (1 + 1 / 0.575) * std::log(10.0), u = st * 9 * 0.05 / (8 * 1557 * 2e-3);
+  EXPECT_NEAR(critical_speed(p, 2e-3, 2e-3, 0.05, 1e-4), u, 1e-15);
+  EXPECT_NEAR(u, 0.113928, 1e-6);
+  // Unequal radii use 2 r_i r_j / (r_i + r_j): 1 and 3 mm give r~ = 1.5 mm.
+  EXPECT_NEAR(critical_speed(p, 1e-3, 3e-3, 0.05, 1e-4), u * 2.0 / 1.5, 1e-14);
+  // No coalescence on a layer thinner than the asperities, or without liquid.
+  EXPECT_EQ(critical_speed(p, 2e-3, 2e-3, 0.05, 1e-5), 0.0);
+  EXPECT_EQ(critical_speed(p, 2e-3, 2e-3, 0.0, 1e-4), 0.0);
+  // Histogram on [0, 4] m/s in 4 bins: a cut at 1.5 m/s takes the first bin and half the second.
+  const double h[4] = {10, 10, 10, 10};
+  EXPECT_NEAR(fraction_below(h, 4, 4.0, 1.5), 15.0 / 40.0, 1e-15);
+  EXPECT_EQ(fraction_below(h, 4, 4.0, 0.0), 0.0);
+  EXPECT_EQ(fraction_below(h, 4, 4.0, 10.0), 1.0);
+  const double empty[4] = {0, 0, 0, 0};
+  EXPECT_EQ(fraction_below(empty, 4, 4.0, 1.0), 0.0);
+  std::printf("measured: u* = %.6f m/s for two 2 mm granules, mu = 0.05 Pa s, h = 100 um\n", u);
+}
+
+TEST(DemKernels, AWindowGivesWetBetaTimesEfficiencyExchangeAndSpraySplit) {
+  // Two classes (pivots: 1 and 2 mm spheres), two compartments, 4 speed bins on [0, 2] m/s. Compartment 0:
+  // class-0 pairs hit slowly (all in bin 0), class-1 pairs fast (last bin), mixed pairs half and half.
+  const std::size_t n = 2, nn = 4, bins = 4;
+  const double r0 = 1e-3, r1 = 2e-3;
+  const std::vector<double> pivots{4.0 / 3.0 * M_PI * r0 * r0 * r0, 4.0 / 3.0 * M_PI * r1 * r1 * r1};
+  WindowStats w;
+  w.start = 1.0;
+  w.end = 1.5;
+  w.classes = n;
+  w.compartments = 2;
+  w.comp.resize(2);
+  for (auto& c : w.comp) {
+    c.volume = 2e-5;
+    c.NN_mean = {90, 50, 50, 20};
+    c.wet_collisions = {30, 12, 12, 8};
+    c.C_wet = {60, 24, 24, 16};
+    c.speed_hist.assign(nn * bins, 0.0);
+    c.viscosity_mean = {0.05, 0.05};
+    // 100 um layers: liquid = h 4 pi r^2 rho_l.
+    c.liquid_external = {1e-4 * 4 * M_PI * r0 * r0 * 1000, 1e-4 * 4 * M_PI * r1 * r1 * 1000};
+  }
+  auto& h = w.comp[0].speed_hist;
+  h[0 * bins + 0] = 30;                         // (0, 0): all below 0.5 m/s
+  h[3 * bins + 3] = 8;                          // (1, 1): all above 1.5 m/s
+  h[1 * bins + 0] = h[2 * bins + 0] = 6;        // (0, 1): half in bin 0
+  h[1 * bins + 3] = h[2 * bins + 3] = 6;        //         half in the last
+  w.comp[1].liquid_external = {0, 0};           // compartment 1 dry surfaces: no coalescence
+  w.exchange = {0, 2.5, 0.7, 0};
+  w.spray_split = {0.8, 0.2};
+  CoalescenceParams p;
+  p.asperity = 1e-5;
+  const PbmKernels k = pbm_kernels(w, pivots, p, 2.0);
+  // The critical speeds (mu 0.05, h 100 um): 0.23 m/s (0, 0), 0.15 (0, 1), 0.11 (1, 1): in bin 0, a
+  // fraction u*/0.5 of it.
+  const double u00 = critical_speed(p, r0, r0, 0.05, 1e-4), u01 = critical_speed(p, r0, r1, 0.05, 1e-4);
+  EXPECT_NEAR(k.psi[0][0], u00 / 0.5, 1e-12);
+  EXPECT_NEAR(k.psi[0][1], 0.5 * u01 / 0.5, 1e-12);
+  EXPECT_EQ(k.psi[0][3], 0.0);
+  // beta_wet = C_wet V / NN, doubled on the diagonal; beta = beta_wet psi.
+  EXPECT_NEAR(k.beta_wet[0][0], 2 * 60.0 * 2e-5 / 90, 1e-18);
+  EXPECT_NEAR(k.beta_wet[0][1], 24.0 * 2e-5 / 50, 1e-18);
+  EXPECT_NEAR(k.beta[0][0], k.beta_wet[0][0] * k.psi[0][0], 1e-20);
+  EXPECT_EQ(k.beta[0][1], k.beta[0][2]);  // symmetric
+  for (double b : k.beta[1]) EXPECT_EQ(b, 0.0);  // no liquid layer
+  // The update: one tabulated kernel per compartment, the exchange as from x to, the spray split of the
+  // sprayed volume rate.
+  const granulate::pbm::KernelUpdate u = kernel_update(k, 1e-6);
+  ASSERT_EQ(u.kernels.size(), 2u);
+  EXPECT_EQ(u.kernels[0].second.kind, granulate::pbm::KernelKind::Tabulated);
+  EXPECT_EQ(u.kernels[0].second.table, k.beta[0]);
+  ASSERT_TRUE(u.exchange);
+  EXPECT_EQ((*u.exchange)[0][1], 2.5);
+  EXPECT_EQ((*u.exchange)[1][0], 0.7);
+  ASSERT_EQ(u.spray_rates.size(), 2u);
+  EXPECT_NEAR(u.spray_rates[0].second + u.spray_rates[1].second, 1e-6, 1e-21);
+  EXPECT_NEAR(u.spray_rates[0].second, 0.8e-6, 1e-21);
+  std::printf("measured: psi (0,0) %.4f, (0,1) %.4f, (1,1) %.4f; beta (0,0) %.4g m^3/s\n", k.psi[0][0], k.psi[0][1], k.psi[0][3],
+              k.beta[0][0]);
+}
