@@ -293,7 +293,7 @@ PbmModel build_model(const PbmConfig& c, const std::string& config_path) {
   opt.max_steps = c.solver.max_steps;
   if (c.solver.linear == "dense") opt.linear = LinearSolver::Dense;
   if (c.solver.linear == "spgmr") opt.linear = LinearSolver::Spgmr;
-  m.triggers = Triggers{c.triggers.mean_size_change, c.triggers.class_number_change, c.triggers.liquid_content_change};
+  m.triggers = Triggers{c.triggers.mean_size_change, c.triggers.class_number_change, c.triggers.liquid_content_change, c.triggers.interval};
   return m;
 }
 

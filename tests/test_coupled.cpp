@@ -6,7 +6,9 @@
 #include <cmath>
 #include <cstdio>
 
+#include "granulate/coupling/driver.hpp"
 #include "granulate/coupling/pbm_kernels.hpp"
+#include "granulate/pbm/analytic.hpp"
 
 using namespace granulate::coupling;
 
@@ -91,4 +93,79 @@ TEST(DemKernels, AWindowGivesWetBetaTimesEfficiencyExchangeAndSpraySplit) {
   EXPECT_NEAR(u.spray_rates[0].second, 0.8e-6, 1e-21);
   std::printf("measured: psi (0,0) %.4f, (0,1) %.4f, (1,1) %.4f; beta (0,0) %.4g m^3/s\n", k.psi[0][0], k.psi[0][1], k.psi[0][3],
               k.beta[0][0]);
+}
+
+namespace {
+using namespace granulate::pbm;
+
+/// A synthetic window source: the same constant kernel every window (what a DEM in a steady state
+/// would give), counting its calls.
+struct ConstantSource : WindowSource {
+  double beta = 1;
+  std::size_t n = 0, nc = 1;
+  std::vector<double> times;
+  WindowReport window(double t, const std::vector<double>&, const std::string&) override {
+    times.push_back(t);
+    WindowReport r;
+    for (std::size_t c = 0; c < nc; ++c) {
+      Kernel k;
+      k.kind = KernelKind::Tabulated;
+      k.n = n;
+      k.table.assign(n * n, beta);
+      r.update.kernels.emplace_back(c, k);
+    }
+    return r;
+  }
+};
+}  // namespace
+
+TEST(CoupledRun, ASyntheticConstantKernelSourceEqualsTheStandalonePbm) {
+  // The coupled loop on a source that always reports beta = 1 (tabulated), windows at every 20 % growth
+  // of the mean volume and at least every 0.5 s: the solution equals the standalone PBM with the constant
+  // kernel (no triggers, no restarts) to the solver's tolerance, and each window ran at a trigger time.
+  const Grid g = Grid::spanning(1e-4, 1e4, 40);
+  const auto N0 = exponential_classes(g, 1, 1);
+  SolverOptions o;
+  o.rtol = 1e-8;
+  o.atol_scale = 1e-12;
+  const OutputTimes times{0.0, 1.0, 2.0, 4.0};
+  Kernel k;
+  k.beta0 = 1.0;
+  Network standalone(g, Aggregation(g, k, AggregationMethod::CellAverage), std::nullopt);
+  const Solution ref = integrate(standalone, N0, times, o);
+  Kernel k0;
+  k0.beta0 = 7.0;  // overwritten by the first window: a wrong start kernel must not survive
+  Network coupled(g, Aggregation(g, k0, AggregationMethod::CellAverage), std::nullopt);
+  ConstantSource src;
+  src.n = g.size();
+  Triggers tr;
+  tr.mean_size_change = 0.2;
+  tr.interval = 0.5;
+  const CoupledResult r = run_coupled(coupled, N0, times, o, tr, src);
+  ASSERT_EQ(r.windows.size(), 1 + r.solution.trigger_times.size());
+  EXPECT_GE(r.solution.trigger_times.size(), 8u);  // 4 s at >= 1 window per 0.5 s
+  EXPECT_EQ(r.windows[0].why, "start");
+  std::size_t by_size = 0, by_clock = 0;
+  for (std::size_t w = 1; w < r.windows.size(); ++w) {
+    EXPECT_EQ(r.windows[w].t, r.solution.trigger_times[w - 1]);
+    const double gap = r.windows[w].t - r.windows[w - 1].t;
+    EXPECT_LE(gap, 0.5 + 1e-6);
+    if (r.windows[w].why == "interval") {
+      ++by_clock;
+      EXPECT_NEAR(gap, 0.5, 1e-6);  // the clock fires at the exact root time
+    } else {
+      EXPECT_EQ(r.windows[w].why, "mean size");
+      ++by_size;
+    }
+  }
+  EXPECT_GT(by_size, 0u);
+  EXPECT_GT(by_clock, 0u);
+  double worst = 0;
+  for (std::size_t t = 0; t < times.size(); ++t) {
+    const Moments a = moments(g, ref.N[t]), b = moments(g, r.solution.N[t]);
+    worst = std::max({worst, std::fabs(b.m0 / a.m0 - 1), std::fabs(b.m1 / a.m1 - 1)});
+  }
+  std::printf("measured: %zu windows (%zu by mean size, %zu by the 0.5 s clock); M0, M1 against the standalone PBM: %.2e\n",
+              r.windows.size(), by_size, by_clock, worst);
+  EXPECT_LT(worst, 100 * o.rtol);
 }

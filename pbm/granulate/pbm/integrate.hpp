@@ -146,7 +146,7 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
     for (std::size_t q = 0; q < ns; ++q) l += s[q] * c.liquid_volume(q);
     return l;
   };
-  double ref_liquid = 0;
+  double ref_liquid = 0, ref_time = t0;
   auto rearm = [&] {
     ref_liquid = liquid(yref.data());
     ref_mean = mean_size(yref.data());
@@ -155,7 +155,8 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
   };
   rearm();
   if (trig.active()) {
-    cv.set_roots(3, [&](double, const double* s, double* g) {
+    cv.set_roots(4, [&](double tt, const double* s, double* g) {
+      g[3] = trig.interval > 0 ? (tt - ref_time) - trig.interval : -1.0;
       // Liquid: relative to the reference content, or (from dry) to the solid volume as a liquid/solid ratio.
       const double lref = ref_liquid > 0 ? ref_liquid : mean_size(s) * ref_total;
       g[2] = trig.liquid_content_change > 0 && lref > 0 ? std::fabs(liquid(s) - ref_liquid) / lref - trig.liquid_content_change : -1.0;
@@ -192,6 +193,7 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
           }
         }
         yref = y;  // re-arm the triggers at this state and restart cleanly (with the new kernels, if any)
+        ref_time = t;
         rearm();
         cv.init(t, y);
       }

@@ -80,7 +80,8 @@ struct Triggers {
   double mean_size_change = 0;    // |v_mean / v_mean,ref - 1| over all compartments (v_mean = M1 / M0)
   double class_number_change = 0;  // max over classes and compartments of |N - N_ref| / (N_ref + 1e-6 N_tot,ref)
   double liquid_content_change = 0;  // |L - L_ref| / L_ref (from dry: relative to the solid volume)
-  bool active() const { return mean_size_change > 0 || class_number_change > 0 || liquid_content_change > 0; }
+  double interval = 0;            // s since the last firing (fixed-interval coupling)
+  bool active() const { return mean_size_change > 0 || class_number_change > 0 || liquid_content_change > 0 || interval > 0; }
 };
 
 /// N well-mixed compartments on one 1-D grid, each with its own aggregation (kernel) and breakage, linked

@@ -1,0 +1,93 @@
+#pragma once
+// The two-way coupled run's loop (docs/coupling.md, "Coupled runs"): the population balance advances with
+// the latest DEM-derived kernels and asks for a new window when a CVODE root function fires (its state
+// changed past a threshold, or a fixed interval passed); the window source brings its bed to the PBM's
+// state, measures, and returns the new kernels, exchange and spray split, which integrate_model applies
+// before it restarts from the same state (moments continuous across the update).
+//
+// The source is an interface so that the loop is tested against a synthetic source (a constant kernel:
+// the coupled run must equal the standalone PBM) and driven in production by the DEM.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "granulate/pbm/integrate.hpp"
+#include "granulate/pbm/kernels.hpp"
+#include "granulate/pbm/model.hpp"
+
+namespace granulate::coupling {
+
+/// What one window returned.
+struct WindowReport {
+  pbm::KernelUpdate update;
+  long long dem_steps = 0;
+  double dem_time = 0;      // simulated DEM seconds of the window
+  double wall_seconds = 0;  // its wall-clock cost
+  std::string note;         // e.g. the statistics' error reached
+};
+
+/// A provider of DEM windows: brought to the PBM's state N (numbers, nc x n) at process time t, it measures
+/// and reports. `why`: "start", or the trigger that fired.
+class WindowSource {
+ public:
+  virtual ~WindowSource() = default;
+  virtual WindowReport window(double t, const std::vector<double>& N, const std::string& why) = 0;
+};
+
+/// One window of a coupled run, as logged and written.
+struct WindowRecord {
+  double t = 0;
+  std::string why;
+  WindowReport report;
+};
+
+struct CoupledResult {
+  pbm::Solution solution;
+  std::vector<WindowRecord> windows;
+};
+
+/// Why a trigger fired, from the state against the reference (the last window's): the condition whose
+/// change relative to its threshold is largest ("interval" when only the clock can have fired it).
+std::string trigger_reason(const pbm::Triggers& tr, double mean_size_change, double class_number_change, double liquid_change);
+
+/// Runs the loop: a window at the first output time ("start"; its update applied before integrating),
+/// then one at every trigger. Model is a pbm::Network or pbm::Network2D (non-const: updates apply to it).
+template <class Model>
+CoupledResult run_coupled(Model& model, const std::vector<double>& N0, const pbm::OutputTimes& times, const pbm::SolverOptions& opt,
+                          const pbm::Triggers& triggers, WindowSource& source, const pbm::OutputHook& on_output = {}) {
+  CoupledResult out;
+  const double t0 = times.empty() ? 0.0 : std::min(0.0, times[0]);
+  WindowRecord first{t0, "start", source.window(t0, N0, "start")};
+  if (!first.report.update.empty()) model.apply(first.report.update);
+  out.windows.push_back(std::move(first));
+  // The reference the triggers measure from, kept here to say which one fired.
+  std::vector<double> ref = N0;
+  auto stats = [&](const std::vector<double>& N, double& m0, double& m1, double& liq) {
+    m0 = m1 = liq = 0;
+    for (std::size_t q = 0; q < N.size(); ++q) {
+      m0 += N[q];
+      m1 += N[q] * model.solid_volume(q);
+      liq += N[q] * model.liquid_volume(q);
+    }
+  };
+  auto hook = [&](double t, const std::vector<double>& N) -> std::optional<pbm::KernelUpdate> {
+    double a0, a1, al, b0, b1, bl;
+    stats(ref, a0, a1, al);
+    stats(N, b0, b1, bl);
+    const double mean_change = a0 > 0 && b0 > 0 && a1 > 0 ? std::fabs((b1 / b0) / (a1 / a0) - 1) : 0.0;
+    double worst = 0;
+    for (std::size_t q = 0; q < N.size(); ++q) worst = std::max(worst, std::fabs(N[q] - ref[q]) / (ref[q] + 1e-6 * a0));
+    const double liq_change = al > 0 ? std::fabs(bl - al) / al : (a1 > 0 ? bl / a1 : 0.0);
+    const std::string why = trigger_reason(triggers, mean_change, worst, liq_change);
+    WindowRecord w{t, why, source.window(t, N, why)};
+    std::optional<pbm::KernelUpdate> u;
+    if (!w.report.update.empty()) u = w.report.update;
+    out.windows.push_back(std::move(w));
+    ref = N;
+    return u;
+  };
+  out.solution = pbm::integrate_model(model, N0, times, opt, triggers, hook, on_output);
+  return out;
+}
+
+}  // namespace granulate::coupling
