@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
 
 #include "granulate/coupling/driver.hpp"
 #include "granulate/coupling/pbm_kernels.hpp"
+#include "granulate/coupling/resample.hpp"
 #include "granulate/pbm/analytic.hpp"
 
 using namespace granulate::coupling;
@@ -168,4 +170,72 @@ TEST(CoupledRun, ASyntheticConstantKernelSourceEqualsTheStandalonePbm) {
   std::printf("measured: %zu windows (%zu by mean size, %zu by the 0.5 s clock); M0, M1 against the standalone PBM: %.2e\n",
               r.windows.size(), by_size, by_clock, worst);
   EXPECT_LT(worst, 100 * o.rtol);
+}
+
+TEST(Resample, TheBedTakesThePbmStateConservingVolumeWithABoundedResidual) {
+  // 5000 granules of 2 mm (3.35e-8 m^3) against PBM states on 9 geometric classes (ratio 1.5 from 4e-9).
+  std::vector<double> pivots(9);
+  for (std::size_t k = 0; k < 9; ++k) pivots[k] = 4e-9 * std::pow(1.5, double(k) + 0.5);
+  const double v2 = 4.0 / 3.0 * M_PI * 8e-9, vmax = pivots.back();
+  std::vector<double> bed(5000, v2);
+  // (a) Growth: the PBM says most volume is now in the top classes -> fewer, larger granules.
+  const std::vector<double> grown{0, 0, 0, 0, 10, 40, 80, 60, 20};
+  ResamplePlan a = resample_bed(bed, pivots, grown, 0.0);
+  double V = 0;
+  for (double v : bed) V += v;
+  EXPECT_NEAR(a.placed + a.residual, V, 1e-12 * V);
+  EXPECT_LE(std::fabs(a.residual), 0.5 * vmax);
+  EXPECT_EQ(a.keep.size() + a.removed.size(), bed.size());
+  EXPECT_TRUE(a.added.empty());
+  EXPECT_LT(a.keep.size(), bed.size());
+  // The class numbers are the PBM's, scaled to the bed's volume, within one granule per class.
+  const double scale = V / [&] {
+    double s = 0;
+    for (std::size_t k = 0; k < 9; ++k) s += grown[k] * pivots[k];
+    return s;
+  }();
+  for (std::size_t k = 0; k < 9; ++k) {
+    const long long got = std::count(a.volume.begin(), a.volume.end(), pivots[k]);
+    EXPECT_LE(std::fabs(double(got) - scale * grown[k]), 1.0 + 1e-9) << "class " << k;
+  }
+  // (b) Breakage: numbers in the small classes -> more granules than the bed: new ones to insert.
+  const std::vector<double> broken{100, 80, 60, 20, 0, 0, 0, 0, 0};
+  ResamplePlan b = resample_bed(bed, pivots, broken, 0.0);
+  EXPECT_TRUE(b.removed.empty());
+  EXPECT_EQ(b.keep.size(), bed.size());
+  EXPECT_GT(b.added.size(), 0u);
+  EXPECT_NEAR(b.placed + b.residual, V, 1e-12 * V);
+  // (c) Rank: a bed of mixed sizes keeps its order (the larger before stays the larger after).
+  std::vector<double> mixed(3000);
+  for (std::size_t i = 0; i < mixed.size(); ++i) mixed[i] = pivots[i % 9] * (0.9 + 0.2 * double((i * 7919) % 1000) / 1000);
+  const std::vector<double> flat(9, 1.0);
+  ResamplePlan c = resample_bed(mixed, pivots, flat, 0.0);
+  for (std::size_t x = 0; x < c.keep.size(); ++x)
+    for (std::size_t y = x + 1; y < c.keep.size(); y += 97)
+      if (mixed[c.keep[x]] < mixed[c.keep[y]]) {
+        EXPECT_LE(c.volume[x], c.volume[y]);
+      }
+  // (d) 50 updates, each from the last one's bed, with the residual carried: it never accumulates, and the
+  // bed's volume plus the residual stays the first bed's.
+  std::vector<double> cur = bed;
+  double carried = 0, worst = 0;
+  for (int u = 0; u < 50; ++u) {
+    std::vector<double> state(9);
+    for (std::size_t k = 0; k < 9; ++k) state[k] = 1 + double((u * 31 + int(k) * 17) % 23);
+    const ResamplePlan p = resample_bed(cur, pivots, state, carried);
+    std::vector<double> next = p.volume;
+    next.insert(next.end(), p.added.begin(), p.added.end());
+    cur = std::move(next);
+    carried = p.residual;
+    worst = std::max(worst, std::fabs(carried));
+  }
+  double Vend = carried;
+  for (double v : cur) Vend += v;
+  EXPECT_NEAR(Vend, V, 1e-10 * V);
+  EXPECT_LE(worst, 0.5 * vmax);
+  std::printf("measured: growth %zu -> %zu granules (%zu merged), breakage +%zu; 50 updates: volume + residual %.3e relative off, "
+              "largest residual %.3g of the largest class\n",
+              bed.size(), a.keep.size(), a.removed.size(), b.added.size(), Vend / V - 1, worst / vmax);
+  EXPECT_THROW(resample_bed(bed, pivots, std::vector<double>(9, 0.0), 0.0), std::invalid_argument);
+  EXPECT_THROW(resample_bed(bed, pivots, std::vector<double>(8, 1.0), 0.0), std::invalid_argument);
 }
