@@ -11,6 +11,7 @@
 #include "granulate/errors.hpp"
 #include "granulate/log.hpp"
 #include "granulate/dem/config.hpp"
+#include "granulate/coupling/couple.hpp"
 #include "granulate/coupling/export.hpp"
 #include "granulate/coupling/statistics.hpp"
 #include "granulate/dem/runner.hpp"
@@ -30,6 +31,7 @@ commands:
   check CONFIG    validate a scene and print the resolved configuration
   pbm CONFIG      run a standalone population balance (see `granulate pbm --help`)
   scale [CONFIG]  scale-down calculator of thesis section 2.2 (see `granulate scale --help`)
+  couple CONFIG   a two-way coupled DEM-PBM run (see `granulate couple --help`)
   export-kernel RUN_DIR
                   one kernel of a run's kernels.h5 for other PBM codes (see `granulate export-kernel --help`)
   config-docs     print the reference of every configuration key (Markdown, docs/config.md);
@@ -85,6 +87,26 @@ outputs reached kept, status `interrupted ...`).
 exit codes: 0 done (status `complete`, or `complete with warnings: ...` when more than
 lost_volume_warning of the volume left the grid), 1 internal error, 2 bad configuration, 3 solver
 failure, 4 I/O error, 130 interrupted
+)";
+
+const char* kCoupleHelp = R"(usage: granulate couple CONFIG [--out DIR] [--overwrite] [--quiet]
+
+Runs a population balance whose kernels come from DEM windows (docs/coupling.md, "Coupled runs"). CONFIG
+names a DEM scene with a `coupling` section and a PBM whose grid is the coupling's classes (keys in
+docs/config.md, `granulate config-docs couple`). The PBM starts from the DEM's bed and holds the process
+clock; the DEM runs a window at the start and at every PBM trigger (triggers.* of the PBM file;
+triggers.interval for fixed-interval coupling), its bed first brought to the PBM's sizes. Writes:
+  couple.h5     the PBM state over time (the layout of pbm.h5) and /coupling/windows (one group per window:
+                when and why it ran, DEM steps and wall time, the kernels, exchange and bed update)
+  couple.log    the log, one line per window
+
+options:
+  --out DIR     output folder (default runs/<config name>); an earlier run there is refused unless --overwrite
+  --overwrite   replace the earlier run's files
+  --quiet       no progress lines
+
+exit codes: 0 done, 2 bad configuration or input, 3 unstable DEM or solver failure (what was reached is
+written), 4 I/O error, 130 interrupted
 )";
 
 const char* kExportHelp = R"(usage: granulate export-kernel RUN_DIR --out FILE [--window K|mean] [--compartment C]
@@ -232,6 +254,22 @@ int real_main(int argc, char** argv) {
     if (config.empty()) return usage_error("pbm needs a CONFIG file", kPbmHelp);
     return granulate::pbm::run_pbm(config, out, overwrite);
   }
+  if (cmd == "couple") {
+    if (has_help(rest)) { std::cout << kCoupleHelp; return 0; }
+    std::string config, out;
+    bool overwrite = false;
+    for (std::size_t i = 0; i < rest.size(); ++i) {
+      if (rest[i] == "--out" && i + 1 < rest.size()) out = rest[++i];
+      else if (rest[i] == "--out") return usage_error("--out needs a value", kCoupleHelp);
+      else if (rest[i] == "--overwrite") overwrite = true;
+      else if (rest[i] == "--quiet") granulate::Log::get().set_quiet(true);
+      else if (!rest[i].empty() && rest[i][0] == '-') return usage_error("unknown option " + rest[i], kCoupleHelp);
+      else if (config.empty()) config = rest[i];
+      else return usage_error("more than one CONFIG given", kCoupleHelp);
+    }
+    if (config.empty()) return usage_error("couple needs a CONFIG file", kCoupleHelp);
+    return granulate::coupling::run_couple(config, out, overwrite);
+  }
   if (cmd == "export-kernel") {
     if (has_help(rest)) { std::cout << kExportHelp; return 0; }
     granulate::coupling::ExportOptions o;
@@ -267,7 +305,7 @@ int real_main(int argc, char** argv) {
     return granulate::dem::run_scale(rest.empty() ? "-" : rest[0]);
   }
   if (cmd == "config-docs") {
-    if (has_help(rest)) { std::cout << "usage: granulate config-docs [dem|pbm|scale]\n\nPrints the configuration reference (Markdown).\n"; return 0; }
+    if (has_help(rest)) { std::cout << "usage: granulate config-docs [dem|pbm|scale|couple]\n\nPrints the configuration reference (Markdown).\n"; return 0; }
     std::cout << "| key | type | unit | default | range | meaning |\n|---|---|---|---|---|---|\n";
     granulate::cfg::DocWriter w(std::cout);
     if (!rest.empty() && rest[0] == "pbm") {
@@ -275,6 +313,9 @@ int real_main(int argc, char** argv) {
       c.describe(w);
     } else if (!rest.empty() && rest[0] == "scale") {
       granulate::dem::ScaleConfig c;
+      c.describe(w);
+    } else if (!rest.empty() && rest[0] == "couple") {
+      granulate::coupling::CoupleConfig c;
       c.describe(w);
     } else {
       granulate::dem::SceneConfig c;

@@ -411,6 +411,24 @@ void System::remove_particles(const std::vector<char>& keep) {
   force_rebuild_ = true;
 }
 
+std::size_t System::add_particle(int material, double radius, const Vec3& x, const Vec3& v) {
+  const double density = materials[std::size_t(material)].density;
+  p.add(next_id++, material, radius, density, x, v, {});
+  p.f.back() = gravity * p.m.back();
+  if (wet.enabled) {
+    const Kind k = wet.kind(material);
+    wet.L.add(k == Kind::Droplet ? 0.0 : p.m.back(), 0, 0);
+    wet.incidence_stale = true;
+  }
+  wall_hist.resize_keep(p.size());
+  force_rebuild_ = true;
+  double rmax = 0;
+  for (double r : p.r) rmax = std::max(rmax, r);
+  for (auto& m : meshes)
+    if (rmax + wall_reach_margin > m.reach()) m.prepare(rmax + wall_reach_margin);
+  return p.size() - 1;
+}
+
 bool System::wall_footing(std::size_t i, int wall, double reach, WallFooting& out) const {
   // Query the wall with the radius inflated by `reach`: an overlap delta' of the inflated sphere means a gap
   // of reach - delta' for the real one. The deepest feature of that wall is the bridge's footing.

@@ -341,9 +341,8 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
   return keep_;
 }
 
-void WetModel::release_removed(Particles& p, const std::vector<char>& keep) {
-  // Bridges of removed particles are ruptured first: the partner gets its liquid back; what the removed
-  // particle gave goes with it. Liquid on particles that leave is counted as lost (balances close).
+void WetModel::rupture_bridges_of(Particles& p, const std::vector<char>& keep) {
+  // Every bridge with a member marked keep[i] == 0 ruptures: each side gets back what it gave.
   std::size_t k = 0;
   for (std::size_t q = 0; q < bridges.size(); ++q) {
     const Bridge& b = bridges[q];
@@ -353,11 +352,18 @@ void WetModel::release_removed(Particles& p, const std::vector<char>& keep) {
       continue;
     }
     L.take_back(b);
-    if (!gi) update_mass(p, std::size_t(b.i));
+    if (!gi) update_mass(p, std::size_t(b.i));  // (a marked particle's mass is its caller's business)
     if (b.j >= 0 && !gj) update_mass(p, std::size_t(b.j));
     ++bridges_ruptured;
   }
+  if (k != bridges.size()) incidence_stale = true;
   bridges.resize(k);
+}
+
+void WetModel::release_removed(Particles& p, const std::vector<char>& keep) {
+  // Bridges of removed particles are ruptured first: the partner gets its liquid back; what the removed
+  // particle gave goes with it. Liquid on particles that leave is counted as lost (balances close).
+  rupture_bridges_of(p, keep);
   for (std::size_t i = 0; i < keep.size(); ++i) {
     if (keep[i]) continue;
     water_lost += L.ew[i] + L.iw[i];

@@ -16,6 +16,12 @@ bin="${1:-build/app/granulate}"
   echo
   "$bin" config-docs pbm
   echo
+  echo "### Coupled runs (\`granulate couple\`)"
+  echo
+  echo "Documented in [coupling.md](coupling.md#coupled-runs)."
+  echo
+  "$bin" config-docs couple
+  echo
   echo "### Scale-down calculator (\`granulate scale\`)"
   echo
   "$bin" config-docs scale

@@ -7,6 +7,11 @@
 #include <algorithm>
 #include <cstdio>
 
+#include <H5Cpp.h>
+
+#include <filesystem>
+
+#include "cli_helpers.hpp"
 #include "granulate/coupling/driver.hpp"
 #include "granulate/coupling/pbm_kernels.hpp"
 #include "granulate/coupling/resample.hpp"
@@ -238,4 +243,81 @@ TEST(Resample, TheBedTakesThePbmStateConservingVolumeWithABoundedResidual) {
               bed.size(), a.keep.size(), a.removed.size(), b.added.size(), Vend / V - 1, worst / vmax);
   EXPECT_THROW(resample_bed(bed, pivots, std::vector<double>(9, 0.0), 0.0), std::invalid_argument);
   EXPECT_THROW(resample_bed(bed, pivots, std::vector<double>(8, 1.0), 0.0), std::invalid_argument);
+}
+
+TEST(CoupledRun, GranulateCoupleRunsAWindowAtEveryTriggerAndConservesTheBed) {
+  // A dry box of 300 poured spheres and a two-compartment PBM on the coupling's 8 classes, every collision
+  // coalescing (kernel: all), windows at 30 % mean-size growth or every 2 s: the PBM starts from the bed,
+  // one window per trigger at the trigger's time, the bed takes the PBM's sizes with its solid volume plus
+  // the carried residual equal to the first bed's, and the residual never above half the largest class.
+  namespace t = granulate::test;
+  const std::string d = t::cli_dir("couple");
+  const std::string scene = t::box_scene("10", 300, "1") + "coupling:\n  classes: {v_min: 1.0e-8, ratio: 2, count: 8}\n"
+                            "  window: {start: 0, length: 0.04, batches: 4}\n";
+  t::write_file(d + "/scene.yaml", scene);
+  const std::string pbm =
+      "grid: {v_min: 1.0e-8, ratio: 2, classes: 8}\nmethod: cell_average\ncompartments:\n"
+      "  - {name: zone, kernel: {type: constant, beta0: 1.0}, initial: {distribution: monodisperse, number: 1, mean_volume: 3.35e-8}}\n"
+      "  - {name: bulk, kernel: {type: constant, beta0: 1.0}, initial: {distribution: monodisperse, number: 1, mean_volume: 3.35e-8}}\n"
+      "exchange:\n  - {from: zone, to: bulk, rate: 0.1}\n  - {from: bulk, to: zone, rate: 0.1}\n"
+      "triggers: {mean_size_change: 0.3, interval: 2}\nend_time: 8\noutput_interval: 0.5\n";
+  t::write_file(d + "/pbm.yaml", pbm);
+  const std::string cfg = t::write_file(d + "/couple.yaml", "scene: scene.yaml\npbm: pbm.yaml\nkernel: all\n");
+  ASSERT_EQ(t::run_program({"couple", cfg, "--out", d + "/r", "--quiet"}, d + "/out.txt"), 0) << t::slurp(d + "/out.txt");
+  EXPECT_EQ(t::h5_status(d + "/r/couple.h5"), "complete");
+  H5::H5File f(d + "/r/couple.h5", H5F_ACC_RDONLY);
+  auto attr = [](const H5::H5Object& o, const char* name) {
+    double v = 0;
+    o.openAttribute(name).read(H5::PredType::NATIVE_DOUBLE, &v);
+    return v;
+  };
+  std::vector<double> triggers;
+  {
+    H5::DataSet ds = f.openDataSet("/trigger_times");
+    triggers.resize(std::size_t(ds.getSpace().getSimpleExtentNpoints()));
+    if (!triggers.empty()) ds.read(triggers.data(), H5::PredType::NATIVE_DOUBLE);
+  }
+  H5::Group ws = f.openGroup("/coupling/windows");
+  ASSERT_EQ(ws.getNumObjs(), 1 + triggers.size());
+  ASSERT_GE(triggers.size(), 4u);
+  const double V0 = attr(f.openGroup("/"), "initial_bed_volume");
+  EXPECT_NEAR(V0, 300 * 4.0 / 3.0 * M_PI * 8e-9, 1e-12 * V0);
+  double worst = 0;
+  std::size_t merged = 0;
+  for (std::size_t k = 1; k < ws.getNumObjs(); ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "w%05zu", k);
+    H5::Group g = ws.openGroup(name);
+    EXPECT_EQ(attr(g, "t"), triggers[k - 1]);
+    const double V = attr(g, "bed_volume"), res = attr(g, "residual_volume");
+    EXPECT_NEAR(V + res, V0, 1e-9 * V0) << name;
+    worst = std::max(worst, std::fabs(res));
+    merged += std::size_t(attr(g, "merged"));
+  }
+  EXPECT_LE(worst, 0.5 * 1e-8 * std::pow(2.0, 7.5));
+  EXPECT_GT(merged, 0u);
+  // The PBM started from the bed: 300 granules.
+  {
+    H5::DataSet ds = f.openDataSet("/number");
+    hsize_t dims[3] = {0, 0, 0};
+    ds.getSpace().getSimpleExtentDims(dims);
+    std::vector<double> N(std::size_t(dims[0] * dims[1] * dims[2]));
+    ds.read(N.data(), H5::PredType::NATIVE_DOUBLE);
+    double first = 0;
+    for (std::size_t q = 0; q < std::size_t(dims[1] * dims[2]); ++q) first += N[q];
+    EXPECT_NEAR(first, 300, 1e-6);
+  }
+  std::printf("measured: %zu windows at the %zu trigger times; %zu granules merged; bed volume + residual = first bed to 1e-9, "
+              "largest residual %.3g m^3\n",
+              std::size_t(ws.getNumObjs()), triggers.size(), merged, worst);
+  // Named errors before any work: a PBM grid that is not the coupling's classes, a scene without coupling.
+  t::write_file(d + "/pbm2.yaml", std::string(pbm).replace(pbm.find("classes: 8"), 10, "classes: 9"));
+  const std::string bad = t::write_file(d + "/bad.yaml", "scene: scene.yaml\npbm: pbm2.yaml\n");
+  EXPECT_EQ(t::run_program({"couple", bad, "--out", d + "/b"}, d + "/b.txt"), 2);
+  EXPECT_NE(t::slurp(d + "/b.txt").find("a grid equal to the scene's coupling.classes"), std::string::npos) << t::slurp(d + "/b.txt");
+  t::write_file(d + "/plain.yaml", t::box_scene("10", 300, "1"));
+  const std::string bad2 = t::write_file(d + "/bad2.yaml", "scene: plain.yaml\npbm: pbm.yaml\n");
+  EXPECT_EQ(t::run_program({"couple", bad2, "--out", d + "/b2"}, d + "/b2.txt"), 2);
+  EXPECT_NE(t::slurp(d + "/b2.txt").find("a scene with a `coupling` section"), std::string::npos) << t::slurp(d + "/b2.txt");
+  EXPECT_FALSE(std::filesystem::exists(d + "/b/couple.h5"));
 }

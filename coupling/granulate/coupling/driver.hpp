@@ -52,12 +52,16 @@ std::string trigger_reason(const pbm::Triggers& tr, double mean_size_change, dou
 
 /// Runs the loop: a window at the first output time ("start"; its update applied before integrating),
 /// then one at every trigger. Model is a pbm::Network or pbm::Network2D (non-const: updates apply to it).
+/// `start`: the start window's report when the caller ran it already (the PBM's initial state may come
+/// from it); otherwise the loop asks the source. `on_window`: called after each window (logging, output).
 template <class Model>
 CoupledResult run_coupled(Model& model, const std::vector<double>& N0, const pbm::OutputTimes& times, const pbm::SolverOptions& opt,
-                          const pbm::Triggers& triggers, WindowSource& source, const pbm::OutputHook& on_output = {}) {
+                          const pbm::Triggers& triggers, WindowSource& source, const pbm::OutputHook& on_output = {},
+                          const WindowReport* start = nullptr, const std::function<void(const WindowRecord&)>& on_window = {}) {
   CoupledResult out;
   const double t0 = times.empty() ? 0.0 : std::min(0.0, times[0]);
-  WindowRecord first{t0, "start", source.window(t0, N0, "start")};
+  WindowRecord first{t0, "start", start ? *start : source.window(t0, N0, "start")};
+  if (on_window) on_window(first);
   if (!first.report.update.empty()) model.apply(first.report.update);
   out.windows.push_back(std::move(first));
   // The reference the triggers measure from, kept here to say which one fired.
@@ -80,6 +84,7 @@ CoupledResult run_coupled(Model& model, const std::vector<double>& N0, const pbm
     const double liq_change = al > 0 ? std::fabs(bl - al) / al : (a1 > 0 ? bl / a1 : 0.0);
     const std::string why = trigger_reason(triggers, mean_change, worst, liq_change);
     WindowRecord w{t, why, source.window(t, N, why)};
+    if (on_window) on_window(w);
     std::optional<pbm::KernelUpdate> u;
     if (!w.report.update.empty()) u = w.report.update;
     out.windows.push_back(std::move(w));

@@ -211,6 +211,10 @@ class System {
   /// liquid, pair list, wall history and this step's contact events are compacted with one map; the pair
   /// list is rebuilt at the next step.
   void remove_particles(const std::vector<char>& keep);
+  /// Adds a particle of `material` (an index) at rest-free state x, v (a split granule of the coupling):
+  /// its mass from the material's density, a wet API dry; the pair list is rebuilt at the next step.
+  /// Returns its slot. The caller makes sure it overlaps nothing.
+  std::size_t add_particle(int material, double radius, const Vec3& x, const Vec3& v);
 
  private:
   template <class Law>

@@ -208,6 +208,9 @@ struct WetModel {
   /// Before particles with keep[i] == 0 are compacted away: their bridges rupture (the partner gets its
   /// liquid back, what they gave goes with them) and the liquid they carry is counted as lost.
   void release_removed(Particles& p, const std::vector<char>& keep);
+  /// Ruptures every bridge with a member marked keep[i] == 0, each side taking back what it gave (the
+  /// coupling, before it merges particles whose liquid goes to another).
+  void rupture_bridges_of(Particles& p, const std::vector<char>& keep);
   /// After Particles::compact(keep) returned `map` (old slot to new, -1 removed): the liquid state and the
   /// bridges follow.
   void compact(const std::vector<char>& keep, const std::vector<int>& map);

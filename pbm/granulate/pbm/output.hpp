@@ -26,6 +26,8 @@ class PbmWriter {
   double finish(const Solution& sol, const std::string& status);
   /// Solid volume of the initial state (m^3), the reference of the volume balance.
   double initial_volume() const { return solid0_; }
+  /// The open file, for a caller that adds its own groups (the coupled run's windows).
+  H5::H5File& file() { return file_; }
 
  private:
   std::string path_;

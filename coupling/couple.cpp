@@ -1,0 +1,270 @@
+#include "granulate/coupling/couple.hpp"
+
+#include <H5Cpp.h>
+#include <omp.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+
+#include "granulate/coupling/dem_source.hpp"
+#include "granulate/coupling/driver.hpp"
+#include "granulate/dem/config.hpp"
+#include "granulate/dem/setup.hpp"
+#include "granulate/errors.hpp"
+#include "granulate/h5.hpp"
+#include "granulate/log.hpp"
+#include "granulate/outdir.hpp"
+#include "granulate/pbm/output.hpp"
+#include "granulate/pbm/run.hpp"
+#include "granulate/stop.hpp"
+
+namespace granulate::coupling {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string resolve(const std::string& base, const std::string& f) {
+  fs::path p = f;
+  if (p.is_relative()) p = fs::path(base) / p;
+  return p.string();
+}
+
+/// Writes one window of the coupled run under /coupling/windows/wNNNNN of couple.h5.
+void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, const DemWindowSource& src) {
+  if (!file.nameExists("/coupling")) file.createGroup("/coupling");
+  if (!file.nameExists("/coupling/windows")) file.createGroup("/coupling/windows");
+  char name[48];
+  std::snprintf(name, sizeof name, "/coupling/windows/w%05zu", index);
+  H5::Group g = file.createGroup(name);
+  h5::attr(g, "t", w.t);
+  h5::attr(g, "why", w.why);
+  h5::attr(g, "dem_steps", w.report.dem_steps);
+  h5::attr(g, "dem_time", w.report.dem_time);
+  h5::attr(g, "wall_seconds", w.report.wall_seconds);
+  h5::attr(g, "statistics_end", w.report.note);
+  const WindowStats& st = src.windows().back();
+  h5::attr(g, "dem_start", st.start);
+  h5::attr(g, "dem_end", st.end);
+  const PbmKernels& k = src.kernels().back();
+  const std::size_t n = k.classes, nc = k.compartments;
+  std::vector<double> beta, psi;
+  for (std::size_t c = 0; c < nc; ++c) {
+    beta.insert(beta.end(), k.beta[c].begin(), k.beta[c].end());
+    psi.insert(psi.end(), k.psi[c].begin(), k.psi[c].end());
+  }
+  h5::dataset(g, "kernel", beta, {nc, n, n});
+  h5::dataset(g, "psi", psi, {nc, n, n});
+  h5::dataset(g, "exchange", k.exchange, {nc, nc});
+  std::vector<double> number;
+  for (const auto& c : st.comp) number.push_back(c.number);
+  h5::dataset(g, "dem_population", number, {nc});
+  if (w.why != "start" && !src.updates().empty()) {
+    const BedUpdate& u = src.updates().back();
+    h5::attr(g, "granules_before", (long long)u.granules_before);
+    h5::attr(g, "granules_after", (long long)u.granules_after);
+    h5::attr(g, "merged", (long long)u.merged);
+    h5::attr(g, "added", (long long)u.added);
+    h5::attr(g, "residual_volume", u.residual);
+    h5::attr(g, "bed_volume", u.bed_volume);
+    h5::attr(g, "not_placed_volume", u.not_placed);
+    h5::attr(g, "settle_time", u.settle_time);
+    h5::attr(g, "settled", (long long)u.settled);
+    h5::attr(g, "too_large", (long long)u.too_large);
+  }
+  file.flush(H5F_SCOPE_GLOBAL);
+}
+
+}  // namespace
+
+int run_couple(const std::string& config_path, const std::string& out_dir, bool overwrite) {
+  Log& log = Log::get();
+  CoupleConfig cc;
+  dem::SceneConfig scene;
+  pbm::PbmConfig pc;
+  pbm::PbmModel model;
+  std::string scene_path, pbm_path;
+  try {
+    auto loc = std::make_shared<cfg::Locations>();
+    cfg::Diagnostics d(config_path, loc);
+    cc = cfg::load_file<CoupleConfig>(config_path, d);
+    std::string base = fs::path(config_path).parent_path().string();
+    if (base.empty()) base = ".";
+    scene_path = resolve(base, cc.scene);
+    pbm_path = resolve(base, cc.pbm);
+    if (cc.scene.empty() || !fs::is_regular_file(scene_path)) d.error("scene", cc.scene, "an existing DEM scene file (looked for " + scene_path + ")");
+    if (cc.pbm.empty() || !fs::is_regular_file(pbm_path)) d.error("pbm", cc.pbm, "an existing population balance file (looked for " + pbm_path + ")");
+    d.throw_if_errors();
+    scene = dem::load_scene(scene_path);
+    pc = pbm::load_pbm_config(pbm_path);
+    model = pbm::build_model(pc, pbm_path);
+    // The two must describe the same classes and compartments.
+    if (!scene.coupling) d.error("scene", cc.scene, "a scene with a `coupling` section (docs/coupling.md)");
+    else {
+      const ClassesConfig& k = scene.coupling->classes;
+      const bool same = std::size_t(k.count) == model.grid.size() && std::fabs(k.v_min / pc.grid.v_min - 1) < 1e-9 &&
+                        std::fabs(k.ratio / pc.grid.ratio - 1) < 1e-9;
+      if (!same)
+        d.error("pbm", cc.pbm,
+                "a grid equal to the scene's coupling.classes (v_min " + cfg::format_number(k.v_min) + ", ratio " + cfg::format_number(k.ratio) +
+                    ", " + std::to_string(k.count) + " classes; the PBM has " + cfg::format_number(pc.grid.v_min) + ", " +
+                    cfg::format_number(pc.grid.ratio) + ", " + std::to_string(pc.grid.classes) + ")");
+      if (scene.coupling->compartments.count() != model.compartments())
+        d.error("pbm", cc.pbm,
+                std::to_string(scene.coupling->compartments.count()) + " compartments, as the scene's coupling.compartments makes (the PBM has " +
+                    std::to_string(model.compartments()) + ")");
+    }
+    if (model.net2) d.error("pbm", cc.pbm, "a solid-volume population balance (no liquid_grid): the solid x liquid PBM is not coupled yet");
+    d.throw_if_errors();
+  } catch (const cfg::ConfigError& e) {
+    log.error(e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    log.error(config_path + ": " + e.what());
+    return 2;
+  }
+  const std::string dir = out_dir.empty() ? "runs/" + fs::path(config_path).stem().string() : out_dir;
+  std::unique_ptr<pbm::PbmWriter> writer;
+  std::unique_ptr<dem::System> sys;
+  std::unique_ptr<DemWindowSource> src;
+  const std::size_t n = model.grid.size(), nc = model.compartments();
+  std::vector<double> N0;
+  WindowReport start;
+  const auto w0 = std::chrono::steady_clock::now();  // the wall clock of the whole run, start window included
+  try {
+    prepare_output_dir(dir, {"couple.h5", "couple.log"}, overwrite);
+    log.open_file(dir + "/couple.log", false);
+    if (scene.simulation.threads > 0) omp_set_num_threads(scene.simulation.threads);
+    dem::SetupReport rep;
+    sys = std::make_unique<dem::System>(dem::build_system(scene, rep));
+    sys->initialize();
+    log.info("granulate couple " + config_path + " -> " + dir + ": DEM " + scene_path + " (" + std::to_string(sys->p.size()) + " particles), PBM " +
+             pbm_path + " (" + std::to_string(nc) + " compartments x " + std::to_string(n) + " classes), kernel " + cc.kernel);
+    DemSourceOptions o;
+    o.kernel = cc.kernel;
+    o.coalescence.density = cc.density;
+    o.coalescence.restitution = cc.restitution;
+    o.coalescence.asperity = cc.asperity;
+    o.settle_chunk = cc.settle_chunk;
+    o.settle_tolerance = cc.settle_tolerance;
+    o.settle_max = cc.settle_max;
+    o.growth_stage = cc.growth_stage;
+    o.stage_steps = cc.growth_steps;
+    o.seed = (unsigned)scene.simulation.seed;
+    const double gap = scene.granulator ? scene.granulator->impeller.clearance : 0.0;
+    src = std::make_unique<DemWindowSource>(*sys, *scene.coupling, model.grid.x, o, gap);
+    try {
+      (void)src->class_numbers();  // every granule within the classes, or a named error before any work
+    } catch (const std::invalid_argument& e) {
+      log.error(scene_path + ": " + e.what());
+      return 2;
+    }
+    // The PBM starts from the DEM's bed: its first window's class populations per compartment.
+    log.info("start window: DEM from t = " + cfg::format_number(sys->time) + " s");
+    start = src->window(0.0, {}, "start");
+    const WindowStats& first = src->windows().back();
+    N0.assign(nc * n, 0.0);
+    for (std::size_t c = 0; c < nc; ++c)
+      for (std::size_t k = 0; k < n; ++k) N0[c * n + k] = first.comp[c].N_mean[k];
+    writer = std::make_unique<pbm::PbmWriter>(dir + "/couple.h5", pc, model.grid, nullptr, N0);
+    H5::Group root = writer->file().openGroup("/");
+    h5::attr(root, "coupled_scene", scene_path);
+    h5::attr(root, "coupled_kernel", cc.kernel);
+    h5::attr(root, "initial_bed_volume", src->bed_volume());
+  } catch (const dem::InstabilityError& e) {
+    log.error(std::string("DEM unstable in the start window: ") + e.what());
+    return 3;
+  } catch (...) {
+    return report_exception(config_path);
+  }
+  install_stop_handlers();
+  pbm::SolverOptions opt = model.solver;
+  opt.keep_history = false;
+  opt.should_stop = [] { return stop_signal() != 0; };
+  const pbm::OutputTimes times = pbm::OutputTimes::uniform(pc.output_interval, pc.end_time);
+  double dem_wall = 0;
+  std::size_t windows = 0;
+  std::string status = "complete";
+  int code = 0;
+  pbm::Solution sol;
+  auto on_window = [&](const WindowRecord& w) {
+    write_window(writer->file(), windows++, w, *src);
+    dem_wall += w.report.wall_seconds;
+    char buf[240];
+    std::snprintf(buf, sizeof buf, "window %zu at t = %.4g s (%s): %lld DEM steps, %.3g s of DEM time, %.1f s wall", windows - 1, w.t, w.why.c_str(),
+                  w.report.dem_steps, w.report.dem_time, w.report.wall_seconds);
+    std::string line = buf;
+    if (w.why != "start" && !src->updates().empty()) {
+      const BedUpdate& u = src->updates().back();
+      std::snprintf(buf, sizeof buf, "; bed %zu -> %zu granules (%zu merged, %zu split off), residual %.3g m^3, %s in %.3g s", u.granules_before,
+                    u.granules_after, u.merged, u.added, u.residual, u.settled ? "settled" : "NOT settled (settle_max)", u.settle_time);
+      line += buf;
+      if (u.too_large) line += "; " + std::to_string(u.too_large) + " granules larger than the impeller-floor gap";
+    }
+    log.info(line);
+  };
+  auto on_output = [&](const pbm::Solution& so_far, const pbm::CvodeStats& st) {
+    writer->write(so_far, st);
+    const double t = so_far.times.back();
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    if (t > 0 && t < pc.end_time) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "t = %.4g / %.4g s (%5.1f %%)  %zu windows  DEM %.0f %% of the wall time  ETA %s", t, pc.end_time, 100 * t / pc.end_time,
+                    windows, el > 0 ? 100 * dem_wall / el : 0.0, human_seconds((pc.end_time - t) / t * el).c_str());
+      log.progress(buf);
+    }
+    if (stop_signal() != 0) {
+      status = "interrupted at t = " + std::to_string(t) + " s (signal " + std::to_string(stop_signal()) + ")";
+      code = 130;
+      return false;
+    }
+    return true;
+  };
+  try {
+    CoupledResult r = run_coupled(*model.net1, N0, times, opt, model.triggers, *src, on_output, &start, on_window);
+    sol = std::move(r.solution);
+    if (sol.interrupted) {
+      status = "interrupted (signal " + std::to_string(stop_signal()) + ", inside the solver)";
+      code = 130;
+    }
+  } catch (const dem::InstabilityError& e) {
+    log.error(std::string("DEM unstable in a window: ") + e.what() + "; the outputs reached are written");
+    status = std::string("failed: DEM unstable: ") + e.what();
+    code = 3;
+  } catch (const pbm::IntegrationFailure& e) {
+    log.error(std::string("solver failure: ") + e.what() + " (" + pbm::solver_advice(e.what()) + ")");
+    sol = e.partial();
+    status = std::string("failed: ") + e.what();
+    code = 3;
+  } catch (const pbm::CvodeError& e) {
+    log.error(std::string("solver failure: ") + e.what());
+    status = std::string("failed: ") + e.what();
+    code = 3;
+  } catch (...) {
+    const int rc = report_exception(config_path);
+    try {
+      writer->finish(sol, "failed (see couple.log)");
+    } catch (...) {
+    }
+    return rc;
+  }
+  try {
+    const double err = writer->finish(sol, status);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    std::ostringstream os;
+    os << (code ? "stopped after " : "done in ") << wall << " s: " << windows << " DEM windows (" << dem_wall << " s, "
+       << (wall > 0 ? 100 * dem_wall / wall : 0.0) << " % of the wall time), " << sol.trigger_times.size() << " triggers; PBM volume balance error "
+       << err << "; output " << dir << "/couple.h5";
+    if (code) log.warn(os.str());
+    else log.info(os.str());
+  } catch (...) {
+    return report_exception(config_path);
+  }
+  return code;
+}
+
+}  // namespace granulate::coupling

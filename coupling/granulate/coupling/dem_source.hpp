@@ -1,0 +1,85 @@
+#pragma once
+// The DEM as the coupled run's window source (driver.hpp): at each window it brings its bed to the
+// population balance's size distribution in place (resample.hpp: granules merged, split off and resized,
+// grown in small stages so that no overlap jumps), lets the bed settle until its kinetic energy is steady,
+// measures one statistics window (statistics.hpp) and turns it into PBM kernels (pbm_kernels.hpp).
+//
+// Process clock: the PBM holds it. A DEM window probes the state the PBM is in; the DEM's own clock runs
+// on (its windows follow each other in DEM time) but adds no process time, and whatever liquid the DEM
+// sprays during a window only measures where the spray goes: the PBM counts the sprayed liquid, once.
+#include <random>
+#include <string>
+#include <vector>
+
+#include "granulate/coupling/config.hpp"
+#include "granulate/coupling/driver.hpp"
+#include "granulate/coupling/pbm_kernels.hpp"
+#include "granulate/coupling/statistics.hpp"
+#include "granulate/dem/system.hpp"
+
+namespace granulate::coupling {
+
+struct DemSourceOptions {
+  /// The aggregation kernel taken from a window: "wet-stokes" (collisions of wet pairs x the Stokes
+  /// coalescence efficiency, the default), "wet" (wet pairs, every collision coalesces), "all" (every
+  /// collision coalesces: dry tests).
+  std::string kernel = "wet-stokes";
+  CoalescenceParams coalescence;
+  double settle_chunk = 0.005;    // s of DEM time per kinetic-energy sample while settling
+  double settle_tolerance = 0.1;  // settled when two consecutive chunks' mean kinetic energy differ by less
+  double settle_max = 0.05;       // s: the longest settling (reported when reached)
+  double growth_stage = 0.02;     // largest relative radius change per growth stage
+  long long stage_steps = 20;     // DEM steps after each growth stage
+  bool with_spray = false;        // the PBM has a liquid coordinate: pass the spray split on
+  std::function<double(double)> sprayed_volume_rate;  // m^3/s of liquid sprayed at process time t
+  unsigned seed = 1;              // placement of split-off granules
+};
+
+/// What one PBM -> DEM update did.
+struct BedUpdate {
+  double t = 0;                   // process time
+  std::size_t granules_before = 0, granules_after = 0, merged = 0, added = 0;
+  double residual = 0;            // solid volume carried to the next update, m^3
+  double bed_volume = 0;          // solid volume of the bed's granules after the update, m^3
+  double not_placed = 0;          // of which: split-off granules that found no room, m^3
+  double settle_time = 0;         // DEM seconds it took to settle
+  bool settled = true;            // false: settle_max was reached
+  std::size_t too_large = 0;      // granules larger than the impeller-floor gap (reported)
+};
+
+class DemWindowSource : public WindowSource {
+ public:
+  /// `s`: the initialised DEM; `c`: its coupling section (the first compartment definition is measured);
+  /// `pivots`: the PBM's class pivots (m^3), the same classes as c.classes. `gap`: the impeller-floor
+  /// clearance (m, 0: none) above which a granule's diameter is reported.
+  DemWindowSource(dem::System& s, const CouplingConfig& c, std::vector<double> pivots, DemSourceOptions o, double gap = 0);
+  WindowReport window(double t, const std::vector<double>& N, const std::string& why) override;
+
+  const std::vector<WindowStats>& windows() const { return windows_; }
+  const std::vector<BedUpdate>& updates() const { return updates_; }
+  const std::vector<PbmKernels>& kernels() const { return kernels_; }
+  /// Solid volume of the bed's granules now, m^3.
+  double bed_volume() const;
+  /// The bed's granules as class numbers (the PBM's initial state is the DEM's bed).
+  std::vector<double> class_numbers() const;
+  double residual() const { return residual_; }
+
+ private:
+  bool granule(std::size_t i) const;
+  double volume_of(std::size_t i) const;
+  BedUpdate update_bed(double t, const std::vector<double>& N);
+  void settle(BedUpdate& u);
+
+  dem::System& s_;
+  CouplingConfig c_;
+  std::vector<double> pivots_;
+  DemSourceOptions o_;
+  double gap_ = 0;
+  double residual_ = 0;
+  std::mt19937_64 rng_;
+  std::vector<WindowStats> windows_;
+  std::vector<BedUpdate> updates_;
+  std::vector<PbmKernels> kernels_;
+};
+
+}  // namespace granulate::coupling
