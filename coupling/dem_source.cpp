@@ -117,12 +117,16 @@ BedUpdate DemWindowSource::update_bed(double t, const std::vector<double>& N) {
     }
   u.granules_before = slot.size();
   const ResamplePlan plan = resample_bed(cur, pivots_, per_class, residual_);
+  if (plan.keep.empty() && plan.added.empty())
+    throw std::invalid_argument("coupling: the PBM state at t = " + std::to_string(t) + " s leaves no granule in the bed (" +
+                                std::to_string(cur.size()) + " granules of " + std::to_string(bed_volume()) + " m^3 against classes from " +
+                                std::to_string(pivots_.front()) + " m^3)");
   u.merged = plan.removed.size();
   // 1. Merged granules: their bridges rupture (each side takes its liquid back), then their liquid goes to
   // a kept granule (round robin over the kept ones): the liquid stays in the bed.
   std::vector<char> keep(s_.p.size(), 1);
   for (std::size_t r : plan.removed) keep[slot[r]] = 0;
-  if (s_.wet.enabled && !plan.removed.empty()) {
+  if (s_.wet.enabled && !plan.removed.empty() && !plan.keep.empty()) {
     auto& L = s_.wet.L;
     s_.wet.rupture_bridges_of(s_.p, keep);
     std::size_t j = 0;
