@@ -3,7 +3,7 @@
 // counting every element present (API, binder, droplets) over the timed windows of all systems given.
 // Usage: granulate_bench_wet WINDOW_S CONFIG... (environment GRANULATE_BENCH_WARM: seconds of spraying
 // before the window, default 0.02)
-// The coupling's statistics (coupling::KernelStatistics, static and dynamic compartments) watch the timed
+// The coupling's statistics (coupling::KernelStatistics: static, dynamic and spray-footprint compartments) watch the timed
 // window as they would in a run with a `coupling` section; their own time is measured around their calls
 // and reported as a share of the window ("extraction").
 #include <omp.h>
@@ -52,10 +52,13 @@ int main(int argc, char** argv) {
     stat.window.start = 0;
     stat.window.length = window / 2;
     coupling::KernelStatistics by_zone(stat, s, "", false, 0);
+    stat.compartments.zone.spray = true;  // the spray cone's footprint (a scene with nozzles)
+    coupling::KernelStatistics by_spray(stat, s, "", false, 0);
+    stat.compartments.zone.spray = false;
     stat.compartments.mode = "dynamic";
     coupling::KernelStatistics by_viscosity(stat, s, "", false, 0);
     s.record_contact_events = true;  // as the window runner does for them (a wet scene records anyway)
-    double t_stats[2] = {0, 0};
+    double t_stats[3] = {0, 0, 0};
     while (s.time < t_end - 0.5 * s.dt) {
       ps += double(s.p.size());
       s.step();
@@ -64,14 +67,17 @@ int main(int argc, char** argv) {
       by_zone.after_step(s);
       const double tb = omp_get_wtime();
       by_viscosity.after_step(s);
+      const double tc = omp_get_wtime();
+      by_spray.after_step(s);
       t_stats[0] += tb - ta;
-      t_stats[1] += omp_get_wtime() - tb;
+      t_stats[1] += tc - tb;
+      t_stats[2] += omp_get_wtime() - tc;
     }
     const double el = omp_get_wtime() - t0;
     const Timers& t = s.timers;
     const WetTimers& w = s.wet.timers;
-    const double step_time = el - t_stats[0] - t_stats[1];  // the wet step alone (the rates below)
-    const double other = el - (t.pairs + t.walls_gather + t.neighbor + t.integrate + w.bridges + w.transfer + w.spray + t_stats[0] + t_stats[1]);
+    const double step_time = el - t_stats[0] - t_stats[1] - t_stats[2];  // the wet step alone (the rates below)
+    const double other = el - (t.pairs + t.walls_gather + t.neighbor + t.integrate + w.bridges + w.transfer + w.spray + t_stats[0] + t_stats[1] + t_stats[2]);
     std::printf("  window %.3f s of spraying: %lld steps in %.2f s, %.4g element-steps/s; %zu elements, %zu bridges at the end\n",
                 s.time - warm, steps, step_time, ps / step_time, s.p.size(), s.wet.bridges.size());
     std::printf("  per term (s): contacts %.2f (pairs %.2f, walls+gather %.2f), bridges %.2f, liquid transfer %.2f, spray %.2f, "
@@ -79,9 +85,10 @@ int main(int argc, char** argv) {
                 t.pairs + t.walls_gather, t.pairs, t.walls_gather, w.bridges, w.transfer, w.spray, t.neighbor, s.list.builds - b0,
                 t.integrate, other);
     std::printf("  events: %lld bridges formed, %lld droplets absorbed\n", s.wet.bridges_formed - f0, s.wet.absorbed - a0);
-    std::printf("  extraction (coupling statistics, %zu windows each): static compartments %.3f s = %.2f %% of a wet step, dynamic %.3f s = "
-                "%.2f %%\n",
-                by_zone.windows().size(), t_stats[0], 100 * t_stats[0] / step_time, t_stats[1], 100 * t_stats[1] / step_time);
+    std::printf("  extraction (coupling statistics, %zu windows each, per compartment definition): static compartments %.3f s = %.2f %% of a "
+                "wet step, dynamic %.3f s = %.2f %%, spray footprint %.3f s = %.2f %%\n",
+                by_zone.windows().size(), t_stats[0], 100 * t_stats[0] / step_time, t_stats[1], 100 * t_stats[1] / step_time, t_stats[2],
+                100 * t_stats[2] / step_time);
     const double full_steps = 44.0 / s.dt;
     std::printf("  projected full 44 s run at this rate with %zu elements: %.1f h\n", s.p.size(), full_steps * double(s.p.size()) / (ps / step_time) / 3600);
     total_ps += ps;
