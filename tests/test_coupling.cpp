@@ -421,12 +421,12 @@ TEST(CouplingStatistics, SeveralCompartmentDefinitionsAreMeasuredInOneRun) {
     double number = 0, collisions = 0;
   };
   auto totals = [&](const std::string& root, std::size_t nc, int window) {
-    char wn[16];
+    char wn[32];
     std::snprintf(wn, sizeof wn, "w%05d", window);
     H5::Group w = f.openGroup(root + "/windows/" + wn);
     Totals t;
     for (std::size_t k = 0; k < nc; ++k) {
-      char cn[8];
+      char cn[32];
       std::snprintf(cn, sizeof cn, "c%zu", k);
       H5::Group c = w.openGroup(cn);
       double num = 0;
