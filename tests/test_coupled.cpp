@@ -15,9 +15,19 @@
 #include "granulate/coupling/driver.hpp"
 #include "granulate/coupling/pbm_kernels.hpp"
 #include "granulate/coupling/resample.hpp"
+#include "granulate/coupling/dem_source.hpp"
+#include "granulate/dem/config.hpp"
+#include "granulate/dem/setup.hpp"
 #include "granulate/pbm/analytic.hpp"
 
 using namespace granulate::coupling;
+using granulate::dem::Kind;
+using granulate::dem::SceneConfig;
+using granulate::dem::SetupReport;
+using granulate::dem::System;
+using granulate::dem::WetBalance;
+using granulate::dem::build_system;
+using granulate::dem::load_scene;
 
 TEST(DemKernels, CriticalSpeedAndTheFractionOfSlowImpactsMatchHandValues) {
   CoalescenceParams p;  // MCC 1557 kg/m^3, e = 0.575, h_a = 10 um
@@ -320,4 +330,49 @@ TEST(CoupledRun, GranulateCoupleRunsAWindowAtEveryTriggerAndConservesTheBed) {
   EXPECT_EQ(t::run_program({"couple", bad2, "--out", d + "/b2"}, d + "/b2.txt"), 2);
   EXPECT_NE(t::slurp(d + "/b2.txt").find("a scene with a `coupling` section"), std::string::npos) << t::slurp(d + "/b2.txt");
   EXPECT_FALSE(std::filesystem::exists(d + "/b/couple.h5"));
+}
+
+TEST(CoupledRun, ABedUpdateInAWetSceneKeepsItsLiquidAndItsSolidVolume) {
+  // examples/wet-cup.yaml (60 API, 10 binder, sprayed) after 0.08 s: the bed is brought to a PBM state with
+  // a quarter as many, larger granules. The merged granules' bridges rupture and their liquid goes to kept
+  // granules: nothing is counted as lost, the water and binder balances stay closed, and the granules'
+  // solid volume plus the carried residual is what it was.
+  SceneConfig c = load_scene(std::string(GRANULATE_SOURCE_DIR) + "/examples/wet-cup.yaml");
+  SetupReport rep;
+  System s = build_system(c, rep);
+  s.initialize();
+  s.advance_to(0.08);
+  CouplingConfig cc;
+  cc.classes = ClassesConfig{1e-8, 2, 8};
+  cc.window.length = 0.01;
+  cc.window.batches = 2;
+  std::vector<double> pivots(8);
+  for (std::size_t k = 0; k < 8; ++k) pivots[k] = 1e-8 * std::pow(2.0, double(k) + 0.5);
+  DemSourceOptions o;
+  o.settle_max = 0.01;
+  DemWindowSource src(s, cc, pivots, o);
+  const double V0 = src.bed_volume();
+  (void)src.window(0.0, {}, "start");
+  const double lost_w = s.wet.water_lost, lost_b = s.wet.binder_lost;
+  long long api0 = 0;
+  for (std::size_t i = 0; i < s.p.size(); ++i) api0 += s.wet.kind(s.p.mat[i]) == Kind::Api;
+  // The PBM's state: the same volume in granules 4 x larger (class 3 instead of 1), one compartment
+  // holding all (the DEM decides the compartments).
+  std::vector<double> N(2 * 8, 0.0);
+  N[3] = double(api0) / 4;
+  const WindowReport r = src.window(1.0, N, "mean size");
+  ASSERT_EQ(src.updates().size(), 1u);
+  const BedUpdate& u = src.updates()[0];
+  const WetBalance b = s.wet_balance();
+  std::printf("measured: %zu -> %zu granules (%zu merged), water lost %.3g -> %.3g kg, balance errors water %.2e binder %.2e; "
+              "bed volume + residual %.3e relative off\n",
+              u.granules_before, u.granules_after, u.merged, lost_w, s.wet.water_lost, b.water_error, b.binder_error,
+              (u.bed_volume + u.residual) / V0 - 1);
+  EXPECT_GT(u.merged, 20u);
+  EXPECT_EQ(s.wet.water_lost, lost_w);
+  EXPECT_EQ(s.wet.binder_lost, lost_b);
+  EXPECT_LT(std::fabs(b.water_error), 1e-12);
+  EXPECT_LT(std::fabs(b.binder_error), 1e-12);
+  EXPECT_NEAR(u.bed_volume + u.residual, V0, 1e-9 * V0);
+  EXPECT_GT(r.dem_steps, 0);
 }
