@@ -143,7 +143,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     sys = std::make_unique<dem::System>(dem::build_system(scene, rep));
     sys->initialize();
     log.info("granulate couple " + config_path + " -> " + dir + ": DEM " + scene_path + " (" + std::to_string(sys->p.size()) + " particles), PBM " +
-             pbm_path + " (" + std::to_string(nc) + " compartments x " + std::to_string(n) + " classes), kernel " + cc.kernel);
+             pbm_path + " (" + std::to_string(nc) + " compartments x " + std::to_string(n) + " classes), " + cc.mode + ", kernel " + cc.kernel);
     DemSourceOptions o;
     o.kernel = cc.kernel;
     o.coalescence.density = cc.density;
@@ -174,6 +174,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     H5::Group root = writer->file().openGroup("/");
     h5::attr(root, "coupled_scene", scene_path);
     h5::attr(root, "coupled_kernel", cc.kernel);
+    h5::attr(root, "coupled_mode", cc.mode);
     h5::attr(root, "initial_bed_volume", src->bed_volume());
   } catch (const dem::InstabilityError& e) {
     log.error(std::string("DEM unstable in the start window: ") + e.what());
@@ -225,8 +226,39 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     return true;
   };
   try {
-    CoupledResult r = run_coupled(*model.net1, N0, times, opt, model.triggers, *src, on_output, &start, on_window);
-    sol = std::move(r.solution);
+    if (cc.mode == "dem-only") {
+      // The DEM alone through its scene's time, window after window; the PBM afterwards on the windows'
+      // time-weighted mean kernels and exchange (what a user of exported kernels would do).
+      on_window(WindowRecord{0.0, "start", start});
+      std::vector<WindowReport> reports{start};
+      const double longest = scene.coupling->window.max_relative_error > 0 ? scene.coupling->window.max_length : scene.coupling->window.length;
+      while (sys->time + longest <= scene.simulation.end_time + 0.5 * sys->dt && stop_signal() == 0) {
+        reports.push_back(src->window(0.0, {}, "dem-only"));
+        on_window(WindowRecord{0.0, "dem-only", reports.back()});
+      }
+      pbm::KernelUpdate mean = reports[0].update;
+      double T = 0;
+      for (std::size_t w = 0; w < reports.size(); ++w) T += reports[w].dem_time;
+      for (std::size_t c = 0; c < mean.kernels.size(); ++c) {
+        std::vector<double>& table = mean.kernels[c].second.table;
+        std::fill(table.begin(), table.end(), 0.0);
+        for (const WindowReport& r : reports)
+          for (std::size_t q = 0; q < table.size(); ++q) table[q] += r.update.kernels[c].second.table[q] * r.dem_time / T;
+      }
+      if (mean.exchange) {
+        for (auto& row : *mean.exchange) std::fill(row.begin(), row.end(), 0.0);
+        for (const WindowReport& r : reports)
+          for (std::size_t a = 0; a < mean.exchange->size(); ++a)
+            for (std::size_t b = 0; b < (*mean.exchange)[a].size(); ++b) (*mean.exchange)[a][b] += (*r.update.exchange)[a][b] * r.dem_time / T;
+      }
+      log.info("DEM alone: " + std::to_string(reports.size()) + " windows to t = " + cfg::format_number(sys->time) +
+               " s; the PBM runs on their time-weighted mean kernels");
+      model.net1->apply(mean);
+      sol = pbm::integrate_model(*model.net1, N0, times, opt, pbm::Triggers{}, {}, on_output);
+    } else {
+      CoupledResult r = run_coupled(*model.net1, N0, times, opt, model.triggers, *src, on_output, &start, on_window);
+      sol = std::move(r.solution);
+    }
     if (sol.interrupted) {
       status = "interrupted (signal " + std::to_string(stop_signal()) + ", inside the solver)";
       code = 130;

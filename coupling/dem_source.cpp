@@ -225,7 +225,8 @@ WindowReport DemWindowSource::window(double t, const std::vector<double>& N, con
   WindowReport rep;
   const double w0 = omp_get_wtime(), d0 = s_.time;
   const long long steps0 = s_.step_count;
-  if (why != "start") updates_.push_back(update_bed(t, N));
+  // No state, or the start: a probe of the bed as it is.
+  if (!N.empty() && why != "start") updates_.push_back(update_bed(t, N));
   // One statistics window from now.
   CouplingConfig cc = c_;
   cc.window.start = s_.time;

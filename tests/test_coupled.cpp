@@ -330,6 +330,15 @@ TEST(CoupledRun, GranulateCoupleRunsAWindowAtEveryTriggerAndConservesTheBed) {
   EXPECT_EQ(t::run_program({"couple", bad2, "--out", d + "/b2"}, d + "/b2.txt"), 2);
   EXPECT_NE(t::slurp(d + "/b2.txt").find("a scene with a `coupling` section"), std::string::npos) << t::slurp(d + "/b2.txt");
   EXPECT_FALSE(std::filesystem::exists(d + "/b/couple.h5"));
+  // mode: dem-only: the DEM alone through its scene's 0.2 s (5 windows of 0.04 s), then the PBM on their mean
+  // kernels: no triggers, no bed update.
+  t::write_file(d + "/scene_short.yaml", std::string(scene).replace(scene.find("end_time: 10"), 12, "end_time: 0.2"));
+  const std::string only = t::write_file(d + "/only.yaml", "scene: scene_short.yaml\npbm: pbm.yaml\nkernel: all\nmode: dem-only\n");
+  ASSERT_EQ(t::run_program({"couple", only, "--out", d + "/o", "--quiet"}, d + "/o.txt"), 0) << t::slurp(d + "/o.txt");
+  H5::H5File g(d + "/o/couple.h5", H5F_ACC_RDONLY);
+  EXPECT_EQ(g.openGroup("/coupling/windows").getNumObjs(), 5u);
+  EXPECT_EQ(g.openDataSet("/trigger_times").getSpace().getSimpleExtentNpoints(), 0);
+  EXPECT_EQ(t::h5_status(d + "/o/couple.h5"), "complete");
 }
 
 TEST(CoupledRun, ABedUpdateInAWetSceneKeepsItsLiquidAndItsSolidVolume) {

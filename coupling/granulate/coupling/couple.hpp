@@ -14,6 +14,7 @@ using cfg::Spec;
 
 struct CoupleConfig {
   std::string scene, pbm;
+  std::string mode = "two-way";
   std::string kernel = "wet-stokes";
   double density = 1557, restitution = 0.575, asperity = 1e-5;  // Stokes coalescence (table 2.4; asperities 10 um)
   double settle_chunk = 0.005, settle_tolerance = 0.1, settle_max = 0.05;
@@ -24,6 +25,10 @@ struct CoupleConfig {
     v.text("scene", scene, Spec("DEM scene file (relative to this file) with a `coupling` section"));
     v.text("pbm", pbm, Spec("Population balance file (relative to this file) whose grid is the coupling's classes; its initial "
                             "distributions are replaced by the DEM's bed"));
+    v.choice("mode", mode, {"two-way", "dem-only"},
+             Spec("two-way: a DEM window at the start and at every PBM trigger (triggers.interval: fixed intervals); dem-only: the "
+                  "DEM runs its scene to simulation.end_time with the coupling's windows, then the PBM runs on their time-weighted mean "
+                  "kernels (no triggers, no updates of the bed): the comparison case"));
     v.choice("kernel", kernel, {"wet-stokes", "wet", "all"},
              Spec("Aggregation kernel from a window: wet pairs' collisions x the Stokes coalescence efficiency, wet pairs' collisions, or "
                   "every collision (dry tests)"));
