@@ -28,6 +28,18 @@ namespace fs = std::filesystem;
 
 namespace {
 
+/// Forwards to the DEM source, saying on the terminal that a DEM window is running (the phase of the run).
+struct AnnouncedSource : WindowSource {
+  WindowSource* inner = nullptr;
+  std::size_t* windows = nullptr;
+  WindowReport window(double t, const std::vector<double>& N, const std::string& why) override {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "t = %.4g s  phase: DEM window %zu (%s)", t, *windows, why.c_str());
+    Log::get().progress(buf);
+    return inner->window(t, N, why);
+  }
+};
+
 std::string resolve(const std::string& base, const std::string& f) {
   fs::path p = f;
   if (p.is_relative()) p = fs::path(base) / p;
@@ -214,7 +226,8 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
     if (t > 0 && t < pc.end_time) {
       char buf[200];
-      std::snprintf(buf, sizeof buf, "t = %.4g / %.4g s (%5.1f %%)  %zu windows  DEM %.0f %% of the wall time  ETA %s", t, pc.end_time, 100 * t / pc.end_time,
+      std::snprintf(buf, sizeof buf, "t = %.4g / %.4g s (%5.1f %%)  phase: PBM  %zu windows  DEM %.0f %% of the wall time  ETA %s", t, pc.end_time,
+                    100 * t / pc.end_time,
                     windows, el > 0 ? 100 * dem_wall / el : 0.0, human_seconds((pc.end_time - t) / t * el).c_str());
       log.progress(buf);
     }
@@ -225,6 +238,9 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     }
     return true;
   };
+  AnnouncedSource announced;
+  announced.inner = src.get();
+  announced.windows = &windows;
   try {
     if (cc.mode == "dem-only") {
       // The DEM alone through its scene's time, window after window; the PBM afterwards on the windows'
@@ -233,7 +249,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
       std::vector<WindowReport> reports{start};
       const double longest = scene.coupling->window.max_relative_error > 0 ? scene.coupling->window.max_length : scene.coupling->window.length;
       while (sys->time + longest <= scene.simulation.end_time + 0.5 * sys->dt && stop_signal() == 0) {
-        reports.push_back(src->window(0.0, {}, "dem-only"));
+        reports.push_back(announced.window(0.0, {}, "dem-only"));
         on_window(WindowRecord{0.0, "dem-only", reports.back()});
       }
       pbm::KernelUpdate mean = reports[0].update;
@@ -256,7 +272,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
       model.net1->apply(mean);
       sol = pbm::integrate_model(*model.net1, N0, times, opt, pbm::Triggers{}, {}, on_output);
     } else {
-      CoupledResult r = run_coupled(*model.net1, N0, times, opt, model.triggers, *src, on_output, &start, on_window);
+      CoupledResult r = run_coupled(*model.net1, N0, times, opt, model.triggers, announced, on_output, &start, on_window);
       sol = std::move(r.solution);
     }
     if (sol.interrupted) {
