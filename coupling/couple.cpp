@@ -148,12 +148,22 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
   WindowReport start;
   const auto w0 = std::chrono::steady_clock::now();  // the wall clock of the whole run, start window included
   try {
-    prepare_output_dir(dir, {"couple.h5", "couple.log"}, overwrite);
-    log.open_file(dir + "/couple.log", false);
+    // The bed first: a bed the classes do not hold is refused before the output folder is touched.
     if (scene.simulation.threads > 0) omp_set_num_threads(scene.simulation.threads);
     dem::SetupReport rep;
     sys = std::make_unique<dem::System>(dem::build_system(scene, rep));
     sys->initialize();
+    {
+      DemWindowSource probe(*sys, *scene.coupling, model.grid.x, DemSourceOptions{});
+      try {
+        (void)probe.class_numbers();
+      } catch (const std::invalid_argument& e) {
+        log.error(scene_path + ": " + e.what());
+        return 2;
+      }
+    }
+    prepare_output_dir(dir, {"couple.h5", "couple.log"}, overwrite);
+    log.open_file(dir + "/couple.log", false);
     log.info("granulate couple " + config_path + " -> " + dir + ": DEM " + scene_path + " (" + std::to_string(sys->p.size()) + " particles), PBM " +
              pbm_path + " (" + std::to_string(nc) + " compartments x " + std::to_string(n) + " classes), " + cc.mode + ", kernel " + cc.kernel);
     DemSourceOptions o;
@@ -169,12 +179,6 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     o.seed = (unsigned)scene.simulation.seed;
     const double gap = scene.granulator ? scene.granulator->impeller.clearance : 0.0;
     src = std::make_unique<DemWindowSource>(*sys, *scene.coupling, model.grid.x, o, gap);
-    try {
-      (void)src->class_numbers();  // every granule within the classes, or a named error before any work
-    } catch (const std::invalid_argument& e) {
-      log.error(scene_path + ": " + e.what());
-      return 2;
-    }
     // The PBM starts from the DEM's bed: its first window's class populations per compartment.
     log.info("start window: DEM from t = " + cfg::format_number(sys->time) + " s");
     start = src->window(0.0, {}, "start");

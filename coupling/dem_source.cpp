@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#include "granulate/config.hpp"
 #include "granulate/coupling/resample.hpp"
 #include "granulate/dem/window.hpp"
 
@@ -56,7 +57,8 @@ std::vector<double> DemWindowSource::class_numbers() const {
   }
   if (outside > 0)
     throw std::invalid_argument("coupling.classes: " + std::to_string(outside) + " of the bed's granules lie outside the classes [" +
-                                std::to_string(c_.classes.v_min) + ", " + std::to_string(c_.classes.v_min * std::pow(c_.classes.ratio, double(c_.classes.count))) +
+                                cfg::format_number(c_.classes.v_min) + ", " +
+                                cfg::format_number(c_.classes.v_min * std::pow(c_.classes.ratio, double(c_.classes.count))) +
                                 ") m^3: widen v_min / count");
   return n;
 }

@@ -330,6 +330,16 @@ TEST(CoupledRun, GranulateCoupleRunsAWindowAtEveryTriggerAndConservesTheBed) {
   EXPECT_EQ(t::run_program({"couple", bad2, "--out", d + "/b2"}, d + "/b2.txt"), 2);
   EXPECT_NE(t::slurp(d + "/b2.txt").find("a scene with a `coupling` section"), std::string::npos) << t::slurp(d + "/b2.txt");
   EXPECT_FALSE(std::filesystem::exists(d + "/b/couple.h5"));
+  // Classes (and a PBM grid) that do not hold the bed's 2 mm spheres (3.35e-8 m^3): named, before any window.
+  const std::string narrow_scene = std::string(scene).replace(scene.find("v_min: 1.0e-8"), 13, "v_min: 1.0e-7");
+  t::write_file(d + "/narrow.yaml", narrow_scene);
+  std::string pbm_narrow = std::string(pbm).replace(pbm.find("v_min: 1.0e-8"), 13, "v_min: 1.0e-7");
+  for (std::size_t at; (at = pbm_narrow.find("mean_volume: 3.35e-8")) != std::string::npos;) pbm_narrow.replace(at, 20, "mean_volume: 2.0e-7");
+  t::write_file(d + "/pbm_narrow.yaml", pbm_narrow);
+  const std::string bad3 = t::write_file(d + "/bad3.yaml", "scene: narrow.yaml\npbm: pbm_narrow.yaml\nkernel: all\n");
+  EXPECT_EQ(t::run_program({"couple", bad3, "--out", d + "/b3"}, d + "/b3.txt"), 2);
+  EXPECT_NE(t::slurp(d + "/b3.txt").find("300 of the bed's granules lie outside the classes"), std::string::npos) << t::slurp(d + "/b3.txt");
+  EXPECT_FALSE(std::filesystem::exists(d + "/b3"));  // nothing written
   // mode: dem-only: the DEM alone through its scene's 0.2 s (5 windows of 0.04 s), then the PBM on their mean
   // kernels: no triggers, no bed update.
   t::write_file(d + "/scene_short.yaml", std::string(scene).replace(scene.find("end_time: 10"), 12, "end_time: 0.2"));
