@@ -306,6 +306,17 @@ TEST(CoupledRun, GranulateCoupleRunsAWindowAtEveryTriggerAndConservesTheBed) {
   }
   EXPECT_LE(worst, 0.5 * 1e-8 * std::pow(2.0, 7.5));
   EXPECT_GT(merged, 0u);
+  // The PBM's volume balance over the whole coupled run (kernels changing at every window) stays at the
+  // solver's tolerance: within 10 rtol (rtol 1e-6, the PBM default).
+  {
+    H5::DataSet ds = f.openDataSet("/mass_balance/relative_error");
+    std::vector<double> e(std::size_t(ds.getSpace().getSimpleExtentNpoints()));
+    ds.read(e.data(), H5::PredType::NATIVE_DOUBLE);
+    double worst_e = 0;
+    for (double x : e) worst_e = std::max(worst_e, std::fabs(x));
+    std::printf("measured: PBM volume balance over the coupled run: largest |error| %.3g\n", worst_e);
+    EXPECT_LT(worst_e, 10 * 1e-6);
+  }
   // The PBM started from the bed: 300 granules.
   {
     H5::DataSet ds = f.openDataSet("/number");
