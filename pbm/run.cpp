@@ -2,6 +2,7 @@
 
 #include <H5Cpp.h>
 
+#include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cmath>
@@ -86,6 +87,10 @@ PbmConfig load_pbm_config(const std::string& file) {
     const auto& cc = c.compartments[i];
     const std::string p = "compartments[" + std::to_string(i) + "]";
     if (cc.spray_rate > 0 && !c.liquid_grid) d.error(p + ".spray_rate", cfg::format_number(cc.spray_rate), "a liquid_grid section (spray needs the liquid coordinate)");
+    if (cc.spray_stop && !(*cc.spray_stop > cc.spray_start))
+      d.error(p + ".spray_stop", cfg::format_number(*cc.spray_stop), "a time after spray_start = " + cfg::format_number(cc.spray_start));
+    if ((cc.spray_start > 0 || cc.spray_stop) && !(cc.spray_rate > 0))
+      d.error(p + ".spray_start", cfg::format_number(cc.spray_start), "a spray_rate > 0 (a schedule for a compartment that is not sprayed)");
     if (cc.consolidation && !c.liquid_grid) d.error(p + ".consolidation", "", "a liquid_grid section (consolidation acts on the 2-D model)");
     if (cc.consolidation && cc.consolidation->minimum > cc.consolidation->porosity)
       d.error(p + ".consolidation.minimum", cfg::format_number(cc.consolidation->minimum), "a minimum <= the initial porosity");
@@ -272,7 +277,7 @@ PbmModel build_model(const PbmConfig& c, const std::string& config_path) {
     std::vector<Network2D::Compartment> c2(nc);
     for (std::size_t q = 0; q < nc; ++q) {
       c2[q].kernel = kernels[q];
-      c2[q].spray_rate = c.compartments[q].spray_rate;
+      c2[q].spray_rate = spray_rate_at(c.compartments[q], 0.0);
       c2[q].breakage = comps[q].brk;
       if (const auto& cons = c.compartments[q].consolidation) {
         c2[q].porosity = cons->porosity;
@@ -293,8 +298,33 @@ PbmModel build_model(const PbmConfig& c, const std::string& config_path) {
   opt.max_steps = c.solver.max_steps;
   if (c.solver.linear == "dense") opt.linear = LinearSolver::Dense;
   if (c.solver.linear == "spgmr") opt.linear = LinearSolver::Spgmr;
-  m.triggers = Triggers{c.triggers.mean_size_change, c.triggers.class_number_change, c.triggers.liquid_content_change, c.triggers.interval};
+  m.triggers = Triggers{c.triggers.mean_size_change, c.triggers.class_number_change, c.triggers.liquid_content_change, c.triggers.interval, {}};
+  // Process events: every spray start and stop inside the run (a root there; the schedule's hook switches
+  // the rates, spray_schedule).
+  for (const auto& cc : c.compartments) {
+    if (!(cc.spray_rate > 0)) continue;
+    if (cc.spray_start > 0 && cc.spray_start < c.end_time) m.triggers.events.push_back(cc.spray_start);
+    if (cc.spray_stop && *cc.spray_stop < c.end_time) m.triggers.events.push_back(*cc.spray_stop);
+  }
+  std::sort(m.triggers.events.begin(), m.triggers.events.end());
+  m.triggers.events.erase(std::unique(m.triggers.events.begin(), m.triggers.events.end()), m.triggers.events.end());
   return m;
+}
+
+double spray_rate_at(const CompartmentConfig& cc, double t) {
+  // At an event time the new state holds (a stop at t: off from t on), decided with a relative tolerance of
+  // the root's accuracy.
+  const double eps = 1e-9 * std::max(1.0, std::fabs(t));
+  const bool on = t + eps >= cc.spray_start && !(cc.spray_stop && t + eps >= *cc.spray_stop);
+  return on ? cc.spray_rate : 0.0;
+}
+
+std::optional<KernelUpdate> spray_schedule(const PbmConfig& c, double t) {
+  KernelUpdate u;
+  for (std::size_t q = 0; q < c.compartments.size(); ++q)
+    if (c.compartments[q].spray_rate > 0) u.spray_rates.emplace_back(q, spray_rate_at(c.compartments[q], t));
+  if (u.empty()) return std::nullopt;
+  return u;
 }
 
 int run_pbm(const std::string& config_path, const std::string& out_dir, bool overwrite) {
@@ -373,7 +403,9 @@ int run_pbm(const std::string& config_path, const std::string& out_dir, bool ove
     }
   };
   try {
-    sol = two_d ? integrate_model(*net2, N0, times, opt, tr, {}, on_output) : integrate_model(*net1, N0, times, opt, tr, {}, on_output);
+    // The spray schedule's switches happen at the process events (a 1-D model has no spray).
+    const TriggerHook schedule = [&](double t, const std::vector<double>&) { return spray_schedule(c, t); };
+    sol = two_d ? integrate_model(*net2, N0, times, opt, tr, schedule, on_output) : integrate_model(*net1, N0, times, opt, tr, {}, on_output);
     if (sol.interrupted) {
       status = "interrupted at t = " + (sol.times.empty() ? std::string("0") : cfg::format_number(sol.times.back())) + " s (signal " +
                std::to_string(stop_signal()) + ", inside the solver)";

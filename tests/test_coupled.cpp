@@ -406,3 +406,53 @@ TEST(CoupledRun, ABedUpdateInAWetSceneKeepsItsLiquidAndItsSolidVolume) {
   EXPECT_NEAR(u.bed_volume + u.residual, V0, 1e-9 * V0);
   EXPECT_GT(r.dem_steps, 0);
 }
+
+TEST(ProcessSchedule, TheSprayStartsAndStopsAtItsTimesAndIsCountedOnce) {
+  // configs/pbm-wet-two-compartment.yaml with the spray zone sprayed from 1 s to 3 s of a 5 s run: a root
+  // at each switch (the trigger times are the schedule's), nothing sprayed before 1 s, and the liquid
+  // sprayed by the end is rate x 2 s exactly (to the solver's tolerance), with the liquid balance closed.
+  namespace t = granulate::test;
+  const std::string d = t::cli_dir("schedule");
+  std::string cfg = t::slurp(std::string(GRANULATE_SOURCE_DIR) + "/configs/pbm-wet-two-compartment.yaml");
+  auto put = [&](const std::string& from, const std::string& to) {
+    const std::size_t at = cfg.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    cfg.replace(at, from.size(), to);
+  };
+  put("    spray_rate: 4.567e-6\n", "    spray_rate: 4.567e-6\n    spray_start: 1.0\n    spray_stop: 3.0\n");
+  put("end_time: 42", "end_time: 5");
+  put("output_interval: 2", "output_interval: 0.5");
+  put("triggers: {liquid_content_change: 0.25}", "triggers: {liquid_content_change: 0.5}");
+  const std::string path = t::write_file(d + "/s.yaml", cfg);
+  ASSERT_EQ(t::run_program({"pbm", path, "--out", d + "/r"}, d + "/out.txt"), 0) << t::slurp(d + "/out.txt");
+  H5::H5File f(d + "/r/pbm.h5", H5F_ACC_RDONLY);
+  auto read = [&](const char* name) {
+    H5::DataSet ds = f.openDataSet(name);
+    std::vector<double> v(std::size_t(ds.getSpace().getSimpleExtentNpoints()));
+    if (!v.empty()) ds.read(v.data(), H5::PredType::NATIVE_DOUBLE);
+    return v;
+  };
+  const auto times = read("/times"), sprayed = read("/mass_balance/liquid_sprayed"), trig = read("/trigger_times"),
+             err = read("/mass_balance/liquid_relative_error");
+  ASSERT_EQ(times.size(), 11u);
+  std::vector<double> events;
+  for (double x : trig)
+    if (std::fabs(x - 1.0) < 1e-6 || std::fabs(x - 3.0) < 1e-6) events.push_back(x);
+  ASSERT_EQ(events.size(), 2u);
+  EXPECT_NEAR(events[0], 1.0, 1e-9);
+  EXPECT_NEAR(events[1], 3.0, 1e-9);
+  for (std::size_t k = 0; k < times.size(); ++k) {
+    const double expect = 4.567e-6 * std::clamp(times[k] - 1.0, 0.0, 2.0);
+    EXPECT_NEAR(sprayed[k], expect, 1e-6 * 4.567e-6 * 2) << "t = " << times[k];
+  }
+  double worst = 0;
+  for (std::size_t k = 1; k < err.size(); ++k) worst = std::max(worst, std::fabs(err[k]));
+  std::printf("measured: spray switched at t = %.10f and %.10f s; sprayed by 5 s %.6e m^3 (rate x 2 s = %.6e); liquid balance %.2e\n",
+              events[0], events[1], sprayed.back(), 4.567e-6 * 2, worst);
+  EXPECT_LT(worst, 10 * 1e-6);
+  // A stop before the start is refused with its key.
+  cfg.replace(cfg.find("spray_stop: 3.0"), 15, "spray_stop: 0.5");
+  const std::string bad = t::write_file(d + "/bad.yaml", cfg);
+  EXPECT_EQ(t::run_program({"pbm", bad, "--out", d + "/b"}, d + "/b.txt"), 2);
+  EXPECT_NE(t::slurp(d + "/b.txt").find("spray_stop"), std::string::npos) << t::slurp(d + "/b.txt");
+}

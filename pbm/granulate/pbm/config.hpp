@@ -106,6 +106,8 @@ struct CompartmentConfig {
   std::string name;
   bool aggregation = true;
   double spray_rate = 0;  // m^3/s
+  double spray_start = 0;  // s
+  std::optional<double> spray_stop;  // s; none: to the end
   KernelConfig kernel;
   std::optional<StokesConfig> stokes;
   std::optional<BreakageConfig> breakage;
@@ -116,6 +118,8 @@ struct CompartmentConfig {
     v.text("name", name, Spec("Compartment name").required());
     v.flag("aggregation", aggregation, Spec("Aggregation on in this compartment"));
     v.num("spray_rate", spray_rate, Spec("Liquid sprayed into this compartment (needs liquid_grid)").unit("m^3/s").ge(0));
+    v.num("spray_start", spray_start, Spec("Process time the spray starts (a trigger fires there)").unit("s").ge(0));
+    v.opt_num("spray_stop", spray_stop, Spec("Process time the spray stops (a trigger fires there); default: it runs to the end").unit("s").ge(0));
     v.section("kernel", kernel, Spec("Collision frequency / aggregation kernel"));
     v.optional_section("stokes", stokes, Spec("Multiply the kernel by the viscous Stokes coalescence efficiency (0 or 1 per class pair)"));
     v.optional_section("breakage", breakage, Spec("Breakage in this compartment"));

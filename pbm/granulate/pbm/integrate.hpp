@@ -147,6 +147,12 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
     return l;
   };
   double ref_liquid = 0, ref_time = t0;
+  // Process events: the next one after the present time (events at or before the start are the initial state).
+  std::size_t next_event = 0;
+  auto pass_events = [&](double now) {
+    while (next_event < trig.events.size() && trig.events[next_event] <= now + 1e-12 * std::max(1.0, std::fabs(now))) ++next_event;
+  };
+  pass_events(t0);
   auto rearm = [&] {
     ref_liquid = liquid(yref.data());
     ref_mean = mean_size(yref.data());
@@ -155,8 +161,9 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
   };
   rearm();
   if (trig.active()) {
-    cv.set_roots(4, [&](double tt, const double* s, double* g) {
+    cv.set_roots(5, [&](double tt, const double* s, double* g) {
       g[3] = trig.interval > 0 ? (tt - ref_time) - trig.interval : -1.0;
+      g[4] = next_event < trig.events.size() ? tt - trig.events[next_event] : -1.0;
       // Liquid: relative to the reference content, or (from dry) to the solid volume as a liquid/solid ratio.
       const double lref = ref_liquid > 0 ? ref_liquid : mean_size(s) * ref_total;
       g[2] = trig.liquid_content_change > 0 && lref > 0 ? std::fabs(liquid(s) - ref_liquid) / lref - trig.liquid_content_change : -1.0;
@@ -194,6 +201,7 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
         }
         yref = y;  // re-arm the triggers at this state and restart cleanly (with the new kernels, if any)
         ref_time = t;
+        pass_events(t);
         rearm();
         cv.init(t, y);
       }

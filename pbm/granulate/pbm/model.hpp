@@ -81,7 +81,10 @@ struct Triggers {
   double class_number_change = 0;  // max over classes and compartments of |N - N_ref| / (N_ref + 1e-6 N_tot,ref)
   double liquid_content_change = 0;  // |L - L_ref| / L_ref (from dry: relative to the solid volume)
   double interval = 0;            // s since the last firing (fixed-interval coupling)
-  bool active() const { return mean_size_change > 0 || class_number_change > 0 || liquid_content_change > 0 || interval > 0; }
+  std::vector<double> events;     // process event times (s, ascending): a root at each (spray on / off)
+  bool active() const {
+    return mean_size_change > 0 || class_number_change > 0 || liquid_content_change > 0 || interval > 0 || !events.empty();
+  }
 };
 
 /// N well-mixed compartments on one 1-D grid, each with its own aggregation (kernel) and breakage, linked

@@ -45,6 +45,12 @@ PbmModel build_model(const PbmConfig& c, const std::string& config_path);
 /// truncated in place).
 int run_pbm(const std::string& config_path, const std::string& out_dir, bool overwrite = false);
 
+/// The spray rate of compartment cc at process time t (m^3/s): spray_rate from spray_start until spray_stop.
+double spray_rate_at(const CompartmentConfig& cc, double t);
+/// The spray rates of every sprayed compartment at t, as a trigger's update (the hook at process events);
+/// none when no compartment is sprayed.
+std::optional<KernelUpdate> spray_schedule(const PbmConfig& c, double t);
+
 /// What to change after a CVODE failure, from the failing call's message (the flag name).
 std::string solver_advice(const std::string& message);
 
