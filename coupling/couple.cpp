@@ -14,6 +14,7 @@
 #include "granulate/coupling/driver.hpp"
 #include "granulate/dem/config.hpp"
 #include "granulate/dem/setup.hpp"
+#include "granulate/dem/window.hpp"
 #include "granulate/errors.hpp"
 #include "granulate/h5.hpp"
 #include "granulate/log.hpp"
@@ -179,7 +180,13 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     o.seed = (unsigned)scene.simulation.seed;
     const double gap = scene.granulator ? scene.granulator->impeller.clearance : 0.0;
     src = std::make_unique<DemWindowSource>(*sys, *scene.coupling, model.grid.x, o, gap);
-    // The PBM starts from the DEM's bed: its first window's class populations per compartment.
+    // The bed as the scene prepares it (settling, impeller start, spray start) up to coupling.window.start,
+    // then the PBM starts from it: the first window's class populations per compartment.
+    if (sys->time < scene.coupling->window.start - 0.5 * sys->dt) {
+      log.info("DEM from t = " + cfg::format_number(sys->time) + " s to coupling.window.start = " + cfg::format_number(scene.coupling->window.start) +
+               " s before the first window");
+      dem::run_until(*sys, scene.coupling->window.start, {});
+    }
     log.info("start window: DEM from t = " + cfg::format_number(sys->time) + " s");
     start = src->window(0.0, {}, "start");
     const WindowStats& first = src->windows().back();
