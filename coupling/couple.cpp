@@ -193,6 +193,21 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     N0.assign(nc * n, 0.0);
     for (std::size_t c = 0; c < nc; ++c)
       for (std::size_t k = 0; k < n; ++k) N0[c * n + k] = first.comp[c].N_mean[k];
+    // The PBM holds its granules at the class pivots; a bed whose granules are not there (monodisperse 2 mm
+    // spheres between two pivots) has another volume in the PBM than in the DEM, and the first update then
+    // re-grains the bed (more or fewer granules of the pivot volumes) to keep the DEM's solid volume.
+    {
+      double v_pbm = 0;
+      for (std::size_t q = 0; q < N0.size(); ++q) v_pbm += N0[q] * model.grid.x[q % n];
+      const double v_bed = src->bed_volume(), off = v_pbm / v_bed - 1;
+      if (std::fabs(off) > 0.02) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "the PBM's initial solid volume is %+.1f %% off the bed's %.4g m^3", 100 * off, v_bed);
+        log.warn("the bed's granules are not at the class pivots: " + std::string(buf) +
+                 "; the first update re-grains the bed to keep the DEM's volume (choose coupling.classes whose pivots, v_min ratio^(i + 1/2), "
+                 "are the DEM's sizes)");
+      }
+    }
     writer = std::make_unique<pbm::PbmWriter>(dir + "/couple.h5", pc, model.grid, nullptr, N0);
     H5::Group root = writer->file().openGroup("/");
     h5::attr(root, "coupled_scene", scene_path);

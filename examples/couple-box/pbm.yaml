@@ -1,7 +1,7 @@
 # The PBM of the coupled box: two compartments (the coupling's upper 30 % and the rest) on the coupling's
 # classes. The kernels and the exchange come from the DEM windows; the initial distributions are replaced
 # by the DEM's bed. A window at every 30 % growth of the mean volume, and at least every 2 s.
-grid: {v_min: 1.0e-8, ratio: 2, classes: 8}
+grid: {v_min: 2.3695e-8, ratio: 2, classes: 8}   # = the scene's coupling.classes
 method: cell_average
 compartments:
   - name: zone

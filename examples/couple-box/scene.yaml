@@ -21,5 +21,5 @@ particles:
       count: 300
       region: {box: {min: [0, 0, 0.0], max: [0.05, 0.05, 0.08]}}
 coupling:
-  classes: {v_min: 1.0e-8, ratio: 2, count: 8}
+  classes: {v_min: 2.3695e-8, ratio: 2, count: 8}   # class 0 pivot (v_min sqrt 2) = the 2 mm sphere, 3.351e-8 m^3
   window: {start: 0, length: 0.04, batches: 4}
