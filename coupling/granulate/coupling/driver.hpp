@@ -51,7 +51,7 @@ struct CoupledResult {
 std::string trigger_reason(const pbm::Triggers& tr, double mean_size_change, double class_number_change, double liquid_change);
 
 /// Runs the loop: a window at the first output time ("start"; its update applied before integrating),
-/// then one at every trigger. Model is a pbm::Network or pbm::Network2D (non-const: updates apply to it).
+/// then one at every trigger before the last output time. Model is a pbm::Network or pbm::Network2D (non-const: updates apply to it).
 /// `start`: the start window's report when the caller ran it already (the PBM's initial state may come
 /// from it); otherwise the loop asks the source. `on_window`: called after each window (logging, output).
 template <class Model>
@@ -74,7 +74,11 @@ CoupledResult run_coupled(Model& model, const std::vector<double>& N0, const pbm
       liq += N[q] * model.liquid_volume(q);
     }
   };
+  const double t_last = times.empty() ? t0 : times[times.size() - 1];
   auto hook = [&](double t, const std::vector<double>& N) -> std::optional<pbm::KernelUpdate> {
+    // A trigger at the run's last output time (a clock trigger landing on the end) would measure kernels
+    // nothing uses: no window.
+    if (t >= t_last - 1e-9 * std::max(1.0, std::fabs(t_last))) return std::nullopt;
     double a0, a1, al, b0, b1, bl;
     stats(ref, a0, a1, al);
     stats(N, b0, b1, bl);
