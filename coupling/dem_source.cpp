@@ -26,23 +26,10 @@ DemWindowSource::DemWindowSource(System& s, const CouplingConfig& c, std::vector
   c_.compare.clear();  // the coupled run measures the first definition only
 }
 
-bool DemWindowSource::granule(std::size_t i) const {
-  if (!s_.wet.enabled) return true;
-  const Kind k = s_.wet.kind(s_.p.mat[i]);
-  return k == Kind::Api || k == Kind::Solid;
-}
-
-double DemWindowSource::volume_of(std::size_t i) const {
-  // As the statistics do: a wet API's solid is its dry mass over the density (its liquid is not solid).
-  if (s_.wet.enabled && s_.wet.kind(s_.p.mat[i]) == Kind::Api) return s_.wet.L.solid[i] / s_.materials[std::size_t(s_.p.mat[i])].density;
-  const double r = s_.p.r[i];
-  return 4.0 / 3.0 * M_PI * r * r * r;
-}
-
 double DemWindowSource::bed_volume() const {
   double v = 0;
   for (std::size_t i = 0; i < s_.p.size(); ++i)
-    if (granule(i)) v += volume_of(i);
+    if (is_granule(s_, i)) v += granule_solid_volume(s_, i);
   return v;
 }
 
@@ -50,8 +37,8 @@ std::vector<double> DemWindowSource::class_numbers() const {
   std::vector<double> n(pivots_.size(), 0.0);
   std::size_t outside = 0;
   for (std::size_t i = 0; i < s_.p.size(); ++i) {
-    if (!granule(i)) continue;
-    const int k = size_class(volume_of(i), c_.classes);
+    if (!is_granule(s_, i)) continue;
+    const int k = size_class(granule_solid_volume(s_, i), c_.classes);
     if (k < 0) ++outside;
     else n[std::size_t(k)] += 1;
   }
@@ -113,9 +100,9 @@ BedUpdate DemWindowSource::update_bed(double t, const std::vector<double>& N) {
   std::vector<std::size_t> slot;
   std::vector<double> cur;
   for (std::size_t i = 0; i < s_.p.size(); ++i)
-    if (granule(i)) {
+    if (is_granule(s_, i)) {
       slot.push_back(i);
-      cur.push_back(volume_of(i));
+      cur.push_back(granule_solid_volume(s_, i));
     }
   u.granules_before = slot.size();
   const ResamplePlan plan = resample_bed(cur, pivots_, per_class, residual_);
@@ -216,7 +203,7 @@ BedUpdate DemWindowSource::update_bed(double t, const std::vector<double>& N) {
   settle(u);
   u.bed_volume = bed_volume();
   for (std::size_t i = 0; i < s_.p.size(); ++i) {
-    if (!granule(i)) continue;
+    if (!is_granule(s_, i)) continue;
     ++u.granules_after;
     if (gap_ > 0 && 2 * s_.p.r[i] > gap_) ++u.too_large;
   }

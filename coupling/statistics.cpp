@@ -287,17 +287,8 @@ std::vector<std::unique_ptr<KernelStatistics>> kernel_statistics(const CouplingC
 
 KernelStatistics::~KernelStatistics() = default;
 
-double KernelStatistics::volume_of(const System& s, std::size_t i) const {
-  if (s.wet.enabled && s.wet.kind(s.p.mat[i]) == Kind::Api) return s.wet.L.solid[i] / s.wet.mat[std::size_t(s.p.mat[i])].density;
-  const double r = s.p.r[i];
-  return 4.0 / 3.0 * M_PI * r * r * r;
-}
-
 int KernelStatistics::evaluate(const System& s, std::size_t i, int previous) const {
-  if (s.wet.enabled) {
-    const Kind k = s.wet.kind(s.p.mat[i]);
-    if (k != Kind::Api && k != Kind::Solid) return -1;  // not a granule
-  }
+  if (!is_granule(s, i)) return -1;
   if (dynamic_) {
     // zone_by_viscosity(viscosity(c), threshold, hysteresis, previous) for each threshold, with the bands in
     // concentration (`layered`); a dry granule is in compartment 0.
@@ -365,14 +356,14 @@ void KernelStatistics::begin(const System& s) {
     } else {
       std::vector<double> h;
       for (std::size_t i = 0; i < s.p.size(); ++i)
-        if (!s.wet.enabled || s.wet.kind(s.p.mat[i]) == Kind::Api || s.wet.kind(s.p.mat[i]) == Kind::Solid) h.push_back(s.p.x[i].z);
+        if (is_granule(s, i)) h.push_back(s.p.x[i].z);
       double H = height_quantile(h, 0.99);
       if (spray_) {
         // The footprint's depth is measured from the bed under the spray, not from the bed's highest part
         // (at speed the bed is a ring whose height varies with the radius): the bed height inside the cones.
         std::vector<double> hc;
         for (std::size_t i = 0; i < s.p.size(); ++i) {
-          if (s.wet.enabled && s.wet.kind(s.p.mat[i]) != Kind::Api && s.wet.kind(s.p.mat[i]) != Kind::Solid) continue;
+          if (!is_granule(s, i)) continue;
           double inside = -1;
           for (const SprayCone& cone : cones_) inside = std::max(inside, cone_depth(s.p.x[i], cone));
           if (inside >= 0) hc.push_back(s.p.x[i].z);
@@ -425,7 +416,7 @@ void KernelStatistics::sample(const System& s) {
   for (std::size_t i = 0; i < np; ++i) {
     const int k = comp_[i];
     if (k < 0) continue;
-    const double v = volume_of(s, i);  // a size changed from outside (System::apply) moves class here
+    const double v = granule_solid_volume(s, i);  // a size changed from outside (System::apply) moves class here
     if (v != vol_[i]) {
       vol_[i] = v;
       cls_[i] = size_class(v, c_.classes);
@@ -540,7 +531,7 @@ bool KernelStatistics::after_step(System& s) {
     }
     if (prev >= 0 && prev != k) tr[prev * int(kMaxCompartments) + k] += 1;
     if (vol_[i] < 0) {  // a granule not seen before: its class now (volume changes are caught by sample())
-      vol_[i] = volume_of(s, i);
+      vol_[i] = granule_solid_volume(s, i);
       cls_[i] = size_class(vol_[i], c_.classes);
     }
   }
@@ -550,7 +541,7 @@ bool KernelStatistics::after_step(System& s) {
       if (vol_[i] < 0) {
         comp_[i] = evaluate(s, i, comp_[i]);
         if (comp_[i] >= 0) {
-          vol_[i] = volume_of(s, i);
+          vol_[i] = granule_solid_volume(s, i);
           cls_[i] = size_class(vol_[i], c_.classes);
         }
       }
@@ -628,7 +619,7 @@ void KernelStatistics::dem_granules(const System& s, WindowStats& w) const {
   for (std::size_t i = 0; i < np; ++i) {
     if (comp_[i] < 0) continue;
     const std::size_t r = std::size_t(label[i]);
-    vol[r] += volume_of(s, i);
+    vol[r] += granule_solid_volume(s, i);
     members[r] += 1;
     in[r * nc + std::size_t(comp_[i])] += 1;
   }

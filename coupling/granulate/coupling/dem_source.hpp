@@ -65,8 +65,6 @@ class DemWindowSource : public WindowSource {
   double residual() const { return residual_; }
 
  private:
-  bool granule(std::size_t i) const;
-  double volume_of(std::size_t i) const;
   BedUpdate update_bed(double t, const std::vector<double>& N);
   void settle(BedUpdate& u);
 

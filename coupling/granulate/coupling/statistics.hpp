@@ -60,6 +60,21 @@ struct WindowStats {
   long long other_contacts = 0;     // contacts that involve a non-granule (binder, droplet)
 };
 
+/// Whether particle i is a granule of the statistics and the coupling: kind api or solid (not binder
+/// powder, not droplets).
+inline bool is_granule(const dem::System& s, std::size_t i) {
+  if (!s.wet.enabled) return true;
+  const dem::Kind k = s.wet.kind(s.p.mat[i]);
+  return k == dem::Kind::Api || k == dem::Kind::Solid;
+}
+/// Solid volume of granule i (m^3): a wet API's dry mass over its density (the liquid it carries is not
+/// solid), else the sphere's volume.
+inline double granule_solid_volume(const dem::System& s, std::size_t i) {
+  if (s.wet.enabled && s.wet.kind(s.p.mat[i]) == dem::Kind::Api) return s.wet.L.solid[i] / s.wet.mat[std::size_t(s.p.mat[i])].density;
+  const double r = s.p.r[i];
+  return 4.0 / 3.0 * M_PI * r * r * r;
+}
+
 /// Size class of a solid volume on the geometric classes (-1 below, count above... both reported as -1).
 int size_class(double volume, const ClassesConfig& c);
 
@@ -98,7 +113,6 @@ class KernelStatistics : public dem::StepObserver {
   int evaluate(const dem::System& s, std::size_t i, int previous) const;
   void finish(const dem::System& s, const std::string& reason);
   bool converged(const dem::System& s) const;
-  double volume_of(const dem::System& s, std::size_t i) const;
 
   CouplingConfig c_;      // with c_.compartments the definition measured
   std::string name_;      // its name in c.compare ("" for the first)
