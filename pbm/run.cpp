@@ -404,7 +404,7 @@ int run_pbm(const std::string& config_path, const std::string& out_dir, bool ove
   };
   try {
     // The spray schedule's switches happen at the process events (a 1-D model has no spray).
-    const TriggerHook schedule = [&](double t, const std::vector<double>&) { return spray_schedule(c, t); };
+    const TriggerHook schedule = [&](double t, const std::vector<double>&, const std::string&) { return spray_schedule(c, t); };
     sol = two_d ? integrate_model(*net2, N0, times, opt, tr, schedule, on_output) : integrate_model(*net1, N0, times, opt, tr, {}, on_output);
     if (sol.interrupted) {
       status = "interrupted at t = " + (sol.times.empty() ? std::string("0") : cfg::format_number(sol.times.back())) + " s (signal " +

@@ -604,7 +604,7 @@ TEST(PbmTriggers, KernelUpdateAtATriggerRestartsCleanly) {
   o.rtol = 1e-10;
   o.atol_scale = 1e-14;
   int switches = 0;
-  const auto s = integrate_model(net, e, {0.0, T}, o, tr, [&](double, const std::vector<double>&) -> std::optional<KernelUpdate> {
+  const auto s = integrate_model(net, e, {0.0, T}, o, tr, [&](double, const std::vector<double>&, const std::string&) -> std::optional<KernelUpdate> {
     if (switches++ != 0) return std::nullopt;
     Kernel k2;
     k2.beta0 = beta2;

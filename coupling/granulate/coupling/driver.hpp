@@ -46,10 +46,6 @@ struct CoupledResult {
   std::vector<WindowRecord> windows;
 };
 
-/// Why a trigger fired, from the state against the reference (the last window's): the condition whose
-/// change relative to its threshold is largest ("interval" when only the clock can have fired it).
-std::string trigger_reason(const pbm::Triggers& tr, double mean_size_change, double class_number_change, double liquid_change);
-
 /// Runs the loop: a window at the first output time ("start"; its update applied before integrating),
 /// then one at every trigger before the last output time. Model is a pbm::Network or pbm::Network2D (non-const: updates apply to it).
 /// `start`: the start window's report when the caller ran it already (the PBM's initial state may come
@@ -64,35 +60,16 @@ CoupledResult run_coupled(Model& model, const std::vector<double>& N0, const pbm
   if (on_window) on_window(first);
   if (!first.report.update.empty()) model.apply(first.report.update);
   out.windows.push_back(std::move(first));
-  // The reference the triggers measure from, kept here to say which one fired.
-  std::vector<double> ref = N0;
-  auto stats = [&](const std::vector<double>& N, double& m0, double& m1, double& liq) {
-    m0 = m1 = liq = 0;
-    for (std::size_t q = 0; q < N.size(); ++q) {
-      m0 += N[q];
-      m1 += N[q] * model.solid_volume(q);
-      liq += N[q] * model.liquid_volume(q);
-    }
-  };
   const double t_last = times.empty() ? t0 : times[times.size() - 1];
-  auto hook = [&](double t, const std::vector<double>& N) -> std::optional<pbm::KernelUpdate> {
+  auto hook = [&](double t, const std::vector<double>& N, const std::string& why) -> std::optional<pbm::KernelUpdate> {
     // A trigger at the run's last output time (a clock trigger landing on the end) would measure kernels
     // nothing uses: no window.
     if (t >= t_last - 1e-9 * std::max(1.0, std::fabs(t_last))) return std::nullopt;
-    double a0, a1, al, b0, b1, bl;
-    stats(ref, a0, a1, al);
-    stats(N, b0, b1, bl);
-    const double mean_change = a0 > 0 && b0 > 0 && a1 > 0 ? std::fabs((b1 / b0) / (a1 / a0) - 1) : 0.0;
-    double worst = 0;
-    for (std::size_t q = 0; q < N.size(); ++q) worst = std::max(worst, std::fabs(N[q] - ref[q]) / (ref[q] + 1e-6 * a0));
-    const double liq_change = al > 0 ? std::fabs(bl - al) / al : (a1 > 0 ? bl / a1 : 0.0);
-    const std::string why = trigger_reason(triggers, mean_change, worst, liq_change);
     WindowRecord w{t, why, source.window(t, N, why)};
     if (on_window) on_window(w);
     std::optional<pbm::KernelUpdate> u;
     if (!w.report.update.empty()) u = w.report.update;
     out.windows.push_back(std::move(w));
-    ref = N;
     return u;
   };
   out.solution = pbm::integrate_model(model, N0, times, opt, triggers, hook, on_output);

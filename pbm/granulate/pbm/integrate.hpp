@@ -46,7 +46,18 @@ inline void accumulate(CvodeStats& a, const CvodeStats& b) {
 /// interrupted.
 struct StopRequested {};
 
-using TriggerHook = std::function<std::optional<KernelUpdate>(double t, const std::vector<double>& N)>;
+/// Called at every trigger with the time, the numbers reached and which trigger fired (trigger_name).
+using TriggerHook = std::function<std::optional<KernelUpdate>(double t, const std::vector<double>& N, const std::string& why)>;
+
+/// The name of the trigger CVODE found a root of (its root info, in the order of the root functions
+/// below); with several at once the process event first, then the order of the list.
+inline std::string trigger_name(const std::vector<int>& root_info) {
+  static const char* names[] = {"mean size", "class number", "liquid content", "interval", "process event"};
+  if (root_info.size() > 4 && root_info[4] != 0) return names[4];
+  for (std::size_t k = 0; k < root_info.size() && k < 5; ++k)
+    if (root_info[k] != 0) return names[k];
+  return "trigger";
+}
 using OutputHook = std::function<bool(const Solution& so_far, const CvodeStats& stats_so_far)>;
 
 template <class Model>
@@ -183,6 +194,7 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
       t = cv.advance(tout, y);
       if (cv.root_found()) {
         sol.trigger_times.push_back(t);
+        sol.trigger_reasons.push_back(trigger_name(cv.root_info()));
         // The state at a root is interpolated and may hold round-off negatives (|y| ~ atol); the restart
         // must satisfy the constraints, so those are set to zero. Anything larger is an error.
         for (std::size_t q = 0; q < nt; ++q) {
@@ -194,7 +206,7 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
         if (on_trigger) {
           std::vector<double> Nt(ns);
           for (std::size_t q = 0; q < ns; ++q) Nt[q] = y[q] * Nref;
-          if (const std::optional<KernelUpdate> upd = on_trigger(t, Nt); upd && !upd->empty()) {
+          if (const std::optional<KernelUpdate> upd = on_trigger(t, Nt, sol.trigger_reasons.back()); upd && !upd->empty()) {
             if constexpr (std::is_const_v<Model>) throw std::invalid_argument("a kernel update needs a non-const model");
             else c.apply(*upd);
           }

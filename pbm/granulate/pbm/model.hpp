@@ -8,6 +8,7 @@
 #include <initializer_list>
 #include <optional>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "granulate/pbm/cvode.hpp"
@@ -146,6 +147,7 @@ struct Solution {
   /// Volume that has left the grid by output t (the first extra of every model).
   double lost_volume(std::size_t t) const { return extras[t].empty() ? 0.0 : extras[t][0]; }
   std::vector<double> trigger_times;   // times at which a trigger fired
+  std::vector<std::string> trigger_reasons;  // which one, at each (trigger_name)
   CvodeStats stats;
 };
 Solution integrate(const Network& c, const std::vector<double>& N0, const OutputTimes& times, const SolverOptions& opt,
