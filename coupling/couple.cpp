@@ -154,19 +154,6 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     dem::SetupReport rep;
     sys = std::make_unique<dem::System>(dem::build_system(scene, rep));
     sys->initialize();
-    {
-      DemWindowSource probe(*sys, *scene.coupling, model.grid.x, DemSourceOptions{});
-      try {
-        (void)probe.class_numbers();
-      } catch (const std::invalid_argument& e) {
-        log.error(scene_path + ": " + e.what());
-        return 2;
-      }
-    }
-    prepare_output_dir(dir, {"couple.h5", "couple.log"}, overwrite);
-    log.open_file(dir + "/couple.log", false);
-    log.info("granulate couple " + config_path + " -> " + dir + ": DEM " + scene_path + " (" + std::to_string(sys->p.size()) + " particles), PBM " +
-             pbm_path + " (" + std::to_string(nc) + " compartments x " + std::to_string(n) + " classes), " + cc.mode + ", kernel " + cc.kernel);
     DemSourceOptions o;
     o.kernel = cc.kernel;
     o.coalescence.density = cc.density;
@@ -180,6 +167,16 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     o.seed = (unsigned)scene.simulation.seed;
     const double gap = scene.granulator ? scene.granulator->impeller.clearance : 0.0;
     src = std::make_unique<DemWindowSource>(*sys, *scene.coupling, model.grid.x, o, gap);
+    try {
+      (void)src->class_numbers();
+    } catch (const std::invalid_argument& e) {
+      log.error(scene_path + ": " + e.what());
+      return 2;
+    }
+    prepare_output_dir(dir, {"couple.h5", "couple.log"}, overwrite);
+    log.open_file(dir + "/couple.log", false);
+    log.info("granulate couple " + config_path + " -> " + dir + ": DEM " + scene_path + " (" + std::to_string(sys->p.size()) + " particles), PBM " +
+             pbm_path + " (" + std::to_string(nc) + " compartments x " + std::to_string(n) + " classes), " + cc.mode + ", kernel " + cc.kernel);
     // The bed as the scene prepares it (settling, impeller start, spray start) up to coupling.window.start,
     // then the PBM starts from it: the first window's class populations per compartment.
     if (sys->time < scene.coupling->window.start - 0.5 * sys->dt) {
