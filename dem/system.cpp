@@ -115,10 +115,7 @@ void System::apply(const ParticleUpdate& u) {
     }
   }
   if (!tracked) force_rebuild_ = true;  // no list yet, or particles added since: rebuilt at the next step anyway
-  double rmax = 0;
-  for (double r : p.r) rmax = std::max(rmax, r);
-  for (auto& m : meshes)
-    if (rmax + wall_reach_margin > m.reach()) m.prepare(rmax + wall_reach_margin);
+  fit_meshes_to_radii();
   check_finite_properties();
 }
 
@@ -411,6 +408,15 @@ void System::remove_particles(const std::vector<char>& keep) {
   force_rebuild_ = true;
 }
 
+void System::fit_meshes_to_radii() {
+  // A mesh's feature grid reaches so far beyond a particle's radius; a particle grown past it would miss
+  // features: re-grid.
+  double rmax = 0;
+  for (double r : p.r) rmax = std::max(rmax, r);
+  for (auto& m : meshes)
+    if (rmax + wall_reach_margin > m.reach()) m.prepare(rmax + wall_reach_margin);
+}
+
 std::size_t System::add_particle(int material, double radius, const Vec3& x, const Vec3& v) {
   const double density = materials[std::size_t(material)].density;
   p.add(next_id++, material, radius, density, x, v, {});
@@ -422,10 +428,7 @@ std::size_t System::add_particle(int material, double radius, const Vec3& x, con
   }
   wall_hist.resize_keep(p.size());
   force_rebuild_ = true;
-  double rmax = 0;
-  for (double r : p.r) rmax = std::max(rmax, r);
-  for (auto& m : meshes)
-    if (rmax + wall_reach_margin > m.reach()) m.prepare(rmax + wall_reach_margin);
+  fit_meshes_to_radii();
   return p.size() - 1;
 }
 
