@@ -107,9 +107,9 @@ BedUpdate DemWindowSource::update_bed(double t, const std::vector<double>& N) {
   u.granules_before = slot.size();
   const ResamplePlan plan = resample_bed(cur, pivots_, per_class, residual_);
   if (plan.keep.empty() && plan.added.empty())
-    throw std::invalid_argument("coupling: the PBM state at t = " + std::to_string(t) + " s leaves no granule in the bed (" +
-                                std::to_string(cur.size()) + " granules of " + std::to_string(bed_volume()) + " m^3 against classes from " +
-                                std::to_string(pivots_.front()) + " m^3)");
+    throw std::invalid_argument("coupling: the PBM state at t = " + cfg::format_number(t) + " s leaves no granule in the bed (" +
+                                std::to_string(cur.size()) + " granules of " + cfg::format_number(bed_volume()) + " m^3 against classes from " +
+                                cfg::format_number(pivots_.front()) + " m^3)");
   u.merged = plan.removed.size();
   // 1. Merged granules: their bridges rupture (each side takes its liquid back), then their liquid goes to
   // a kept granule (round robin over the kept ones): the liquid stays in the bed.
