@@ -81,6 +81,10 @@ PbmConfig load_pbm_config(const std::string& file) {
     if (value > 0 && value < std::max(1e-6, 10 * c.solver.rtol))
       d.error(key, cfg::format_number(value), "0 (off) or a relative change >= max(1e-6, 10 x solver.rtol) = " +
                                                   cfg::format_number(std::max(1e-6, 10 * c.solver.rtol)) + " (smaller ones fire at every solver step)");
+  // A clock trigger fires end_time / interval times: no more often than the outputs may be written.
+  if (c.triggers.interval > 0 && c.triggers.interval * double(c.max_outputs) < c.end_time)
+    d.error("triggers.interval", cfg::format_number(c.triggers.interval),
+            "0 (off) or at least end_time / max_outputs = " + cfg::format_number(c.end_time / double(c.max_outputs)) + " s");
   if (c.triggers.liquid_content_change > 0 && !c.liquid_grid)
     d.error("triggers.liquid_content_change", cfg::format_number(c.triggers.liquid_content_change), "a liquid_grid section");
   for (std::size_t i = 0; i < c.compartments.size(); ++i) {

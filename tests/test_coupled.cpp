@@ -450,6 +450,12 @@ TEST(ProcessSchedule, TheSprayStartsAndStopsAtItsTimesAndIsCountedOnce) {
   std::printf("measured: spray switched at t = %.10f and %.10f s; sprayed by 5 s %.6e m^3 (rate x 2 s = %.6e); liquid balance %.2e\n",
               events[0], events[1], sprayed.back(), 4.567e-6 * 2, worst);
   EXPECT_LT(worst, 10 * 1e-6);
+  // A clock trigger firing more often than max_outputs allows is refused (it would never end).
+  std::string fast = cfg;
+  fast.replace(fast.find("triggers: {liquid_content_change: 0.5}"), 38, "triggers: {interval: 1.0e-12}");
+  const std::string fast_path = t::write_file(d + "/fast.yaml", fast);
+  EXPECT_EQ(t::run_program({"pbm", fast_path, "--out", d + "/f"}, d + "/f.txt"), 2);
+  EXPECT_NE(t::slurp(d + "/f.txt").find("triggers.interval"), std::string::npos) << t::slurp(d + "/f.txt");
   // A stop before the start is refused with its key.
   cfg.replace(cfg.find("spray_stop: 3.0"), 15, "spray_stop: 0.5");
   const std::string bad = t::write_file(d + "/bad.yaml", cfg);

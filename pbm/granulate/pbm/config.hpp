@@ -157,7 +157,7 @@ struct TriggerConfig {
   double mean_size_change = 0, class_number_change = 0, liquid_content_change = 0, interval = 0;
   template <class V>
   void describe(V& v) {
-    v.num("interval", interval, Spec("Fire every this long since the last firing (fixed-interval coupling); 0 = off").unit("s").ge(0));
+    v.num("interval", interval, Spec("Fire every this long since the last firing (fixed-interval coupling); 0 = off, else at least end_time / max_outputs").unit("s").ge(0));
     v.num("mean_size_change", mean_size_change, Spec("Relative change of the mean volume that fires a trigger; 0 = off").ge(0));
     v.num("class_number_change", class_number_change, Spec("Relative change of any class's number that fires a trigger; 0 = off").ge(0));
     v.num("liquid_content_change", liquid_content_change,
