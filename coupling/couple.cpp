@@ -3,6 +3,7 @@
 #include <H5Cpp.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -38,6 +39,33 @@ struct AnnouncedSource : WindowSource {
     std::snprintf(buf, sizeof buf, "t = %.4g s  phase: DEM window %zu (%s)", t, *windows, why.c_str());
     Log::get().progress(buf);
     return inner->window(t, N, why);
+  }
+};
+
+/// The process schedule resolved against the scene (couple.process; docs/coupling.md, "Process clock").
+struct Schedule {
+  double start = 0, stop = 0, rate = 0;  // process s, s, m^3/s of liquid
+  std::vector<RpmChange> rpm;
+  // At an event time the new state holds, decided with the root's relative accuracy (as spray_rate_at).
+  static double eps(double t) { return 1e-9 * std::max(1.0, std::fabs(t)); }
+  bool spraying(double t) const { return rate > 0 && t + eps(t) >= start && t + eps(t) < stop; }
+  double rate_at(double t) const { return spraying(t) ? rate : 0.0; }
+  double rpm_at(double t) const {
+    double r = 0;
+    for (const RpmChange& c : rpm)
+      if (t + eps(t) >= c.time) r = c.rpm;
+    return r;
+  }
+  /// The switches inside (0, end): the PBM's process events.
+  std::vector<double> events(double end) const {
+    std::vector<double> e;
+    if (rate > 0 && start > 0 && start < end) e.push_back(start);
+    if (rate > 0 && stop < end) e.push_back(stop);
+    for (const RpmChange& c : rpm)
+      if (c.time < end) e.push_back(c.time);
+    std::sort(e.begin(), e.end());
+    e.erase(std::unique(e.begin(), e.end()), e.end());
+    return e;
   }
 };
 
@@ -88,6 +116,30 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
     h5::attr(g, "settle_time", u.settle_time);
     h5::attr(g, "settled", (long long)u.settled);
     h5::attr(g, "too_large", (long long)u.too_large);
+    if (u.solid_pbm > 0) {
+      h5::attr(g, "liquid_before", u.liquid_before);
+      h5::attr(g, "liquid_after", u.liquid_after);
+      h5::attr(g, "liquid_pbm", u.liquid_pbm);
+      h5::attr(g, "solid_pbm", u.solid_pbm);
+      h5::attr(g, "droplets_removed", u.droplets_removed);
+      h5::attr(g, "liquid_short", (long long)u.liquid_short);
+    }
+  }
+  if (!k.spray_split.empty()) h5::dataset(g, "spray_split", k.spray_split, {nc});
+  double rate = 0;
+  for (const auto& [c, r] : w.report.update.spray_rates) rate += r;
+  h5::attr(g, "spray_rate", rate);
+  if (src.system().wet.enabled) {
+    // The DEM's water and binder balances at the window's end (the liquid the coupling set booked in).
+    const dem::WetBalance b = src.system().wet_balance();
+    h5::attr(g, "dem_water_error", b.water_error);
+    h5::attr(g, "dem_binder_error", b.binder_error);
+    h5::attr(g, "dem_water_sprayed", b.water_sprayed);
+    h5::attr(g, "dem_water_coupled", b.water_coupled);
+    double bed_liquid = 0;  // the granules' liquid at the window's end, m^3 (surface, pores, bridges)
+    for (std::size_t i = 0; i < src.system().p.size(); ++i)
+      if (is_granule(src.system(), i)) bed_liquid += src.granule_liquid(i);
+    h5::attr(g, "bed_liquid", bed_liquid);
   }
   file.flush(H5F_SCOPE_GLOBAL);
 }
@@ -101,6 +153,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
   pbm::PbmConfig pc;
   pbm::PbmModel model;
   std::string scene_path, pbm_path;
+  Schedule sched;
   try {
     auto loc = std::make_shared<cfg::Locations>();
     cfg::Diagnostics d(config_path, loc);
@@ -131,7 +184,44 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
                 std::to_string(scene.coupling->compartments.count()) + " compartments, as the scene's coupling.compartments makes (the PBM has " +
                     std::to_string(model.compartments()) + ")");
     }
-    if (model.net2) d.error("pbm", cc.pbm, "a solid-volume population balance (no liquid_grid): the solid x liquid PBM is not coupled yet");
+    // The process schedule: couple.process, resolved against the scene's nozzles; the PBM file keeps no
+    // schedule of its own (two would contradict each other).
+    for (std::size_t q = 0; q < pc.compartments.size(); ++q) {
+      const pbm::CompartmentConfig& k = pc.compartments[q];
+      if (k.spray_rate > 0 || k.spray_start > 0 || k.spray_stop)
+        d.error("pbm", cc.pbm,
+                "a PBM without a spray schedule of its own (compartments[" + std::to_string(q) + "] has spray_rate " + cfg::format_number(k.spray_rate) +
+                    "): a coupled run's spray is `process` in " + config_path + ", shared between the compartments by the DEM's spray split");
+    }
+    double scene_rate = 0, scene_time = 0;
+    for (const auto& nz : scene.nozzles) {
+      scene_rate += nz.mass_rate / 60000.0 / (scene.liquid ? scene.liquid->density : 1000.0);
+      scene_time = std::max(scene_time, nz.stop_time - nz.start_time);
+    }
+    const ProcessConfig& pr = cc.process;
+    if (pr.spray_rate && scene.nozzles.empty())
+      d.error("process.spray_rate", cfg::format_number(*pr.spray_rate), "a scene with nozzles (the DEM measures where the spray goes); " + scene_path + " has none");
+    sched.start = pr.spray_start;
+    sched.rate = scene.nozzles.empty() ? 0.0 : pr.spray_rate.value_or(scene_rate);
+    sched.stop = pr.spray_stop.value_or(sched.start + scene_time);
+    sched.rpm = pr.rpm;
+    if (sched.rate > 0) {
+      if (!(sched.stop > sched.start))
+        d.error("process.spray_stop", cfg::format_number(sched.stop), "a time after process.spray_start = " + cfg::format_number(sched.start));
+      else if (sched.stop > pc.end_time * (1 + 1e-12))
+        d.error("process.spray_stop", cfg::format_number(sched.stop), "at most the PBM's end_time = " + cfg::format_number(pc.end_time) + " s");
+    }
+    for (std::size_t q = 0; q < pr.rpm.size(); ++q) {
+      const std::string key = "process.rpm[" + std::to_string(q) + "].time";
+      if (!(pr.rpm[q].time < pc.end_time)) d.error(key, cfg::format_number(pr.rpm[q].time), "a time before the PBM's end_time = " + cfg::format_number(pc.end_time) + " s");
+      else if (q > 0 && !(pr.rpm[q].time > pr.rpm[q - 1].time))
+        d.error(key, cfg::format_number(pr.rpm[q].time), "a time after the change before it (" + cfg::format_number(pr.rpm[q - 1].time) + " s)");
+    }
+    if (!pr.rpm.empty() && !scene.granulator) {
+      bool rotating = false;
+      for (const auto& w : scene.walls) rotating = rotating || (w.mesh && w.mesh->rotation);
+      if (!rotating) d.error("process.rpm", std::to_string(pr.rpm.size()) + " changes", "a scene with an impeller or a rotating mesh");
+    }
     d.throw_if_errors();
   } catch (const cfg::ConfigError& e) {
     log.error(e.what());
@@ -145,6 +235,8 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
   std::unique_ptr<dem::System> sys;
   std::unique_ptr<DemWindowSource> src;
   const std::size_t n = model.grid.size(), nc = model.compartments();
+  const bool two_d = bool(model.net2);
+  const std::size_t ny = two_d ? model.net2->liquid_grid().size() : 1;
   std::vector<double> N0;
   WindowReport start;
   const auto w0 = std::chrono::steady_clock::now();  // the wall clock of the whole run, start window included
@@ -165,6 +257,15 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     o.growth_stage = cc.growth_stage;
     o.stage_steps = cc.growth_steps;
     o.seed = (unsigned)scene.simulation.seed;
+    if (model.net2) {
+      o.liquid_pivots = model.net2->liquid_grid().y;
+      o.with_spray = true;
+      o.sprayed_volume_rate = [&sched](double t) { return sched.rate_at(t); };
+    }
+    if (cc.mode == "two-way") {  // dem-only: the DEM runs its scene's own schedule
+      o.spraying = [&sched](double t) { return sched.spraying(t); };
+      o.rpm = [&sched](double t) { return sched.rpm_at(t); };
+    }
     const double gap = scene.granulator ? scene.granulator->impeller.clearance : 0.0;
     src = std::make_unique<DemWindowSource>(*sys, *scene.coupling, model.grid.x, o, gap);
     try {
@@ -187,15 +288,27 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     log.info("start window: DEM from t = " + cfg::format_number(sys->time) + " s");
     start = src->window(0.0, {}, "start");
     const WindowStats& first = src->windows().back();
-    N0.assign(nc * n, 0.0);
-    for (std::size_t c = 0; c < nc; ++c)
-      for (std::size_t k = 0; k < n; ++k) N0[c * n + k] = first.comp[c].N_mean[k];
+    if (two_d) {
+      // Solid x liquid: the bed at the start window's end, each granule's liquid on the liquid pivots.
+      double above = 0;
+      N0 = src->liquid_state(&above);
+      if (above > 0) {
+        const auto& y = model.net2->liquid_grid().y;
+        log.error(pbm_path + ": liquid_grid: the bed's granules carry up to " + cfg::format_number(above + y.back()) +
+                  " m^3 of liquid, beyond the grid's last pivot " + cfg::format_number(y.back()) + " m^3: raise liquid_grid.classes or ratio");
+        return 2;
+      }
+    } else {
+      N0.assign(nc * n, 0.0);
+      for (std::size_t c = 0; c < nc; ++c)
+        for (std::size_t k = 0; k < n; ++k) N0[c * n + k] = first.comp[c].N_mean[k];
+    }
     // The PBM holds its granules at the class pivots; a bed whose granules are not there (monodisperse 2 mm
     // spheres between two pivots) has another volume in the PBM than in the DEM, and the first update then
     // re-grains the bed (more or fewer granules of the pivot volumes) to keep the DEM's solid volume.
     {
       double v_pbm = 0;
-      for (std::size_t q = 0; q < N0.size(); ++q) v_pbm += N0[q] * model.grid.x[q % n];
+      for (std::size_t q = 0; q < N0.size(); ++q) v_pbm += N0[q] * model.grid.x[(q / ny) % n];
       const double v_bed = src->bed_volume(), off = v_pbm / v_bed - 1;
       if (std::fabs(off) > 0.02) {
         char buf[200];
@@ -205,12 +318,15 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
                  "are the DEM's sizes)");
       }
     }
-    writer = std::make_unique<pbm::PbmWriter>(dir + "/couple.h5", pc, model.grid, nullptr, N0);
+    writer = std::make_unique<pbm::PbmWriter>(dir + "/couple.h5", pc, model.grid, two_d ? &model.net2->liquid_grid() : nullptr, N0);
     H5::Group root = writer->file().openGroup("/");
     h5::attr(root, "coupled_scene", scene_path);
     h5::attr(root, "coupled_kernel", cc.kernel);
     h5::attr(root, "coupled_mode", cc.mode);
     h5::attr(root, "initial_bed_volume", src->bed_volume());
+    h5::attr(root, "process_spray_start", sched.start);
+    h5::attr(root, "process_spray_stop", sched.stop);
+    h5::attr(root, "process_spray_rate", sched.rate);
   } catch (const dem::InstabilityError& e) {
     log.error(std::string("DEM unstable in the start window: ") + e.what());
     return 3;
@@ -222,6 +338,9 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
   opt.keep_history = false;
   opt.should_stop = [] { return stop_signal() != 0; };
   const pbm::OutputTimes times = pbm::OutputTimes::uniform(pc.output_interval, pc.end_time);
+  // Process events (spray on / off, speed changes): roots of the PBM, each a window in a two-way run.
+  pbm::Triggers triggers = model.triggers;
+  triggers.events = sched.events(pc.end_time);
   double dem_wall = 0;
   std::size_t windows = 0;
   std::string status = "complete";
@@ -239,6 +358,11 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
       std::snprintf(buf, sizeof buf, "; bed %zu -> %zu granules (%zu merged, %zu split off), residual %.3g m^3, %s in %.3g s", u.granules_before,
                     u.granules_after, u.merged, u.added, u.residual, u.settled ? "settled" : "NOT settled (settle_max)", u.settle_time);
       line += buf;
+      if (u.solid_pbm > 0) {
+        std::snprintf(buf, sizeof buf, "; liquid %.4g -> %.4g m^3 (PBM %.4g m^3 per %.4g m^3 of solid)", u.liquid_before, u.liquid_after, u.liquid_pbm,
+                      u.solid_pbm);
+        line += buf;
+      }
       if (u.too_large) line += "; " + std::to_string(u.too_large) + " granules larger than the impeller-floor gap";
     }
     log.info(line);
@@ -292,10 +416,32 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
       }
       log.info("DEM alone: " + std::to_string(reports.size()) + " windows to t = " + cfg::format_number(sys->time) +
                " s; the PBM runs on their time-weighted mean kernels");
-      model.net1->apply(mean);
-      sol = pbm::integrate_model(*model.net1, N0, times, opt, pbm::Triggers{}, {}, on_output);
+      // The mean spray split, applied at the process's spray switches (the only roots of this PBM).
+      std::vector<double> split(nc, 0.0);
+      for (std::size_t w = 0; w < reports.size(); ++w)
+        for (std::size_t c = 0; c < nc && c < src->kernels()[w].spray_split.size(); ++c) split[c] += src->kernels()[w].spray_split[c] * reports[w].dem_time / T;
+      auto spray_at = [&](double t) {
+        pbm::KernelUpdate u;
+        for (std::size_t c = 0; c < nc; ++c) u.spray_rates.emplace_back(c, sched.rate_at(t) * split[c]);
+        return u;
+      };
+      mean.spray_rates = spray_at(0.0).spray_rates;
+      if (!two_d) mean.spray_rates.clear();
+      pbm::Triggers events;
+      events.events = two_d ? sched.events(pc.end_time) : std::vector<double>{};
+      const pbm::TriggerHook hook = [&](double t, const std::vector<double>&, const std::string&) -> std::optional<pbm::KernelUpdate> {
+        return spray_at(t);
+      };
+      if (two_d) {
+        model.net2->apply(mean);
+        sol = pbm::integrate_model(*model.net2, N0, times, opt, events, hook, on_output);
+      } else {
+        model.net1->apply(mean);
+        sol = pbm::integrate_model(*model.net1, N0, times, opt, events, {}, on_output);
+      }
     } else {
-      CoupledResult r = run_coupled(*model.net1, N0, times, opt, model.triggers, announced, on_output, &start, on_window);
+      CoupledResult r = two_d ? run_coupled(*model.net2, N0, times, opt, triggers, announced, on_output, &start, on_window)
+                              : run_coupled(*model.net1, N0, times, opt, triggers, announced, on_output, &start, on_window);
       sol = std::move(r.solution);
     }
     if (sol.interrupted) {

@@ -50,6 +50,128 @@ std::vector<double> DemWindowSource::class_numbers() const {
   return n;
 }
 
+double DemWindowSource::granule_liquid(std::size_t i) const {
+  if (!s_.wet.enabled) return 0.0;
+  const auto& L = s_.wet.L;
+  return (L.ew[i] + L.eb[i] + L.iw[i] + L.ib[i] + L.bridged[i]) / s_.wet.liq.density;
+}
+
+namespace {
+/// Class of a granule's solid volume, or the nearest class at the grid's ends (the bed after an update
+/// holds pivot volumes; before the first it is checked to lie in the classes).
+std::size_t class_of(double v, const ClassesConfig& c) {
+  const int k = size_class(v, c);
+  if (k >= 0) return std::size_t(k);
+  return v < c.v_min ? 0 : std::size_t(c.count - 1);
+}
+}  // namespace
+
+std::vector<double> DemWindowSource::liquid_state(double* above) const {
+  const std::vector<double>& y = o_.liquid_pivots;
+  const std::size_t n = pivots_.size(), ny = y.size(), nc = std::size_t(c_.compartments.count());
+  if (ny == 0) throw std::logic_error("liquid_state: the source has no liquid pivots");
+  std::vector<double> N(nc * n * ny, 0.0);
+  double excess = 0;
+  for (std::size_t i = 0; i < s_.p.size(); ++i) {
+    if (!is_granule(s_, i)) continue;
+    const int cc = i < last_comp_.size() ? last_comp_[i] : 0;
+    const std::size_t c = cc >= 0 && std::size_t(cc) < nc ? std::size_t(cc) : 0;
+    const std::size_t k = class_of(granule_solid_volume(s_, i), c_.classes);
+    const double l = granule_liquid(i);
+    const LiquidSplit sp = split_liquid(l, y);
+    const std::size_t base = (c * n + k) * ny;
+    N[base + sp.lo] += sp.a;
+    if (sp.a < 1) N[base + sp.lo + 1] += 1 - sp.a;
+    if (l > y.back()) excess += l - y.back();
+  }
+  if (above) *above = excess;
+  return N;
+}
+
+void DemWindowSource::apply_process(double t) {
+  if (o_.rpm) {
+    const double rpm = o_.rpm(t);
+    if (rpm > 0 && rpm != rpm_now_) {
+      for (auto& m : s_.meshes)
+        if (m.rotating) m.set_speed(rpm * 2 * M_PI / 60.0, s_.time);
+      rpm_now_ = rpm;
+    }
+  }
+}
+
+void DemWindowSource::set_bed_liquid(const std::vector<double>& N, BedUpdate& u) {
+  const std::vector<double>& y = o_.liquid_pivots;
+  const std::size_t n = pivots_.size(), ny = y.size();
+  auto& w = s_.wet;
+  const double rho = w.liq.density;
+  // The PBM's numbers per (solid class, liquid class), summed over its compartments, and its totals.
+  std::vector<double> number(n * ny, 0.0);
+  for (std::size_t q = 0; q < N.size(); ++q) number[q % (n * ny)] += N[q];
+  for (std::size_t q = 0; q < number.size(); ++q) {
+    u.liquid_pbm += number[q] * y[q % ny];
+    u.solid_pbm += number[q] * pivots_[q / ny];
+  }
+  // Droplets still in flight from the last window's probe spray: their liquid is not the process's (the
+  // PBM counts the sprayed liquid), so they leave, booked as set by the coupling.
+  std::vector<char> keep(s_.p.size(), 1);
+  bool any = false;
+  for (std::size_t i = 0; i < s_.p.size(); ++i)
+    if (w.kind(s_.p.mat[i]) == Kind::Droplet) {
+      u.droplets_removed += (w.L.ew[i] + w.L.eb[i]) / rho;
+      w.water_coupled -= w.L.ew[i];
+      w.binder_coupled -= w.L.eb[i];
+      w.L.ew[i] = w.L.eb[i] = 0;
+      keep[i] = 0;
+      any = true;
+    }
+  if (any) s_.remove_particles(keep);
+  // The granules by class, with their liquid now.
+  std::vector<std::vector<std::size_t>> members(n);
+  double solid = 0, ext_binder = 0, ext_liquid = 0;
+  for (std::size_t i = 0; i < s_.p.size(); ++i) {
+    if (!is_granule(s_, i)) continue;
+    const double v = granule_solid_volume(s_, i);
+    solid += v;
+    members[class_of(v, c_.classes)].push_back(i);
+    u.liquid_before += granule_liquid(i);
+    ext_binder += w.L.eb[i];
+    ext_liquid += w.L.ew[i] + w.L.eb[i];
+  }
+  // A granule that was dry takes its liquid at the bed's mean surface concentration (the nozzle's when
+  // nothing is wet yet: WBA's binder solution, DBA's water).
+  double c_new = ext_liquid > 0 ? ext_binder / ext_liquid : (w.nozzles.empty() ? 0.0 : w.nozzles[0].concentration);
+  std::vector<std::pair<std::size_t, double>> target;
+  double assigned = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    std::vector<double> cur;
+    for (std::size_t i : members[k]) cur.push_back(granule_liquid(i));
+    const std::vector<double> l = assign_liquid(cur, std::vector<double>(number.begin() + long(k * ny), number.begin() + long((k + 1) * ny)), y);
+    for (std::size_t j = 0; j < l.size(); ++j) {
+      target.emplace_back(members[k][j], l[j]);
+      assigned += l[j];
+    }
+  }
+  // The bed's liquid-to-solid ratio is the PBM's (its numbers are the bed's up to the whole-granule
+  // rounding): one factor on the rank assignment. A PBM whose liquid fell on no granule of the bed (too
+  // few of a class) gives it by surface, x^(2/3).
+  const double total = u.solid_pbm > 0 ? u.liquid_pbm * solid / u.solid_pbm : 0.0;
+  if (!(assigned > 0) && total > 0) {
+    assigned = 0;
+    for (auto& [i, l] : target) assigned += (l = std::pow(granule_solid_volume(s_, i), 2.0 / 3.0));
+  }
+  const double f = assigned > 0 ? total / assigned : 0.0;
+  for (auto& [i, l] : target) {
+    double mass = l * f * rho - w.L.bridged[i];
+    if (mass < 0) {
+      ++u.liquid_short;
+      mass = 0;
+    }
+    w.set_liquid(s_.p, i, mass, c_new);
+  }
+  for (std::size_t i = 0; i < s_.p.size(); ++i)
+    if (is_granule(s_, i)) u.liquid_after += granule_liquid(i);
+}
+
 namespace {
 /// Ends a window as soon as the statistics have finished one.
 struct StopAfterOne : dem::StepObserver {
@@ -94,8 +216,12 @@ BedUpdate DemWindowSource::update_bed(double t, const std::vector<double>& N) {
   u.t = t;
   const std::size_t n = pivots_.size();
   if (N.empty() || N.size() % n != 0) throw std::invalid_argument("coupling: a PBM state of " + std::to_string(N.size()) + " numbers for " + std::to_string(n) + " classes");
+  const std::size_t ny = std::max<std::size_t>(1, o_.liquid_pivots.size());
+  if (N.size() % (n * ny) != 0)
+    throw std::invalid_argument("coupling: a PBM state of " + std::to_string(N.size()) + " numbers for " + std::to_string(n) + " x " +
+                                std::to_string(ny) + " classes");
   std::vector<double> per_class(n, 0.0);
-  for (std::size_t q = 0; q < N.size(); ++q) per_class[q % n] += N[q];
+  for (std::size_t q = 0; q < N.size(); ++q) per_class[(q / ny) % n] += N[q];
   // The bed's granules and their solid volumes.
   std::vector<std::size_t> slot;
   std::vector<double> cur;
@@ -200,6 +326,7 @@ BedUpdate DemWindowSource::update_bed(double t, const std::vector<double>& N) {
   residual_ = plan.residual + not_placed;
   u.residual = residual_;
   u.not_placed = not_placed;
+  if (!o_.liquid_pivots.empty() && s_.wet.enabled) set_bed_liquid(N, u);
   settle(u);
   u.bed_volume = bed_volume();
   for (std::size_t i = 0; i < s_.p.size(); ++i) {
@@ -214,8 +341,16 @@ WindowReport DemWindowSource::window(double t, const std::vector<double>& N, con
   WindowReport rep;
   const double w0 = omp_get_wtime(), d0 = s_.time;
   const long long steps0 = s_.step_count;
+  // The process schedule at t: the impeller's speed before the bed settles, the nozzles off while the
+  // bed is updated and settles and on for the statistics window only while the process sprays.
+  apply_process(t);
+  const bool spray = s_.wet.enabled && !s_.wet.nozzles.empty() && o_.spraying;
   // No state, or the start: a probe of the bed as it is.
-  if (!N.empty() && why != "start") updates_.push_back(update_bed(t, N));
+  if (!N.empty() && why != "start") {
+    if (spray) s_.wet.set_spraying(false, s_.time);
+    updates_.push_back(update_bed(t, N));
+  }
+  if (spray) s_.wet.set_spraying(o_.spraying(t), s_.time);
   // One statistics window from now.
   CouplingConfig cc = c_;
   cc.window.start = s_.time;
@@ -228,6 +363,8 @@ WindowReport DemWindowSource::window(double t, const std::vector<double>& N, con
     throw std::runtime_error("coupling: the DEM window at process time " + std::to_string(t) + " s ended before its statistics did");
   const WindowStats& w = st.windows()[0];
   windows_.push_back(w);
+  last_comp_.assign(s_.p.size(), 0);
+  for (std::size_t i = 0; i < s_.p.size(); ++i) last_comp_[i] = st.compartment(i);
   PbmKernels k = pbm_kernels(w, pivots_, o_.coalescence, c_.speed_max);
   for (std::size_t c = 0; c < k.compartments; ++c) {
     if (o_.kernel == "all") {
@@ -241,6 +378,35 @@ WindowReport DemWindowSource::window(double t, const std::vector<double>& N, con
     // pair (0 for a compartment that was empty).
     const double V = w.comp[c].volume;
     for (double& b : k.beta[c]) b = V > 0 ? b / V : 0.0;
+  }
+  // The spray split: where the window's spray went. A window without spray (the process is not spraying,
+  // or nothing was absorbed yet) keeps the last measured split, or shares by the compartments' populations.
+  double split_sum = 0;
+  for (double x : k.spray_split) split_sum += x;
+  if (split_sum > 0) last_split_ = k.spray_split;
+  else if (!last_split_.empty()) k.spray_split = last_split_;
+  else {
+    double pop = 0;
+    for (const auto& c : w.comp) pop += c.number;
+    k.spray_split.assign(k.compartments, pop > 0 ? 0.0 : 1.0 / double(k.compartments));
+    for (std::size_t c = 0; c < k.compartments && pop > 0; ++c) k.spray_split[c] = w.comp[c].number / pop;
+  }
+  // A compartment the PBM holds less than one granule in cannot take a share of the spray (its few
+  // granules' liquid would run off the grid): its share goes to the others in proportion to theirs.
+  if (!N.empty() && k.spray_split.size() == k.compartments) {
+    const std::size_t per = N.size() / k.compartments;
+    std::vector<double> split = k.spray_split;
+    double kept = 0;
+    for (std::size_t c = 0; c < k.compartments; ++c) {
+      double pop = 0;
+      for (std::size_t q = c * per; q < (c + 1) * per; ++q) pop += N[q];
+      if (pop < 1) split[c] = 0;
+      kept += split[c];
+    }
+    if (kept > 0 && kept < 1 - 1e-15) {
+      for (double& x : split) x /= kept;
+      k.spray_split = split;
+    }
   }
   kernels_.push_back(k);
   const double rate = o_.with_spray && o_.sprayed_volume_rate ? o_.sprayed_volume_rate(t) : 0.0;

@@ -92,4 +92,37 @@ ResamplePlan resample_bed(const std::vector<double>& current, const std::vector<
   return plan;
 }
 
+LiquidSplit split_liquid(double l, const std::vector<double>& y) {
+  LiquidSplit out;
+  if (y.empty() || !(l > y.front())) return out;  // dry (or no grid): all on the first pivot
+  if (l >= y.back()) {
+    out.lo = y.size() - 1;
+    return out;
+  }
+  const auto it = std::upper_bound(y.begin(), y.end(), l);  // y[lo] <= l < y[lo + 1]
+  out.lo = std::size_t(it - y.begin()) - 1;
+  out.a = (y[out.lo + 1] - l) / (y[out.lo + 1] - y[out.lo]);
+  return out;
+}
+
+std::vector<double> assign_liquid(const std::vector<double>& current, const std::vector<double>& number, const std::vector<double>& y) {
+  if (number.size() != y.size()) throw std::invalid_argument("assign_liquid: numbers and pivots of different lengths");
+  const std::size_t m = current.size();
+  std::vector<double> out(m, 0.0);
+  double total = 0;
+  for (double v : number) total += std::max(0.0, v);
+  if (m == 0 || !(total > 0)) return out;
+  std::vector<std::size_t> order(m);
+  for (std::size_t j = 0; j < m; ++j) order[j] = j;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return current[a] > current[b]; });
+  std::size_t k = y.size();  // walking the pivots from the top
+  double cum = 0;
+  for (std::size_t j = 0; j < m; ++j) {
+    const double q = (double(j) + 0.5) / double(m) * total;
+    while (k > 0 && cum < q) cum += std::max(0.0, number[--k]);
+    out[order[j]] = y[k];
+  }
+  return out;
+}
+
 }  // namespace granulate::coupling

@@ -70,11 +70,22 @@ void MeshWall::prepare(double r_max) {
 
 void MeshWall::set_time(double t) {
   if (!rotating) return;
-  const double run = t > start_time ? t - start_time : 0.0;
-  angle_ = omega * run;
+  const double since = speed_since >= start_time ? speed_since : start_time;
+  const double run = t > since ? t - since : 0.0;
+  angle_ = (speed_since >= start_time ? speed_angle0 : 0.0) + omega * run;
   omega_now_ = t > start_time ? omega : 0.0;
   c_ = std::cos(angle_);
   s_ = std::sin(angle_);
+}
+
+void MeshWall::set_speed(double new_omega, double t) {
+  if (t > start_time) {
+    set_time(t);
+    speed_angle0 = angle_;
+    speed_since = t;
+  }
+  omega = new_omega;
+  set_time(t);
 }
 
 std::vector<Vec3> MeshWall::lab_vertices() const {

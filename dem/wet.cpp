@@ -8,6 +8,7 @@
 // the thread count. The physics of every term is a pure function of wet_terms.hpp.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <omp.h>
 
@@ -456,13 +457,39 @@ WetBalance WetModel::balance(const Particles& p) const {
   b.water_lost = water_lost;
   b.binder_lost = binder_lost;
   b.binder_initial = binder_initial;
-  const double w_in = b.water_sprayed + water_initial;
+  b.water_coupled = water_coupled;
+  b.binder_coupled = binder_coupled;
+  const double w_in = b.water_sprayed + water_initial + water_coupled;
   const double w_now = b.water_droplets + b.water_external + b.water_internal + b.water_bridges + b.water_lost;
-  const double b_in = b.binder_sprayed + b.binder_initial;
+  const double b_in = b.binder_sprayed + b.binder_initial + binder_coupled;
   const double b_now = b.binder_powder + b.binder_droplets + b.binder_external + b.binder_internal + b.binder_bridges + b.binder_lost;
   b.water_error = w_in > 0 ? w_now / w_in - 1 : w_now;
   b.binder_error = b_in > 0 ? b_now / b_in - 1 : b_now;
   return b;
+}
+
+void WetModel::set_spraying(bool on, double time) {
+  for (Nozzle& nz : nozzles) {
+    if (on) {
+      // due = rate (min(t, stop) - start) equals what was inserted at `time`, and grows at the rate from there.
+      nz.start = time - (nz.rate > 0 ? nz.inserted_mass / nz.rate : 0.0);
+      nz.stop = std::numeric_limits<double>::infinity();
+      nz.next_insert = time;
+    } else if (nz.stop > time) {
+      nz.stop = std::max(nz.start, time);
+    }
+  }
+}
+
+void WetModel::set_liquid(Particles& p, std::size_t i, double mass, double c_new) {
+  const WetMaterial& m = mat[std::size_t(p.mat[i])];
+  const double capacity = wet::pore_room(m.porosity, p.r[i], liq.density, 0.0);
+  const wet::LiquidSet now{L.ew[i], L.eb[i], L.iw[i], L.ib[i]};
+  const wet::LiquidSet to = wet::set_liquid(now, mass, c_new, capacity);
+  water_coupled += (to.ew + to.iw) - (now.ew + now.iw);
+  binder_coupled += (to.eb + to.ib) - (now.eb + now.ib);
+  L.ew[i] = to.ew; L.eb[i] = to.eb; L.iw[i] = to.iw; L.ib[i] = to.ib;
+  update_mass(p, i);
 }
 
 }  // namespace granulate::dem

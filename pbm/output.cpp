@@ -32,7 +32,10 @@ PbmWriter::PbmWriter(const std::string& path, const PbmConfig& c, const Grid& gr
   h5::dataset(g, "pivots", grid.x, {n});
   h5::dataset(g, "edges", grid.edge, {n + 1});
   const std::size_t nl = lgrid ? lgrid->size() : 1;
-  for (std::size_t q = 0; q < N0.size(); ++q) solid0_ += N0[q] * grid.x[(q / nl) % n];
+  for (std::size_t q = 0; q < N0.size(); ++q) {
+    solid0_ += N0[q] * grid.x[(q / nl) % n];
+    if (lgrid) liquid0_ += N0[q] * lgrid->y[q % nl];
+  }
   times_ = h5::Series(root, "times", {});
   number_ = h5::Series(root, "number", {nc, n});
   moments_ = h5::Series(root, "moments", {nc, 3});
@@ -102,7 +105,9 @@ void PbmWriter::append(const std::vector<double>& N, const std::vector<double>& 
     overflow_.append(&ex[2]);
     double lv = 0;
     for (double l : liquid) lv += l;
-    const double lerr = ex[3] > 0 ? (lv + ex[1] + ex[2]) / ex[3] - 1 : 0.0;
+    // Liquid held + carried off the grid + overflowed against what the granules started with + sprayed.
+    const double lin = liquid0_ + ex[3];
+    const double lerr = lin > 0 ? (lv + ex[1] + ex[2]) / lin - 1 : 0.0;
     liquid_error_.append(&lerr);
   }
 }

@@ -255,6 +255,25 @@ TEST(Resample, TheBedTakesThePbmStateConservingVolumeWithABoundedResidual) {
   EXPECT_THROW(resample_bed(bed, pivots, std::vector<double>(8, 1.0), 0.0), std::invalid_argument);
 }
 
+TEST(Resample, LiquidGoesOnThePivotsConservingNumberAndLiquidAndTheWettestStayWettest) {
+  // The fixed-pivot split of a granule's liquid (the PBM's initial state from the bed) conserves its number
+  // and its liquid; the rank assignment (PBM -> DEM) gives the wettest granules the PBM's wettest pivots.
+  const std::vector<double> y{0.0, 1.0, 2.0, 4.0, 8.0};
+  for (double l : {0.0, 0.3, 1.0, 2.5, 7.99}) {
+    const LiquidSplit s = split_liquid(l, y);
+    const double b = s.a < 1 ? 1 - s.a : 0.0;
+    EXPECT_NEAR(s.a + b, 1.0, 1e-15) << l;
+    EXPECT_NEAR(s.a * y[s.lo] + (s.lo + 1 < y.size() ? b * y[s.lo + 1] : 0.0), l, 1e-14) << l;
+  }
+  EXPECT_EQ(split_liquid(9.0, y).lo, 4u);  // beyond the last pivot: there (the caller reports the excess)
+  // 6 granules; the PBM: half dry, a third on pivot 2, a sixth on pivot 8.
+  const std::vector<double> cur{0.5, 0.0, 3.0, 0.1, 0.0, 0.2};
+  const std::vector<double> got = assign_liquid(cur, {3, 0, 2, 0, 1}, y);
+  const std::vector<double> want{2.0, 0.0, 8.0, 0.0, 0.0, 2.0};  // ranks: 3.0 > 0.5 > 0.2 > 0.1 > 0 = 0
+  for (std::size_t j = 0; j < cur.size(); ++j) EXPECT_EQ(got[j], want[j]) << j;
+  EXPECT_EQ(assign_liquid(cur, {0, 0, 0, 0, 0}, y), std::vector<double>(6, 0.0));
+}
+
 TEST(CoupledRun, GranulateCoupleRunsAWindowAtEveryTriggerAndConservesTheBed) {
   // A dry box of 300 poured spheres and a two-compartment PBM on the coupling's 8 classes, every collision
   // coalescing (kernel: all), windows at 30 % mean-size growth or every 2 s: the PBM starts from the bed,
@@ -405,6 +424,131 @@ TEST(CoupledRun, ABedUpdateInAWetSceneKeepsItsLiquidAndItsSolidVolume) {
   EXPECT_LT(std::fabs(b.binder_error), 1e-12);
   EXPECT_NEAR(u.bed_volume + u.residual, V0, 1e-9 * V0);
   EXPECT_GT(r.dem_steps, 0);
+}
+
+namespace {
+/// examples/wet-cup.yaml (60 API, 10 binder, sprayed from above at 300 g/min = 5e-6 m^3/s) with a coupling
+/// section whose classes are centred on its 2 mm spheres, and a solid x liquid PBM on those classes.
+struct WetCoupledCase {
+  std::string dir;
+  explicit WetCoupledCase(const std::string& name) {
+    namespace t = granulate::test;
+    dir = t::cli_dir(name);
+    std::string scene = t::slurp(std::string(GRANULATE_SOURCE_DIR) + "/examples/wet-cup.yaml");
+    scene.replace(scene.find("end_time: 0.3"), 13, "end_time: 10");
+    scene += "coupling:\n  classes: {v_min: 2.3695e-8, ratio: 2, count: 6}\n  window: {start: 0.02, length: 0.02, batches: 2}\n";
+    t::write_file(dir + "/scene.yaml", scene);
+    t::write_file(dir + "/pbm.yaml", pbm());
+  }
+  static std::string pbm(const std::string& liquid = "{l_min: 1.0e-11, ratio: 2.0, classes: 20}", const std::string& extra = "") {
+    return "grid: {v_min: 2.3695e-8, ratio: 2, classes: 6}\nliquid_grid: " + liquid +
+           "\ncompartments:\n"
+           "  - {name: bulk, kernel: {type: constant, beta0: 1.0e-3}, initial: {distribution: monodisperse, number: 1, mean_volume: 3.35e-8}" +
+           extra +
+           "}\n"
+           "  - {name: zone, kernel: {type: constant, beta0: 1.0e-3}, initial: {distribution: monodisperse, number: 1, mean_volume: 3.35e-8}}\n"
+           "exchange:\n  - {from: zone, to: bulk, rate: 0.1}\n  - {from: bulk, to: zone, rate: 0.1}\n"
+           "triggers: {interval: 0.3}\nsolver: {rtol: 1.0e-8, atol: 1.0e-12}\nend_time: 1.0\noutput_interval: 0.1\n";
+  }
+};
+double h5_attr(const H5::H5Object& o, const char* name) {
+  double v = 0;
+  o.openAttribute(name).read(H5::PredType::NATIVE_DOUBLE, &v);
+  return v;
+}
+std::vector<double> h5_read(const H5::H5File& f, const char* name) {
+  H5::DataSet ds = f.openDataSet(name);
+  std::vector<double> v(std::size_t(ds.getSpace().getSimpleExtentNpoints()));
+  if (!v.empty()) ds.read(v.data(), H5::PredType::NATIVE_DOUBLE);
+  return v;
+}
+}  // namespace
+
+TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
+  // The wet cup coupled to a solid x liquid PBM, liquid added from 0 to 0.5 s of process time, then wet
+  // massing to 1 s; windows at the start, every 0.3 s and at the spray's stop (a process event).
+  // - the PBM starts with the bed's liquid (the start window's granules on the liquid pivots, exactly);
+  // - every PBM -> DEM update gives the bed the PBM's liquid content: liquid / solid equal to round-off;
+  // - the sprayed liquid is counted once, by the PBM: its sprayed total is rate x 0.5 s and its liquid
+  //   balance (held + overflow against start + sprayed) within 10 rtol, although the DEM's windows
+  //   sprayed (probe) liquid of their own; the DEM's water balance, with what the coupling set booked in,
+  //   closes to round-off at every window;
+  // - each trigger one window at its time (1e-6), the spray's stop among them, no spray after it.
+  namespace t = granulate::test;
+  WetCoupledCase c("couple_wet");
+  const std::string cfg = t::write_file(c.dir + "/couple.yaml",
+                                        "scene: scene.yaml\npbm: pbm.yaml\nkernel: wet\nsettle_max: 0.01\nprocess: {spray_start: 0, spray_stop: 0.5}\n");
+  ASSERT_EQ(t::run_program({"couple", cfg, "--out", c.dir + "/r", "--quiet"}, c.dir + "/out.txt"), 0) << t::slurp(c.dir + "/out.txt");
+  EXPECT_EQ(t::h5_status(c.dir + "/r/couple.h5"), "complete");
+  H5::H5File f(c.dir + "/r/couple.h5", H5F_ACC_RDONLY);
+  const std::vector<double> liquid = h5_read(f, "/liquid_volume"), sprayed = h5_read(f, "/mass_balance/liquid_sprayed"),
+                            lerr = h5_read(f, "/mass_balance/liquid_relative_error"), trig = h5_read(f, "/trigger_times");
+  H5::Group ws = f.openGroup("/coupling/windows");
+  ASSERT_EQ(ws.getNumObjs(), 4u);
+  ASSERT_EQ(trig.size(), 3u);
+  const double want_t[] = {0.0, 0.3, 0.5, 0.8};
+  const char* want_why[] = {"start", "interval", "process event", "interval"};
+  double worst_ratio = 0, worst_dem = 0, probe = 0;
+  for (std::size_t k = 0; k < 4; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "w%05zu", k);
+    H5::Group g = ws.openGroup(name);
+    EXPECT_NEAR(h5_attr(g, "t"), want_t[k], 1e-6) << name;
+    if (k > 0) {
+      EXPECT_NEAR(trig[k - 1], want_t[k], 1e-6);
+    }
+    std::string why;
+    g.openAttribute("why").read(g.openAttribute("why").getStrType(), why);
+    EXPECT_EQ(why, want_why[k]);
+    EXPECT_NEAR(h5_attr(g, "spray_rate"), k < 2 ? 5e-6 : 0.0, 1e-18) << name;
+    worst_dem = std::max({worst_dem, std::fabs(h5_attr(g, "dem_water_error")), std::fabs(h5_attr(g, "dem_binder_error"))});
+    probe = h5_attr(g, "dem_water_sprayed");
+    if (k == 0) {
+      // The PBM's initial liquid is the bed's at the start window's end.
+      EXPECT_NEAR(liquid[0] + liquid[1], h5_attr(g, "bed_liquid"), 1e-12 * h5_attr(g, "bed_liquid"));
+      EXPECT_GT(h5_attr(g, "bed_liquid"), 0.0);
+      continue;
+    }
+    EXPECT_EQ(h5_attr(g, "liquid_short"), 0.0) << name;
+    const double ratio_dem = h5_attr(g, "liquid_after") / h5_attr(g, "bed_volume"), ratio_pbm = h5_attr(g, "liquid_pbm") / h5_attr(g, "solid_pbm");
+    worst_ratio = std::max(worst_ratio, std::fabs(ratio_dem / ratio_pbm - 1));
+  }
+  double worst_l = 0;
+  for (double e : lerr) worst_l = std::max(worst_l, std::fabs(e));
+  std::printf("measured: PBM sprayed %.6e m^3 (rate x 0.5 s = 2.5e-6), liquid balance worst %.2e; the DEM's probe spray %.3e kg of water "
+              "not counted; bed liquid / solid against the PBM's worst %.2e; DEM balances worst %.2e\n",
+              sprayed.back(), worst_l, probe, worst_ratio, worst_dem);
+  // 10 rtol (rtol 1e-8; atol 1e-12: the wet cup's static zone empties in the PBM, as its DEM exchange
+  // says, and the default atol of 1e-10 granules is then too coarse for the last of them)
+  EXPECT_NEAR(sprayed.back(), 5e-6 * 0.5, 1e-7 * 2.5e-6);
+  EXPECT_LT(worst_l, 1e-7);
+  EXPECT_LT(worst_ratio, 1e-12);
+  EXPECT_LT(worst_dem, 1e-12);
+  EXPECT_GT(probe, 0.0);
+}
+
+TEST(CoupledRun, ContradictorySchedulesAndALiquidGridTooSmallAreRefusedBeforeAnyOutput) {
+  // Each bad input exits 2 with the key named and writes no couple.h5.
+  namespace t = granulate::test;
+  WetCoupledCase c("couple_bad_schedule");
+  t::write_file(c.dir + "/pbm_spray.yaml", WetCoupledCase::pbm("{l_min: 1.0e-11, ratio: 2.0, classes: 20}", ", spray_rate: 1.0e-6"));
+  t::write_file(c.dir + "/pbm_small.yaml", WetCoupledCase::pbm("{l_min: 1.0e-15, ratio: 2.0, classes: 3}"));
+  const std::string base = "scene: scene.yaml\nkernel: wet\nsettle_max: 0.01\n";
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {"pbm: pbm.yaml\nprocess: {spray_start: 0.6, spray_stop: 0.5}\n", "process.spray_stop"},
+      {"pbm: pbm.yaml\nprocess: {spray_stop: 2.0}\n", "process.spray_stop"},
+      {"pbm: pbm_spray.yaml\n", "spray schedule of its own"},
+      {"pbm: pbm.yaml\nprocess: {rpm: [{time: 0.5, rpm: 300}, {time: 0.4, rpm: 200}]}\n", "process.rpm[1].time"},
+      {"pbm: pbm.yaml\nprocess: {rpm: [{time: 0.5, rpm: 300}]}\n", "a scene with an impeller"},
+      {"pbm: pbm_small.yaml\n", "beyond the grid's last pivot"},
+  };
+  for (std::size_t k = 0; k < cases.size(); ++k) {
+    const std::string cfg = t::write_file(c.dir + "/bad" + std::to_string(k) + ".yaml", base + cases[k].first);
+    const std::string out = c.dir + "/out" + std::to_string(k) + ".txt", run = c.dir + "/r" + std::to_string(k);
+    EXPECT_EQ(t::run_program({"couple", cfg, "--out", run, "--quiet"}, out), 2) << cases[k].first << t::slurp(out);
+    EXPECT_NE(t::slurp(out).find(cases[k].second), std::string::npos) << cases[k].first << t::slurp(out);
+    EXPECT_FALSE(std::filesystem::exists(run + "/couple.h5")) << cases[k].first;
+  }
 }
 
 TEST(ProcessSchedule, TheSprayStartsAndStopsAtItsTimesAndIsCountedOnce) {

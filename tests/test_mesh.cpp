@@ -213,3 +213,26 @@ TEST(Mesh, RotatingPlateCarriesRestingParticleAtSurfaceVelocity) {
   EXPECT_NEAR(norm(v - vwall), 0.0, 0.01 * 2 * M_PI * rho);
   EXPECT_NEAR(rho, 0.004, 2e-4);  // friction holds it (centripetal a = 0.16 m/s^2 << mu g)
 }
+
+TEST(Mesh, ASpeedChangeKeepsTheAngleContinuousAndTurnsAtTheNewRate) {
+  // A coupled run's process schedule changes the impeller speed mid-run (MeshWall::set_speed): the angle is
+  // continuous at the change and grows at the new rate from there; a change before the start only sets the
+  // speed. Angles are exact products of rates and times, compared to 1e-12 rad.
+  MeshWall w;
+  w.mesh = flat_fan(0.01);
+  w.rotating = true;
+  w.omega = 2 * M_PI;  // 60 rpm
+  w.start_time = 0.1;
+  w.prepare(1e-3);
+  w.set_speed(4 * M_PI, 0.05);  // before the start: the speed only
+  w.set_time(0.3);
+  EXPECT_NEAR(w.angle(), 4 * M_PI * 0.2, 1e-12);
+  w.set_speed(M_PI, 0.3);  // 30 rpm from 0.3 s
+  EXPECT_NEAR(w.angle(), 4 * M_PI * 0.2, 1e-12);
+  w.set_time(0.5);
+  EXPECT_NEAR(w.angle(), 4 * M_PI * 0.2 + M_PI * 0.2, 1e-12);
+  EXPECT_NEAR(w.angular_velocity().z, M_PI, 1e-15);
+  w.set_speed(3 * M_PI, 0.5);
+  w.set_time(0.6);
+  EXPECT_NEAR(w.angle(), 4 * M_PI * 0.2 + M_PI * 0.2 + 3 * M_PI * 0.1, 1e-12);
+}

@@ -218,3 +218,26 @@ TEST(WetTerms, BridgesTakeTheirSharesAndMixViscosityAndSurfaceTensionByVolume) {
   EXPECT_EQ(wt::dissolution(4e-6, 4e-6 * 0.12 / 0.88, 0.12, k, 1e-3, 1.0, 1200, 1e-5), 0.0);  // saturated
   std::printf("measured: equal-sphere share %.7f; mixed bridge mu %.6f Pa s (volume mean 0.393627)\n", (same.wi + same.bi) / (w + bnd), mix.mu);
 }
+
+TEST(WetTerms, SetLiquidKeepsTheSplitAndTheConcentrationsAndBooksWaterAndBinderApart) {
+  // PBM -> DEM (wet::set_liquid): a wet particle's liquid scaled to the target keeps its surface / pore split
+  // and each part's concentration; a dry one takes it on its surface at c_new; pore liquid beyond the pores'
+  // capacity moves to the surface. Hand values, to round-off.
+  const wt::LiquidSet now{0.6, 0.03, 0.3, 0.015};  // kg: surface c = 0.0476, pores the same
+  const wt::LiquidSet a = wt::set_liquid(now, 2 * 0.945, 0.1, 10.0);
+  EXPECT_NEAR(a.ew, 1.2, 1e-14);
+  EXPECT_NEAR(a.eb, 0.06, 1e-15);
+  EXPECT_NEAR(a.iw, 0.6, 1e-14);
+  EXPECT_NEAR(a.ib, 0.03, 1e-15);
+  const wt::LiquidSet dry = wt::set_liquid(wt::LiquidSet{}, 0.5, 0.05, 10.0);
+  EXPECT_NEAR(dry.ew, 0.475, 1e-15);
+  EXPECT_NEAR(dry.eb, 0.025, 1e-15);
+  EXPECT_EQ(dry.iw + dry.ib, 0.0);
+  // Pores of 0.45 kg: of the 0.63 kg scaled into them, 0.18 kg (2/7 of each part) moves to the surface.
+  const wt::LiquidSet full = wt::set_liquid(now, 3 * 0.945, 0.0, 0.45);
+  EXPECT_NEAR(full.iw + full.ib, 0.45, 1e-14);
+  EXPECT_NEAR(full.ew + full.eb + full.iw + full.ib, 3 * 0.945, 1e-14);
+  EXPECT_NEAR(full.ib / (full.iw + full.ib), 0.015 / 0.315, 1e-14);
+  const wt::LiquidSet none = wt::set_liquid(now, -1.0, 0.0, 1.0);
+  EXPECT_EQ(none.ew + none.eb + none.iw + none.ib, 0.0);
+}

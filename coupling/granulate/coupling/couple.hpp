@@ -5,12 +5,44 @@
 // at every trigger (triggers.* of the PBM configuration, triggers.interval for fixed-interval coupling).
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "granulate/config.hpp"
 
 namespace granulate::coupling {
 
 using cfg::Spec;
+
+/// One change of the impeller speed in the process schedule.
+struct RpmChange {
+  double time = 0, rpm = 0;
+  template <class V>
+  void describe(V& v) {
+    v.num("time", time, Spec("Process time of the change").unit("s").gt(0).required());
+    v.num("rpm", rpm, Spec("Impeller speed from then on (every rotating mesh of the scene)").unit("1/min").gt(0).required());
+  }
+};
+
+/// The process schedule the PBM's clock follows (docs/coupling.md, "Process clock"): liquid addition from
+/// spray_start to spray_stop, wet massing from there to the PBM's end_time, impeller speed changes. Each
+/// switch is a process event: a root of the PBM and a DEM window.
+struct ProcessConfig {
+  double spray_start = 0;
+  std::optional<double> spray_stop;  // s; default spray_start + the scene's spraying time
+  std::optional<double> spray_rate;  // m^3/s of liquid; default the scene's nozzles
+  std::vector<RpmChange> rpm;
+  template <class V>
+  void describe(V& v) {
+    v.num("spray_start", spray_start, Spec("Process time the liquid addition starts").unit("s").ge(0));
+    v.opt_num("spray_stop", spray_stop,
+              Spec("Process time it stops (wet massing from then to the PBM's end_time); default: spray_start + the scene's nozzles' "
+                   "stop_time - start_time").unit("s").gt(0));
+    v.opt_num("spray_rate", spray_rate,
+              Spec("Liquid volume sprayed per second into the PBM (shared between its compartments by the DEM's spray split); default: the "
+                   "scene's nozzles' mass_rate / liquid density").unit("m^3/s").gt(0));
+    v.list("rpm", rpm, Spec("Impeller speed changes, ascending in time"));
+  }
+};
 
 struct CoupleConfig {
   std::string scene, pbm;
@@ -20,6 +52,7 @@ struct CoupleConfig {
   double settle_chunk = 0.005, settle_tolerance = 0.1, settle_max = 0.05;
   double growth_stage = 0.02;
   long long growth_steps = 20;
+  ProcessConfig process;
   template <class V>
   void describe(V& v) {
     v.text("scene", scene, Spec("DEM scene file (relative to this file) with a `coupling` section"));
@@ -40,6 +73,7 @@ struct CoupleConfig {
     v.num("settle_max", settle_max, Spec("Longest settling after an update").unit("s").gt(0));
     v.num("growth_stage", growth_stage, Spec("Largest relative radius change per stage when the bed takes new sizes").gt(0).le(1));
     v.integer("growth_steps", growth_steps, Spec("DEM steps after each growth stage").ge(1).le(1000000));
+    v.section("process", process, Spec("The process schedule: liquid addition, wet massing, impeller speed changes"));
   }
 };
 

@@ -33,6 +33,13 @@ struct DemSourceOptions {
   bool with_spray = false;        // the PBM has a liquid coordinate: pass the spray split on
   std::function<double(double)> sprayed_volume_rate;  // m^3/s of liquid sprayed at process time t
   unsigned seed = 1;              // placement of split-off granules
+  /// The PBM's liquid pivots (m^3 per granule, the first 0: dry), empty for a solid-volume PBM. With them the
+  /// PBM state is nc x n x ny and the bed's liquid per granule follows the PBM's at every update.
+  std::vector<double> liquid_pivots;
+  /// The process schedule at process time t: whether the nozzles spray during a window (the DEM probes
+  /// where the spray goes only while the process sprays) and the impeller speed (rpm, <= 0: unchanged).
+  std::function<bool(double)> spraying;
+  std::function<double(double)> rpm;
 };
 
 /// What one PBM -> DEM update did.
@@ -45,6 +52,12 @@ struct BedUpdate {
   double settle_time = 0;         // DEM seconds it took to settle
   bool settled = true;            // false: settle_max was reached
   std::size_t too_large = 0;      // granules larger than the impeller-floor gap (reported)
+  // Liquid (a PBM with a liquid coordinate): the granules' liquid volume before and after the update and
+  // what the PBM holds, all m^3 (after / bed_volume = PBM liquid / PBM solid volume, to round-off);
+  // droplets in flight from the last window's probe spray are removed (their liquid is the PBM's to count).
+  double liquid_before = 0, liquid_after = 0, liquid_pbm = 0, solid_pbm = 0;
+  double droplets_removed = 0;    // m^3
+  std::size_t liquid_short = 0;   // granules whose bridges already hold more than their PBM liquid (kept)
 };
 
 class DemWindowSource : public WindowSource {
@@ -62,10 +75,19 @@ class DemWindowSource : public WindowSource {
   double bed_volume() const;
   /// The bed's granules as class numbers (the PBM's initial state is the DEM's bed).
   std::vector<double> class_numbers() const;
+  /// The bed now as a solid x liquid state, nc x n x ny (compartments as the last window's statistics left
+  /// them; each granule's liquid, surface + pores + its share of its bridges, on the liquid pivots by the
+  /// fixed-pivot split: number and liquid conserved; liquid beyond the last pivot is counted in `above`).
+  std::vector<double> liquid_state(double* above = nullptr) const;
+  /// Liquid volume a granule carries (m^3): surface, pores and what it gave to its bridges.
+  double granule_liquid(std::size_t i) const;
   double residual() const { return residual_; }
+  const dem::System& system() const { return s_; }
 
  private:
   BedUpdate update_bed(double t, const std::vector<double>& N);
+  void set_bed_liquid(const std::vector<double>& N, BedUpdate& u);
+  void apply_process(double t);
   void settle(BedUpdate& u);
 
   dem::System& s_;
@@ -78,6 +100,9 @@ class DemWindowSource : public WindowSource {
   std::vector<WindowStats> windows_;
   std::vector<BedUpdate> updates_;
   std::vector<PbmKernels> kernels_;
+  std::vector<int> last_comp_;         // compartment of each particle slot at the last window's end
+  std::vector<double> last_split_;     // the last spray split measured (a window without spray keeps it)
+  double rpm_now_ = -1;
 };
 
 }  // namespace granulate::coupling

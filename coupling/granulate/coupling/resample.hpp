@@ -35,4 +35,20 @@ struct ResamplePlan {
 ResamplePlan resample_bed(const std::vector<double>& current, const std::vector<double>& pivots, const std::vector<double>& N,
                           double carried);
 
+/// A liquid volume l (m^3) on liquid pivots y (ascending, y[0] = 0: dry) by the fixed-pivot split: a
+/// share `a` of the number on pivot `lo`, 1 - a on lo + 1, so that number and liquid are both conserved.
+/// Beyond the last pivot: all on the last one (the excess is the caller's to report).
+struct LiquidSplit {
+  std::size_t lo = 0;
+  double a = 1;
+};
+LiquidSplit split_liquid(double l, const std::vector<double>& y);
+
+/// PBM -> DEM for the liquid of one size class: `current` liquid of the class's granules (m^3, any order),
+/// the PBM's numbers per liquid class (`number`, any scale) on pivots y. The granules take the pivots by
+/// rank: the wettest now the wettest of the PBM's distribution, each granule the pivot of its quantile
+/// (j + 1/2) / m counted from the top, so who is wet survives the update where the PBM allows. The caller
+/// scales the result to the PBM's total (rounding to whole granules moves the mean).
+std::vector<double> assign_liquid(const std::vector<double>& current, const std::vector<double>& number, const std::vector<double>& y);
+
 }  // namespace granulate::coupling

@@ -80,6 +80,12 @@ class MeshWall {
   Vec3 axis_point{0, 0, 0}, axis{0, 0, 1};
   double omega = 0;       // rad/s
   double start_time = 0;  // s
+  // Speed changes (a coupled run's process schedule): from `speed_since` (s) the mesh turns at omega from
+  // the angle `speed_angle0` (rad) it had then, so the angle stays continuous. Before any change:
+  // speed_since = start_time, speed_angle0 = 0.
+  double speed_since = -1, speed_angle0 = 0;
+  /// Changes the rotation speed to `new_omega` (rad/s) at time t, the angle continuous.
+  void set_speed(double new_omega, double t);
 
   /// Builds topology and the broad-phase grid for particles of radius up to r_max.
   void prepare(double r_max);

@@ -125,6 +125,7 @@ struct Nozzle {
 /// Totals of the water and binder balances (SPEC §5), kg.
 struct WetBalance {
   double water_sprayed = 0, binder_sprayed = 0, binder_initial = 0;
+  double water_coupled = 0, binder_coupled = 0;  // net set into the bed by a coupled PBM (docs/coupling.md)
   double water_external = 0, water_internal = 0, water_bridges = 0, water_droplets = 0, water_lost = 0;
   double binder_powder = 0, binder_external = 0, binder_internal = 0, binder_bridges = 0, binder_droplets = 0, binder_lost = 0;
   double water_error = 0, binder_error = 0;  // relative closure errors
@@ -186,6 +187,8 @@ struct WetModel {
   // Liquid and binder that left with particles removed from the domain, and binder fully dissolved
   // particles: accounted so the balances close.
   double water_lost = 0, binder_lost = 0, binder_initial = 0, water_initial = 0, powder_initial = 0;
+  // Net water and binder a coupled population balance set into the bed (PBM -> DEM updates, kg; may be < 0).
+  double water_coupled = 0, binder_coupled = 0;
   long long absorbed = 0, bounced = 0, dissolved_particles = 0, bridges_formed = 0, bridges_ruptured = 0, implicit_limited = 0;
   WetTimers timers;
   Kind kind(int material) const { return mat[std::size_t(material)].kind; }
@@ -221,6 +224,13 @@ struct WetModel {
   void update_mass(Particles& p, std::size_t i) const;
   /// Water and binder balances (SPEC §5) of the state p.
   WetBalance balance(const Particles& p) const;
+  /// Switches every nozzle on (from `time`, at its rate, with no mass owed from before) or off (at `time`):
+  /// a coupled run's process schedule (spray while the process sprays). Rate-exact either way.
+  void set_spraying(bool on, double time);
+  /// Brings the liquid of particle i to `mass` kg (external + internal, bridges untouched) by
+  /// wet::set_liquid, a dry particle taking it at concentration c_new; the change is booked in
+  /// water_coupled / binder_coupled so the balances stay exact.
+  void set_liquid(Particles& p, std::size_t i, double mass, double c_new);
   /// Rebuilds the bridge incidence of n particles (and L.bridges).
   void build_incidence(std::size_t n);
 

@@ -71,6 +71,33 @@ inline double pore_room(double porosity, double r, double liquid_density, double
   return porosity * 4.0 / 3.0 * M_PI * r * r * r * liquid_density - internal;
 }
 
+/// A particle's liquid brought to `target` kg (external + internal) by a coupled population balance
+/// (docs/coupling.md, "PBM -> DEM"): the split between surface and pores and each part's concentration
+/// are kept (the DEM's penetration and dissolution history); a dry particle receives it on its surface at
+/// concentration `c_new`; pore liquid beyond `pore_capacity` (kg) moves to the surface. Water and binder
+/// are returned separately so that the caller books the change exactly.
+struct LiquidSet {
+  double ew = 0, eb = 0, iw = 0, ib = 0;
+};
+inline LiquidSet set_liquid(const LiquidSet& now, double target, double c_new, double pore_capacity) {
+  LiquidSet out;
+  target = std::max(0.0, target);
+  const double held = now.ew + now.eb + now.iw + now.ib;
+  if (held > 0) {
+    const double f = target / held;
+    out = {now.ew * f, now.eb * f, now.iw * f, now.ib * f};
+  } else {
+    out = {target * (1 - c_new), target * c_new, 0, 0};
+  }
+  const double internal = out.iw + out.ib;
+  if (internal > pore_capacity && internal > 0) {
+    const double move = (internal - std::max(0.0, pore_capacity)) / internal;  // fraction of the pore liquid
+    out.ew += out.iw * move; out.eb += out.ib * move;
+    out.iw -= out.iw * move; out.ib -= out.ib * move;
+  }
+  return out;
+}
+
 /// What an API with `room` takes of a droplet of water w and binder b (SPEC §3).
 struct Absorption {
   double mass = 0;            // taken, kg (0: the droplet bounces)

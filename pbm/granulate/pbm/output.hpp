@@ -36,7 +36,7 @@ class PbmWriter {
   Grid grid_;
   std::optional<LiquidGrid> lgrid_;  // absent for a 1-D model
   std::size_t nc_, written_ = 0, triggers_written_ = 0;
-  double solid0_ = 0, last_error_ = 0;
+  double solid0_ = 0, liquid0_ = 0, last_error_ = 0;
   h5::Series times_, number_, moments_, mean_, d10_, d50_, d90_, solid_, lost_, error_, triggers_;
   h5::Series number2_, liquid_, porosity_, sprayed_, overflow_, liquid_error_;  // 2-D only
   void append(const std::vector<double>& N, const std::vector<double>& extras, double t);
