@@ -89,7 +89,7 @@ lost_volume_warning of the volume left the grid), 1 internal error, 2 bad config
 failure, 4 I/O error, 130 interrupted
 )";
 
-const char* kCoupleHelp = R"(usage: granulate couple CONFIG [--out DIR] [--overwrite] [--quiet]
+const char* kCoupleHelp = R"(usage: granulate couple CONFIG [--out DIR | --resume DIR] [--overwrite] [--stop-after-windows N] [--quiet]
 
 Runs a population balance whose kernels come from DEM windows (docs/coupling.md, "Coupled runs"). CONFIG
 names a DEM scene with a `coupling` section and a PBM whose grid is the coupling's classes (keys in
@@ -99,10 +99,15 @@ triggers.interval for fixed-interval coupling), its bed first brought to the PBM
   couple.h5     the PBM state over time (the layout of pbm.h5) and /coupling/windows (one group per window:
                 when and why it ran, DEM steps and wall time, the kernels, exchange and bed update)
   couple.log    the log, one line per window
+  couple.chk, couple.dem.chk   the checkpoint (at the start and after every window) that --resume reads
 
 options:
   --out DIR     output folder (default runs/<config name>); an earlier run there is refused unless --overwrite
+  --resume DIR  continue the interrupted (or stopped) run in DIR from its last window, with the same CONFIG:
+                bit-identical to a run never interrupted where the DEM is deterministic
   --overwrite   replace the earlier run's files
+  --stop-after-windows N   stop (status "stopped", exit 130) once N windows are done in this invocation:
+                a long study split into sessions, each continued with --resume
   --quiet       no progress lines
 
 exit codes: 0 done, 2 bad configuration or input, 3 unstable DEM or solver failure (what was reached is
@@ -256,11 +261,24 @@ int real_main(int argc, char** argv) {
   }
   if (cmd == "couple") {
     if (has_help(rest)) { std::cout << kCoupleHelp; return 0; }
-    std::string config, out;
+    std::string config, out, resume;
     bool overwrite = false;
+    long long stop_after = 0;
     for (std::size_t i = 0; i < rest.size(); ++i) {
       if (rest[i] == "--out" && i + 1 < rest.size()) out = rest[++i];
       else if (rest[i] == "--out") return usage_error("--out needs a value", kCoupleHelp);
+      else if (rest[i] == "--resume" && i + 1 < rest.size()) resume = rest[++i];
+      else if (rest[i] == "--resume") return usage_error("--resume needs a folder", kCoupleHelp);
+      else if (rest[i] == "--stop-after-windows" && i + 1 < rest.size()) {
+        try {
+          std::size_t used = 0;
+          stop_after = std::stoll(rest[i + 1], &used);
+          if (used != rest[i + 1].size() || stop_after < 1) throw std::invalid_argument("");
+        } catch (const std::exception&) {
+          return usage_error("--stop-after-windows needs a whole number >= 1, not '" + rest[i + 1] + "'", kCoupleHelp);
+        }
+        ++i;
+      } else if (rest[i] == "--stop-after-windows") return usage_error("--stop-after-windows needs a number", kCoupleHelp);
       else if (rest[i] == "--overwrite") overwrite = true;
       else if (rest[i] == "--quiet") granulate::Log::get().set_quiet(true);
       else if (!rest[i].empty() && rest[i][0] == '-') return usage_error("unknown option " + rest[i], kCoupleHelp);
@@ -268,7 +286,9 @@ int real_main(int argc, char** argv) {
       else return usage_error("more than one CONFIG given", kCoupleHelp);
     }
     if (config.empty()) return usage_error("couple needs a CONFIG file", kCoupleHelp);
-    return granulate::coupling::run_couple(config, out, overwrite);
+    if (!out.empty() && !resume.empty()) return usage_error("give either --out or --resume", kCoupleHelp);
+    if (overwrite && !resume.empty()) return usage_error("--overwrite starts a new run: it cannot go with --resume", kCoupleHelp);
+    return granulate::coupling::run_couple(config, resume.empty() ? out : resume, overwrite, !resume.empty(), stop_after);
   }
   if (cmd == "export-kernel") {
     if (has_help(rest)) { std::cout << kExportHelp; return 0; }

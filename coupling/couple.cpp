@@ -8,11 +8,14 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <sstream>
 
+#include "granulate/coupling/checkpoint.hpp"
 #include "granulate/coupling/dem_source.hpp"
 #include "granulate/coupling/driver.hpp"
+#include "granulate/dem/checkpoint.hpp"
 #include "granulate/dem/config.hpp"
 #include "granulate/dem/setup.hpp"
 #include "granulate/dem/window.hpp"
@@ -69,6 +72,17 @@ struct Schedule {
   }
 };
 
+/// The DEM checkpoint that goes with a coupled checkpoint taken after `windows` windows: two files, used
+/// in turn, so that writing the next never touches the one the current couple.chk names.
+std::string ck_dem_name(std::uint64_t windows) { return windows % 2 ? "couple.dem.1.chk" : "couple.dem.0.chk"; }
+
+std::string read_text(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::ostringstream os;
+  os << f.rdbuf();
+  return os.str();
+}
+
 std::string resolve(const std::string& base, const std::string& f) {
   fs::path p = f;
   if (p.is_relative()) p = fs::path(base) / p;
@@ -101,9 +115,21 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
   h5::dataset(g, "kernel", beta, {nc, n, n});
   h5::dataset(g, "psi", psi, {nc, n, n});
   h5::dataset(g, "exchange", k.exchange, {nc, nc});
-  std::vector<double> number;
-  for (const auto& c : st.comp) number.push_back(c.number);
+  std::vector<double> number, viscosity;
+  for (const auto& c : st.comp) {
+    number.push_back(c.number);
+    // The compartment's mean external-liquid viscosity over its wet granules' classes, weighted by the
+    // classes' window-mean populations (Pa s; 0 without wet granules).
+    double wet = 0, mu = 0;
+    for (std::size_t i = 0; i < c.viscosity_mean.size() && i < c.N_mean.size(); ++i)
+      if (c.viscosity_mean[i] > 0) {
+        wet += c.N_mean[i];
+        mu += c.N_mean[i] * c.viscosity_mean[i];
+      }
+    viscosity.push_back(wet > 0 ? mu / wet : 0.0);
+  }
   h5::dataset(g, "dem_population", number, {nc});
+  h5::dataset(g, "dem_viscosity", viscosity, {nc});
   if (w.why != "start" && !src.updates().empty()) {
     const BedUpdate& u = src.updates().back();
     h5::attr(g, "granules_before", (long long)u.granules_before);
@@ -136,17 +162,22 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
     h5::attr(g, "dem_binder_error", b.binder_error);
     h5::attr(g, "dem_water_sprayed", b.water_sprayed);
     h5::attr(g, "dem_water_coupled", b.water_coupled);
-    double bed_liquid = 0;  // the granules' liquid at the window's end, m^3 (surface, pores, bridges)
-    for (std::size_t i = 0; i < src.system().p.size(); ++i)
-      if (is_granule(src.system(), i)) bed_liquid += src.granule_liquid(i);
+    double bed_liquid = 0, pores = 0;  // the granules' liquid at the window's end, m^3 (surface, pores, bridges)
+    const dem::System& sys = src.system();
+    for (std::size_t i = 0; i < sys.p.size(); ++i)
+      if (is_granule(sys, i)) {
+        bed_liquid += src.granule_liquid(i);
+        pores += (sys.wet.L.iw[i] + sys.wet.L.ib[i]) / sys.wet.liq.density;
+      }
     h5::attr(g, "bed_liquid", bed_liquid);
+    h5::attr(g, "bed_liquid_in_pores", pores);
   }
   file.flush(H5F_SCOPE_GLOBAL);
 }
 
 }  // namespace
 
-int run_couple(const std::string& config_path, const std::string& out_dir, bool overwrite) {
+int run_couple(const std::string& config_path, const std::string& out_dir, bool overwrite, bool resume, long long stop_after_windows) {
   Log& log = Log::get();
   CoupleConfig cc;
   dem::SceneConfig scene;
@@ -166,6 +197,13 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     if (cc.pbm.empty() || !fs::is_regular_file(pbm_path)) d.error("pbm", cc.pbm, "an existing population balance file (looked for " + pbm_path + ")");
     d.throw_if_errors();
     scene = dem::load_scene(scene_path);
+    if (cc.coupling) {
+      // The couple file's coupling section replaces the scene's, checked as a scene's would be (its key
+      // paths and lines are this file's).
+      scene.coupling = cc.coupling;
+      dem::validate_scene(scene, d);
+      d.throw_if_errors();
+    }
     pc = pbm::load_pbm_config(pbm_path);
     model = pbm::build_model(pc, pbm_path);
     // The two must describe the same classes and compartments.
@@ -239,6 +277,9 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
   const std::size_t ny = two_d ? model.net2->liquid_grid().size() : 1;
   std::vector<double> N0;
   WindowReport start;
+  CoupledCheckpoint ck;
+  // The checkpoint is valid for these files' text only.
+  const std::uint64_t hash = dem::fnv1a(read_text(config_path) + "\n--\n" + read_text(scene_path) + "\n--\n" + read_text(pbm_path));
   const auto w0 = std::chrono::steady_clock::now();  // the wall clock of the whole run, start window included
   try {
     // The bed first: a bed the classes do not hold is refused before the output folder is touched.
@@ -274,7 +315,45 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
       log.error(scene_path + ": " + e.what());
       return 2;
     }
-    prepare_output_dir(dir, {"couple.h5", "couple.log"}, overwrite);
+    if (resume) {
+      // Continue from the checkpoint: the DEM as it was after the last window, the window source's state,
+      // the kernels in force and the PBM's exact restart point; couple.h5 keeps what came before it.
+      if (cc.mode != "two-way") {
+        log.error(config_path + ": mode " + cc.mode + " cannot be resumed (only two-way runs write checkpoints)");
+        return 2;
+      }
+      for (const char* f : {"couple.h5", "couple.chk"})
+        if (!fs::is_regular_file(dir + "/" + f)) {
+          log.error(dir + ": no " + std::string(f) + " to resume from (start the run with --out)");
+          return 2;
+        }
+      try {
+        ck = load_coupled_checkpoint(dir + "/couple.chk", hash);
+        dem::RunCounters rc;
+        dem::load_checkpoint(dir + "/" + ck_dem_name(ck.windows), *sys, rc, hash);
+        src->restore(ck.source);
+      } catch (const InputError& e) {
+        log.error(e.what());
+        return 2;
+      }
+      log.open_file(dir + "/couple.log", true);
+      log.info("granulate couple " + config_path + " --resume " + dir + ": from window " + std::to_string(ck.windows - 1) + " at t = " +
+               cfg::format_number(ck.restart.t) + " s (" + std::to_string(ck.restart.outputs_done) + " outputs kept)");
+      N0 = ck.N0;
+      writer = std::make_unique<pbm::PbmWriter>(dir + "/couple.h5", pc, model.grid, two_d ? &model.net2->liquid_grid() : nullptr, N0,
+                                                ck.restart.outputs_done, ck.restart.trigger_times.size());
+      // Windows after the checkpoint ran again below.
+      H5::Group ws = writer->file().openGroup("/coupling/windows");
+      for (std::uint64_t k = ck.windows;; ++k) {
+        char name[32];
+        std::snprintf(name, sizeof name, "w%05llu", (unsigned long long)k);
+        if (!ws.nameExists(name)) break;
+        ws.unlink(name);
+      }
+      if (two_d) model.net2->apply(ck.update);
+      else model.net1->apply(ck.update);
+    } else {
+    prepare_output_dir(dir, {"couple.h5", "couple.log", "couple.chk", "couple.dem.0.chk", "couple.dem.1.chk"}, overwrite);
     log.open_file(dir + "/couple.log", false);
     log.info("granulate couple " + config_path + " -> " + dir + ": DEM " + scene_path + " (" + std::to_string(sys->p.size()) + " particles), PBM " +
              pbm_path + " (" + std::to_string(nc) + " compartments x " + std::to_string(n) + " classes), " + cc.mode + ", kernel " + cc.kernel);
@@ -327,6 +406,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     h5::attr(root, "process_spray_start", sched.start);
     h5::attr(root, "process_spray_stop", sched.stop);
     h5::attr(root, "process_spray_rate", sched.rate);
+    }
   } catch (const dem::InstabilityError& e) {
     log.error(std::string("DEM unstable in the start window: ") + e.what());
     return 3;
@@ -336,18 +416,42 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
   install_stop_handlers();
   pbm::SolverOptions opt = model.solver;
   opt.keep_history = false;
-  opt.should_stop = [] { return stop_signal() != 0; };
+  bool stop_now = false;  // --stop-after-windows reached at a checkpoint
+  opt.should_stop = [&stop_now] { return stop_now || stop_signal() != 0; };
+  if (resume) opt.resume = &ck.restart;
   const pbm::OutputTimes times = pbm::OutputTimes::uniform(pc.output_interval, pc.end_time);
   // Process events (spray on / off, speed changes): roots of the PBM, each a window in a two-way run.
   pbm::Triggers triggers = model.triggers;
   triggers.events = sched.events(pc.end_time);
-  double dem_wall = 0;
-  std::size_t windows = 0;
+  double dem_wall = resume ? ck.dem_wall : 0.0;
+  const double wall_before = resume ? ck.wall : 0.0;
+  std::size_t windows = resume ? std::size_t(ck.windows) : 0, windows_here = 0;
   std::string status = "complete";
   int code = 0;
   pbm::Solution sol;
+  pbm::KernelUpdate in_force = resume ? ck.update : pbm::KernelUpdate{};
+  // The checkpoint at every restart point of the PBM (its start, and after each window's kernels): the DEM
+  // first, to the file the current checkpoint does not name, then couple.chk naming it, atomically: an
+  // interruption at any moment leaves a consistent pair.
+  opt.on_restart = [&](const pbm::RestartState& r) {
+    if (cc.mode != "two-way") return;
+    CoupledCheckpoint c;
+    c.config_hash = hash;
+    c.windows = windows;
+    c.restart = r;
+    c.update = in_force;
+    c.N0 = N0;
+    c.dem_wall = dem_wall;
+    c.wall = wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    c.source = src->state();
+    dem::save_checkpoint(dir + "/" + ck_dem_name(c.windows), *sys, dem::RunCounters{}, hash);
+    save_coupled_checkpoint(dir + "/couple.chk", c);
+    if (stop_after_windows > 0 && (long long)windows_here >= stop_after_windows) stop_now = true;
+  };
   auto on_window = [&](const WindowRecord& w) {
     write_window(writer->file(), windows++, w, *src);
+    ++windows_here;
+    if (!w.report.update.empty()) in_force = w.report.update;
     dem_wall += w.report.wall_seconds;
     char buf[240];
     std::snprintf(buf, sizeof buf, "window %zu at t = %.4g s (%s): %lld DEM steps, %.3g s of DEM time, %.1f s wall", windows - 1, w.t, w.why.c_str(),
@@ -370,7 +474,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
   auto on_output = [&](const pbm::Solution& so_far, const pbm::CvodeStats& st) {
     writer->write(so_far, st);
     const double t = so_far.times.back();
-    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    const double here = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count(), el = wall_before + here;
     if (t > 0 && t < pc.end_time) {
       char buf[200];
       std::snprintf(buf, sizeof buf, "t = %.4g / %.4g s (%5.1f %%)  phase: PBM  %zu windows  DEM %.0f %% of the wall time  ETA %s", t, pc.end_time,
@@ -379,7 +483,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
       log.progress(buf);
     }
     if (stop_signal() != 0) {
-      status = "interrupted at t = " + std::to_string(t) + " s (signal " + std::to_string(stop_signal()) + ")";
+      status = "interrupted at t = " + std::to_string(t) + " s (signal " + std::to_string(stop_signal()) + "): continue with --resume " + dir;
       code = 130;
       return false;
     }
@@ -444,8 +548,12 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
                               : run_coupled(*model.net1, N0, times, opt, triggers, announced, on_output, &start, on_window);
       sol = std::move(r.solution);
     }
-    if (sol.interrupted) {
-      status = "interrupted (signal " + std::to_string(stop_signal()) + ", inside the solver)";
+    if (sol.interrupted && stop_now) {
+      status = "stopped after " + std::to_string(windows_here) + " windows (--stop-after-windows): continue with granulate couple " + config_path +
+               " --resume " + dir;
+      code = 130;
+    } else if (sol.interrupted) {
+      status = "interrupted (signal " + std::to_string(stop_signal()) + ", inside the solver): continue with --resume " + dir;
       code = 130;
     }
   } catch (const dem::InstabilityError& e) {
@@ -470,8 +578,14 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     return rc;
   }
   try {
+    const double wall = wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    {
+      H5::Group root = writer->file().openGroup("/");
+      h5::attr(root, "wall_seconds", wall);
+      h5::attr(root, "dem_wall_seconds", dem_wall);
+      h5::attr(root, "windows", (long long)windows);
+    }
     const double err = writer->finish(sol, status);
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
     std::ostringstream os;
     os << (code ? "stopped after " : "done in ") << wall << " s: " << windows << " DEM windows (" << dem_wall << " s, "
        << (wall > 0 ? 100 * dem_wall / wall : 0.0) << " % of the wall time), " << sol.trigger_times.size() << " triggers; PBM volume balance error "

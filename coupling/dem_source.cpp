@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 #include <unordered_map>
 
@@ -54,6 +55,28 @@ double DemWindowSource::granule_liquid(std::size_t i) const {
   if (!s_.wet.enabled) return 0.0;
   const auto& L = s_.wet.L;
   return (L.ew[i] + L.eb[i] + L.iw[i] + L.ib[i] + L.bridged[i]) / s_.wet.liq.density;
+}
+
+SourceState DemWindowSource::state() const {
+  SourceState st;
+  st.residual = residual_;
+  std::ostringstream os;
+  os << rng_;
+  st.rng = os.str();
+  st.last_comp = last_comp_;
+  st.last_split = last_split_;
+  st.rpm_now = rpm_now_;
+  return st;
+}
+
+void DemWindowSource::restore(const SourceState& st) {
+  residual_ = st.residual;
+  std::istringstream is(st.rng);
+  is >> rng_;
+  if (!is) throw std::invalid_argument("coupled checkpoint: the window source's random stream cannot be read");
+  last_comp_ = st.last_comp;
+  last_split_ = st.last_split;
+  rpm_now_ = st.rpm_now;
 }
 
 namespace {
@@ -160,6 +183,16 @@ void DemWindowSource::set_bed_liquid(const std::vector<double>& N, BedUpdate& u)
     for (auto& [i, l] : target) assigned += (l = std::pow(granule_solid_volume(s_, i), 2.0 / 3.0));
   }
   const double f = assigned > 0 ? total / assigned : 0.0;
+  // A granule whose bridges hold more than its new liquid: its bridges rupture first (each side takes back
+  // what it gave, so no granule's liquid changes), then it takes its share.
+  std::vector<char> intact(s_.p.size(), 1);
+  bool rupture = false;
+  for (const auto& [i, l] : target)
+    if (w.L.bridged[i] > 0 && l * f * rho < w.L.bridged[i]) {
+      intact[i] = 0;
+      rupture = true;
+    }
+  if (rupture) w.rupture_bridges_of(s_.p, intact);
   for (auto& [i, l] : target) {
     double mass = l * f * rho - w.L.bridged[i];
     if (mass < 0) {
@@ -231,7 +264,19 @@ BedUpdate DemWindowSource::update_bed(double t, const std::vector<double>& N) {
       cur.push_back(granule_solid_volume(s_, i));
     }
   u.granules_before = slot.size();
-  const ResamplePlan plan = resample_bed(cur, pivots_, per_class, residual_);
+  // Rank: by size class, and within a class by height in the bed, so that the granules that grow are the
+  // highest of their class. Large granules ride on top of a high-shear bed, and a sphere grown in place
+  // under the impeller would be squeezed between blade and floor (measured: with the size order alone, a
+  // WBA run with dynamic compartments went unstable at 41 granules larger than the 8 mm gap).
+  double z_lo = INFINITY, z_hi = -INFINITY;
+  for (std::size_t i : slot) {
+    z_lo = std::min(z_lo, s_.p.x[i].z);
+    z_hi = std::max(z_hi, s_.p.x[i].z);
+  }
+  std::vector<double> key(slot.size());
+  for (std::size_t k = 0; k < slot.size(); ++k)
+    key[k] = double(class_of(cur[k], c_.classes)) + 0.999 * (z_hi > z_lo ? (s_.p.x[slot[k]].z - z_lo) / (z_hi - z_lo) : 0.0);
+  const ResamplePlan plan = resample_bed(cur, pivots_, per_class, residual_, &key);
   if (plan.keep.empty() && plan.added.empty())
     throw std::invalid_argument("coupling: the PBM state at t = " + cfg::format_number(t) + " s leaves no granule in the bed (" +
                                 std::to_string(cur.size()) + " granules of " + cfg::format_number(bed_volume()) + " m^3 against classes from " +

@@ -9,7 +9,9 @@
 namespace granulate::coupling {
 
 ResamplePlan resample_bed(const std::vector<double>& current, const std::vector<double>& pivots, const std::vector<double>& N,
-                          double carried) {
+                          double carried, const std::vector<double>* order_key) {
+  if (order_key && order_key->size() != current.size())
+    throw std::invalid_argument("resample: " + std::to_string(order_key->size()) + " order keys for " + std::to_string(current.size()) + " granules");
   if (pivots.size() != N.size() || pivots.empty())
     throw std::invalid_argument("resample: " + std::to_string(N.size()) + " class numbers for " + std::to_string(pivots.size()) + " classes");
   double total_n = 0, total_v = 0, v_min = INFINITY;
@@ -54,7 +56,8 @@ ResamplePlan resample_bed(const std::vector<double>& current, const std::vector<
   const std::size_t P = current.size(), M = target.size();
   std::vector<std::size_t> order(P);
   std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return current[a] < current[b]; });
+  const std::vector<double>& key = order_key ? *order_key : current;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key[a] < key[b]; });
   std::vector<char> kept(P, 1);
   if (M < P) {
     // Remove P - M evenly spaced in size order: the r-th removed is at rank floor((r + 1/2) P / (P - M)).

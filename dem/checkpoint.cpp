@@ -201,6 +201,7 @@ void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::u
   s.list = PairList{};
   s.list.set_history(h);  // applied at the first list build
   for (auto& m : s.meshes) m.set_time(s.time);
+  s.fit_meshes_to_radii();  // a bed whose particles grew (a coupled run) needs the meshes' reach
   s.mark_initialized();
 }
 

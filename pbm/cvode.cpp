@@ -8,6 +8,7 @@
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include <cstdlib>
+#include <cstdio>
 #include <cstring>
 #include <exception>
 
@@ -81,6 +82,13 @@ struct Cvode::Impl {
       return -1;
     }
   }
+  /// CVODE's own error messages: none when a callback of ours threw (a stop request or our error, which
+  /// the caller reports itself); CVODE's wording otherwise, on stderr as CVODE would print it.
+  static void on_error(int code, const char* module, const char* function, char* msg, void* user) {
+    auto* self = static_cast<Impl*>(user);
+    if (self->error) return;
+    std::fprintf(stderr, "[%s ERROR]  %s (%d)\n  %s\n", module, function, code, msg);
+  }
   static int roots(sunrealtype t, N_Vector y, sunrealtype* gout, void* user) {
     auto* self = static_cast<Impl*>(user);
     self->g(t, N_VGetArrayPointer(y), gout);
@@ -118,6 +126,7 @@ void Cvode::init(double t0, const std::vector<double>& y0) {
   if (!p_->initialised) {
     check(CVodeInit(p_->mem, Impl::rhs, t0, p_->y), "CVodeInit", t0);
     check(CVodeSetUserData(p_->mem, p_.get()), "CVodeSetUserData", t0);
+    check(CVodeSetErrHandlerFn(p_->mem, Impl::on_error, p_.get()), "CVodeSetErrHandlerFn", t0);
     if (p_->ls_kind == LinearSolver::Dense) {
       p_->A = SUNDenseMatrix(sunindextype(p_->n), sunindextype(p_->n), p_->ctx);
       p_->LS = SUNLinSol_Dense(p_->y, p_->A, p_->ctx);

@@ -1,5 +1,7 @@
 #include "granulate/pbm/output.hpp"
 
+#include "granulate/errors.hpp"
+
 #include "granulate/pbm/model.hpp"
 #include "granulate/pbm/run.hpp"
 #include "granulate/outdir.hpp"
@@ -62,6 +64,54 @@ PbmWriter::PbmWriter(const std::string& path, const PbmConfig& c, const Grid& gr
   row_bytes_ = 8 * (nc * n * (lgrid ? nl + 1 : 1) + 16 * nc + 16);
   file_.createGroup("/solver");
   stats(CvodeStats{});
+  file_.flush(H5F_SCOPE_GLOBAL);
+}
+
+PbmWriter::PbmWriter(const std::string& path, const PbmConfig& c, const Grid& grid, const LiquidGrid* lgrid, const std::vector<double>& N0,
+                     std::size_t rows, std::size_t triggers)
+    : path_(path), grid_(grid), lgrid_(lgrid ? std::optional<LiquidGrid>(*lgrid) : std::nullopt), nc_(c.compartments.size()) {
+  try {
+    file_.openFile(path, H5F_ACC_RDWR);
+  } catch (const H5::Exception&) {
+    throw IoError(path + ": cannot open the run's output to continue it");
+  }
+  const std::size_t n = grid.size(), nl = lgrid ? lgrid->size() : 1;
+  for (std::size_t q = 0; q < N0.size(); ++q) {
+    solid0_ += N0[q] * grid.x[(q / nl) % n];
+    if (lgrid) liquid0_ += N0[q] * lgrid->y[q % nl];
+  }
+  H5::Group root = file_.openGroup("/");
+  H5::Group mb = file_.openGroup("/mass_balance");
+  h5::attr(root, "status", "running");
+  // Outputs and triggers after the restart point are produced again (identically, where the DEM is
+  // deterministic): the series keep what came before it.
+  auto open = [&](H5::Group& g, const char* name, hsize_t keep) {
+    h5::Series s = h5::Series::open(g, name);
+    s.truncate(keep);
+    return s;
+  };
+  times_ = open(root, "times", rows);
+  number_ = open(root, "number", rows);
+  moments_ = open(root, "moments", rows);
+  mean_ = open(root, "mean_volume", rows);
+  d10_ = open(root, "d10", rows);
+  d50_ = open(root, "d50", rows);
+  d90_ = open(root, "d90", rows);
+  triggers_ = open(root, "trigger_times", triggers);
+  solid_ = open(mb, "solid_volume", rows);
+  lost_ = open(mb, "lost_volume", rows);
+  error_ = open(mb, "relative_error", rows);
+  if (lgrid) {
+    number2_ = open(root, "number_solid_liquid", rows);
+    liquid_ = open(root, "liquid_volume", rows);
+    porosity_ = open(root, "porosity", rows);
+    sprayed_ = open(mb, "liquid_sprayed", rows);
+    overflow_ = open(mb, "liquid_overflow", rows);
+    liquid_error_ = open(mb, "liquid_relative_error", rows);
+  }
+  written_ = rows;
+  triggers_written_ = triggers;
+  row_bytes_ = 8 * (nc_ * n * (lgrid ? nl + 1 : 1) + 16 * nc_ + 16);
   file_.flush(H5F_SCOPE_GLOBAL);
 }
 

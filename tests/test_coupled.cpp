@@ -527,6 +527,57 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
   EXPECT_GT(probe, 0.0);
 }
 
+TEST(CoupledRun, AStoppedRunResumedFromItsCheckpointIsBitIdenticalToAnUninterruptedOne) {
+  // The wet cup's coupled run (as above) once straight through and once stopped after 2 windows
+  // (--stop-after-windows, exit 130, status "stopped ...") and continued with --resume: every floating-point
+  // dataset of couple.h5 (the PBM's state at every output, balances, trigger times, each window's kernels,
+  // exchange, split) and every window attribute but its wall time are bit-identical. A changed
+  // configuration is refused at resume (exit 2), and so is a folder without a checkpoint.
+  namespace t = granulate::test;
+  WetCoupledCase c("couple_resume");
+  const std::string cfg = t::write_file(c.dir + "/couple.yaml",
+                                        "scene: scene.yaml\npbm: pbm.yaml\nkernel: wet\nsettle_max: 0.01\nprocess: {spray_start: 0, spray_stop: 0.5}\n");
+  const std::string a = c.dir + "/a", b = c.dir + "/b";
+  ASSERT_EQ(t::run_program({"couple", cfg, "--out", a, "--quiet"}, c.dir + "/a.txt"), 0) << t::slurp(c.dir + "/a.txt");
+  ASSERT_EQ(t::run_program({"couple", cfg, "--out", b, "--quiet", "--stop-after-windows", "2"}, c.dir + "/b1.txt"), 130) << t::slurp(c.dir + "/b1.txt");
+  EXPECT_NE(t::h5_status(b + "/couple.h5").find("stopped after 2 windows"), std::string::npos) << t::h5_status(b + "/couple.h5");
+  ASSERT_EQ(t::run_program({"couple", cfg, "--resume", b, "--quiet"}, c.dir + "/b2.txt"), 0) << t::slurp(c.dir + "/b2.txt");
+  EXPECT_EQ(t::h5_status(b + "/couple.h5"), "complete");
+  H5::H5File fa(a + "/couple.h5", H5F_ACC_RDONLY), fb(b + "/couple.h5", H5F_ACC_RDONLY);
+  std::size_t compared = 0;
+  for (const char* name : {"/times", "/number", "/number_solid_liquid", "/liquid_volume", "/d50", "/moments", "/trigger_times",
+                           "/mass_balance/relative_error", "/mass_balance/liquid_relative_error", "/mass_balance/liquid_sprayed"}) {
+    const std::vector<double> x = h5_read(fa, name), y = h5_read(fb, name);
+    ASSERT_EQ(x.size(), y.size()) << name;
+    for (std::size_t q = 0; q < x.size(); ++q) ASSERT_EQ(x[q], y[q]) << name << "[" << q << "]";
+    compared += x.size();
+  }
+  H5::Group wa = fa.openGroup("/coupling/windows"), wb = fb.openGroup("/coupling/windows");
+  ASSERT_EQ(wa.getNumObjs(), wb.getNumObjs());
+  for (hsize_t k = 0; k < wa.getNumObjs(); ++k) {
+    const std::string w = "/coupling/windows/" + wa.getObjnameByIdx(k);
+    for (const char* d : {"kernel", "psi", "exchange", "dem_population", "spray_split"}) {
+      const std::vector<double> x = h5_read(fa, (w + "/" + d).c_str()), y = h5_read(fb, (w + "/" + d).c_str());
+      ASSERT_EQ(x, y) << w << "/" << d;
+      compared += x.size();
+    }
+    H5::Group ga = fa.openGroup(w), gb = fb.openGroup(w);
+    for (const char* at : {"t", "dem_start", "dem_end", "dem_time", "bed_liquid", "dem_water_error", "spray_rate"}) EXPECT_EQ(h5_attr(ga, at), h5_attr(gb, at)) << w << " " << at;
+    if (k == 0) continue;
+    for (const char* at : {"bed_volume", "residual_volume", "liquid_after", "merged"}) EXPECT_EQ(h5_attr(ga, at), h5_attr(gb, at)) << w << " " << at;
+  }
+  std::printf("measured: %zu windows, %zu values compared, all bit-identical after the resume\n", std::size_t(wa.getNumObjs()), compared);
+  // A configuration changed since: refused, the run untouched.
+  t::write_file(c.dir + "/couple2.yaml", t::slurp(cfg) + "growth_stage: 0.05\n");
+  std::filesystem::copy_file(b + "/couple.h5", c.dir + "/b_copy.h5");
+  EXPECT_EQ(t::run_program({"couple", c.dir + "/couple2.yaml", "--resume", b, "--quiet"}, c.dir + "/b3.txt"), 2);
+  EXPECT_NE(t::slurp(c.dir + "/b3.txt").find("written for another configuration"), std::string::npos) << t::slurp(c.dir + "/b3.txt");
+  EXPECT_EQ(t::slurp(b + "/couple.h5"), t::slurp(c.dir + "/b_copy.h5"));
+  std::filesystem::create_directories(c.dir + "/empty");
+  EXPECT_EQ(t::run_program({"couple", cfg, "--resume", c.dir + "/empty", "--quiet"}, c.dir + "/b4.txt"), 2);
+  EXPECT_NE(t::slurp(c.dir + "/b4.txt").find("to resume from"), std::string::npos) << t::slurp(c.dir + "/b4.txt");
+}
+
 TEST(CoupledRun, ContradictorySchedulesAndALiquidGridTooSmallAreRefusedBeforeAnyOutput) {
   // Each bad input exits 2 with the key named and writes no couple.h5.
   namespace t = granulate::test;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "granulate/config.hpp"
+#include "granulate/coupling/config.hpp"
 
 namespace granulate::coupling {
 
@@ -53,6 +54,7 @@ struct CoupleConfig {
   double growth_stage = 0.02;
   long long growth_steps = 20;
   ProcessConfig process;
+  std::optional<CouplingConfig> coupling;  // replaces the scene's coupling section
   template <class V>
   void describe(V& v) {
     v.text("scene", scene, Spec("DEM scene file (relative to this file) with a `coupling` section"));
@@ -74,11 +76,16 @@ struct CoupleConfig {
     v.num("growth_stage", growth_stage, Spec("Largest relative radius change per stage when the bed takes new sizes").gt(0).le(1));
     v.integer("growth_steps", growth_steps, Spec("DEM steps after each growth stage").ge(1).le(1000000));
     v.section("process", process, Spec("The process schedule: liquid addition, wet massing, impeller speed changes"));
+    v.optional_section("coupling", coupling,
+                       Spec("The coupling section (compartments, classes, windows; keys as the scene's `coupling`) used instead of the "
+                            "scene's: one scene, several coupled studies"));
   }
 };
 
 /// Exit codes: 0 done, 2 bad configuration or input, 3 unstable DEM or solver failure (what was reached is
 /// written), 4 I/O error, 130 interrupted.
-int run_couple(const std::string& config_path, const std::string& out_dir, bool overwrite);
+/// `resume`: continue the run in out_dir from its checkpoint. `stop_after_windows` > 0: stop (resumable) once
+/// that many windows ran in this invocation.
+int run_couple(const std::string& config_path, const std::string& out_dir, bool overwrite, bool resume = false, long long stop_after_windows = 0);
 
 }  // namespace granulate::coupling

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "granulate/coupling/checkpoint.hpp"
 #include "granulate/coupling/config.hpp"
 #include "granulate/coupling/driver.hpp"
 #include "granulate/coupling/pbm_kernels.hpp"
@@ -83,6 +84,9 @@ class DemWindowSource : public WindowSource {
   double granule_liquid(std::size_t i) const;
   double residual() const { return residual_; }
   const dem::System& system() const { return s_; }
+  /// What carries from one window to the next besides the DEM (a coupled checkpoint), and its restoration.
+  SourceState state() const;
+  void restore(const SourceState& st);
 
  private:
   BedUpdate update_bed(double t, const std::vector<double>& N);

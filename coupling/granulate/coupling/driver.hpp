@@ -56,10 +56,13 @@ CoupledResult run_coupled(Model& model, const std::vector<double>& N0, const pbm
                           const WindowReport* start = nullptr, const std::function<void(const WindowRecord&)>& on_window = {}) {
   CoupledResult out;
   const double t0 = times.empty() ? 0.0 : std::min(0.0, times[0]);
-  WindowRecord first{t0, "start", start ? *start : source.window(t0, N0, "start")};
-  if (on_window) on_window(first);
-  if (!first.report.update.empty()) model.apply(first.report.update);
-  out.windows.push_back(std::move(first));
+  // A resumed run (opt.resume) had its start window; the caller restored the kernels in force.
+  if (!opt.resume) {
+    WindowRecord first{t0, "start", start ? *start : source.window(t0, N0, "start")};
+    if (on_window) on_window(first);
+    if (!first.report.update.empty()) model.apply(first.report.update);
+    out.windows.push_back(std::move(first));
+  }
   const double t_last = times.empty() ? t0 : times[times.size() - 1];
   auto hook = [&](double t, const std::vector<double>& N, const std::string& why) -> std::optional<pbm::KernelUpdate> {
     // A trigger at the run's last output time (a clock trigger landing on the end) would measure kernels

@@ -32,8 +32,10 @@ struct ResamplePlan {
 /// class, any scale; n classes of pivot volumes `pivots`, m^3) with `carried` residual (m^3) from the last
 /// update. Throws std::invalid_argument for an empty or non-finite state, or pivots and N of different
 /// lengths.
+/// `order` (optional, one value per granule): the order the granules are ranked in instead of their volumes
+/// (the coupled run ranks by size class, then height in the bed: see dem_source.cpp).
 ResamplePlan resample_bed(const std::vector<double>& current, const std::vector<double>& pivots, const std::vector<double>& N,
-                          double carried);
+                          double carried, const std::vector<double>* order = nullptr);
 
 /// A liquid volume l (m^3) on liquid pivots y (ascending, y[0] = 0: dry) by the fixed-pivot split: a
 /// share `a` of the number on pivot `lo`, 1 - a on lo + 1, so that number and liquid are both conserved.

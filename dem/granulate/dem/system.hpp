@@ -216,6 +216,9 @@ class System {
   /// Returns its slot. The caller makes sure it overlaps nothing.
   std::size_t add_particle(int material, double radius, const Vec3& x, const Vec3& v);
 
+  /// Re-grids the mesh walls a particle has outgrown (after apply, add_particle, a restored checkpoint).
+  void fit_meshes_to_radii();
+
  private:
   template <class Law>
   void compute_forces();
@@ -230,8 +233,6 @@ class System {
   void wet_transfer();
   /// WallFootingQuery for the wet model: the deepest feature of wall `wall` within `reach` of particle i.
   bool wall_footing(std::size_t i, int wall, double reach, WallFooting& out) const;
-  /// Re-grids the mesh walls a particle has outgrown (after apply, add_particle).
-  void fit_meshes_to_radii();
   bool force_rebuild_ = false;
   std::vector<std::vector<ContactEvent>> event_buffers_;  // one per thread, concatenated in thread order
   std::vector<std::uint8_t> no_pair_;  // particles whose mutual pairs are not listed (droplets)

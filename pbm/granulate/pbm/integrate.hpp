@@ -72,6 +72,12 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
     Vref += N0[q] * c.solid_volume(q);
   }
   if (!(Nref > 0)) throw CvodeError("initial distribution is empty");
+  const RestartState* rs = opt.resume;
+  if (rs) {
+    if (rs->y.size() != ns + ne) throw CvodeError("restart state: " + std::to_string(ns + ne) + " values expected, got " + std::to_string(rs->y.size()));
+    Nref = rs->Nref;
+    Vref = rs->Vref;
+  }
   std::vector<double> Nw(ns), dn(ns), ex(ne), exv(ne), escale(ne);
   for (std::size_t e = 0; e < ne; ++e) escale[e] = c.extra_scale(e, Vref);
   auto f = [&](double, const double* y, double* yd) {
@@ -88,7 +94,8 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
   std::vector<double> y(nt, 0.0);
   for (std::size_t q = 0; q < ns; ++q) y[q] = N0[q] / Nref;
   for (std::size_t e = 0; e < ne; ++e) y[ns + e] = c.extra_initial(e) / escale[e];
-  const double t0 = times.empty() ? 0.0 : std::min(0.0, times[0]);
+  const double t0 = rs ? rs->t : times.empty() ? 0.0 : std::min(0.0, times[0]);
+  if (rs) y = rs->y;
   cv.init(t0, y);
   // Absolute tolerances: a number state is controlled in number (atol of the reference number) and, for
   // classes larger than the mean volume, in the volume it carries (atol of the reference volume). The
@@ -187,8 +194,36 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
   }
   Solution sol;
   double t = t0;
+  auto restart_point = [&](std::size_t it) {
+    if (!opt.on_restart) return;
+    RestartState r;
+    r.t = t;
+    r.y = y;
+    r.Nref = Nref;
+    r.Vref = Vref;
+    r.output_index = it;
+    r.outputs_done = sol.first + sol.times.size();
+    r.trigger_times = sol.trigger_times;
+    r.trigger_reasons = sol.trigger_reasons;
+    const CvodeStats& st = sol.stats;
+    const long v[7] = {st.steps, st.rhs_evals, st.jac_evals, st.lin_iters, st.err_test_fails, st.nonlin_fails, st.roots_found};
+    std::copy(v, v + 7, r.stats);
+    opt.on_restart(r);
+  };
+  std::size_t it0 = 0;
+  if (rs) {
+    it0 = rs->output_index;
+    sol.first = rs->outputs_done;
+    sol.trigger_times = rs->trigger_times;
+    sol.trigger_reasons = rs->trigger_reasons;
+    CvodeStats& st = sol.stats;
+    st.steps = rs->stats[0]; st.rhs_evals = rs->stats[1]; st.jac_evals = rs->stats[2]; st.lin_iters = rs->stats[3];
+    st.err_test_fails = rs->stats[4]; st.nonlin_fails = rs->stats[5]; st.roots_found = rs->stats[6];
+  } else {
+    restart_point(0);
+  }
   try {
-  for (std::size_t it = 0; it < times.size(); ++it) {
+  for (std::size_t it = it0; it < times.size(); ++it) {
     const double tout = times[it];
     while (tout > t) {
       t = cv.advance(tout, y);
@@ -215,6 +250,7 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
         ref_time = t;
         pass_events(t);
         rearm();
+        restart_point(it);
         cv.init(t, y);
       }
     }

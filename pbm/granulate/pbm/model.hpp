@@ -64,6 +64,20 @@ class OutputTimes {
   std::size_t count_ = 0;
 };
 
+/// Where an integration can restart from exactly (integrate_model's `on_restart` and `resume`): the scaled
+/// state at a (re)start point, the scaling, the output being worked towards and what came before. Resuming
+/// from it continues bit for bit as the run that wrote it (a coupled run's checkpoint, docs/coupling.md).
+struct RestartState {
+  double t = 0;
+  std::vector<double> y;           // numbers / Nref, then extras / their scales
+  double Nref = 0, Vref = 0;       // the scaling of the first start
+  std::size_t output_index = 0;    // index in the output times of the next output
+  std::size_t outputs_done = 0;    // outputs produced before this point
+  std::vector<double> trigger_times;
+  std::vector<std::string> trigger_reasons;
+  long stats[7] = {0, 0, 0, 0, 0, 0, 0};  // CvodeStats so far, in its field order
+};
+
 struct SolverOptions {
   double rtol = 1e-6;
   double atol_scale = 1e-10;  // absolute tolerance relative to the reference number
@@ -72,6 +86,10 @@ struct SolverOptions {
   std::optional<bool> preconditioner;  // compartment-block Jacobi for SPGMR; default: with >= 2 compartments
   std::function<bool()> should_stop;    // checked in every RHS and preconditioner setup (a signal: stop at once)
   bool keep_history = true;             // false: Solution holds only the latest output (a streaming writer)
+  /// Called at the start and after every trigger's update, at the point a restart would continue from.
+  std::function<void(const RestartState&)> on_restart;
+  /// Continue from this point instead of N0 at the first output time.
+  const RestartState* resume = nullptr;
 };
 
 /// Conditions that stop the integration so the caller can refresh the kernels (the coupling asks for a new

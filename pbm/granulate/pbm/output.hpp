@@ -19,6 +19,10 @@ class PbmWriter {
  public:
   /// Creates (truncates) path. lgrid is null for a 1-D model. N0: the initial state (for the balances).
   PbmWriter(const std::string& path, const PbmConfig& c, const Grid& grid, const LiquidGrid* lgrid, const std::vector<double>& N0);
+  /// Reopens path to continue a run (a coupled run's resume): keeps its first `rows` outputs and `triggers`
+  /// trigger times (what came before the restart point), status "running" again.
+  PbmWriter(const std::string& path, const PbmConfig& c, const Grid& grid, const LiquidGrid* lgrid, const std::vector<double>& N0, std::size_t rows,
+            std::size_t triggers);
   /// Writes every output of sol not written yet, the new trigger times and the statistics so far; flushes.
   void write(const Solution& sol, const CvodeStats& stats);
   /// Writes the remaining outputs and the final status ("complete", "interrupted ...", "failed: ..."); returns
