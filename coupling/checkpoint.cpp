@@ -101,7 +101,7 @@ void fields(A& a, C& c) {
   for (auto& [comp, rate] : u.spray_rates) { a.pod(comp); a.pod(rate); }
   a.vec(c.N0);
   a.pod(c.dem_wall); a.pod(c.wall);
-  a.pod(c.source.residual); a.str(c.source.rng); a.vec(c.source.last_comp); a.vec(c.source.last_split); a.pod(c.source.rpm_now);
+  a.pod(c.source.residual); a.str(c.source.rng); a.vec(c.source.last_comp); a.vec(c.source.last_split); a.pod(c.source.rpm_now); a.pod(c.source.last_update);
 }
 
 }  // namespace

@@ -149,6 +149,7 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
       h5::attr(g, "solid_pbm", u.solid_pbm);
       h5::attr(g, "droplets_removed", u.droplets_removed);
       h5::attr(g, "liquid_short", (long long)u.liquid_short);
+      h5::attr(g, "liquid_penetrated", u.penetrated);
     }
   }
   if (!k.spray_split.empty()) h5::dataset(g, "spray_split", k.spray_split, {nc});

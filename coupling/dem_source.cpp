@@ -66,6 +66,7 @@ SourceState DemWindowSource::state() const {
   st.last_comp = last_comp_;
   st.last_split = last_split_;
   st.rpm_now = rpm_now_;
+  st.last_update = last_update_;
   return st;
 }
 
@@ -77,6 +78,7 @@ void DemWindowSource::restore(const SourceState& st) {
   last_comp_ = st.last_comp;
   last_split_ = st.last_split;
   rpm_now_ = st.rpm_now;
+  last_update_ = st.last_update;
 }
 
 namespace {
@@ -201,6 +203,13 @@ void DemWindowSource::set_bed_liquid(const std::vector<double>& N, BedUpdate& u)
     }
     w.set_liquid(s_.p, i, mass, c_new);
   }
+  // The process time since the last update: the PBM's liquid has been in the granules that long, and
+  // its surface part penetrates the pores by the exact Washburn uptake (the DEM's own term; its windows
+  // advance penetration in DEM time only, a few hundredths of a second each).
+  const double dt = u.t - last_update_;
+  if (dt > 0)
+    for (const auto& [i, l] : target) u.penetrated += w.penetrate(s_.p, i, dt) / rho;
+  last_update_ = u.t;
   for (std::size_t i = 0; i < s_.p.size(); ++i)
     if (is_granule(s_, i)) u.liquid_after += granule_liquid(i);
 }

@@ -299,25 +299,7 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
   }
   // ---- 3. Washburn penetration: external -> internal liquid, limited by the pores -------------------
 #pragma omp parallel for schedule(static) if (n >= kMinParallel)
-  for (std::size_t i = 0; i < n; ++i) {
-    const WetMaterial& wm = mat[std::size_t(p.mat[i])];
-    if (wm.kind != Kind::Api || wm.washburn <= 0) continue;
-    const double ext = L.ew[i] + L.eb[i];
-    if (ext <= 0) continue;
-    const double pore = wet::pore_room(wm.porosity, p.r[i], liq.density, L.iw[i] + L.ib[i]);
-    if (pore <= 0) continue;
-    const double c = L.eb[i] / ext;
-    const double K = binder::washburn_rate_constant(wm.washburn, liq.density, binder::surface_tension(c), liq.theta, binder::viscosity(c));
-    const double dw = binder::washburn_uptake(L.iw[i] + L.ib[i], K, dt, ext, pore);
-    if (dw <= 0) continue;
-    const double f = dw / ext;
-    const double w = L.ew[i] * f, b = L.eb[i] * f;
-    L.ew[i] -= w;
-    L.eb[i] -= b;
-    L.iw[i] += w;
-    L.ib[i] += b;
-    // (mass unchanged: liquid moves inside the particle)
-  }
+  for (std::size_t i = 0; i < n; ++i) penetrate(p, i, dt);
   // ---- 4. masses and radii; fully dissolved binder and absorbed droplets leave -----------------------
   bool any_dead = false;
   for (std::size_t i = 0; i < n; ++i) {
@@ -490,6 +472,26 @@ void WetModel::set_liquid(Particles& p, std::size_t i, double mass, double c_new
   binder_coupled += (to.eb + to.ib) - (now.eb + now.ib);
   L.ew[i] = to.ew; L.eb[i] = to.eb; L.iw[i] = to.iw; L.ib[i] = to.ib;
   update_mass(p, i);
+}
+
+double WetModel::penetrate(const Particles& p, std::size_t i, double dt) {
+  const WetMaterial& wm = mat[std::size_t(p.mat[i])];
+  if (wm.kind != Kind::Api || wm.washburn <= 0) return 0.0;
+  const double ext = L.ew[i] + L.eb[i];
+  if (ext <= 0) return 0.0;
+  const double pore = wet::pore_room(wm.porosity, p.r[i], liq.density, L.iw[i] + L.ib[i]);
+  if (pore <= 0) return 0.0;
+  const double c = L.eb[i] / ext;
+  const double K = binder::washburn_rate_constant(wm.washburn, liq.density, binder::surface_tension(c), liq.theta, binder::viscosity(c));
+  const double dw = binder::washburn_uptake(L.iw[i] + L.ib[i], K, dt, ext, pore);
+  if (dw <= 0) return 0.0;
+  const double f = dw / ext;
+  const double w = L.ew[i] * f, b = L.eb[i] * f;
+  L.ew[i] -= w;
+  L.eb[i] -= b;
+  L.iw[i] += w;
+  L.ib[i] += b;
+  return dw;  // (mass unchanged: liquid moves inside the particle)
 }
 
 }  // namespace granulate::dem

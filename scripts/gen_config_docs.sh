@@ -18,7 +18,7 @@ bin="${1:-build/app/granulate}"
   echo
   echo "### Coupled runs (\`granulate couple\`)"
   echo
-  echo "Documented in [coupling.md](coupling.md#coupled-runs-granulate-couple-in-progress)."
+  echo "Documented in [coupling.md](coupling.md#coupled-runs-granulate-couple)."
   echo
   "$bin" config-docs couple
   echo

@@ -20,6 +20,7 @@ struct SourceState {
   std::vector<int> last_comp;       // compartment of each particle slot at the last window's end
   std::vector<double> last_split;   // the last spray split measured
   double rpm_now = -1;
+  double last_update = 0;           // process time of the last PBM -> DEM update, s
 };
 
 struct CoupledCheckpoint {

@@ -58,6 +58,7 @@ struct BedUpdate {
   // droplets in flight from the last window's probe spray are removed (their liquid is the PBM's to count).
   double liquid_before = 0, liquid_after = 0, liquid_pbm = 0, solid_pbm = 0;
   double droplets_removed = 0;    // m^3
+  double penetrated = 0;          // m^3 moved into the pores over the process time since the last update
   std::size_t liquid_short = 0;   // granules whose bridges already hold more than their PBM liquid (kept)
 };
 
@@ -107,6 +108,7 @@ class DemWindowSource : public WindowSource {
   std::vector<int> last_comp_;         // compartment of each particle slot at the last window's end
   std::vector<double> last_split_;     // the last spray split measured (a window without spray keeps it)
   double rpm_now_ = -1;
+  double last_update_ = 0;             // process time of the last update (the start: 0)
 };
 
 }  // namespace granulate::coupling

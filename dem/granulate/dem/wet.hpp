@@ -224,6 +224,10 @@ struct WetModel {
   void update_mass(Particles& p, std::size_t i) const;
   /// Water and binder balances (SPEC §5) of the state p.
   WetBalance balance(const Particles& p) const;
+  /// Washburn penetration of particle i's surface liquid into its pores over dt (SPEC §3; exact for any dt,
+  /// limited by the surface liquid and the pores' room): the step's term, and a coupled run's advance of
+  /// the bed's liquid over process time. Returns the mass moved (kg). Touches particle i only.
+  double penetrate(const Particles& p, std::size_t i, double dt);
   /// Switches every nozzle on (from `time`, at its rate, with no mass owed from before) or off (at `time`):
   /// a coupled run's process schedule (spray while the process sprays). Rate-exact either way.
   void set_spraying(bool on, double time);
