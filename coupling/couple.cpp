@@ -142,6 +142,8 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
     h5::attr(g, "settle_time", u.settle_time);
     h5::attr(g, "settled", (long long)u.settled);
     h5::attr(g, "too_large", (long long)u.too_large);
+    h5::attr(g, "growth_steps", u.growth_steps);
+    h5::attr(g, "relax_capped", (long long)u.relax_capped);
     if (u.solid_pbm > 0) {
       h5::attr(g, "liquid_before", u.liquid_before);
       h5::attr(g, "liquid_after", u.liquid_after);
@@ -198,6 +200,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     if (cc.pbm.empty() || !fs::is_regular_file(pbm_path)) d.error("pbm", cc.pbm, "an existing population balance file (looked for " + pbm_path + ")");
     d.throw_if_errors();
     scene = dem::load_scene(scene_path);
+    if (cc.dem_seed >= 0) scene.simulation.seed = cc.dem_seed;
     if (cc.coupling) {
       // The couple file's coupling section replaces the scene's, checked as a scene's would be (its key
       // paths and lines are this file's).
@@ -290,6 +293,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     sys->initialize();
     DemSourceOptions o;
     o.kernel = cc.kernel;
+    o.balanced_exchange = cc.exchange == "balanced";
     o.coalescence.density = cc.density;
     o.coalescence.restitution = cc.restitution;
     o.coalescence.asperity = cc.asperity;
@@ -298,6 +302,8 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     o.settle_max = cc.settle_max;
     o.growth_stage = cc.growth_stage;
     o.stage_steps = cc.growth_steps;
+    o.relax_overlap = cc.growth_overlap;
+    o.relax_max_steps = cc.growth_relax_max;
     o.seed = (unsigned)scene.simulation.seed;
     if (model.net2) {
       o.liquid_pivots = model.net2->liquid_grid().y;
@@ -469,6 +475,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
         line += buf;
       }
       if (u.too_large) line += "; " + std::to_string(u.too_large) + " granules larger than the impeller-floor gap";
+      if (u.relax_capped) line += "; " + std::to_string(u.relax_capped) + " growth stages still overlapping after growth_relax_max steps";
     }
     log.info(line);
   };

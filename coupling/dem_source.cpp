@@ -340,7 +340,20 @@ BedUpdate DemWindowSource::update_bed(double t, const std::vector<double>& N) {
       pu.radius.push_back(r_old[k] + (r_new[k] - r_old[k]) * f);
     }
     s_.apply(pu);
-    if (st < stages || !plan.added.empty()) dem::run_window(s_, double(o_.stage_steps) * s_.dt, {});
+    if (st < stages || !plan.added.empty()) {
+      // Relax: a soft bed (G = 1 MPa: a contact lasts ~170 steps) needs more than a few steps when
+      // neighbours grow together, so the stage's steps repeat while the largest overlap stays above
+      // relax_overlap (measured: with 20 steps a stage, two neighbouring granules grown from 2 to 2.52 mm
+      // reached half a radius of overlap).
+      long long done = 0;
+      do {
+        const long long s0 = s_.step_count;
+        dem::run_window(s_, double(o_.stage_steps) * s_.dt, {});
+        done += s_.step_count - s0;
+      } while (s_.diagnostics().max_overlap_ratio > o_.relax_overlap && done < o_.relax_max_steps);
+      if (s_.diagnostics().max_overlap_ratio > o_.relax_overlap) ++u.relax_capped;
+      u.growth_steps += done;
+    }
   }
   locate();
   // 3. Split-off granules beside a kept one of the largest sizes, where they overlap nothing.
@@ -420,6 +433,11 @@ WindowReport DemWindowSource::window(double t, const std::vector<double>& N, con
   last_comp_.assign(s_.p.size(), 0);
   for (std::size_t i = 0; i < s_.p.size(); ++i) last_comp_[i] = st.compartment(i);
   PbmKernels k = pbm_kernels(w, pivots_, o_.coalescence, c_.speed_max);
+  if (o_.balanced_exchange && k.compartments > 1) {
+    std::vector<double> pop;
+    for (const auto& c : w.comp) pop.push_back(c.number);
+    k.exchange = balanced_exchange(w.transitions, pop, w.end - w.start);
+  }
   for (std::size_t c = 0; c < k.compartments; ++c) {
     if (o_.kernel == "all") {
       k.beta[c] = w.comp[c].beta;

@@ -1,5 +1,7 @@
 #include "granulate/coupling/pbm_kernels.hpp"
 
+#include <stdexcept>
+
 #include <algorithm>
 #include <cmath>
 
@@ -60,6 +62,16 @@ PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, 
   out.exchange = w.exchange;
   out.spray_split = w.spray_split;
   return out;
+}
+
+std::vector<double> balanced_exchange(const std::vector<double>& transitions, const std::vector<double>& population, double T) {
+  const std::size_t nc = population.size();
+  if (transitions.size() != nc * nc) throw std::invalid_argument("balanced_exchange: transitions are not nc x nc");
+  std::vector<double> e(nc * nc, 0.0);
+  for (std::size_t a = 0; a < nc; ++a)
+    for (std::size_t b = 0; b < nc; ++b)
+      if (a != b && population[a] > 0 && T > 0) e[a * nc + b] = 0.5 * (transitions[a * nc + b] + transitions[b * nc + a]) / T / population[a];
+  return e;
 }
 
 pbm::KernelUpdate kernel_update(const PbmKernels& k, double sprayed_volume_rate) {

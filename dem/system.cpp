@@ -1,6 +1,7 @@
 #include "granulate/dem/system.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -480,7 +481,11 @@ void System::check_state() {
         const int k = list.j[q];
         const double delta = p.r[i] + p.r[k] - norm(p.x[i] - p.x[k]);
         if (delta / std::min(p.r[i], p.r[k]) >= last_max_overlap_ * (1 - 1e-12)) {
-          os << " between particles " << p.id[i] << " and " << p.id[k];
+          char buf[256];
+          std::snprintf(buf, sizeof buf, " (radii %.3g and %.3g mm, at heights %.3g and %.3g mm, speeds %.3g and %.3g m/s, approaching at %.3g m/s)",
+                        1e3 * p.r[i], 1e3 * p.r[k], 1e3 * p.x[i].z, 1e3 * p.x[k].z, norm(p.v[i]), norm(p.v[k]),
+                        dot(p.v[i] - p.v[k], normalized(p.x[k] - p.x[i])));
+          os << " between particles " << p.id[i] << " and " << p.id[k] << buf;
           i = p.size() - 1;
           break;
         }

@@ -136,6 +136,17 @@ struct ConstantSource : WindowSource {
 };
 }  // namespace
 
+TEST(DemKernels, BalancedExchangeMakesTheMeasuredPopulationsASteadyState) {
+  // 30 transitions 0 -> 1 and 10 back in 0.1 s, populations 300 and 100: the mean flux is 200 /s each way,
+  // so e01 = 200 / 300 and e10 = 200 / 100 (hand values); N0 e01 = N1 e10 (the measured split is steady).
+  const std::vector<double> e = balanced_exchange({0, 30, 10, 0}, {300, 100}, 0.1);
+  EXPECT_DOUBLE_EQ(e[1], 200.0 / 300.0);
+  EXPECT_DOUBLE_EQ(e[2], 2.0);
+  EXPECT_EQ(e[0] + e[3], 0.0);
+  EXPECT_DOUBLE_EQ(300 * e[1], 100 * e[2]);
+  EXPECT_EQ(balanced_exchange({0, 5, 5, 0}, {0, 100}, 0.1)[1], 0.0);  // an empty source: no rate
+}
+
 TEST(CoupledRun, ASyntheticConstantKernelSourceEqualsTheStandalonePbm) {
   // The coupled loop on a source that always reports beta = 1 (tabulated), windows at every 20 % growth
   // of the mean volume and at least every 0.5 s: the solution equals the standalone PBM with the constant
@@ -185,6 +196,63 @@ TEST(CoupledRun, ASyntheticConstantKernelSourceEqualsTheStandalonePbm) {
   std::printf("measured: %zu windows (%zu by mean size, %zu by the 0.5 s clock); M0, M1 against the standalone PBM: %.2e\n",
               r.windows.size(), by_size, by_clock, worst);
   EXPECT_LT(worst, 100 * o.rtol);
+}
+
+TEST(CoupledRun, MomentsAreContinuousAcrossEveryKernelUpdate) {
+  // A source whose kernel jumps 10x at every window (a DEM bed whose collisions change abruptly): at each
+  // window the state the PBM restarts from (on_restart) is the state the old kernels reached (the
+  // window's N), so M0 and M1 are continuous across the update to round-off, and the rates after it are
+  // the new kernel's: the PBM's dM0/dt just after each restart, by a finite difference over the next
+  // output, follows -beta M0^2 / 2 with the new beta.
+  const Grid g = Grid::spanning(1e-4, 1e4, 40);
+  const auto N0 = exponential_classes(g, 1, 1);
+  SolverOptions o;
+  o.rtol = 1e-10;
+  o.atol_scale = 1e-14;
+  struct Jumping : WindowSource {
+    std::size_t n = 0;
+    double beta = 0.01;
+    std::vector<std::vector<double>> seen;  // the state each window was asked at
+    WindowReport window(double, const std::vector<double>& N, const std::string&) override {
+      seen.push_back(N);
+      beta *= 10;
+      WindowReport r;
+      Kernel k;
+      k.kind = KernelKind::Tabulated;
+      k.n = n;
+      k.table.assign(n * n, beta);
+      r.update.kernels.emplace_back(0, k);
+      return r;
+    }
+  } src;
+  src.n = g.size();
+  std::vector<std::vector<double>> restarts;  // N at each restart point (y x Nref)
+  o.on_restart = [&](const RestartState& rs) {
+    std::vector<double> N(g.size());
+    for (std::size_t q = 0; q < N.size(); ++q) N[q] = rs.y[q] * rs.Nref;
+    restarts.push_back(N);
+  };
+  Kernel k0;
+  Network net(g, Aggregation(g, k0, AggregationMethod::CellAverage), std::nullopt);
+  Triggers tr;
+  tr.interval = 0.25;
+  const OutputTimes times{0.0, 0.5, 1.0};
+  const CoupledResult r = run_coupled(net, N0, times, o, tr, src);
+  ASSERT_EQ(src.seen.size(), 4u);  // start, 0.25, 0.5, 0.75
+  // The start and after each trigger (one at the last output time runs no window)
+  ASSERT_EQ(restarts.size(), 1 + r.solution.trigger_times.size());
+  ASSERT_GE(restarts.size(), 4u);
+  double worst = 0;
+  for (std::size_t w = 1; w < src.seen.size(); ++w) {
+    const Moments a = moments(g, src.seen[w]), b = moments(g, restarts[w]);
+    worst = std::max({worst, std::fabs(b.m0 / a.m0 - 1), std::fabs(b.m1 / a.m1 - 1)});
+  }
+  std::printf("measured: M0, M1 across 3 kernel jumps of 10x: continuous to %.1e\n", worst);
+  EXPECT_LT(worst, 1e-14);
+  // And the kernel in force after the last window is the last one reported: constant beta = 100 from 0.75 s
+  // (0.01 x 10^4) gives M0(1) = M0(0.75) / (1 + beta M0(0.75) 0.25 / 2) to the solver's tolerance.
+  const double m0w = moments(g, restarts[3]).m0, m01 = moments(g, r.solution.N.back()).m0;
+  EXPECT_NEAR(m01, m0w / (1 + 100.0 * m0w * 0.25 / 2), 1e-6 * m01);
 }
 
 TEST(Resample, TheBedTakesThePbmStateConservingVolumeWithABoundedResidual) {

@@ -12,5 +12,6 @@ exchange:
   - {from: c0, to: c1, rate: 0}
   - {from: c1, to: c0, rate: 0}
 triggers: {mean_size_change: 0.25, interval: 15}          # a DEM window at 25 % growth of the mean size, at least every 15 s
+solver: {rtol: 1.0e-8, atol: 1.0e-12}                   # the balances within 10 rtol (a compartment may run nearly empty)
 end_time: 60.3
 output_interval: 0.5

@@ -1,22 +1,46 @@
 #!/usr/bin/env bash
 # The WBA / DBA study (README.md): four coupled runs, WBA and DBA each with static and dynamic compartments,
 # two at a time on one thread each (a 2-core machine), then the side-by-side plots and the summary table.
-#   examples/wba-vs-dba/run.sh [OUT]        (default OUT: runs/wba-vs-dba; an existing run is not overwritten)
+#   examples/wba-vs-dba/run.sh [--full] [OUT]
+# Quick (default): the quick scenes' 0.3 s of spray, then 60 s of wet massing; OUT defaults to
+# runs/wba-vs-dba. --full: the reference scenes (configs/wba.yaml, configs/dba.yaml: 42 s of spray at
+# 274 g/min), then 15 min of wet massing (pbm.yaml's end_time 942 s, a window at least every 60 s); OUT
+# defaults to runs/wba-vs-dba-full. An existing run in OUT is not overwritten (granulate couple refuses).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-out=${1:-runs/wba-vs-dba}
+full=0
+if [ "${1:-}" = "--full" ]; then full=1; shift; fi
+default=runs/wba-vs-dba
+if [ $full = 1 ]; then default=runs/wba-vs-dba-full; fi
+out=${1:-$default}
 bin=build/app/granulate
 [ -x "$bin" ] || scripts/build.sh
 mkdir -p "$out"
+here=$PWD/examples/wba-vs-dba
+if [ $full = 1 ]; then
+  # The full study's configurations, derived from the quick ones: the reference scenes, their coupling
+  # window at the spray's start (2 s), and the PBM to 42 s + 15 min.
+  mkdir -p "$out/configs"
+  sed -e 's/end_time: 60.3/end_time: 942/' -e 's/interval: 15}/interval: 60}/' "$here/pbm.yaml" > "$out/configs/pbm.yaml"
+  for run in wba-static wba-dynamic dba-static dba-dynamic; do
+    sed -e "s|scene: ../../configs/\(...\)-quick.yaml|scene: $PWD/configs/\1.yaml|" -e "s|pbm: pbm.yaml|pbm: $PWD/$out/configs/pbm.yaml|" \
+        -e 's/window: {start: 0.2,/window: {start: 2.0,/' "$here/$run.yaml" > "$out/configs/$run.yaml"
+  done
+  cfgdir=$out/configs
+else
+  cfgdir=examples/wba-vs-dba
+fi
 run() {  # NAME: one coupled run, its wall time in OUT/NAME.time
   local t0=$SECONDS
-  OMP_NUM_THREADS=1 "$bin" couple "examples/wba-vs-dba/$1.yaml" --out "$out/$1" --quiet > "$out/$1.out" 2>&1 || { echo "$1 failed: $out/$1.out"; tail -3 "$out/$1.out"; return 1; }
+  OMP_NUM_THREADS=1 "$bin" couple "$cfgdir/$1.yaml" --out "$out/$1" --quiet > "$out/$1.out" 2>&1 || { echo "$1 failed: $out/$1.out"; tail -3 "$out/$1.out"; return 1; }
   echo $((SECONDS - t0)) > "$out/$1.time"
   echo "$1: $((SECONDS - t0)) s"
 }
 t0=$SECONDS
-run wba-static & run wba-dynamic & wait
-run dba-static & run dba-dynamic & wait
+status=0
+run wba-static & a=$!; run wba-dynamic & b=$!; wait $a || status=1; wait $b || status=1
+run dba-static & a=$!; run dba-dynamic & b=$!; wait $a || status=1; wait $b || status=1
 echo "four runs: $((SECONDS - t0)) s"
 /usr/bin/python3 scripts/plot_coupled.py "$out"/wba-static "$out"/wba-dynamic "$out"/dba-static "$out"/dba-dynamic \
   --labels "WBA static,WBA dynamic,DBA static,DBA dynamic" --out "$out"
+exit $status

@@ -49,12 +49,16 @@ struct CoupleConfig {
   std::string scene, pbm;
   std::string mode = "two-way";
   std::string kernel = "wet-stokes";
+  std::string exchange = "balanced";
   double density = 1557, restitution = 0.575, asperity = 1e-5;  // Stokes coalescence (table 2.4; asperities 10 um)
   double settle_chunk = 0.005, settle_tolerance = 0.1, settle_max = 0.05;
   double growth_stage = 0.02;
   long long growth_steps = 20;
+  double growth_overlap = 0.25;
+  long long growth_relax_max = 5000;
   ProcessConfig process;
   std::optional<CouplingConfig> coupling;  // replaces the scene's coupling section
+  long long dem_seed = -1;                 // replaces the scene's simulation.seed (>= 0)
   template <class V>
   void describe(V& v) {
     v.text("scene", scene, Spec("DEM scene file (relative to this file) with a `coupling` section"));
@@ -67,6 +71,9 @@ struct CoupleConfig {
     v.choice("kernel", kernel, {"wet-stokes", "wet", "all"},
              Spec("Aggregation kernel from a window: wet pairs' collisions x the Stokes coalescence efficiency, wet pairs' collisions, or "
                   "every collision (dry tests)"));
+    v.choice("exchange", exchange, {"balanced", "measured"},
+             Spec("Exchange rates from a window: balanced (the mean of the two directions' transitions over the source's population: the "
+                  "DEM's population split is the PBM's steady state) or measured (each direction's own rate)"));
     v.num("density", density, Spec("Granule density of the Stokes number").unit("kg/m^3").gt(0));
     v.num("restitution", restitution, Spec("Restitution coefficient of the critical Stokes number").gt(0).le(1));
     v.num("asperity", asperity, Spec("Surface asperity height h_a: no coalescence on thinner liquid layers").unit("m").gt(0));
@@ -74,8 +81,14 @@ struct CoupleConfig {
     v.num("settle_tolerance", settle_tolerance, Spec("Settled when two consecutive samples differ by less than this (relative)").gt(0));
     v.num("settle_max", settle_max, Spec("Longest settling after an update").unit("s").gt(0));
     v.num("growth_stage", growth_stage, Spec("Largest relative radius change per stage when the bed takes new sizes").gt(0).le(1));
-    v.integer("growth_steps", growth_steps, Spec("DEM steps after each growth stage").ge(1).le(1000000));
+    v.integer("growth_steps", growth_steps, Spec("DEM steps after each growth stage (repeated while overlaps exceed growth_overlap)").ge(1).le(1000000));
+    v.num("growth_overlap", growth_overlap,
+          Spec("After a growth stage the bed relaxes until the largest overlap is below this x the smaller radius").gt(0).lt(1));
+    v.integer("growth_relax_max", growth_relax_max, Spec("Most DEM steps of relaxation after one growth stage (reached: logged)").ge(1).le(100000000));
     v.section("process", process, Spec("The process schedule: liquid addition, wet massing, impeller speed changes"));
+    v.integer("dem_seed", dem_seed,
+              Spec("The DEM's random seed (particle placement, spray, split-off placement) instead of the scene's simulation.seed; -1: the "
+                   "scene's (repeats of one study with other seeds)").ge(-1));
     v.optional_section("coupling", coupling,
                        Spec("The coupling section (compartments, classes, windows; keys as the scene's `coupling`) used instead of the "
                             "scene's: one scene, several coupled studies"));

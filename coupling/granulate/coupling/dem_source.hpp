@@ -30,10 +30,13 @@ struct DemSourceOptions {
   double settle_tolerance = 0.1;  // settled when two consecutive chunks' mean kinetic energy differ by less
   double settle_max = 0.05;       // s: the longest settling (reported when reached)
   double growth_stage = 0.02;     // largest relative radius change per growth stage
-  long long stage_steps = 20;     // DEM steps after each growth stage
+  long long stage_steps = 20;     // DEM steps after each growth stage, repeated while overlaps are large:
+  double relax_overlap = 0.25;    // ... until the largest overlap is below this x the smaller radius
+  long long relax_max_steps = 5000;  // ... or this many steps after the stage (counted in BedUpdate::relax_capped)
   bool with_spray = false;        // the PBM has a liquid coordinate: pass the spray split on
   std::function<double(double)> sprayed_volume_rate;  // m^3/s of liquid sprayed at process time t
   unsigned seed = 1;              // placement of split-off granules
+  bool balanced_exchange = true;  // the exchange from balanced_exchange (pbm_kernels.hpp), else the raw measured rates
   /// The PBM's liquid pivots (m^3 per granule, the first 0: dry), empty for a solid-volume PBM. With them the
   /// PBM state is nc x n x ny and the bed's liquid per granule follows the PBM's at every update.
   std::vector<double> liquid_pivots;
@@ -53,6 +56,8 @@ struct BedUpdate {
   double settle_time = 0;         // DEM seconds it took to settle
   bool settled = true;            // false: settle_max was reached
   std::size_t too_large = 0;      // granules larger than the impeller-floor gap (reported)
+  long long growth_steps = 0;     // DEM steps the growth stages took (relaxation included)
+  std::size_t relax_capped = 0;   // stages whose overlaps were still above relax_overlap after relax_max_steps
   // Liquid (a PBM with a liquid coordinate): the granules' liquid volume before and after the update and
   // what the PBM holds, all m^3 (after / bed_volume = PBM liquid / PBM solid volume, to round-off);
   // droplets in flight from the last window's probe spray are removed (their liquid is the PBM's to count).

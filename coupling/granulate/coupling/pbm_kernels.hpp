@@ -46,6 +46,14 @@ struct PbmKernels {
 /// the class's pivot sphere), r from the pivots. `speed_max` is the histograms' (coupling.speed_max).
 PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, const CoalescenceParams& p, double speed_max);
 
+/// The exchange a coupled PBM uses from a window, "balanced" (the default): the flux between compartments a
+/// and b is the mean of the two directions' measured transitions, (t_ab + t_ba) / 2T, and each rate is that
+/// flux over the source's window-mean population, so that the DEM's population split is a steady state of
+/// the PBM's exchange. A short window's net transitions are noise and the zone's redefinition at its start
+/// (measured: applied for 15 s of process time, the raw rates of 0.06 s windows emptied a compartment of the
+/// quick WBA bed). nc x nc, 1/s; 0 where the source compartment was empty.
+std::vector<double> balanced_exchange(const std::vector<double>& transitions, const std::vector<double>& population, double T);
+
 /// The KernelUpdate of integrate_model: tabulated kernels per compartment, the exchange matrix, and the
 /// spray rates (sprayed liquid volume rate, m^3/s, times the split; none when the split is empty).
 pbm::KernelUpdate kernel_update(const PbmKernels& k, double sprayed_volume_rate);

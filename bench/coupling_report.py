@@ -1,0 +1,113 @@
+#!/usr/bin/python3
+"""The report of bench/coupling.sh: accuracy against cost of the coupling schemes.
+
+usage: /usr/bin/python3 bench/coupling_report.py OUT RUN [RUN ...]
+
+RUN names folders OUT/RUN holding couple.h5; the ones called reference-s* are the reference (a window at
+every 0.5 s of process time) with different DEM seeds. For every run: wall time, DEM share, windows, and the
+error of the final whole-bed d50 and d90 and of the size distribution (L1 of the volume fractions per class)
+against the reference's mean. d50's error is relative to the reference's growth, d50_ref(T) - d50(0), and is
+shown beside the reference's own spread over its seeds (the standard deviation of its final d50, relative to
+the same growth). Writes OUT/coupling.csv and OUT/coupling.png; prints a table and, last, the line
+    coupling triggered: d50 error E at W s (reference R s)
+for the triggered run whose error is smallest among those at <= 1/5 of the reference's wall time (or the
+cheapest triggered run when none is), E in % of the growth, W and R wall seconds (R: the mean over seeds).
+"""
+import os
+import sys
+
+import h5py
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts"))
+from plot_coupled import percentile_diameter  # noqa: E402
+
+
+def load(path):
+    os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
+    with h5py.File(os.path.join(path, "couple.h5"), "r") as f:
+        piv = f["grid/pivots"][()]
+        N = f["number"][()].sum(axis=1)  # nt x n, the whole bed
+        status = f.attrs["status"]
+        status = status.decode() if isinstance(status, bytes) else str(status)
+        return {
+            "status": status,
+            "wall": float(f.attrs.get("wall_seconds", np.nan)),
+            "dem": float(f.attrs.get("dem_wall_seconds", np.nan)),
+            "windows": int(f.attrs.get("windows", len(f["coupling/windows"]))),
+            "d50_0": percentile_diameter(piv, N[0], 0.5),
+            "d50": percentile_diameter(piv, N[-1], 0.5),
+            "d90": percentile_diameter(piv, N[-1], 0.9),
+            "psd": N[-1] * piv / max((N[-1] * piv).sum(), 1e-300),
+            "t_end": float(f["times"][-1]),
+        }
+
+
+def main():
+    if len(sys.argv) < 3:
+        sys.exit(__doc__)
+    out, names = sys.argv[1], sys.argv[2:]
+    runs = {}
+    for n in names:
+        p = os.path.join(out, n)
+        if not os.path.exists(os.path.join(p, "couple.h5")):
+            print(f"coupling_report: {n}: no couple.h5 (failed? see {p}.out)", file=sys.stderr)
+            continue
+        runs[n] = load(p)
+    refs = [r for n, r in runs.items() if n.startswith("reference") and r["status"] == "complete"]
+    if not refs:
+        sys.exit("coupling_report: no complete reference run")
+    d50_ref = np.mean([r["d50"] for r in refs])
+    d90_ref = np.mean([r["d90"] for r in refs])
+    psd_ref = np.mean([r["psd"] for r in refs], axis=0)
+    growth = d50_ref - np.mean([r["d50_0"] for r in refs])
+    spread = np.std([r["d50"] for r in refs], ddof=1) / growth if len(refs) > 1 and growth > 0 else float("nan")
+    wall_ref = np.mean([r["wall"] for r in refs])
+    rows = []
+    for n, r in runs.items():
+        e50 = (r["d50"] - d50_ref) / growth if growth > 0 else float("nan")
+        rows.append((n, r["status"], r["wall"], r["dem"] / r["wall"] if r["wall"] > 0 else float("nan"), r["windows"], r["d50"] * 1e3,
+                     r["d90"] * 1e3, e50, (r["d90"] - d90_ref) / d90_ref, np.abs(r["psd"] - psd_ref).sum()))
+    with open(os.path.join(out, "coupling.csv"), "w") as f:
+        f.write("run,status,wall_s,dem_share,windows,d50_mm,d90_mm,d50_error_of_growth,d90_error,psd_l1,reference_seed_spread_of_growth\n")
+        for row in rows:
+            f.write("%s,%s,%.1f,%.3f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n" % (row + (spread,)))
+    print(f"reference: {len(refs)} seeds, d50 {np.mean([r['d50_0'] for r in refs]) * 1e3:.3f} -> {d50_ref * 1e3:.3f} mm "
+          f"(growth {growth * 1e3:.3f} mm, x{d50_ref / max(np.mean([r['d50_0'] for r in refs]), 1e-300):.2f}), seed spread {100 * spread:.1f} % of "
+          f"the growth, wall {wall_ref:.0f} s")
+    print("| run | status | wall (s) | DEM share | windows | d50 (mm) | d90 (mm) | d50 error (of growth) | d90 error | PSD L1 |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for row in rows:
+        print("| %s | %s | %.0f | %.2f | %d | %.3f | %.3f | %+.1f %% | %+.1f %% | %.3f |" % (row[:7] + (100 * row[7], 100 * row[8], row[9])))
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(7, 5))
+        for kind, mk in (("reference", "s"), ("fixed", "o"), ("triggered", "^")):
+            sel = [row for row in rows if row[0].startswith(kind)]
+            ax.scatter([row[2] for row in sel], [100 * abs(row[7]) for row in sel], marker=mk, label=kind)
+            for row in sel:
+                ax.annotate(row[0], (row[2], 100 * abs(row[7])), fontsize=7)
+        if np.isfinite(spread):
+            ax.axhline(100 * spread, ls="--", color="grey", label="reference seed spread")
+        ax.axhline(2, ls=":", color="red", label="target 2 % of the growth")
+        ax.axvline(wall_ref / 5, ls=":", color="black", label="1/5 of the reference's wall time")
+        ax.set(xscale="log", xlabel="wall time (s)", ylabel="|d50 error| (% of the reference's growth)", title="coupling: accuracy against cost")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, "coupling.png"), dpi=110)
+    except ImportError:
+        print("(plot skipped: python3-matplotlib missing)", file=sys.stderr)
+    trig = [row for row in rows if row[0].startswith("triggered") and row[1] == "complete"]
+    if not trig:
+        sys.exit("coupling_report: no complete triggered run")
+    cheap = [row for row in trig if row[2] <= wall_ref / 5]
+    best = min(cheap, key=lambda row: abs(row[7])) if cheap else min(trig, key=lambda row: row[2])
+    print(f"coupling triggered: d50 error {100 * best[7]:+.1f} % at {best[2]:.0f} s (reference {wall_ref:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
