@@ -12,6 +12,9 @@ the same growth). Writes OUT/coupling.csv and OUT/coupling.png; prints a table a
     coupling triggered: d50 error E at W s (reference R s)
 for the triggered run whose error is smallest among those at <= 1/5 of the reference's wall time (or the
 cheapest triggered run when none is), E in % of the growth, W and R wall seconds (R: the mean over seeds).
+A reference whose d50 did not grow (more than half the volume still single particles) has no relative d50
+error (E: n/a); the mean volume's error relative to its growth is then the measure of the table, the plot
+and the choice.
 """
 import os
 import sys
@@ -39,6 +42,8 @@ def load(path):
             "d50": percentile_diameter(piv, N[-1], 0.5),
             "d90": percentile_diameter(piv, N[-1], 0.9),
             "psd": N[-1] * piv / max((N[-1] * piv).sum(), 1e-300),
+            "mean_0": (N[0] * piv).sum() / max(N[0].sum(), 1e-300),
+            "mean": (N[-1] * piv).sum() / max(N[-1].sum(), 1e-300),
             "t_end": float(f["times"][-1]),
         }
 
@@ -61,24 +66,31 @@ def main():
     d90_ref = np.mean([r["d90"] for r in refs])
     psd_ref = np.mean([r["psd"] for r in refs], axis=0)
     growth = d50_ref - np.mean([r["d50_0"] for r in refs])
+    if growth < 1e-9:  # no d50 growth (more than half the volume still in the first class): no relative error
+        growth = 0.0
+    mean_ref = np.mean([r["mean"] for r in refs])
+    mean_growth = mean_ref - np.mean([r["mean_0"] for r in refs])
     spread = np.std([r["d50"] for r in refs], ddof=1) / growth if len(refs) > 1 and growth > 0 else float("nan")
     wall_ref = np.mean([r["wall"] for r in refs])
     rows = []
     for n, r in runs.items():
         e50 = (r["d50"] - d50_ref) / growth if growth > 0 else float("nan")
+        em = (r["mean"] - mean_ref) / mean_growth if mean_growth > 0 else float("nan")
         rows.append((n, r["status"], r["wall"], r["dem"] / r["wall"] if r["wall"] > 0 else float("nan"), r["windows"], r["d50"] * 1e3,
-                     r["d90"] * 1e3, e50, (r["d90"] - d90_ref) / d90_ref, np.abs(r["psd"] - psd_ref).sum()))
+                     r["d90"] * 1e3, e50, (r["d90"] - d90_ref) / d90_ref, np.abs(r["psd"] - psd_ref).sum(), em))
     with open(os.path.join(out, "coupling.csv"), "w") as f:
-        f.write("run,status,wall_s,dem_share,windows,d50_mm,d90_mm,d50_error_of_growth,d90_error,psd_l1,reference_seed_spread_of_growth\n")
+        f.write("run,status,wall_s,dem_share,windows,d50_mm,d90_mm,d50_error_of_growth,d90_error,psd_l1,mean_volume_error_of_growth,"
+                "reference_seed_spread_of_growth\n")
         for row in rows:
-            f.write("%s,%s,%.1f,%.3f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n" % (row + (spread,)))
+            f.write("%s,%s,%.1f,%.3f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n" % (row + (spread,)))
     print(f"reference: {len(refs)} seeds, d50 {np.mean([r['d50_0'] for r in refs]) * 1e3:.3f} -> {d50_ref * 1e3:.3f} mm "
           f"(growth {growth * 1e3:.3f} mm, x{d50_ref / max(np.mean([r['d50_0'] for r in refs]), 1e-300):.2f}), seed spread {100 * spread:.1f} % of "
           f"the growth, wall {wall_ref:.0f} s")
-    print("| run | status | wall (s) | DEM share | windows | d50 (mm) | d90 (mm) | d50 error (of growth) | d90 error | PSD L1 |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print(f"reference mean volume {np.mean([r['mean_0'] for r in refs]):.4g} -> {mean_ref:.4g} m^3 (x{mean_ref / max(np.mean([r['mean_0'] for r in refs]), 1e-300):.3f})")
+    print("| run | status | wall (s) | DEM share | windows | d50 (mm) | d90 (mm) | d50 error (of growth) | d90 error | PSD L1 | mean volume error (of growth) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for row in rows:
-        print("| %s | %s | %.0f | %.2f | %d | %.3f | %.3f | %+.1f %% | %+.1f %% | %.3f |" % (row[:7] + (100 * row[7], 100 * row[8], row[9])))
+        print("| %s | %s | %.0f | %.2f | %d | %.3f | %.3f | %+.1f %% | %+.1f %% | %.3f | %+.1f %% |" % (row[:7] + (100 * row[7], 100 * row[8], row[9], 100 * row[10])))
     try:
         import matplotlib
 
@@ -88,14 +100,16 @@ def main():
         fig, ax = plt.subplots(figsize=(7, 5))
         for kind, mk in (("reference", "s"), ("fixed", "o"), ("triggered", "^")):
             sel = [row for row in rows if row[0].startswith(kind)]
-            ax.scatter([row[2] for row in sel], [100 * abs(row[7]) for row in sel], marker=mk, label=kind)
-            for row in sel:
-                ax.annotate(row[0], (row[2], 100 * abs(row[7])), fontsize=7)
+            ys = [100 * abs(row[7]) if np.isfinite(row[7]) else 100 * abs(row[10]) for row in sel]
+            ax.scatter([row[2] for row in sel], ys, marker=mk, label=kind)
+            for row, y in zip(sel, ys):
+                ax.annotate(row[0], (row[2], y), fontsize=7)
         if np.isfinite(spread):
             ax.axhline(100 * spread, ls="--", color="grey", label="reference seed spread")
         ax.axhline(2, ls=":", color="red", label="target 2 % of the growth")
         ax.axvline(wall_ref / 5, ls=":", color="black", label="1/5 of the reference's wall time")
-        ax.set(xscale="log", xlabel="wall time (s)", ylabel="|d50 error| (% of the reference's growth)", title="coupling: accuracy against cost")
+        ax.set(xscale="log", xlabel="wall time (s)", ylabel="|d50 error| (or mean volume's) in % of the reference's growth",
+               title="coupling: accuracy against cost")
         ax.legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(os.path.join(out, "coupling.png"), dpi=110)
@@ -105,8 +119,11 @@ def main():
     if not trig:
         sys.exit("coupling_report: no complete triggered run")
     cheap = [row for row in trig if row[2] <= wall_ref / 5]
-    best = min(cheap, key=lambda row: abs(row[7])) if cheap else min(trig, key=lambda row: row[2])
-    print(f"coupling triggered: d50 error {100 * best[7]:+.1f} % at {best[2]:.0f} s (reference {wall_ref:.0f} s)")
+    def err(row):
+        return abs(row[7]) if np.isfinite(row[7]) else abs(row[10]) if np.isfinite(row[10]) else row[9]
+    best = min(cheap, key=err) if cheap else min(trig, key=lambda row: row[2])
+    e = f"{100 * best[7]:+.1f} %" if np.isfinite(best[7]) else "n/a (the reference's d50 did not grow)"
+    print(f"coupling triggered: d50 error {e} at {best[2]:.0f} s (reference {wall_ref:.0f} s)")
 
 
 if __name__ == "__main__":
