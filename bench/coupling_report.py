@@ -70,7 +70,10 @@ def main():
         growth = 0.0
     mean_ref = np.mean([r["mean"] for r in refs])
     mean_growth = mean_ref - np.mean([r["mean_0"] for r in refs])
+
     spread = np.std([r["d50"] for r in refs], ddof=1) / growth if len(refs) > 1 and growth > 0 else float("nan")
+    if not np.isfinite(spread) and len(refs) > 1 and mean_growth > 0:  # d50 did not grow: the mean volume's spread
+        spread = np.std([r["mean"] for r in refs], ddof=1) / mean_growth
     wall_ref = np.mean([r["wall"] for r in refs])
     rows = []
     for n, r in runs.items():
@@ -105,7 +108,7 @@ def main():
             for row, y in zip(sel, ys):
                 ax.annotate(row[0], (row[2], y), fontsize=7)
         if np.isfinite(spread):
-            ax.axhline(100 * spread, ls="--", color="grey", label="reference seed spread")
+            ax.axhline(100 * spread, ls="--", color="grey", label="the reference's seed spread")
         ax.axhline(2, ls=":", color="red", label="target 2 % of the growth")
         ax.axvline(wall_ref / 5, ls=":", color="black", label="1/5 of the reference's wall time")
         ax.set(xscale="log", xlabel="wall time (s)", ylabel="|d50 error| (or mean volume's) in % of the reference's growth",
