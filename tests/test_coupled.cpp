@@ -115,14 +115,17 @@ TEST(DemKernels, AWindowGivesWetBetaTimesEfficiencyExchangeAndSpraySplit) {
 namespace {
 using namespace granulate::pbm;
 
-/// A synthetic window source: the same constant kernel every window (what a DEM in a steady state
-/// would give), counting its calls.
+/// A synthetic window source: a constant kernel every window (what a DEM in a steady state would give),
+/// or one that jumps by `factor` before every window; it records when and at which state it was asked.
 struct ConstantSource : WindowSource {
-  double beta = 1;
+  double beta = 1, factor = 1;
   std::size_t n = 0, nc = 1;
   std::vector<double> times;
-  WindowReport window(double t, const std::vector<double>&, const std::string&) override {
+  std::vector<std::vector<double>> seen;
+  WindowReport window(double t, const std::vector<double>& N, const std::string&) override {
     times.push_back(t);
+    seen.push_back(N);
+    beta *= factor;
     WindowReport r;
     for (std::size_t c = 0; c < nc; ++c) {
       Kernel k;
@@ -209,22 +212,9 @@ TEST(CoupledRun, MomentsAreContinuousAcrossEveryKernelUpdate) {
   SolverOptions o;
   o.rtol = 1e-10;
   o.atol_scale = 1e-14;
-  struct Jumping : WindowSource {
-    std::size_t n = 0;
-    double beta = 0.01;
-    std::vector<std::vector<double>> seen;  // the state each window was asked at
-    WindowReport window(double, const std::vector<double>& N, const std::string&) override {
-      seen.push_back(N);
-      beta *= 10;
-      WindowReport r;
-      Kernel k;
-      k.kind = KernelKind::Tabulated;
-      k.n = n;
-      k.table.assign(n * n, beta);
-      r.update.kernels.emplace_back(0, k);
-      return r;
-    }
-  } src;
+  ConstantSource src;
+  src.beta = 0.01;
+  src.factor = 10;
   src.n = g.size();
   std::vector<std::vector<double>> restarts;  // N at each restart point (y x Nref)
   o.on_restart = [&](const RestartState& rs) {
