@@ -360,59 +360,59 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
       if (two_d) model.net2->apply(ck.update);
       else model.net1->apply(ck.update);
     } else {
-    prepare_output_dir(dir, {"couple.h5", "couple.log", "couple.chk", "couple.dem.0.chk", "couple.dem.1.chk"}, overwrite);
-    log.open_file(dir + "/couple.log", false);
-    log.info("granulate couple " + config_path + " -> " + dir + ": DEM " + scene_path + " (" + std::to_string(sys->p.size()) + " particles), PBM " +
-             pbm_path + " (" + std::to_string(nc) + " compartments x " + std::to_string(n) + " classes), " + cc.mode + ", kernel " + cc.kernel);
-    // The bed as the scene prepares it (settling, impeller start, spray start) up to coupling.window.start,
-    // then the PBM starts from it: the first window's class populations per compartment.
-    if (sys->time < scene.coupling->window.start - 0.5 * sys->dt) {
-      log.info("DEM from t = " + cfg::format_number(sys->time) + " s to coupling.window.start = " + cfg::format_number(scene.coupling->window.start) +
-               " s before the first window");
-      dem::run_until(*sys, scene.coupling->window.start, {});
-    }
-    log.info("start window: DEM from t = " + cfg::format_number(sys->time) + " s");
-    start = src->window(0.0, {}, "start");
-    const WindowStats& first = src->windows().back();
-    if (two_d) {
-      // Solid x liquid: the bed at the start window's end, each granule's liquid on the liquid pivots.
-      double above = 0;
-      N0 = src->liquid_state(&above);
-      if (above > 0) {
-        const auto& y = model.net2->liquid_grid().y;
-        log.error(pbm_path + ": liquid_grid: the bed's granules carry up to " + cfg::format_number(above + y.back()) +
-                  " m^3 of liquid, beyond the grid's last pivot " + cfg::format_number(y.back()) + " m^3: raise liquid_grid.classes or ratio");
-        return 2;
+      prepare_output_dir(dir, {"couple.h5", "couple.log", "couple.chk", "couple.dem.0.chk", "couple.dem.1.chk"}, overwrite);
+      log.open_file(dir + "/couple.log", false);
+      log.info("granulate couple " + config_path + " -> " + dir + ": DEM " + scene_path + " (" + std::to_string(sys->p.size()) + " particles), PBM " +
+               pbm_path + " (" + std::to_string(nc) + " compartments x " + std::to_string(n) + " classes), " + cc.mode + ", kernel " + cc.kernel);
+      // The bed as the scene prepares it (settling, impeller start, spray start) up to coupling.window.start,
+      // then the PBM starts from it: the first window's class populations per compartment.
+      if (sys->time < scene.coupling->window.start - 0.5 * sys->dt) {
+        log.info("DEM from t = " + cfg::format_number(sys->time) + " s to coupling.window.start = " + cfg::format_number(scene.coupling->window.start) +
+                 " s before the first window");
+        dem::run_until(*sys, scene.coupling->window.start, {});
       }
-    } else {
-      N0.assign(nc * n, 0.0);
-      for (std::size_t c = 0; c < nc; ++c)
-        for (std::size_t k = 0; k < n; ++k) N0[c * n + k] = first.comp[c].N_mean[k];
-    }
-    // The PBM holds its granules at the class pivots; a bed whose granules are not there (monodisperse 2 mm
-    // spheres between two pivots) has another volume in the PBM than in the DEM, and the first update then
-    // re-grains the bed (more or fewer granules of the pivot volumes) to keep the DEM's solid volume.
-    {
-      double v_pbm = 0;
-      for (std::size_t q = 0; q < N0.size(); ++q) v_pbm += N0[q] * model.grid.x[(q / ny) % n];
-      const double v_bed = src->bed_volume(), off = v_pbm / v_bed - 1;
-      if (std::fabs(off) > 0.02) {
-        char buf[200];
-        std::snprintf(buf, sizeof buf, "the PBM's initial solid volume is %+.1f %% off the bed's %.4g m^3", 100 * off, v_bed);
-        log.warn("the bed's granules are not at the class pivots: " + std::string(buf) +
-                 "; the first update re-grains the bed to keep the DEM's volume (choose coupling.classes whose pivots, v_min ratio^(i + 1/2), "
-                 "are the DEM's sizes)");
+      log.info("start window: DEM from t = " + cfg::format_number(sys->time) + " s");
+      start = src->window(0.0, {}, "start");
+      const WindowStats& first = src->windows().back();
+      if (two_d) {
+        // Solid x liquid: the bed at the start window's end, each granule's liquid on the liquid pivots.
+        double above = 0;
+        N0 = src->liquid_state(&above);
+        if (above > 0) {
+          const auto& y = model.net2->liquid_grid().y;
+          log.error(pbm_path + ": liquid_grid: the bed's granules carry up to " + cfg::format_number(above + y.back()) +
+                    " m^3 of liquid, beyond the grid's last pivot " + cfg::format_number(y.back()) + " m^3: raise liquid_grid.classes or ratio");
+          return 2;
+        }
+      } else {
+        N0.assign(nc * n, 0.0);
+        for (std::size_t c = 0; c < nc; ++c)
+          for (std::size_t k = 0; k < n; ++k) N0[c * n + k] = first.comp[c].N_mean[k];
       }
-    }
-    writer = std::make_unique<pbm::PbmWriter>(dir + "/couple.h5", pc, model.grid, two_d ? &model.net2->liquid_grid() : nullptr, N0);
-    H5::Group root = writer->file().openGroup("/");
-    h5::attr(root, "coupled_scene", scene_path);
-    h5::attr(root, "coupled_kernel", cc.kernel);
-    h5::attr(root, "coupled_mode", cc.mode);
-    h5::attr(root, "initial_bed_volume", src->bed_volume());
-    h5::attr(root, "process_spray_start", sched.start);
-    h5::attr(root, "process_spray_stop", sched.stop);
-    h5::attr(root, "process_spray_rate", sched.rate);
+      // The PBM holds its granules at the class pivots; a bed whose granules are not there (monodisperse 2 mm
+      // spheres between two pivots) has another volume in the PBM than in the DEM, and the first update then
+      // re-grains the bed (more or fewer granules of the pivot volumes) to keep the DEM's solid volume.
+      {
+        double v_pbm = 0;
+        for (std::size_t q = 0; q < N0.size(); ++q) v_pbm += N0[q] * model.grid.x[(q / ny) % n];
+        const double v_bed = src->bed_volume(), off = v_pbm / v_bed - 1;
+        if (std::fabs(off) > 0.02) {
+          char buf[200];
+          std::snprintf(buf, sizeof buf, "the PBM's initial solid volume is %+.1f %% off the bed's %.4g m^3", 100 * off, v_bed);
+          log.warn("the bed's granules are not at the class pivots: " + std::string(buf) +
+                   "; the first update re-grains the bed to keep the DEM's volume (choose coupling.classes whose pivots, v_min ratio^(i + 1/2), "
+                   "are the DEM's sizes)");
+        }
+      }
+      writer = std::make_unique<pbm::PbmWriter>(dir + "/couple.h5", pc, model.grid, two_d ? &model.net2->liquid_grid() : nullptr, N0);
+      H5::Group root = writer->file().openGroup("/");
+      h5::attr(root, "coupled_scene", scene_path);
+      h5::attr(root, "coupled_kernel", cc.kernel);
+      h5::attr(root, "coupled_mode", cc.mode);
+      h5::attr(root, "initial_bed_volume", src->bed_volume());
+      h5::attr(root, "process_spray_start", sched.start);
+      h5::attr(root, "process_spray_stop", sched.stop);
+      h5::attr(root, "process_spray_rate", sched.rate);
     }
   } catch (const dem::InstabilityError& e) {
     log.error(std::string("DEM unstable in the start window: ") + e.what());

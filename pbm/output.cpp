@@ -16,6 +16,41 @@ H5::H5File create(const std::string& path) {
 }
 }  // namespace
 
+void PbmWriter::references(const std::vector<double>& N0) {
+  // The balances' references (solid and liquid of the initial state) and the size of one output row.
+  const std::size_t n = grid_.size(), nl = lgrid_ ? lgrid_->size() : 1;
+  for (std::size_t q = 0; q < N0.size(); ++q) {
+    solid0_ += N0[q] * grid_.x[(q / nl) % n];
+    if (lgrid_) liquid0_ += N0[q] * lgrid_->y[q % nl];
+  }
+  row_bytes_ = 8 * (nc_ * n * (lgrid_ ? nl + 1 : 1) + 16 * nc_ + 16);
+}
+
+template <class F>
+void PbmWriter::each_series(F&& f) {
+  // Every time series of the file: its member, whether it is under /mass_balance, its name, its row shape,
+  // and whether it holds one row per trigger (not per output). One list for creating and for reopening.
+  const hsize_t n = grid_.size(), nc = nc_, nl = lgrid_ ? lgrid_->size() : 1;
+  f(times_, false, "times", {}, false);
+  f(number_, false, "number", {nc, n}, false);
+  f(moments_, false, "moments", {nc, 3}, false);
+  f(mean_, false, "mean_volume", {nc}, false);
+  f(d10_, false, "d10", {nc}, false);
+  f(d50_, false, "d50", {nc}, false);
+  f(d90_, false, "d90", {nc}, false);
+  f(triggers_, false, "trigger_times", {}, true);
+  f(solid_, true, "solid_volume", {}, false);
+  f(lost_, true, "lost_volume", {}, false);
+  f(error_, true, "relative_error", {}, false);
+  if (!lgrid_) return;
+  f(number2_, false, "number_solid_liquid", {nc, n, nl}, false);
+  f(liquid_, false, "liquid_volume", {nc}, false);
+  f(porosity_, false, "porosity", {nc}, false);
+  f(sprayed_, true, "liquid_sprayed", {}, false);
+  f(overflow_, true, "liquid_overflow", {}, false);
+  f(liquid_error_, true, "liquid_relative_error", {}, false);
+}
+
 PbmWriter::PbmWriter(const std::string& path, const PbmConfig& c, const Grid& grid, const LiquidGrid* lgrid, const std::vector<double>& N0)
     : path_(path), file_(create(path)),
       grid_(grid), lgrid_(lgrid ? std::optional<LiquidGrid>(*lgrid) : std::nullopt), nc_(c.compartments.size()) {
@@ -29,39 +64,21 @@ PbmWriter::PbmWriter(const std::string& path, const PbmConfig& c, const Grid& gr
   std::string names;
   for (const auto& cc : c.compartments) names += (names.empty() ? "" : ",") + cc.name;
   h5::attr(root, "compartment_names", names);
-  const hsize_t n = grid.size(), nc = nc_;
+  const hsize_t n = grid.size();
   H5::Group g = file_.createGroup("/grid");
   h5::dataset(g, "pivots", grid.x, {n});
   h5::dataset(g, "edges", grid.edge, {n + 1});
   const std::size_t nl = lgrid ? lgrid->size() : 1;
-  for (std::size_t q = 0; q < N0.size(); ++q) {
-    solid0_ += N0[q] * grid.x[(q / nl) % n];
-    if (lgrid) liquid0_ += N0[q] * lgrid->y[q % nl];
-  }
-  times_ = h5::Series(root, "times", {});
-  number_ = h5::Series(root, "number", {nc, n});
-  moments_ = h5::Series(root, "moments", {nc, 3});
-  mean_ = h5::Series(root, "mean_volume", {nc});
-  d10_ = h5::Series(root, "d10", {nc});
-  d50_ = h5::Series(root, "d50", {nc});
-  d90_ = h5::Series(root, "d90", {nc});
-  triggers_ = h5::Series(root, "trigger_times", {});
+  references(N0);
   H5::Group mb = file_.createGroup("/mass_balance");
-  solid_ = h5::Series(mb, "solid_volume", {});
-  lost_ = h5::Series(mb, "lost_volume", {});
-  error_ = h5::Series(mb, "relative_error", {});
   if (lgrid) {
     H5::Group lg = file_.createGroup("/liquid_grid");
     h5::dataset(lg, "pivots", lgrid->y, {nl});
     h5::dataset(lg, "edges", lgrid->edge, {nl + 1});
-    number2_ = h5::Series(root, "number_solid_liquid", {nc, n, nl});
-    liquid_ = h5::Series(root, "liquid_volume", {nc});
-    porosity_ = h5::Series(root, "porosity", {nc});
-    sprayed_ = h5::Series(mb, "liquid_sprayed", {});
-    overflow_ = h5::Series(mb, "liquid_overflow", {});
-    liquid_error_ = h5::Series(mb, "liquid_relative_error", {});
   }
-  row_bytes_ = 8 * (nc * n * (lgrid ? nl + 1 : 1) + 16 * nc + 16);
+  each_series([&](h5::Series& s, bool balance, const char* name, std::vector<hsize_t> dims, bool) {
+    s = h5::Series(balance ? mb : root, name, std::move(dims));
+  });
   file_.createGroup("/solver");
   stats(CvodeStats{});
   file_.flush(H5F_SCOPE_GLOBAL);
@@ -75,43 +92,18 @@ PbmWriter::PbmWriter(const std::string& path, const PbmConfig& c, const Grid& gr
   } catch (const H5::Exception&) {
     throw IoError(path + ": cannot open the run's output to continue it");
   }
-  const std::size_t n = grid.size(), nl = lgrid ? lgrid->size() : 1;
-  for (std::size_t q = 0; q < N0.size(); ++q) {
-    solid0_ += N0[q] * grid.x[(q / nl) % n];
-    if (lgrid) liquid0_ += N0[q] * lgrid->y[q % nl];
-  }
+  references(N0);
   H5::Group root = file_.openGroup("/");
   H5::Group mb = file_.openGroup("/mass_balance");
   h5::attr(root, "status", "running");
   // Outputs and triggers after the restart point are produced again (identically, where the DEM is
   // deterministic): the series keep what came before it.
-  auto open = [&](H5::Group& g, const char* name, hsize_t keep) {
-    h5::Series s = h5::Series::open(g, name);
-    s.truncate(keep);
-    return s;
-  };
-  times_ = open(root, "times", rows);
-  number_ = open(root, "number", rows);
-  moments_ = open(root, "moments", rows);
-  mean_ = open(root, "mean_volume", rows);
-  d10_ = open(root, "d10", rows);
-  d50_ = open(root, "d50", rows);
-  d90_ = open(root, "d90", rows);
-  triggers_ = open(root, "trigger_times", triggers);
-  solid_ = open(mb, "solid_volume", rows);
-  lost_ = open(mb, "lost_volume", rows);
-  error_ = open(mb, "relative_error", rows);
-  if (lgrid) {
-    number2_ = open(root, "number_solid_liquid", rows);
-    liquid_ = open(root, "liquid_volume", rows);
-    porosity_ = open(root, "porosity", rows);
-    sprayed_ = open(mb, "liquid_sprayed", rows);
-    overflow_ = open(mb, "liquid_overflow", rows);
-    liquid_error_ = open(mb, "liquid_relative_error", rows);
-  }
+  each_series([&](h5::Series& s, bool balance, const char* name, std::vector<hsize_t>, bool trigger) {
+    s = h5::Series::open(balance ? mb : root, name);
+    s.truncate(trigger ? triggers : rows);
+  });
   written_ = rows;
   triggers_written_ = triggers;
-  row_bytes_ = 8 * (nc_ * n * (lgrid ? nl + 1 : 1) + 16 * nc_ + 16);
   file_.flush(H5F_SCOPE_GLOBAL);
 }
 

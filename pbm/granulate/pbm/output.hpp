@@ -44,6 +44,9 @@ class PbmWriter {
   h5::Series times_, number_, moments_, mean_, d10_, d50_, d90_, solid_, lost_, error_, triggers_;
   h5::Series number2_, liquid_, porosity_, sprayed_, overflow_, liquid_error_;  // 2-D only
   void append(const std::vector<double>& N, const std::vector<double>& extras, double t);
+  void references(const std::vector<double>& N0);
+  template <class F>
+  void each_series(F&& f);
   void stats(const CvodeStats& s);
 };
 
