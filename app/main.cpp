@@ -90,6 +90,7 @@ failure, 4 I/O error, 130 interrupted
 )";
 
 const char* kCoupleHelp = R"(usage: granulate couple CONFIG [--out DIR | --resume DIR] [--overwrite] [--stop-after-windows N] [--quiet]
+       granulate couple CONFIG --replay RUN [--out DIR] [--kernel-noise SEED] [--overwrite] [--quiet]
 
 Runs a population balance whose kernels come from DEM windows (docs/coupling.md, "Coupled runs"). CONFIG
 names a DEM scene with a `coupling` section and a PBM whose grid is the coupling's classes (keys in
@@ -108,6 +109,12 @@ options:
   --overwrite   replace the earlier run's files
   --stop-after-windows N   stop (status "stopped", exit 130) once N windows are done in this invocation:
                 a long study split into sessions, each continued with --resume
+  --replay RUN  no DEM: the PBM of the complete run in RUN (made from CONFIG) again, on the kernels, exchange
+                and spray split its windows recorded, each applied at its window's time (default --out:
+                RUN/replay); reproduces the run's PBM to the solver tolerance
+  --kernel-noise SEED   with --replay: each window's kernel entries times a Gamma factor of mean 1 and the
+                entry's recorded relative statistical error (kernel_err); the spread of replays with several
+                seeds is the error bar the kernels' counting statistics give (bench/coupling_report.py)
   --quiet       no progress lines
 
 exit codes: 0 done, 2 bad configuration or input, 3 unstable DEM or solver failure (what was reached is
@@ -261,11 +268,23 @@ int real_main(int argc, char** argv) {
   }
   if (cmd == "couple") {
     if (has_help(rest)) { std::cout << kCoupleHelp; return 0; }
-    std::string config, out, resume;
+    std::string config, out, resume, replay;
     bool overwrite = false;
-    long long stop_after = 0;
+    long long stop_after = 0, noise = -1;
     for (std::size_t i = 0; i < rest.size(); ++i) {
       if (rest[i] == "--out" && i + 1 < rest.size()) out = rest[++i];
+      else if (rest[i] == "--replay" && i + 1 < rest.size()) replay = rest[++i];
+      else if (rest[i] == "--replay") return usage_error("--replay needs a run folder", kCoupleHelp);
+      else if (rest[i] == "--kernel-noise" && i + 1 < rest.size()) {
+        try {
+          std::size_t used = 0;
+          noise = std::stoll(rest[i + 1], &used);
+          if (used != rest[i + 1].size() || noise < 0) throw std::invalid_argument("");
+        } catch (const std::exception&) {
+          return usage_error("--kernel-noise needs a seed, a whole number >= 0, not '" + rest[i + 1] + "'", kCoupleHelp);
+        }
+        ++i;
+      } else if (rest[i] == "--kernel-noise") return usage_error("--kernel-noise needs a seed", kCoupleHelp);
       else if (rest[i] == "--out") return usage_error("--out needs a value", kCoupleHelp);
       else if (rest[i] == "--resume" && i + 1 < rest.size()) resume = rest[++i];
       else if (rest[i] == "--resume") return usage_error("--resume needs a folder", kCoupleHelp);
@@ -287,6 +306,11 @@ int real_main(int argc, char** argv) {
     }
     if (config.empty()) return usage_error("couple needs a CONFIG file", kCoupleHelp);
     if (!out.empty() && !resume.empty()) return usage_error("give either --out or --resume", kCoupleHelp);
+    if (noise >= 0 && replay.empty()) return usage_error("--kernel-noise goes with --replay", kCoupleHelp);
+    if (!replay.empty()) {
+      if (!resume.empty() || stop_after > 0) return usage_error("--replay cannot go with --resume or --stop-after-windows", kCoupleHelp);
+      return granulate::coupling::run_replay(config, replay, out, overwrite, noise);
+    }
     if (overwrite && !resume.empty()) return usage_error("--overwrite starts a new run: it cannot go with --resume", kCoupleHelp);
     return granulate::coupling::run_couple(config, resume.empty() ? out : resume, overwrite, !resume.empty(), stop_after);
   }

@@ -1,23 +1,37 @@
 #!/usr/bin/env bash
 # Coupling accuracy against cost (issue "Coupling, part 2"; docs/performance.md "Coupling"): the quick WBA
-# case of examples/wba-vs-dba (dynamic compartments, solid x liquid PBM, the quick scene's 0.3 s of spray,
-# then wet massing to END s) coupled
-#   (a) reference: a DEM window at every 0.5 s of process time (triggers.interval 0.5; output every 0.5 s),
-#       with SEEDS DEM seeds (its own spread),
-#   (b) fixed-interval coupling at 1, 2.5 and 5 s,
+# case of examples/wba-vs-dba (static compartments, solid x liquid PBM, kernel wet-stokes) with the quick
+# scene's spray rate held to SPRAY_STOP s (default 1 s: 3.3x the quick scene's 0.3 s of liquid; the bed
+# granulates from about 0.5 s on and its largest granules run off the 8-class grid, so this case cannot
+# judge the schemes yet: docs/performance.md "Coupling"), wet massing to END s (default 1.4 s), coupled
+#   (a) reference: a DEM window at every REF s of process time (default 0.025 s; the PBM's output interval
+#       too), with SEEDS DEM seeds (its own spread),
+#   (b) fixed-interval coupling at 2, 5 and 10 x REF,
 #   (c) triggered coupling at 10 %, 25 % and 50 % mean-size change (and the spray's stop, a process event),
-# two runs at a time on one thread each. Writes OUT/coupling.csv and OUT/coupling.png (error against wall
-# time) via bench/coupling_report.py; last line:
+# two runs at a time on one thread each, from a copy of the binary (a rebuild meanwhile changes nothing).
+# The scene is configs/wba-quick.yaml with safety.max_overlap_ratio 1.0 instead of 0.5: in this case 2 mm
+# spheres squeezed by the impeller against granules of 16-32 particles' volume (the soft API, G = 1 MPa)
+# pass half their radius at 0.2-0.3 m/s of approach, which stopped both references of a first attempt
+# (docs/performance.md "Coupling"); a contact-law limit of single-sphere granules, not a numerical one.
+# Then the reference of the first seed is replayed without the DEM (`granulate couple --replay`: equal to
+# it to the solver tolerance) and NOISE times with its kernels' statistical noise (`--kernel-noise`): their
+# spread is the error bar the kernels' counting statistics give d50. bench/coupling_report.py writes
+# OUT/coupling.csv, OUT/coupling.png and the table; last line:
 #   coupling triggered: d50 error E at W s (reference R s)
-# usage: bench/coupling.sh [--end END] [--seeds SEEDS] [--kernel wet-stokes|wet] [OUT]   (defaults 20, 3, wet, bench/out/coupling)
+# usage: bench/coupling.sh [--end END] [--spray-stop S] [--ref REF] [--seeds SEEDS] [--noise NOISE] [--kernel K] [OUT]
+#        (defaults 1.4, 1, 0.025, 3, 8, wet-stokes, bench/out/coupling)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-end=20 seeds=3 kernel=wet
+end=1.4 spray_stop=1 ref=0.025 seeds=3 noise=8 kernel=wet-stokes
 while [ $# -gt 0 ]; do
   case $1 in
     --end) end=$2; shift 2 ;;
+    --spray-stop) spray_stop=$2; shift 2 ;;
+    --ref) ref=$2; shift 2 ;;
     --seeds) seeds=$2; shift 2 ;;
+    --noise) noise=$2; shift 2 ;;
     --kernel) kernel=$2; shift 2 ;;
+    -*) echo "bench/coupling.sh: unknown option $1" >&2; exit 2 ;;
     *) break ;;
   esac
 done
@@ -25,28 +39,47 @@ out=${1:-bench/out/coupling}
 [ -x build/app/granulate ] || scripts/build.sh > /dev/null
 if [ -e "$out" ]; then echo "bench/coupling.sh: $out exists (remove it, or name another OUT)" >&2; exit 2; fi
 mkdir -p "$out/configs"
+cp build/app/granulate "$out/granulate"
+{ cat configs/wba-quick.yaml; echo "safety: {max_overlap_ratio: 1.0}"; } > "$out/configs/scene.yaml"
+bin=$PWD/$out/granulate
 src=$PWD/examples/wba-vs-dba
+x() { /usr/bin/python3 -c "print('%g' % ($1))"; }
 pbm() {  # NAME TRIGGERS: a PBM file for one variant
-  sed -e "s/^triggers: .*/triggers: $2/" -e "s/^end_time: .*/end_time: $end/" "$src/pbm.yaml" > "$out/configs/pbm-$1.yaml"
+  sed -e "s/^triggers: .*/triggers: $2/" -e "s/^end_time: .*/end_time: $end/" -e "s/^output_interval: .*/output_interval: $ref/" \
+      "$src/pbm.yaml" > "$out/configs/pbm-$1.yaml"
 }
 couple() {  # NAME PBM SEED
-  sed -e "s|scene: ../../configs/|scene: $PWD/configs/|" -e "s|pbm: pbm.yaml|pbm: pbm-$2.yaml|" -e "s/^kernel: .*/kernel: $kernel/" \
-      "$src/wba-dynamic.yaml" > "$out/configs/$1.yaml"
+  sed -e "s|scene: ../../configs/wba-quick.yaml|scene: scene.yaml|" -e "s|pbm: pbm.yaml|pbm: pbm-$2.yaml|" -e "s/^kernel: .*/kernel: $kernel/" \
+      -e "s/^process: .*/process: {spray_start: 0, spray_stop: $spray_stop}/" "$src/wba-static.yaml" > "$out/configs/$1.yaml"
   echo "dem_seed: $3" >> "$out/configs/$1.yaml"
 }
 runs=()
-pbm ref "{interval: 0.5}"
+pbm ref "{interval: $ref}"
 for s in $(seq 1 "$seeds"); do couple "reference-s$s" ref $((2023 + s)); runs+=("reference-s$s"); done
-for i in 1 2.5 5; do pbm "fixed-$i" "{interval: $i}"; couple "fixed-$i" "fixed-$i" 2024; runs+=("fixed-$i"); done
+for m in 2 5 10; do i=$(x "$m * $ref"); pbm "fixed-$i" "{interval: $i}"; couple "fixed-$i" "fixed-$i" 2024; runs+=("fixed-$i"); done
 for m in 0.1 0.25 0.5; do pbm "triggered-$m" "{mean_size_change: $m}"; couple "triggered-$m" "triggered-$m" 2024; runs+=("triggered-$m"); done
 one() {
   local t0=$SECONDS
-  OMP_NUM_THREADS=1 build/app/granulate couple "$out/configs/$1.yaml" --out "$out/$1" --quiet > "$out/$1.out" 2>&1 || echo "$1 failed (exit $?): $out/$1.out" >&2
+  OMP_NUM_THREADS=1 "$bin" couple "$out/configs/$1.yaml" --out "$out/$1" --quiet > "$out/$1.out" 2>&1 || echo "$1 failed (exit $?): $out/$1.out" >&2
   echo "$1: $((SECONDS - t0)) s" >&2
 }
-for ((k = 0; k < ${#runs[@]}; k += 2)); do
-  one "${runs[k]}" &
-  if [ $((k + 1)) -lt ${#runs[@]} ]; then one "${runs[k + 1]}" & fi
-  wait
+# Two at a time, the next starting when either finishes (the references, the longest, first).
+running=0
+for r in "${runs[@]}"; do
+  if [ "$running" -ge 2 ]; then wait -n; running=$((running - 1)); fi
+  one "$r" &
+  running=$((running + 1))
 done
-/usr/bin/python3 bench/coupling_report.py "$out" "${runs[@]}"
+wait
+# The kernels' error bar: the first reference replayed on its own kernels, then with their noise.
+replays=()
+if [ -f "$out/reference-s1/couple.h5" ]; then
+  "$bin" couple "$out/configs/reference-s1.yaml" --replay "$out/reference-s1" --out "$out/replay-s1" --quiet > "$out/replay-s1.out" 2>&1 ||
+    echo "replay-s1 failed: $out/replay-s1.out" >&2
+  for k in $(seq 1 "$noise"); do
+    "$bin" couple "$out/configs/reference-s1.yaml" --replay "$out/reference-s1" --out "$out/noise-$k" --kernel-noise "$k" --quiet > "$out/noise-$k.out" 2>&1 ||
+      echo "noise-$k failed: $out/noise-$k.out" >&2
+    replays+=("noise-$k")
+  done
+fi
+/usr/bin/python3 bench/coupling_report.py "$out" "${runs[@]}" replay-s1 "${replays[@]}"

@@ -4,7 +4,10 @@
 usage: /usr/bin/python3 bench/coupling_report.py OUT RUN [RUN ...]
 
 RUN names folders OUT/RUN holding couple.h5; the ones called reference-s* are the reference (a window at
-every 0.5 s of process time) with different DEM seeds. For every run: wall time, DEM share, windows, and the
+every output interval of process time) with different DEM seeds; replay-s1 is the first reference replayed
+without the DEM on its recorded kernels (it must equal that reference), and noise-* are replays with the
+kernels' statistical noise (`granulate couple --replay --kernel-noise`): the standard deviation of their
+final d50, relative to the growth, is the kernels' error bar. For every run: wall time, DEM share, windows, and the
 error of the final whole-bed d50 and d90 and of the size distribution (L1 of the volume fractions per class)
 against the reference's mean. d50's error is relative to the reference's growth, d50_ref(T) - d50(0), and is
 shown beside the reference's own spread over its seeds (the standard deviation of its final d50, relative to
@@ -12,8 +15,12 @@ the same growth). Writes OUT/coupling.csv and OUT/coupling.png; prints a table a
     coupling triggered: d50 error E at W s (reference R s)
 for the triggered run whose error is smallest among those at <= 1/5 of the reference's wall time (or the
 cheapest triggered run when none is), E in % of the growth, W and R wall seconds (R: the mean over seeds).
-A reference whose d50 did not grow (more than half the volume still single particles) has no relative d50
-error (E: n/a); the mean volume's error relative to its growth is then the measure of the table, the plot
+The line before it says whether the issue's target holds: |E| within 2 % of the growth, or within the
+reference's seed spread where that is larger ("not below the seed spread"), at W <= R / 5, on a reference
+whose d50 at least doubled.
+A reference that lost more than 1 % of its solid volume beyond the grid's last class cannot judge the
+schemes (E: n/a, said why). A reference whose d50 did not grow (more than half the volume still single
+particles) has no relative d50 error (E: n/a); the mean volume's error relative to its growth is then the measure of the table, the plot
 and the choice.
 """
 import os
@@ -45,6 +52,9 @@ def load(path):
             "mean_0": (N[0] * piv).sum() / max(N[0].sum(), 1e-300),
             "mean": (N[-1] * piv).sum() / max(N[-1].sum(), 1e-300),
             "t_end": float(f["times"][-1]),
+            # The share of the solid volume that left the grid beyond its last class (lost_volume over the
+            # initial solid volume): the d50 of what stays is then not the bed's.
+            "lost": float(f["mass_balance/lost_volume"][-1] / max(f["mass_balance/solid_volume"][0], 1e-300)),
         }
 
 
@@ -59,9 +69,12 @@ def main():
             print(f"coupling_report: {n}: no couple.h5 (failed? see {p}.out)", file=sys.stderr)
             continue
         runs[n] = load(p)
+    replay = runs.pop("replay-s1", None)
+    noisy = [runs.pop(n) for n in list(runs) if n.startswith("noise-")]
     refs = [r for n, r in runs.items() if n.startswith("reference") and r["status"] == "complete"]
     if not refs:
         sys.exit("coupling_report: no complete reference run")
+    lost_ref = max(r["lost"] for r in refs)
     d50_ref = np.mean([r["d50"] for r in refs])
     d90_ref = np.mean([r["d90"] for r in refs])
     psd_ref = np.mean([r["psd"] for r in refs], axis=0)
@@ -75,6 +88,11 @@ def main():
     if not np.isfinite(spread) and len(refs) > 1 and mean_growth > 0:  # d50 did not grow: the mean volume's spread
         spread = np.std([r["mean"] for r in refs], ddof=1) / mean_growth
     wall_ref = np.mean([r["wall"] for r in refs])
+    # The kernels' statistical error bar on d50 (replays of the first reference with noisy kernels).
+    kerr = float("nan")
+    noisy = [r for r in noisy if r["status"] == "complete"]
+    if len(noisy) > 1 and growth > 0:
+        kerr = np.std([r["d50"] for r in noisy], ddof=1) / growth
     rows = []
     for n, r in runs.items():
         e50 = (r["d50"] - d50_ref) / growth if growth > 0 else float("nan")
@@ -90,6 +108,14 @@ def main():
           f"(growth {growth * 1e3:.3f} mm, x{d50_ref / max(np.mean([r['d50_0'] for r in refs]), 1e-300):.2f}), seed spread {100 * spread:.1f} % of "
           f"the growth, wall {wall_ref:.0f} s")
     print(f"reference mean volume {np.mean([r['mean_0'] for r in refs]):.4g} -> {mean_ref:.4g} m^3 (x{mean_ref / max(np.mean([r['mean_0'] for r in refs]), 1e-300):.3f})")
+    if replay is not None and "reference-s1" in runs:
+        r1 = runs["reference-s1"]
+        print(f"replay of reference-s1 without the DEM ({replay['wall']:.1f} s): d50 {replay['d50'] * 1e3:.4f} mm against "
+              f"{r1['d50'] * 1e3:.4f} mm, PSD L1 {np.abs(replay['psd'] - r1['psd']).sum():.2e}")
+    if noisy:
+        print(f"kernels' statistical error bar: {len(noisy)} replays of reference-s1 with noisy kernels, final d50 "
+              f"{np.mean([r['d50'] for r in noisy]) * 1e3:.3f} +- {np.std([r['d50'] for r in noisy], ddof=1) * 1e3 if len(noisy) > 1 else float('nan'):.3f} mm"
+              f" ({100 * kerr:.1f} % of the growth)")
     print("| run | status | wall (s) | DEM share | windows | d50 (mm) | d90 (mm) | d50 error (of growth) | d90 error | PSD L1 | mean volume error (of growth) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for row in rows:
@@ -109,6 +135,8 @@ def main():
                 ax.annotate(row[0], (row[2], y), fontsize=7)
         if np.isfinite(spread):
             ax.axhline(100 * spread, ls="--", color="grey", label="the reference's seed spread")
+        if np.isfinite(kerr):
+            ax.axhline(100 * kerr, ls="-.", color="green", label="the kernels' statistical error bar")
         ax.axhline(2, ls=":", color="red", label="target 2 % of the growth")
         ax.axvline(wall_ref / 5, ls=":", color="black", label="1/5 of the reference's wall time")
         ax.set(xscale="log", xlabel="wall time (s)", ylabel="|d50 error| (or mean volume's) in % of the reference's growth",
@@ -118,6 +146,12 @@ def main():
         fig.savefig(os.path.join(out, "coupling.png"), dpi=110)
     except ImportError:
         print("(plot skipped: python3-matplotlib missing)", file=sys.stderr)
+    if lost_ref > 0.01:
+        print(f"the reference lost up to {100 * lost_ref:.1f} % of its solid volume beyond the grid's last class: its d50 is not the bed's, "
+              "and the case cannot judge the schemes (a grid with more classes, and a DEM that carries granules that large, are needed)")
+        print(f"coupling triggered: d50 error n/a (the reference lost {100 * lost_ref:.0f} % of its volume off the grid) at n/a s "
+              f"(reference {wall_ref:.0f} s)")
+        return
     trig = [row for row in rows if row[0].startswith("triggered") and row[1] == "complete"]
     if not trig:
         sys.exit("coupling_report: no complete triggered run")
@@ -126,6 +160,12 @@ def main():
         return abs(row[7]) if np.isfinite(row[7]) else abs(row[10]) if np.isfinite(row[10]) else row[9]
     best = min(cheap, key=err) if cheap else min(trig, key=lambda row: row[2])
     e = f"{100 * best[7]:+.1f} %" if np.isfinite(best[7]) else "n/a (the reference's d50 did not grow)"
+    d50_0 = np.mean([r["d50_0"] for r in refs])
+    tol = max(0.02, spread if np.isfinite(spread) else 0.0)
+    doubled = d50_ref >= 2 * d50_0
+    met = doubled and np.isfinite(best[7]) and abs(best[7]) <= tol and best[2] <= wall_ref / 5
+    print(f"target (|E| <= {100 * tol:.1f} % = max(2 %, seed spread), W <= R/5 = {wall_ref / 5:.0f} s, d50 doubled: "
+          f"x{d50_ref / max(d50_0, 1e-300):.2f}): {'met' if met else 'NOT met'}")
     print(f"coupling triggered: d50 error {e} at {best[2]:.0f} s (reference {wall_ref:.0f} s)")
 
 

@@ -32,6 +32,32 @@ void dataset(H5::Group& g, const std::string& name, const std::vector<double>& d
   if (!data.empty()) ds.write(data.data(), H5::PredType::NATIVE_DOUBLE);
 }
 
+std::vector<double> read_doubles(const H5::Group& g, const std::string& name, std::vector<hsize_t>* dims) {
+  H5::DataSet d = g.openDataSet(name);
+  H5::DataSpace sp = d.getSpace();
+  if (dims) {
+    dims->assign(std::size_t(sp.getSimpleExtentNdims()), 0);
+    if (!dims->empty()) sp.getSimpleExtentDims(dims->data());
+  }
+  std::vector<double> v(std::size_t(sp.getSimpleExtentNpoints()));
+  if (!v.empty()) d.read(v.data(), H5::PredType::NATIVE_DOUBLE);
+  return v;
+}
+
+double read_attr(const H5::H5Object& o, const std::string& name) {
+  double v = 0;
+  o.openAttribute(name).read(H5::PredType::NATIVE_DOUBLE, &v);
+  return v;
+}
+
+std::string read_text_attr(const H5::H5Object& o, const std::string& name) {
+  if (!o.attrExists(name)) return "";
+  H5::Attribute a = o.openAttribute(name);
+  std::string s;
+  a.read(a.getStrType(), s);
+  return s;
+}
+
 Series::Series(H5::Group& g, const std::string& name, std::vector<hsize_t> row_dims) {
   dims_.push_back(0);
   dims_.insert(dims_.end(), row_dims.begin(), row_dims.end());

@@ -12,6 +12,7 @@
 #include <memory>
 #include <sstream>
 
+#include "couple_inputs.hpp"
 #include "granulate/coupling/checkpoint.hpp"
 #include "granulate/coupling/dem_source.hpp"
 #include "granulate/coupling/driver.hpp"
@@ -45,49 +46,9 @@ struct AnnouncedSource : WindowSource {
   }
 };
 
-/// The process schedule resolved against the scene (couple.process; docs/coupling.md, "Process clock").
-struct Schedule {
-  double start = 0, stop = 0, rate = 0;  // process s, s, m^3/s of liquid
-  std::vector<RpmChange> rpm;
-  // At an event time the new state holds, decided with the root's relative accuracy (as spray_rate_at).
-  static double eps(double t) { return 1e-9 * std::max(1.0, std::fabs(t)); }
-  bool spraying(double t) const { return rate > 0 && t + eps(t) >= start && t + eps(t) < stop; }
-  double rate_at(double t) const { return spraying(t) ? rate : 0.0; }
-  double rpm_at(double t) const {
-    double r = 0;
-    for (const RpmChange& c : rpm)
-      if (t + eps(t) >= c.time) r = c.rpm;
-    return r;
-  }
-  /// The switches inside (0, end): the PBM's process events.
-  std::vector<double> events(double end) const {
-    std::vector<double> e;
-    if (rate > 0 && start > 0 && start < end) e.push_back(start);
-    if (rate > 0 && stop < end) e.push_back(stop);
-    for (const RpmChange& c : rpm)
-      if (c.time < end) e.push_back(c.time);
-    std::sort(e.begin(), e.end());
-    e.erase(std::unique(e.begin(), e.end()), e.end());
-    return e;
-  }
-};
-
 /// The DEM checkpoint that goes with a coupled checkpoint taken after `windows` windows: two files, used
 /// in turn, so that writing the next never touches the one the current couple.chk names.
 std::string ck_dem_name(std::uint64_t windows) { return windows % 2 ? "couple.dem.1.chk" : "couple.dem.0.chk"; }
-
-std::string read_text(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::ostringstream os;
-  os << f.rdbuf();
-  return os.str();
-}
-
-std::string resolve(const std::string& base, const std::string& f) {
-  fs::path p = f;
-  if (p.is_relative()) p = fs::path(base) / p;
-  return p.string();
-}
 
 /// Writes one window of the coupled run under /coupling/windows/wNNNNN of couple.h5.
 void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, const DemWindowSource& src) {
@@ -107,12 +68,14 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
   h5::attr(g, "dem_end", st.end);
   const PbmKernels& k = src.kernels().back();
   const std::size_t n = k.classes, nc = k.compartments;
-  std::vector<double> beta, psi;
+  std::vector<double> beta, psi, err;
   for (std::size_t c = 0; c < nc; ++c) {
     beta.insert(beta.end(), k.beta[c].begin(), k.beta[c].end());
     psi.insert(psi.end(), k.psi[c].begin(), k.psi[c].end());
+    for (std::size_t q = 0; q < k.beta[c].size(); ++q) err.push_back(k.beta[c][q] * k.beta_rel_err[c][q]);
   }
   h5::dataset(g, "kernel", beta, {nc, n, n});
+  h5::dataset(g, "kernel_err", err, {nc, n, n});
   h5::dataset(g, "psi", psi, {nc, n, n});
   h5::dataset(g, "exchange", k.exchange, {nc, nc});
   std::vector<double> number, viscosity;
@@ -182,96 +145,15 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
 
 int run_couple(const std::string& config_path, const std::string& out_dir, bool overwrite, bool resume, long long stop_after_windows) {
   Log& log = Log::get();
-  CoupleConfig cc;
-  dem::SceneConfig scene;
-  pbm::PbmConfig pc;
-  pbm::PbmModel model;
-  std::string scene_path, pbm_path;
-  Schedule sched;
-  try {
-    auto loc = std::make_shared<cfg::Locations>();
-    cfg::Diagnostics d(config_path, loc);
-    cc = cfg::load_file<CoupleConfig>(config_path, d);
-    std::string base = fs::path(config_path).parent_path().string();
-    if (base.empty()) base = ".";
-    scene_path = resolve(base, cc.scene);
-    pbm_path = resolve(base, cc.pbm);
-    if (cc.scene.empty() || !fs::is_regular_file(scene_path)) d.error("scene", cc.scene, "an existing DEM scene file (looked for " + scene_path + ")");
-    if (cc.pbm.empty() || !fs::is_regular_file(pbm_path)) d.error("pbm", cc.pbm, "an existing population balance file (looked for " + pbm_path + ")");
-    d.throw_if_errors();
-    scene = dem::load_scene(scene_path);
-    if (cc.dem_seed >= 0) scene.simulation.seed = cc.dem_seed;
-    if (cc.coupling) {
-      // The couple file's coupling section replaces the scene's, checked as a scene's would be (its key
-      // paths and lines are this file's).
-      scene.coupling = cc.coupling;
-      dem::validate_scene(scene, d);
-      d.throw_if_errors();
-    }
-    pc = pbm::load_pbm_config(pbm_path);
-    model = pbm::build_model(pc, pbm_path);
-    // The two must describe the same classes and compartments.
-    if (!scene.coupling) d.error("scene", cc.scene, "a scene with a `coupling` section (docs/coupling.md)");
-    else {
-      const ClassesConfig& k = scene.coupling->classes;
-      const bool same = std::size_t(k.count) == model.grid.size() && std::fabs(k.v_min / pc.grid.v_min - 1) < 1e-9 &&
-                        std::fabs(k.ratio / pc.grid.ratio - 1) < 1e-9;
-      if (!same)
-        d.error("pbm", cc.pbm,
-                "a grid equal to the scene's coupling.classes (v_min " + cfg::format_number(k.v_min) + ", ratio " + cfg::format_number(k.ratio) +
-                    ", " + std::to_string(k.count) + " classes; the PBM has " + cfg::format_number(pc.grid.v_min) + ", " +
-                    cfg::format_number(pc.grid.ratio) + ", " + std::to_string(pc.grid.classes) + ")");
-      if (scene.coupling->compartments.count() != model.compartments())
-        d.error("pbm", cc.pbm,
-                std::to_string(scene.coupling->compartments.count()) + " compartments, as the scene's coupling.compartments makes (the PBM has " +
-                    std::to_string(model.compartments()) + ")");
-    }
-    // The process schedule: couple.process, resolved against the scene's nozzles; the PBM file keeps no
-    // schedule of its own (two would contradict each other).
-    for (std::size_t q = 0; q < pc.compartments.size(); ++q) {
-      const pbm::CompartmentConfig& k = pc.compartments[q];
-      if (k.spray_rate > 0 || k.spray_start > 0 || k.spray_stop)
-        d.error("pbm", cc.pbm,
-                "a PBM without a spray schedule of its own (compartments[" + std::to_string(q) + "] has spray_rate " + cfg::format_number(k.spray_rate) +
-                    "): a coupled run's spray is `process` in " + config_path + ", shared between the compartments by the DEM's spray split");
-    }
-    double scene_rate = 0, scene_time = 0;
-    for (const auto& nz : scene.nozzles) {
-      scene_rate += nz.mass_rate / 60000.0 / (scene.liquid ? scene.liquid->density : 1000.0);
-      scene_time = std::max(scene_time, nz.stop_time - nz.start_time);
-    }
-    const ProcessConfig& pr = cc.process;
-    if (pr.spray_rate && scene.nozzles.empty())
-      d.error("process.spray_rate", cfg::format_number(*pr.spray_rate), "a scene with nozzles (the DEM measures where the spray goes); " + scene_path + " has none");
-    sched.start = pr.spray_start;
-    sched.rate = scene.nozzles.empty() ? 0.0 : pr.spray_rate.value_or(scene_rate);
-    sched.stop = pr.spray_stop.value_or(sched.start + scene_time);
-    sched.rpm = pr.rpm;
-    if (sched.rate > 0) {
-      if (!(sched.stop > sched.start))
-        d.error("process.spray_stop", cfg::format_number(sched.stop), "a time after process.spray_start = " + cfg::format_number(sched.start));
-      else if (sched.stop > pc.end_time * (1 + 1e-12))
-        d.error("process.spray_stop", cfg::format_number(sched.stop), "at most the PBM's end_time = " + cfg::format_number(pc.end_time) + " s");
-    }
-    for (std::size_t q = 0; q < pr.rpm.size(); ++q) {
-      const std::string key = "process.rpm[" + std::to_string(q) + "].time";
-      if (!(pr.rpm[q].time < pc.end_time)) d.error(key, cfg::format_number(pr.rpm[q].time), "a time before the PBM's end_time = " + cfg::format_number(pc.end_time) + " s");
-      else if (q > 0 && !(pr.rpm[q].time > pr.rpm[q - 1].time))
-        d.error(key, cfg::format_number(pr.rpm[q].time), "a time after the change before it (" + cfg::format_number(pr.rpm[q - 1].time) + " s)");
-    }
-    if (!pr.rpm.empty() && !scene.granulator) {
-      bool rotating = false;
-      for (const auto& w : scene.walls) rotating = rotating || (w.mesh && w.mesh->rotation);
-      if (!rotating) d.error("process.rpm", std::to_string(pr.rpm.size()) + " changes", "a scene with an impeller or a rotating mesh");
-    }
-    d.throw_if_errors();
-  } catch (const cfg::ConfigError& e) {
-    log.error(e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    log.error(config_path + ": " + e.what());
-    return 2;
-  }
+  std::optional<CoupleInputs> loaded = load_couple_inputs_or_report(config_path);
+  if (!loaded) return 2;
+  CoupleInputs& in = *loaded;
+  const CoupleConfig& cc = in.cc;
+  dem::SceneConfig& scene = in.scene;
+  const pbm::PbmConfig& pc = in.pc;
+  pbm::PbmModel& model = in.model;
+  const std::string &scene_path = in.scene_path, &pbm_path = in.pbm_path;
+  const Schedule& sched = in.sched;
   const std::string dir = out_dir.empty() ? "runs/" + fs::path(config_path).stem().string() : out_dir;
   std::unique_ptr<pbm::PbmWriter> writer;
   std::unique_ptr<dem::System> sys;
@@ -283,7 +165,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
   WindowReport start;
   CoupledCheckpoint ck;
   // The checkpoint is valid for these files' text only.
-  const std::uint64_t hash = dem::fnv1a(read_text(config_path) + "\n--\n" + read_text(scene_path) + "\n--\n" + read_text(pbm_path));
+  const std::uint64_t hash = config_hash(config_path, scene_path, pbm_path);
   const auto w0 = std::chrono::steady_clock::now();  // the wall clock of the whole run, start window included
   try {
     // The bed first: a bed the classes do not hold is refused before the output folder is touched.
@@ -409,6 +291,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
       h5::attr(root, "coupled_scene", scene_path);
       h5::attr(root, "coupled_kernel", cc.kernel);
       h5::attr(root, "coupled_mode", cc.mode);
+      h5::attr(root, "config_fingerprint", config_fingerprint(hash));
       h5::attr(root, "initial_bed_volume", src->bed_volume());
       h5::attr(root, "process_spray_start", sched.start);
       h5::attr(root, "process_spray_stop", sched.stop);
@@ -500,100 +383,81 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
   AnnouncedSource announced;
   announced.inner = src.get();
   announced.windows = &windows;
-  try {
-    if (cc.mode == "dem-only") {
-      // The DEM alone through its scene's time, window after window; the PBM afterwards on the windows'
-      // time-weighted mean kernels and exchange (what a user of exported kernels would do).
-      on_window(WindowRecord{0.0, "start", start});
-      std::vector<WindowReport> reports{start};
-      const double longest = scene.coupling->window.max_relative_error > 0 ? scene.coupling->window.max_length : scene.coupling->window.length;
-      while (sys->time + longest <= scene.simulation.end_time + 0.5 * sys->dt && stop_signal() == 0) {
-        reports.push_back(announced.window(0.0, {}, "dem-only"));
-        on_window(WindowRecord{0.0, "dem-only", reports.back()});
-      }
-      pbm::KernelUpdate mean = reports[0].update;
-      double T = 0;
-      for (std::size_t w = 0; w < reports.size(); ++w) T += reports[w].dem_time;
-      for (std::size_t c = 0; c < mean.kernels.size(); ++c) {
-        std::vector<double>& table = mean.kernels[c].second.table;
-        std::fill(table.begin(), table.end(), 0.0);
-        for (const WindowReport& r : reports)
-          for (std::size_t q = 0; q < table.size(); ++q) table[q] += r.update.kernels[c].second.table[q] * r.dem_time / T;
-      }
-      if (mean.exchange) {
-        for (auto& row : *mean.exchange) std::fill(row.begin(), row.end(), 0.0);
-        for (const WindowReport& r : reports)
-          for (std::size_t a = 0; a < mean.exchange->size(); ++a)
-            for (std::size_t b = 0; b < (*mean.exchange)[a].size(); ++b) (*mean.exchange)[a][b] += (*r.update.exchange)[a][b] * r.dem_time / T;
-      }
-      log.info("DEM alone: " + std::to_string(reports.size()) + " windows to t = " + cfg::format_number(sys->time) +
-               " s; the PBM runs on their time-weighted mean kernels");
-      // The mean spray split, applied at the process's spray switches (the only roots of this PBM).
-      std::vector<double> split(nc, 0.0);
-      for (std::size_t w = 0; w < reports.size(); ++w)
-        for (std::size_t c = 0; c < nc && c < src->kernels()[w].spray_split.size(); ++c) split[c] += src->kernels()[w].spray_split[c] * reports[w].dem_time / T;
-      auto spray_at = [&](double t) {
-        pbm::KernelUpdate u;
-        for (std::size_t c = 0; c < nc; ++c) u.spray_rates.emplace_back(c, sched.rate_at(t) * split[c]);
-        return u;
-      };
-      mean.spray_rates = spray_at(0.0).spray_rates;
-      if (!two_d) mean.spray_rates.clear();
-      pbm::Triggers events;
-      events.events = two_d ? sched.events(pc.end_time) : std::vector<double>{};
-      const pbm::TriggerHook hook = [&](double t, const std::vector<double>&, const std::string&) -> std::optional<pbm::KernelUpdate> {
-        return spray_at(t);
-      };
-      if (two_d) {
-        model.net2->apply(mean);
-        sol = pbm::integrate_model(*model.net2, N0, times, opt, events, hook, on_output);
-      } else {
-        model.net1->apply(mean);
-        sol = pbm::integrate_model(*model.net1, N0, times, opt, events, {}, on_output);
-      }
-    } else {
-      CoupledResult r = two_d ? run_coupled(*model.net2, N0, times, opt, triggers, announced, on_output, &start, on_window)
-                              : run_coupled(*model.net1, N0, times, opt, triggers, announced, on_output, &start, on_window);
-      sol = std::move(r.solution);
-    }
-    if (sol.interrupted && stop_now) {
-      status = "stopped after " + std::to_string(windows_here) + " windows (--stop-after-windows): continue with granulate couple " + config_path +
-               " --resume " + dir;
-      code = 130;
-    } else if (sol.interrupted) {
-      status = "interrupted (signal " + std::to_string(stop_signal()) + ", inside the solver): continue with --resume " + dir;
-      code = 130;
-    }
-  } catch (const dem::InstabilityError& e) {
-    log.error(std::string("DEM unstable in a window: ") + e.what() + "; the outputs reached are written");
-    status = std::string("failed: DEM unstable: ") + e.what();
-    code = 3;
-  } catch (const pbm::IntegrationFailure& e) {
-    log.error(std::string("solver failure: ") + e.what() + " (" + pbm::solver_advice(e.what()) + ")");
-    sol = e.partial();
-    status = std::string("failed: ") + e.what();
-    code = 3;
-  } catch (const pbm::CvodeError& e) {
-    log.error(std::string("solver failure: ") + e.what());
-    status = std::string("failed: ") + e.what();
-    code = 3;
-  } catch (...) {
-    const int rc = report_exception(config_path);
-    try {
-      writer->finish(sol, "failed (see couple.log)");
-    } catch (...) {
-    }
-    return rc;
+  bool fatal = false;
+  {
+    const int failed = solve_reporting_failures(
+        [&] {
+          if (cc.mode == "dem-only") {
+            // The DEM alone through its scene's time, window after window; the PBM afterwards on the windows'
+            // time-weighted mean kernels and exchange (what a user of exported kernels would do).
+            on_window(WindowRecord{0.0, "start", start});
+            std::vector<WindowReport> reports{start};
+            const double longest = scene.coupling->window.max_relative_error > 0 ? scene.coupling->window.max_length : scene.coupling->window.length;
+            while (sys->time + longest <= scene.simulation.end_time + 0.5 * sys->dt && stop_signal() == 0) {
+              reports.push_back(announced.window(0.0, {}, "dem-only"));
+              on_window(WindowRecord{0.0, "dem-only", reports.back()});
+            }
+            pbm::KernelUpdate mean = reports[0].update;
+            double T = 0;
+            for (std::size_t w = 0; w < reports.size(); ++w) T += reports[w].dem_time;
+            for (std::size_t c = 0; c < mean.kernels.size(); ++c) {
+              std::vector<double>& table = mean.kernels[c].second.table;
+              std::fill(table.begin(), table.end(), 0.0);
+              for (const WindowReport& r : reports)
+                for (std::size_t q = 0; q < table.size(); ++q) table[q] += r.update.kernels[c].second.table[q] * r.dem_time / T;
+            }
+            if (mean.exchange) {
+              for (auto& row : *mean.exchange) std::fill(row.begin(), row.end(), 0.0);
+              for (const WindowReport& r : reports)
+                for (std::size_t a = 0; a < mean.exchange->size(); ++a)
+                  for (std::size_t b = 0; b < (*mean.exchange)[a].size(); ++b) (*mean.exchange)[a][b] += (*r.update.exchange)[a][b] * r.dem_time / T;
+            }
+            log.info("DEM alone: " + std::to_string(reports.size()) + " windows to t = " + cfg::format_number(sys->time) +
+                     " s; the PBM runs on their time-weighted mean kernels");
+            // The mean spray split, applied at the process's spray switches (the only roots of this PBM).
+            std::vector<double> split(nc, 0.0);
+            for (std::size_t w = 0; w < reports.size(); ++w)
+              for (std::size_t c = 0; c < nc && c < src->kernels()[w].spray_split.size(); ++c) split[c] += src->kernels()[w].spray_split[c] * reports[w].dem_time / T;
+            auto spray_at = [&](double t) {
+              pbm::KernelUpdate u;
+              for (std::size_t c = 0; c < nc; ++c) u.spray_rates.emplace_back(c, sched.rate_at(t) * split[c]);
+              return u;
+            };
+            mean.spray_rates = spray_at(0.0).spray_rates;
+            if (!two_d) mean.spray_rates.clear();
+            pbm::Triggers events;
+            events.events = two_d ? sched.events(pc.end_time) : std::vector<double>{};
+            const pbm::TriggerHook hook = [&](double t, const std::vector<double>&, const std::string&) -> std::optional<pbm::KernelUpdate> {
+              return spray_at(t);
+            };
+            if (two_d) {
+              model.net2->apply(mean);
+              sol = pbm::integrate_model(*model.net2, N0, times, opt, events, hook, on_output);
+            } else {
+              model.net1->apply(mean);
+              sol = pbm::integrate_model(*model.net1, N0, times, opt, events, {}, on_output);
+            }
+          } else {
+            CoupledResult r = two_d ? run_coupled(*model.net2, N0, times, opt, triggers, announced, on_output, &start, on_window)
+                                    : run_coupled(*model.net1, N0, times, opt, triggers, announced, on_output, &start, on_window);
+            sol = std::move(r.solution);
+          }
+          if (sol.interrupted && stop_now) {
+            status = "stopped after " + std::to_string(windows_here) + " windows (--stop-after-windows): continue with granulate couple " + config_path +
+                     " --resume " + dir;
+            code = 130;
+          } else if (sol.interrupted) {
+            status = "interrupted (signal " + std::to_string(stop_signal()) + ", inside the solver): continue with --resume " + dir;
+            code = 130;
+          }
+        },
+        sol, status, *writer, config_path, fatal);
+    if (fatal) return failed;
+    if (failed) code = failed;
   }
   try {
     const double wall = wall_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-    {
-      H5::Group root = writer->file().openGroup("/");
-      h5::attr(root, "wall_seconds", wall);
-      h5::attr(root, "dem_wall_seconds", dem_wall);
-      h5::attr(root, "windows", (long long)windows);
-    }
-    const double err = writer->finish(sol, status);
+    const double err = finish_couple_output(*writer, sol, status, wall, dem_wall, windows);
     std::ostringstream os;
     os << (code ? "stopped after " : "done in ") << wall << " s: " << windows << " DEM windows (" << dem_wall << " s, "
        << (wall > 0 ? 100 * dem_wall / wall : 0.0) << " % of the wall time), " << sol.trigger_times.size() << " triggers; PBM volume balance error "

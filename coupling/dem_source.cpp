@@ -439,12 +439,15 @@ WindowReport DemWindowSource::window(double t, const std::vector<double>& N, con
     k.exchange = balanced_exchange(w.transitions, pop, w.end - w.start);
   }
   for (std::size_t c = 0; c < k.compartments; ++c) {
-    if (o_.kernel == "all") {
-      k.beta[c] = w.comp[c].beta;
+    if (o_.kernel == "all" || o_.kernel == "wet") {
+      const WindowStats::Compartment& wc = w.comp[c];
+      const bool all = o_.kernel == "all";
+      k.beta[c] = all ? wc.beta : k.beta_wet[c];
       k.psi[c].assign(k.psi[c].size(), 1.0);
-    } else if (o_.kernel == "wet") {
-      k.beta[c] = k.beta_wet[c];
-      k.psi[c].assign(k.psi[c].size(), 1.0);
+      for (std::size_t q = 0; q < k.beta_rel_err[c].size(); ++q) {
+        const double events = all ? wc.collisions[q] : (wc.wet_collisions.empty() ? 0.0 : wc.wet_collisions[q]);
+        k.beta_rel_err[c][q] = counting_error(events, wc.C_err.empty() ? 0.0 : wc.C_err[q], wc.C_poisson_err.empty() ? 0.0 : wc.C_poisson_err[q]);
+      }
     }
     // The PBM counts granules per compartment (numbers, not densities): its kernel is beta / V_c, 1/s per
     // pair (0 for a compartment that was empty).

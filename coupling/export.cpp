@@ -22,25 +22,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<double> read_doubles(const H5::Group& g, const std::string& name) {
-  H5::DataSet d = g.openDataSet(name);
-  std::vector<double> v(std::size_t(d.getSpace().getSimpleExtentNpoints()));
-  if (!v.empty()) d.read(v.data(), H5::PredType::NATIVE_DOUBLE);
-  return v;
-}
-double read_attr(const H5::H5Object& o, const char* name) {
-  double v = 0;
-  o.openAttribute(name).read(H5::PredType::NATIVE_DOUBLE, &v);
-  return v;
-}
-std::string read_text(const H5::H5Object& o, const char* name) {
-  if (!o.attrExists(name)) return "";
-  H5::Attribute a = o.openAttribute(name);
-  std::string s;
-  a.read(a.getStrType(), s);
-  return s;
-}
-
 /// "c0", "c1": a compartment's group (snprintf: GCC 12 warns falsely on "c" + std::to_string).
 std::string group_of(int k) {
   char b[32];
@@ -85,9 +66,9 @@ ExportedKernel read_kernel(const std::string& run_dir, const std::string& window
   try {
     H5::H5File f(path, H5F_ACC_RDONLY);
     H5::Group root = f.openGroup("/");
-    if (read_text(root, "format") != "granulate-kernels") throw InputError(path + ": not a granulate kernels file");
-    k.config_hash = read_text(root, "config_hash");
-    k.granulate_version = read_text(root, "granulate_version");
+    if (h5::read_text_attr(root, "format") != "granulate-kernels") throw InputError(path + ": not a granulate kernels file");
+    k.config_hash = h5::read_text_attr(root, "config_hash");
+    k.granulate_version = h5::read_text_attr(root, "granulate_version");
     // The first compartment definition sits at the root; the others of coupling.compare under
     // /partitions/NAME (schema 2).
     std::string base;
@@ -104,13 +85,13 @@ ExportedKernel read_kernel(const std::string& run_dir, const std::string& window
       }
     }
     H5::Group def = f.openGroup(base.empty() ? "/" : base);
-    k.compartment_mode = read_text(def, "compartment_mode");
+    k.compartment_mode = h5::read_text_attr(def, "compartment_mode");
     k.partition = partition;
-    const std::size_t ncomp = def.attrExists("compartments") ? std::size_t(read_attr(def, "compartments")) : 2;
+    const std::size_t ncomp = def.attrExists("compartments") ? std::size_t(h5::read_attr(def, "compartments")) : 2;
     k.compartments = ncomp;
-    const double min_collisions = root.attrExists("min_collisions") ? read_attr(root, "min_collisions") : 100;
-    k.edges = read_doubles(f.openGroup("/classes"), "edges");
-    k.pivots = read_doubles(f.openGroup("/classes"), "pivots");
+    const double min_collisions = root.attrExists("min_collisions") ? h5::read_attr(root, "min_collisions") : 100;
+    k.edges = h5::read_doubles(f.openGroup("/classes"), "edges");
+    k.pivots = h5::read_doubles(f.openGroup("/classes"), "pivots");
     k.n = k.pivots.size();
     H5::Group ws = f.openGroup(base + "/windows");
     std::vector<std::string> names;
@@ -139,21 +120,21 @@ ExportedKernel read_kernel(const std::string& run_dir, const std::string& window
     k.end = -1e300;
     for (std::size_t w : pick) {
       H5::Group g = ws.openGroup(names[w]);
-      const double t0 = read_attr(g, "start"), t1 = read_attr(g, "end"), dt = t1 - t0;
+      const double t0 = h5::read_attr(g, "start"), t1 = h5::read_attr(g, "end"), dt = t1 - t0;
       k.start = std::min(k.start, t0);
       k.end = std::max(k.end, t1);
       H5::Group c = g.openGroup(cg);
-      const auto cw = read_doubles(c, "collisions"), nnw = read_doubles(c, "NN_mean"), nw = read_doubles(c, "N_mean"), ew = read_doubles(c, "C_err");
+      const auto cw = h5::read_doubles(c, "collisions"), nnw = h5::read_doubles(c, "NN_mean"), nw = h5::read_doubles(c, "N_mean"), ew = h5::read_doubles(c, "C_err");
       for (std::size_t q = 0; q < nn; ++q) {
         coll[q] += cw[q];
         NN[q] += nnw[q] * dt;
         err2[q] += ew[q] * dt * ew[q] * dt;
       }
       for (std::size_t i = 0; i < n; ++i) N[i] += nw[i] * dt;
-      V += read_attr(c, "volume") * dt;
-      const auto tr = read_doubles(g, "transitions");
+      V += h5::read_attr(c, "volume") * dt;
+      const auto tr = h5::read_doubles(g, "transitions");
       for (std::size_t q = 0; q < ncomp * ncomp; ++q) trans[q] += tr[q];
-      for (std::size_t a = 0; a < ncomp; ++a) pop[a] += read_attr(g.openGroup(group_of(int(a))), "number") * dt;
+      for (std::size_t a = 0; a < ncomp; ++a) pop[a] += h5::read_attr(g.openGroup(group_of(int(a))), "number") * dt;
       T += dt;
     }
     k.windows = (long long)pick.size();

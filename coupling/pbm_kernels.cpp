@@ -28,6 +28,12 @@ double fraction_below(const double* hist, std::size_t bins, double speed_max, do
   return total > 0 ? below / total : 0.0;
 }
 
+double counting_error(double events, double batch_err, double poisson_err) {
+  if (!(events > 0)) return 0.0;
+  const double over = poisson_err > 0 && batch_err > poisson_err ? batch_err / poisson_err : 1.0;
+  return over / std::sqrt(events);
+}
+
 PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, const CoalescenceParams& p, double speed_max) {
   PbmKernels out;
   const std::size_t n = pivots.size(), nn = n * n, nc = w.comp.size();
@@ -38,7 +44,7 @@ PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, 
   const double T = w.end - w.start;
   for (std::size_t k = 0; k < nc; ++k) {
     const WindowStats::Compartment& c = w.comp[k];
-    std::vector<double> beta(nn, 0.0), psi(nn, 0.0), bw(nn, 0.0);
+    std::vector<double> beta(nn, 0.0), psi(nn, 0.0), bw(nn, 0.0), rel(nn, 0.0);
     const bool wet = !c.C_wet.empty();
     const std::size_t bins = n > 0 ? c.speed_hist.size() / nn : 0;
     for (std::size_t i = 0; i < n; ++i)
@@ -54,10 +60,12 @@ PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, 
         const double u = critical_speed(p, radius[i], radius[j], mu, h);
         psi[q] = bins > 0 ? fraction_below(&c.speed_hist[q * bins], bins, speed_max, u) : 0.0;
         beta[q] = bw[q] * psi[q];
+        rel[q] = counting_error(c.wet_collisions[q] * psi[q], c.C_err.empty() ? 0.0 : c.C_err[q], c.C_poisson_err.empty() ? 0.0 : c.C_poisson_err[q]);
       }
     out.beta.push_back(std::move(beta));
     out.psi.push_back(std::move(psi));
     out.beta_wet.push_back(std::move(bw));
+    out.beta_rel_err.push_back(std::move(rel));
   }
   out.exchange = w.exchange;
   out.spray_split = w.spray_split;

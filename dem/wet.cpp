@@ -76,33 +76,33 @@ bool WetModel::has_bridge(int a, int c) const {
 void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& footing) {
   const double t0 = omp_get_wtime();
   if (incidence_stale) build_incidence(p.size());
-  const std::size_t nb = bridges.size();
+  const std::size_t nb = bridges.size(), np = p.size();
   long long limited = 0;
   auto release = [](Bridge& b) {  // beyond its rupture distance: no force, ruptured by transfer
     b.broken = 1;
     b.fi = b.ti = b.tj = Vec3{};
     b.fcap = b.ca = 0;
   };
-#pragma omp parallel for schedule(static) if (nb >= kMinParallel) reduction(+ : limited)
+  eval_.resize(nb);
+  // 1. Per bridge: geometry, capillary force and the viscous dampers.
+#pragma omp parallel for schedule(static) if (nb >= kMinParallel)
   for (std::size_t q = 0; q < nb; ++q) {
     Bridge& b = bridges[q];
+    BridgeEval& e = eval_[q];
+    e.live = 0;
     const std::size_t i = std::size_t(b.i);
-    Vec3 nrm, arm_i, vrel;
-    double S, Rs, ms;
-    Vec3 arm_j{};
     const double V = b.volume(liq.density);
     if (b.j >= 0) {
       const std::size_t j = std::size_t(b.j);
       const Vec3 d = p.x[i] - p.x[j];
       const double dist = norm(d);
-      nrm = d / dist;
-      S = dist - p.r[i] - p.r[j];
-      Rs = bridge::reduced_radius(p.r[i], p.r[j]);
-      ms = p.m[i] * p.m[j] / (p.m[i] + p.m[j]);
-      // Arms to the middle of the gap (or of the overlap).
-      arm_i = nrm * -(p.r[i] + 0.5 * S);
-      arm_j = nrm * (p.r[j] + 0.5 * S);
-      vrel = p.v[i] + cross(p.w[i], arm_i) - p.v[j] - cross(p.w[j], arm_j);
+      e.nrm = d / dist;
+      e.S = dist - p.r[i] - p.r[j];
+      e.Rs = bridge::reduced_radius(p.r[i], p.r[j]);
+      e.ms = p.m[i] * p.m[j] / (p.m[i] + p.m[j]);
+      // Relative velocity of the surface points at the middle of the gap (or of the overlap).
+      const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S), arm_j = e.nrm * (p.r[j] + 0.5 * e.S);
+      e.vrel = p.v[i] + cross(p.w[i], arm_i) - p.v[j] - cross(p.w[j], arm_j);
     } else {
       WallFooting ft;
       if (!footing(i, -1 - b.j, b.rupture, ft)) {  // no wall feature within reach
@@ -110,25 +110,53 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         release(b);
         continue;
       }
-      S = ft.gap;
-      nrm = ft.normal;
-      Rs = p.r[i];
-      ms = p.m[i];
-      arm_i = nrm * -(p.r[i] + 0.5 * S);
-      vrel = p.v[i] + cross(p.w[i], arm_i) - ft.velocity;
+      e.S = ft.gap;
+      e.nrm = ft.normal;
+      e.Rs = p.r[i];
+      e.ms = p.m[i];
+      const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S);
+      e.vrel = p.v[i] + cross(p.w[i], arm_i) - ft.velocity;
     }
-    b.gap = S;
-    if (S > b.rupture) {
+    b.gap = e.S;
+    if (e.S > b.rupture) {
       release(b);
       continue;
     }
-    const double fcap = b.j >= 0 ? bridge::capillary_pp(p.r[i], p.r[b.j], b.gamma, liq.theta, V, S)
-                                 : (liq.wall_rabinovich ? bridge::capillary_pw_rabinovich(Rs, b.gamma, liq.theta, V, S)
-                                                        : bridge::capillary_pw(Rs, b.gamma, liq.theta, V, S));
-    const wet::BridgeForce F = wet::bridge_force(nrm, vrel, S, fcap, b.mu, b.gamma, Rs, ms, dt, liq.viscous, liq.ca_switch);
-    if (F.stiff) ++limited;
+    e.fcap = b.j >= 0 ? bridge::capillary_pp(p.r[i], p.r[b.j], b.gamma, liq.theta, V, e.S)
+                      : (liq.wall_rabinovich ? bridge::capillary_pw_rabinovich(e.Rs, b.gamma, liq.theta, V, e.S)
+                                             : bridge::capillary_pw(e.Rs, b.gamma, liq.theta, V, e.S));
+    e.d = wet::bridge_dampers(e.vrel, e.S, b.mu, b.gamma, e.Rs, liq.viscous, liq.ca_switch);
+    e.live = 1;
+  }
+  // 2. Per particle: its bridges' summed dampers over its mass, dt C / m (normal) and over 2/7 of it
+  // (tangential), in ascending bridge order (thread-count independent).
+  load_n_.assign(np, 0.0);
+  load_t_.assign(np, 0.0);
+#pragma omp parallel for schedule(static) if (np >= kMinParallel)
+  for (std::size_t k = 0; k < np; ++k) {
+    double cn = 0, ct = 0;
+    for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) {
+      const BridgeEval& ev = eval_[std::size_t(incidence[e] >> 1)];
+      if (!ev.live || !ev.d.active) continue;
+      cn += ev.d.cn;
+      ct += ev.d.ct;
+    }
+    load_n_[k] = dt * cn / p.m[k];
+    load_t_[k] = dt * ct / (2.0 / 7.0 * p.m[k]);
+  }
+  // 3. Per bridge: the force, each damper over 1 + its members' summed loads (wet_terms.hpp bridge_force).
+#pragma omp parallel for schedule(static) if (nb >= kMinParallel) reduction(+ : limited)
+  for (std::size_t q = 0; q < nb; ++q) {
+    Bridge& b = bridges[q];
+    const BridgeEval& e = eval_[q];
+    if (!e.live) continue;
+    const std::size_t i = std::size_t(b.i);
+    const double ln = load_n_[i] + (b.j >= 0 ? load_n_[std::size_t(b.j)] : 0.0), lt = load_t_[i] + (b.j >= 0 ? load_t_[std::size_t(b.j)] : 0.0);
+    const wet::BridgeForce F = wet::bridge_force(e.nrm, e.vrel, e.fcap, e.d, ln, lt);
+    if (e.d.cn * dt > e.ms || e.d.ct * dt > 2.0 / 7.0 * e.ms) ++limited;
+    const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S), arm_j = b.j >= 0 ? e.nrm * (p.r[std::size_t(b.j)] + 0.5 * e.S) : Vec3{};
     b.ca = F.ca;
-    b.fcap = fcap;
+    b.fcap = e.fcap;
     b.fi = F.normal + F.tangential;
     b.ti = cross(arm_i, F.tangential);
     b.tj = cross(arm_j, -F.tangential);

@@ -96,6 +96,15 @@ TEST(DemKernels, AWindowGivesWetBetaTimesEfficiencyExchangeAndSpraySplit) {
   EXPECT_NEAR(k.beta[0][0], k.beta_wet[0][0] * k.psi[0][0], 1e-20);
   EXPECT_EQ(k.beta[0][1], k.beta[0][2]);  // symmetric
   for (double b : k.beta[1]) EXPECT_EQ(b, 0.0);  // no liquid layer
+  // The kernel's relative error: 1 / sqrt(coalescing impacts = wet collisions x psi) (no batch errors here:
+  // Poisson); 0 where nothing coalesced. Overdispersion: the batch-means error over the Poisson one.
+  EXPECT_NEAR(k.beta_rel_err[0][0], 1 / std::sqrt(30 * k.psi[0][0]), 1e-12);
+  EXPECT_NEAR(k.beta_rel_err[0][1], 1 / std::sqrt(12 * k.psi[0][1]), 1e-12);
+  EXPECT_EQ(k.beta_rel_err[0][3], 0.0);
+  EXPECT_EQ(k.beta_rel_err[1][0], 0.0);
+  EXPECT_NEAR(counting_error(100, 0.3, 0.1), 0.3, 1e-15);  // batch means 3x Poisson: 3 / sqrt(100)
+  EXPECT_NEAR(counting_error(100, 0.05, 0.1), 0.1, 1e-15);  // below Poisson: Poisson stands
+  EXPECT_EQ(counting_error(0, 0.3, 0.1), 0.0);
   // The update: one tabulated kernel per compartment, the exchange as from x to, the spray split of the
   // sprayed volume rate.
   const granulate::pbm::KernelUpdate u = kernel_update(k, 1e-6);
@@ -583,6 +592,66 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
   EXPECT_LT(worst_ratio, 1e-12);
   EXPECT_LT(worst_dem, 1e-12);
   EXPECT_GT(probe, 0.0);
+}
+
+TEST(CoupledRun, AReplayOnTheRecordedKernelsReproducesTheRunAndItsNoiseFollowsTheKernelErrors) {
+  // The wet cup's coupled run (as above), then `--replay`: the PBM alone on the kernels, exchange and
+  // spray split the windows recorded, applied at the windows' times. The bed updates feed nothing back into
+  // the PBM but through those records, so the replay reproduces the run's numbers to the solver's tolerance
+  // (rtol 1e-8: 1e-6 of the total number allows for the root times, located to 1e-6 s x the rates).
+  // With --kernel-noise the kernels carry their recorded statistical error: the same seed replays
+  // bit-identically, another seed differs. A changed configuration and an incomplete run are refused.
+  namespace t = granulate::test;
+  WetCoupledCase c("couple_replay");
+  const std::string cfg = t::write_file(c.dir + "/couple.yaml",
+                                        "scene: scene.yaml\npbm: pbm.yaml\nkernel: wet\nsettle_max: 0.01\nprocess: {spray_start: 0, spray_stop: 0.5}\n");
+  const std::string r = c.dir + "/r";
+  ASSERT_EQ(t::run_program({"couple", cfg, "--out", r, "--quiet"}, c.dir + "/r.txt"), 0) << t::slurp(c.dir + "/r.txt");
+  ASSERT_EQ(t::run_program({"couple", cfg, "--replay", r, "--out", c.dir + "/p", "--quiet"}, c.dir + "/p.txt"), 0) << t::slurp(c.dir + "/p.txt");
+  for (const char* s : {"1", "1", "2"})
+    ASSERT_EQ(t::run_program({"couple", cfg, "--replay", r, "--out", c.dir + "/n" + s, "--overwrite", "--quiet", "--kernel-noise", s}, c.dir + "/n.txt"), 0)
+        << t::slurp(c.dir + "/n.txt");
+  ASSERT_EQ(t::run_program({"couple", cfg, "--replay", r, "--out", c.dir + "/n1b", "--quiet", "--kernel-noise", "1"}, c.dir + "/n.txt"), 0);
+  EXPECT_EQ(t::h5_status(c.dir + "/p/couple.h5"), "complete");
+  H5::H5File fr(r + "/couple.h5", H5F_ACC_RDONLY), fp(c.dir + "/p/couple.h5", H5F_ACC_RDONLY);
+  const std::vector<double> a = h5_read(fr, "/number_solid_liquid"), b = h5_read(fp, "/number_solid_liquid");
+  ASSERT_EQ(a.size(), b.size());
+  double total = 0, worst = 0;
+  for (std::size_t q = 0; q < a.size(); ++q) total = std::max(total, std::fabs(a[q]));
+  for (std::size_t q = 0; q < a.size(); ++q) worst = std::max(worst, std::fabs(a[q] - b[q]));
+  // Every window recorded its kernel's error: >= 0, 0 where the kernel is 0, and some > 0.
+  H5::Group ws = fr.openGroup("/coupling/windows");
+  double largest_rel = 0;
+  bool some = false;
+  for (hsize_t k = 0; k < ws.getNumObjs(); ++k) {
+    const std::string w = "/coupling/windows/" + ws.getObjnameByIdx(k);
+    const std::vector<double> kern = h5_read(fr, (w + "/kernel").c_str()), err = h5_read(fr, (w + "/kernel_err").c_str());
+    ASSERT_EQ(kern.size(), err.size());
+    for (std::size_t q = 0; q < kern.size(); ++q) {
+      EXPECT_GE(err[q], 0.0);
+      if (kern[q] == 0) EXPECT_EQ(err[q], 0.0);
+      else largest_rel = std::max(largest_rel, err[q] / kern[q]);
+      some = some || err[q] > 0;
+    }
+  }
+  EXPECT_TRUE(some);
+  H5::H5File f1(c.dir + "/n1/couple.h5", H5F_ACC_RDONLY), f1b(c.dir + "/n1b/couple.h5", H5F_ACC_RDONLY), f2(c.dir + "/n2/couple.h5", H5F_ACC_RDONLY);
+  const std::vector<double> n1 = h5_read(f1, "/number_solid_liquid"), n1b = h5_read(f1b, "/number_solid_liquid"), n2 = h5_read(f2, "/number_solid_liquid");
+  EXPECT_EQ(n1, n1b);
+  double noise = 0;
+  for (std::size_t q = 0; q < a.size(); ++q) noise = std::max(noise, std::fabs(n1[q] - n2[q]));
+  std::printf("measured: replay against the run: %.2e of the largest number; kernel relative errors up to %.3f; two noise seeds differ by %.3g "
+              "granules at most, one seed twice bit-identical\n",
+              worst / total, largest_rel, noise);
+  EXPECT_LT(worst, 1e-6 * total);
+  EXPECT_GT(noise, 1e-9 * total);
+  // Refused: a configuration changed since the run (exit 2, nothing written), a folder without a run.
+  const std::string cfg2 = t::write_file(c.dir + "/couple.yaml", t::slurp(cfg) + "asperity: 2.0e-5\n");
+  EXPECT_EQ(t::run_program({"couple", cfg2, "--replay", r, "--out", c.dir + "/x", "--quiet"}, c.dir + "/x.txt"), 2);
+  EXPECT_NE(t::slurp(c.dir + "/x.txt").find("other configuration files"), std::string::npos) << t::slurp(c.dir + "/x.txt");
+  EXPECT_FALSE(std::filesystem::exists(c.dir + "/x/couple.h5"));
+  EXPECT_EQ(t::run_program({"couple", cfg2, "--replay", c.dir + "/none", "--out", c.dir + "/y", "--quiet"}, c.dir + "/y.txt"), 2);
+  EXPECT_EQ(t::run_program({"couple", cfg2, "--kernel-noise", "1", "--out", c.dir + "/y", "--quiet"}, c.dir + "/y.txt"), 2);
 }
 
 TEST(CoupledRun, AStoppedRunResumedFromItsCheckpointIsBitIdenticalToAnUninterruptedOne) {

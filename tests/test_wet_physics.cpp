@@ -157,6 +157,72 @@ TEST(WetTerms, ImplicitDamperIsBackwardEulerAndTheBridgeForceSplitsAsStated) {
               wt::implicit_damping(1e3 * m / dt, m, dt) * dt / m, f.normal.z, -fcap);
 }
 
+TEST(WetTerms, ManyBridgesAtALargeStepDecayWithTheSummedDamping) {
+  // A particle held by k bridges (partners fixed: walls), and a free cluster of equal particles all bridged
+  // to each other, at a step where each damper alone has a = c dt / m = 23 (the worst case at a
+  // 20x step). With each bridge's implicit denominator from its own pair (1 + a) the dampers act together
+  // like one Jacobi step: v' = v (1 - k a / (1 + a)), unstable once k a / (1 + a) > 2 (k = 3 here). With
+  // the members' summed loads (WetModel::bridge_forces) every velocity update is a contraction: the star's
+  // v' = v / (1 + k a) exactly (backward Euler of its summed damper), and a bridged cluster's kinetic
+  // energy never grows.
+  const double m = 2.6e-5, dt = 5.4e-5, a = 23, c = a * m / dt;
+  const Vec3 n{0, 0, 1};
+  wt::BridgeDampers d;
+  d.cn = c;
+  d.active = true;
+  auto star = [&](int k, bool summed, int steps) {
+    double v = 0.1;
+    for (int s = 0; s < steps; ++s) {
+      const double load = summed ? k * c * dt / m : c * dt / m;
+      double F = 0;
+      for (int b = 0; b < k; ++b) F += wt::bridge_force(n, Vec3{0, 0, v}, 0.0, d, load, 0.0).normal.z;
+      v += dt * F / m;
+    }
+    return v;
+  };
+  for (int k : {1, 2, 3, 6, 12}) {
+    const double v1 = star(k, true, 1);
+    EXPECT_NEAR(v1, 0.1 / (1 + k * a), 1e-15) << k;
+    EXPECT_LT(std::fabs(star(k, true, 50)), 1e-12) << k;
+  }
+  EXPECT_NEAR(star(1, false, 1), 0.1 / (1 + a), 1e-15);   // one bridge: the pair's form is exact
+  EXPECT_GT(std::fabs(star(3, false, 50)), 1.0);          // pair loads, 3 bridges: 1 - 3 a/(1 + a) = -1.875
+  EXPECT_GT(std::fabs(star(6, false, 20)), 1e6);          // 6 bridges: -4.75 per step
+  // A cluster of 7 particles each bridged to the other 6 (velocities along the common normal, zero mean):
+  // with pair loads a velocity mode changes by 1 - 7 a / (1 + 2a) = -2.4 per step; with summed loads by at
+  // least 1 - 7 / 12 > 0.
+  auto cluster = [&](bool summed) {
+    const int N = 7;
+    std::vector<double> v{0.1, -0.05, 0.02, -0.08, 0.06, -0.03, -0.02};
+    double ke0 = 0, worst = 0;
+    for (double x : v) ke0 += x * x;
+    for (int s = 0; s < 60; ++s) {
+      std::vector<double> F(N, 0.0);
+      const double load_one = dt * c * (N - 1) / m;  // each member's summed load
+      for (int i = 0; i < N; ++i)
+        for (int j = i + 1; j < N; ++j) {
+          const double l = summed ? 2 * load_one : c * dt / (m / 2);
+          const double f = wt::bridge_force(n, Vec3{0, 0, v[i] - v[j]}, 0.0, d, l, 0.0).normal.z;
+          F[i] += f;
+          F[j] -= f;
+        }
+      double ke = 0;
+      for (int i = 0; i < N; ++i) {
+        v[i] += dt * F[i] / m;
+        ke += v[i] * v[i];
+      }
+      worst = std::max(worst, ke / ke0);
+    }
+    return worst;
+  };
+  const double grow_summed = cluster(true), grow_pair = cluster(false);
+  std::printf("measured: a = 23: star of 6 bridges, summed loads: v x %.3e per step (1/(1 + 6a)); pair loads: x %.2f; cluster of 7, "
+              "largest kinetic energy over 60 steps: %.3g (summed) against %.3g (pair) of the start\n",
+              star(6, true, 1) / 0.1, star(6, false, 1) / 0.1, grow_summed, grow_pair);
+  EXPECT_LE(grow_summed, 1.0);
+  EXPECT_GT(grow_pair, 1e6);
+}
+
 TEST(WetTerms, AbsorptionTakesWhatTheApiHasRoomForInTheDropletsProportions) {
   const double rho = 1000, w = 3e-7, bnd = 1.8e-8, rmin = 1e-4;  // a droplet of 3.18e-7 kg, c = 0.0566
   // Room for a third: taken in the droplet's proportions; the rest stays a droplet (r = 0.37 mm > rmin).

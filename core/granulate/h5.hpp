@@ -18,6 +18,12 @@ void text(H5::Group& g, const std::string& name, const std::string& value);
 /// A double dataset of the given shape (data may be empty when a dimension is 0).
 void dataset(H5::Group& g, const std::string& name, const std::vector<double>& data, const std::vector<hsize_t>& dims);
 
+/// Readers: a whole double dataset (flat, row-major) with its shape; a double attribute; a string attribute
+/// ("" where it does not exist).
+std::vector<double> read_doubles(const H5::Group& g, const std::string& name, std::vector<hsize_t>* dims = nullptr);
+double read_attr(const H5::H5Object& o, const std::string& name);
+std::string read_text_attr(const H5::H5Object& o, const std::string& name);
+
 /// A double dataset of shape (rows, row_dims...) that grows along its first axis, chunked by row.
 class Series {
  public:

@@ -101,4 +101,11 @@ struct CoupleConfig {
 /// that many windows ran in this invocation.
 int run_couple(const std::string& config_path, const std::string& out_dir, bool overwrite, bool resume = false, long long stop_after_windows = 0);
 
+/// `granulate couple CONFIG --replay RUN --out DIR [--kernel-noise SEED]` (coupling/replay.cpp): the PBM of
+/// the complete run in RUN (made from CONFIG: its fingerprint is checked) again without the DEM, on the
+/// kernels, exchange and spray split its windows recorded, each applied at its window's time. noise_seed
+/// >= 0: every window's kernel entries multiplied by Gamma factors of mean 1 and their recorded relative
+/// statistical error. Exit codes as run_couple's.
+int run_replay(const std::string& config_path, const std::string& run_dir, const std::string& out_dir, bool overwrite, long long noise_seed);
+
 }  // namespace granulate::coupling

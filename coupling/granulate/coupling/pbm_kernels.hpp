@@ -36,14 +36,22 @@ struct PbmKernels {
   std::vector<std::vector<double>> beta;  // per compartment n x n: wet-pair beta x psi, m^3/s
   std::vector<std::vector<double>> psi;   // per compartment n x n: the efficiency used
   std::vector<std::vector<double>> beta_wet;  // per compartment n x n: beta of the wet pairs (C_wet V / NN)
+  std::vector<std::vector<double>> beta_rel_err;  // per compartment n x n: beta's relative statistical error (counting_error)
   std::vector<double> exchange;           // nc x nc, 1/s
   std::vector<double> spray_split;        // nc, sums to 1 (or empty: no spray in the window)
 };
 
+/// Relative standard error of a rate counted from `events` events in a window: 1/sqrt(events) (Poisson),
+/// times the window's overdispersion batch_err / poisson_err of the pair's collision frequency where the
+/// batch means exceed the Poisson error (correlated collisions, docs/coupling.md "Errors"); 0 for no events
+/// (the rate is 0 and carries no error the counting can state).
+double counting_error(double events, double batch_err, double poisson_err);
+
 /// From a window: per compartment and class pair, beta_wet = C_wet V_c / <N_i N_j> (2 C V / <N_i(N_i-1)> on
 /// the diagonal), psi from the pair's impact-speed histogram against critical_speed, with the pair's
 /// viscosity and liquid layer the means of its two classes' (layer = external liquid volume / surface of
-/// the class's pivot sphere), r from the pivots. `speed_max` is the histograms' (coupling.speed_max).
+/// the class's pivot sphere), r from the pivots; beta_rel_err from the coalescing impacts counted,
+/// wet_collisions x psi (counting_error). `speed_max` is the histograms' (coupling.speed_max).
 PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, const CoalescenceParams& p, double speed_max);
 
 /// The exchange a coupled PBM uses from a window, "balanced" (the default): the flux between compartments a

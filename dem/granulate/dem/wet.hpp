@@ -240,6 +240,15 @@ struct WetModel {
 
  private:
   std::vector<char> changed_, dead_, keep_;  // scratch of transfer (no allocation per step)
+  // Scratch of bridge_forces: each bridge's evaluation, each particle's summed damper loads.
+  struct BridgeEval {
+    Vec3 nrm, vrel;
+    double S = 0, Rs = 0, ms = 0, fcap = 0;
+    wet::BridgeDampers d;
+    std::uint8_t live = 0;  // within reach and rupture distance: it acts
+  };
+  std::vector<BridgeEval> eval_;
+  std::vector<double> load_n_, load_t_;
   std::vector<Bridge> formed_;
   bool has_bridge(int a, int c) const;
 };

@@ -43,21 +43,51 @@ struct BridgeForce {
 /// tangentially, bridge.hpp) act when Ca = mu |vrel| / gamma >= ca_switch (the thesis' switch) and
 /// `viscous`; both dampers are implicit (implicit_damping), the tangential one on 2/7 m*, the reduced
 /// mass of solid spheres rolling at the contact.
-inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, double S, double fcap, double mu, double gamma, double Rs,
-                                double ms, double dt, bool viscous, double ca_switch) {
+/// The viscous dampers of one bridge (kg/s): normal lubrication and tangential (bridge.hpp) where the
+/// bridge is viscous (`viscous` and Ca >= ca_switch), 0 otherwise; and its capillary number.
+struct BridgeDampers {
+  double cn = 0, ct = 0, ca = 0;
+  bool active = false;
+};
+inline BridgeDampers bridge_dampers(const Vec3& vrel, double S, double mu, double gamma, double Rs, bool viscous, double ca_switch) {
+  BridgeDampers d;
+  d.ca = bridge::capillary_number(mu, norm(vrel), gamma);
+  if (viscous && d.ca >= ca_switch) {
+    d.cn = bridge::normal_damping(mu, Rs, S);
+    d.ct = bridge::tangential_damping(mu, Rs, S);
+    d.active = true;
+  }
+  return d;
+}
+
+/// The bridge force with the dampers' implicit denominators given: c_n / (1 + load_n), c_t / (1 + load_t).
+/// For an isolated pair load = c dt / m* (tangentially on 2/7 m*), implicit_damping's form. A particle
+/// with k bridges needs the sum of its bridges' dampers there (load_n = dt (C_i / m_i + C_j / m_j), C_i
+/// the summed c_n of i's bridges, and so tangentially with 2/7 of the masses): evaluated per bridge with
+/// the pair's load only, the dampers act together like one Jacobi step and overshoot (unstable for
+/// k a / (1 + a) > 2, a = c dt / m*); with the summed loads each particle's velocity update is bounded
+/// by a backward-Euler step of its own summed damper (WetTerms.ManyBridgesAtALargeStepDecayWithTheSummedDamping).
+inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, double fcap, const BridgeDampers& d, double load_n, double load_t) {
   BridgeForce out;
   out.normal = n * -fcap;
-  out.ca = bridge::capillary_number(mu, norm(vrel), gamma);
-  if (viscous && out.ca >= ca_switch) {
+  out.ca = d.ca;
+  if (d.active) {
     const double vn = dot(vrel, n);
     const Vec3 vt = vrel - n * vn;
-    const double cn = bridge::normal_damping(mu, Rs, S), ct = bridge::tangential_damping(mu, Rs, S);
-    const double mt = 2.0 / 7.0 * ms;
-    out.stiff = cn * dt > ms || ct * dt > mt;
-    out.normal -= n * (implicit_damping(cn, ms, dt) * vn);
-    out.tangential = vt * -implicit_damping(ct, mt, dt);
+    out.normal -= n * (d.cn / (1 + load_n) * vn);
+    out.tangential = vt * -(d.ct / (1 + load_t));
     out.viscous = true;
   }
+  return out;
+}
+
+/// One isolated bridge (its partner carries no other bridge): the loads of that pair alone.
+inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, double S, double fcap, double mu, double gamma, double Rs,
+                                double ms, double dt, bool viscous, double ca_switch) {
+  const BridgeDampers d = bridge_dampers(vrel, S, mu, gamma, Rs, viscous, ca_switch);
+  const double mt = 2.0 / 7.0 * ms;
+  BridgeForce out = bridge_force(n, vrel, fcap, d, d.cn * dt / ms, d.ct * dt / mt);
+  out.stiff = d.cn * dt > ms || d.ct * dt > mt;
   return out;
 }
 

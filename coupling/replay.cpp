@@ -1,0 +1,231 @@
+// `granulate couple CONFIG --replay RUN --out DIR [--kernel-noise SEED]` (docs/coupling.md, "Replay and the
+// kernels' error bar"): the population balance of a finished coupled run once more, without the DEM, on
+// the kernels, exchange and spray split its windows recorded, applied at the recorded windows' times.
+// Without noise it reproduces the run's PBM to the solver's tolerance (the bed updates are the PBM -> DEM
+// direction only: nothing the DEM does between windows feeds the PBM except through those records). With
+// noise every kernel entry of every window is multiplied by a Gamma-distributed factor of mean 1 and the
+// entry's recorded relative statistical error (kernel_err / kernel, counting_error of the coalescing
+// impacts), independently per window and pair: the spread of a set of such replays is the error bar the
+// kernels' counting statistics give a result such as d50.
+#include <H5Cpp.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+#include <sstream>
+
+#include "couple_inputs.hpp"
+#include "granulate/coupling/couple.hpp"
+#include "granulate/coupling/driver.hpp"
+#include "granulate/errors.hpp"
+#include "granulate/h5.hpp"
+#include "granulate/log.hpp"
+#include "granulate/outdir.hpp"
+#include "granulate/pbm/output.hpp"
+#include "granulate/stop.hpp"
+
+namespace granulate::coupling {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+/// One recorded window: when, why, and what it gave the PBM.
+struct Recorded {
+  double t = 0;
+  std::string why;
+  std::vector<double> kernel, kernel_err, exchange, split;  // nc x n x n, nc x n x n, nc x nc, nc
+  double spray_rate = 0;                                   // m^3/s in total (the split shares it)
+};
+
+/// The recorded windows as a window source: the latest window at or before the asked time.
+class ReplaySource : public WindowSource {
+ public:
+  ReplaySource(std::vector<Recorded> rec, std::size_t n, std::size_t nc, bool spray, long long noise_seed)
+      : rec_(std::move(rec)), n_(n), nc_(nc), spray_(spray) {
+    // Noisy kernels drawn once per window, in window order: a seed gives one replay whatever asks when.
+    if (noise_seed < 0) return;
+    std::mt19937_64 rng((std::uint64_t)noise_seed);
+    for (Recorded& r : rec_)
+      for (std::size_t c = 0; c < nc_; ++c)
+        for (std::size_t i = 0; i < n_; ++i)
+          for (std::size_t j = i; j < n_; ++j) {
+            const std::size_t q = c * n_ * n_ + i * n_ + j, qt = c * n_ * n_ + j * n_ + i;
+            const double b = r.kernel[q], rel = b > 0 ? r.kernel_err[q] / b : 0.0;
+            if (!(rel > 0)) continue;
+            // Gamma with shape 1/rel^2 and scale rel^2: mean 1, standard deviation rel, never negative.
+            std::gamma_distribution<double> g(1 / (rel * rel), rel * rel);
+            const double f = g(rng);
+            r.kernel[q] = b * f;
+            if (qt != q) r.kernel[qt] *= f;  // the pair's other cell (the same unordered pair)
+          }
+  }
+  WindowReport window(double t, const std::vector<double>&, const std::string&) override {
+    std::size_t k = 0;
+    for (std::size_t w = 0; w < rec_.size(); ++w)
+      if (rec_[w].t <= t + 1e-6 * std::max(1.0, std::fabs(t))) k = w;
+    const Recorded& r = rec_[k];
+    WindowReport rep;
+    for (std::size_t c = 0; c < nc_; ++c) {
+      pbm::Kernel kern;
+      kern.kind = pbm::KernelKind::Tabulated;
+      kern.n = n_;
+      kern.table.assign(r.kernel.begin() + std::ptrdiff_t(c * n_ * n_), r.kernel.begin() + std::ptrdiff_t((c + 1) * n_ * n_));
+      rep.update.kernels.emplace_back(c, std::move(kern));
+    }
+    if (nc_ > 1 && r.exchange.size() == nc_ * nc_) {
+      std::vector<std::vector<double>> ex(nc_, std::vector<double>(nc_, 0.0));
+      for (std::size_t a = 0; a < nc_; ++a)
+        for (std::size_t b = 0; b < nc_; ++b) ex[a][b] = a == b ? 0.0 : r.exchange[a * nc_ + b];
+      rep.update.exchange = std::move(ex);
+    }
+    if (spray_ && r.split.size() == nc_)
+      for (std::size_t c = 0; c < nc_; ++c) rep.update.spray_rates.emplace_back(c, r.spray_rate * r.split[c]);
+    rep.note = "replay of window " + std::to_string(k);
+    used_.push_back(k);
+    return rep;
+  }
+  const std::vector<Recorded>& records() const { return rec_; }
+  const std::vector<std::size_t>& used() const { return used_; }
+
+ private:
+  std::vector<Recorded> rec_;
+  std::size_t n_, nc_;
+  bool spray_;
+  std::vector<std::size_t> used_;
+};
+
+}  // namespace
+
+int run_replay(const std::string& config_path, const std::string& run_dir, const std::string& out_dir, bool overwrite, long long noise_seed) {
+  Log& log = Log::get();
+  std::optional<CoupleInputs> loaded = load_couple_inputs_or_report(config_path);
+  if (!loaded) return 2;
+  CoupleInputs& in = *loaded;
+  pbm::PbmModel& model = in.model;
+  const pbm::PbmConfig& pc = in.pc;
+  const std::size_t n = model.grid.size(), nc = model.compartments();
+  const bool two_d = bool(model.net2);
+  const std::size_t ny = two_d ? model.net2->liquid_grid().size() : 1;
+  const std::string run_h5 = run_dir + "/couple.h5";
+  std::vector<Recorded> rec;
+  std::vector<double> N0;
+  try {
+    if (!fs::is_regular_file(run_h5)) throw InputError(run_dir + ": no couple.h5 (replay needs a finished granulate couple run)");
+    H5::H5File f(run_h5, H5F_ACC_RDONLY);
+    H5::Group root = f.openGroup("/");
+    const std::string status = h5::read_text_attr(root, "status");
+    if (status != "complete")
+      throw InputError(run_h5 + ": status is '" + status + "': replay needs a complete run (its kernels after the stop are unknown)");
+    const std::string fp = h5::read_text_attr(root, "config_fingerprint");
+    if (fp.empty()) throw InputError(run_h5 + ": no config_fingerprint attribute (a run from before replay existed): cannot tell which configuration made it");
+    if (fp != config_fingerprint(config_hash(config_path, in.scene_path, in.pbm_path)))
+      throw InputError(run_h5 + ": made from other configuration files than " + config_path + " and the scene and PBM it names (fingerprint " + fp +
+                       "): replay it with the files that made it");
+    std::vector<hsize_t> dims;
+    const std::vector<double> N = h5::read_doubles(root, two_d ? "number_solid_liquid" : "number", &dims);
+    if (dims.empty() || dims[0] == 0 || N.size() / dims[0] != nc * n * ny) throw InputError(run_h5 + ": its numbers do not have this PBM's shape");
+    N0.assign(N.begin(), N.begin() + std::ptrdiff_t(nc * n * ny));
+    H5::Group ws = f.openGroup("/coupling/windows");
+    for (hsize_t k = 0; k < ws.getNumObjs(); ++k) {
+      H5::Group g = ws.openGroup(ws.getObjnameByIdx(k));
+      Recorded r;
+      r.t = h5::read_attr(g, "t");
+      r.why = h5::read_text_attr(g, "why");
+      r.kernel = h5::read_doubles(g, "kernel");
+      r.kernel_err = g.nameExists("kernel_err") ? h5::read_doubles(g, "kernel_err") : std::vector<double>(r.kernel.size(), 0.0);
+      r.exchange = h5::read_doubles(g, "exchange");
+      if (g.nameExists("spray_split")) r.split = h5::read_doubles(g, "spray_split");
+      r.spray_rate = g.attrExists("spray_rate") ? h5::read_attr(g, "spray_rate") : 0.0;
+      if (r.kernel.size() != nc * n * n) throw InputError(run_h5 + ": window " + ws.getObjnameByIdx(k) + " has a kernel of another shape");
+      rec.push_back(std::move(r));
+    }
+    if (rec.empty()) throw InputError(run_h5 + ": no windows recorded");
+  } catch (const InputError& e) {
+    log.error(e.what());
+    return 2;
+  } catch (const H5::Exception& e) {
+    log.error(run_h5 + ": cannot be read as a granulate couple output (" + e.getDetailMsg() + ")");
+    return 2;
+  }
+  const std::string dir = out_dir.empty() ? run_dir + "/replay" : out_dir;
+  std::unique_ptr<pbm::PbmWriter> writer;
+  try {
+    prepare_output_dir(dir, {"couple.h5", "couple.log"}, overwrite);
+    log.open_file(dir + "/couple.log", false);
+    log.info("granulate couple " + config_path + " --replay " + run_dir + " -> " + dir + ": " + std::to_string(rec.size()) + " recorded windows" +
+             (noise_seed >= 0 ? ", kernels with their statistical noise (seed " + std::to_string(noise_seed) + ")" : ", kernels as recorded"));
+    writer = std::make_unique<pbm::PbmWriter>(dir + "/couple.h5", pc, model.grid, two_d ? &model.net2->liquid_grid() : nullptr, N0);
+    H5::Group root = writer->file().openGroup("/");
+    h5::attr(root, "replay_of", run_dir);
+    h5::attr(root, "kernel_noise_seed", noise_seed);
+    h5::attr(root, "coupled_mode", std::string("replay"));
+  } catch (...) {
+    return report_exception(config_path);
+  }
+  install_stop_handlers();
+  const auto w0 = std::chrono::steady_clock::now();
+  ReplaySource src(std::move(rec), n, nc, two_d, noise_seed);
+  pbm::SolverOptions opt = model.solver;
+  opt.keep_history = false;
+  opt.should_stop = [] { return stop_signal() != 0; };
+  const pbm::OutputTimes times = pbm::OutputTimes::uniform(pc.output_interval, pc.end_time);
+  // The recorded windows' times are the roots: each update lands where the run applied it.
+  pbm::Triggers triggers;
+  for (const Recorded& r : src.records())
+    if (r.t > 1e-12 && r.t < pc.end_time) triggers.events.push_back(r.t);
+  std::string status = "complete";
+  int code = 0;
+  pbm::Solution sol;
+  auto on_output = [&](const pbm::Solution& so_far, const pbm::CvodeStats& st) {
+    writer->write(so_far, st);
+    return stop_signal() == 0;
+  };
+  std::size_t windows = 0;
+  auto on_window = [&](const WindowRecord& w) {
+    H5::H5File& file = writer->file();
+    if (!file.nameExists("/coupling")) file.createGroup("/coupling");
+    if (!file.nameExists("/coupling/windows")) file.createGroup("/coupling/windows");
+    char name[48];
+    std::snprintf(name, sizeof name, "/coupling/windows/w%05zu", windows++);
+    H5::Group g = file.createGroup(name);
+    h5::attr(g, "t", w.t);
+    h5::attr(g, "why", w.why);
+    h5::attr(g, "statistics_end", w.report.note);
+    std::vector<double> beta;
+    for (const auto& [c, k] : w.report.update.kernels) beta.insert(beta.end(), k.table.begin(), k.table.end());
+    h5::dataset(g, "kernel", beta, {nc, n, n});
+  };
+  bool fatal = false;
+  {
+    const int failed = solve_reporting_failures(
+        [&] {
+          CoupledResult r = two_d ? run_coupled(*model.net2, N0, times, opt, triggers, src, on_output, nullptr, on_window)
+                                  : run_coupled(*model.net1, N0, times, opt, triggers, src, on_output, nullptr, on_window);
+          sol = std::move(r.solution);
+          if (sol.interrupted) {
+            status = "interrupted (signal " + std::to_string(stop_signal()) + ")";
+            code = 130;
+          }
+        },
+        sol, status, *writer, config_path, fatal);
+    if (fatal) return failed;
+    if (failed) code = failed;
+  }
+  try {
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    const double err = finish_couple_output(*writer, sol, status, wall, 0.0, windows);
+    std::ostringstream os;
+    os << (code ? "stopped after " : "replayed in ") << wall << " s: " << windows << " recorded windows applied; PBM volume balance error " << err
+       << "; output " << dir << "/couple.h5";
+    if (code) log.warn(os.str());
+    else log.info(os.str());
+  } catch (...) {
+    return report_exception(config_path);
+  }
+  return code;
+}
+
+}  // namespace granulate::coupling
