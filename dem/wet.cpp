@@ -128,21 +128,24 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
     e.d = wet::bridge_dampers(e.vrel, e.S, b.mu, b.gamma, e.Rs, liq.viscous, liq.ca_switch);
     e.live = 1;
   }
-  // 2. Per particle: its bridges' summed dampers over its mass, dt C / m (normal) and over 2/7 of it
-  // (tangential), in ascending bridge order (thread-count independent).
-  load_n_.assign(np, 0.0);
-  load_t_.assign(np, 0.0);
-#pragma omp parallel for schedule(static) if (np >= kMinParallel)
-  for (std::size_t k = 0; k < np; ++k) {
-    double cn = 0, ct = 0;
-    for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) {
-      const BridgeEval& ev = eval_[std::size_t(incidence[e] >> 1)];
-      if (!ev.live || !ev.d.active) continue;
-      cn += ev.d.cn;
-      ct += ev.d.ct;
+  // 2. Per particle: its bridges' summed dampers (kg/s), serially in ascending bridge order (the order of
+  // the incidence: thread-count independent); only the members of acting bridges are touched.
+  load_n_.resize(np);
+  load_t_.resize(np);
+  for (std::size_t q = 0; q < nb; ++q) {
+    if (!eval_[q].live) continue;
+    load_n_[std::size_t(bridges[q].i)] = load_t_[std::size_t(bridges[q].i)] = 0;
+    if (bridges[q].j >= 0) load_n_[std::size_t(bridges[q].j)] = load_t_[std::size_t(bridges[q].j)] = 0;
+  }
+  for (std::size_t q = 0; q < nb; ++q) {
+    const BridgeEval& e = eval_[q];
+    if (!e.live || !e.d.active) continue;
+    load_n_[std::size_t(bridges[q].i)] += e.d.cn;
+    load_t_[std::size_t(bridges[q].i)] += e.d.ct;
+    if (bridges[q].j >= 0) {
+      load_n_[std::size_t(bridges[q].j)] += e.d.cn;
+      load_t_[std::size_t(bridges[q].j)] += e.d.ct;
     }
-    load_n_[k] = dt * cn / p.m[k];
-    load_t_[k] = dt * ct / (2.0 / 7.0 * p.m[k]);
   }
   // 3. Per bridge: the force, each damper over 1 + its members' summed loads (wet_terms.hpp bridge_force).
 #pragma omp parallel for schedule(static) if (nb >= kMinParallel) reduction(+ : limited)
@@ -151,7 +154,13 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
     const BridgeEval& e = eval_[q];
     if (!e.live) continue;
     const std::size_t i = std::size_t(b.i);
-    const double ln = load_n_[i] + (b.j >= 0 ? load_n_[std::size_t(b.j)] : 0.0), lt = load_t_[i] + (b.j >= 0 ? load_t_[std::size_t(b.j)] : 0.0);
+    // Loads dt C / m, tangentially over 2/7 of the masses (the rolling spheres' reduced mass).
+    double ln = dt * load_n_[i] / p.m[i], lt = dt * load_t_[i] / (2.0 / 7.0 * p.m[i]);
+    if (b.j >= 0) {
+      const std::size_t j = std::size_t(b.j);
+      ln += dt * load_n_[j] / p.m[j];
+      lt += dt * load_t_[j] / (2.0 / 7.0 * p.m[j]);
+    }
     const wet::BridgeForce F = wet::bridge_force(e.nrm, e.vrel, e.fcap, e.d, ln, lt);
     if (e.d.cn * dt > e.ms || e.d.ct * dt > 2.0 / 7.0 * e.ms) ++limited;
     const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S), arm_j = b.j >= 0 ? e.nrm * (p.r[std::size_t(b.j)] + 0.5 * e.S) : Vec3{};

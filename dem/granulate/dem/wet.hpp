@@ -240,7 +240,7 @@ struct WetModel {
 
  private:
   std::vector<char> changed_, dead_, keep_;  // scratch of transfer (no allocation per step)
-  // Scratch of bridge_forces: each bridge's evaluation, each particle's summed damper loads.
+  // Scratch of bridge_forces: each bridge's evaluation, each bridge member's summed dampers (kg/s).
   struct BridgeEval {
     Vec3 nrm, vrel;
     double S = 0, Rs = 0, ms = 0, fcap = 0;
