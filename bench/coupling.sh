@@ -18,11 +18,14 @@
 # spread is the error bar the kernels' counting statistics give d50. bench/coupling_report.py writes
 # OUT/coupling.csv, OUT/coupling.png and the table; last line:
 #   coupling triggered: d50 error E at W s (reference R s)
-# usage: bench/coupling.sh [--end END] [--spray-stop S] [--ref REF] [--seeds SEEDS] [--noise NOISE] [--kernel K] [OUT]
-#        (defaults 1.4, 1, 0.025, 3, 8, wet-stokes, bench/out/coupling)
+# usage: bench/coupling.sh [--end END] [--spray-stop S] [--ref REF] [--seeds SEEDS] [--noise NOISE] [--kernel K]
+#                          [--classes N] [--liquid-classes M] [OUT]
+#        (defaults 1.4, 1, 0.025, 3, 8, wet-stokes, 8, 22, bench/out/coupling; the size classes are the coupling's and
+#        the PBM's grid, ratio 2 from the 2 mm sphere's class; the next case to measure, docs/performance.md:
+#        --spray-stop 0.75 --end 3.5 --ref 0.05 --classes 12 --liquid-classes 27)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-end=1.4 spray_stop=1 ref=0.025 seeds=3 noise=8 kernel=wet-stokes
+end=1.4 spray_stop=1 ref=0.025 seeds=3 noise=8 kernel=wet-stokes classes=8 lclasses=22
 while [ $# -gt 0 ]; do
   case $1 in
     --end) end=$2; shift 2 ;;
@@ -31,6 +34,8 @@ while [ $# -gt 0 ]; do
     --seeds) seeds=$2; shift 2 ;;
     --noise) noise=$2; shift 2 ;;
     --kernel) kernel=$2; shift 2 ;;
+    --classes) classes=$2; shift 2 ;;
+    --liquid-classes) lclasses=$2; shift 2 ;;
     -*) echo "bench/coupling.sh: unknown option $1" >&2; exit 2 ;;
     *) break ;;
   esac
@@ -46,11 +51,14 @@ src=$PWD/examples/wba-vs-dba
 x() { /usr/bin/python3 -c "print('%g' % ($1))"; }
 pbm() {  # NAME TRIGGERS: a PBM file for one variant
   sed -e "s/^triggers: .*/triggers: $2/" -e "s/^end_time: .*/end_time: $end/" -e "s/^output_interval: .*/output_interval: $ref/" \
+      -e "s/^grid: {v_min: 2.3695e-8, ratio: 2, classes: [0-9]*}/grid: {v_min: 2.3695e-8, ratio: 2, classes: $classes}/" \
+      -e "s/^liquid_grid: {l_min: 1.0e-12, ratio: 2, classes: [0-9]*}/liquid_grid: {l_min: 1.0e-12, ratio: 2, classes: $lclasses}/" \
       "$src/pbm.yaml" > "$out/configs/pbm-$1.yaml"
 }
 couple() {  # NAME PBM SEED
   sed -e "s|scene: ../../configs/wba-quick.yaml|scene: scene.yaml|" -e "s|pbm: pbm.yaml|pbm: pbm-$2.yaml|" -e "s/^kernel: .*/kernel: $kernel/" \
-      -e "s/^process: .*/process: {spray_start: 0, spray_stop: $spray_stop}/" "$src/wba-static.yaml" > "$out/configs/$1.yaml"
+      -e "s/^process: .*/process: {spray_start: 0, spray_stop: $spray_stop}/" \
+      -e "s/classes: {v_min: 2.3695e-8, ratio: 2, count: [0-9]*}/classes: {v_min: 2.3695e-8, ratio: 2, count: $classes}/" "$src/wba-static.yaml" > "$out/configs/$1.yaml"
   echo "dem_seed: $3" >> "$out/configs/$1.yaml"
 }
 runs=()
