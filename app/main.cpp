@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -159,6 +160,17 @@ bool has_help(const std::vector<std::string>& a) {
   return false;
 }
 
+/// `text` as a whole number of at least `least` (all of it digits), or nothing.
+std::optional<long long> whole_number(const std::string& text, long long least) {
+  try {
+    std::size_t used = 0;
+    const long long v = std::stoll(text, &used);
+    if (used == text.size() && v >= least) return v;
+  } catch (const std::exception&) {
+  }
+  return std::nullopt;
+}
+
 int usage_error(const std::string& msg, const char* help) {
   std::cerr << "error: " << msg << "\n\n" << help;
   return 2;
@@ -273,30 +285,20 @@ int real_main(int argc, char** argv) {
     long long stop_after = 0, noise = -1;
     for (std::size_t i = 0; i < rest.size(); ++i) {
       if (rest[i] == "--out" && i + 1 < rest.size()) out = rest[++i];
-      else if (rest[i] == "--replay" && i + 1 < rest.size()) replay = rest[++i];
-      else if (rest[i] == "--replay") return usage_error("--replay needs a run folder", kCoupleHelp);
-      else if (rest[i] == "--kernel-noise" && i + 1 < rest.size()) {
-        try {
-          std::size_t used = 0;
-          noise = std::stoll(rest[i + 1], &used);
-          if (used != rest[i + 1].size() || noise < 0) throw std::invalid_argument("");
-        } catch (const std::exception&) {
-          return usage_error("--kernel-noise needs a seed, a whole number >= 0, not '" + rest[i + 1] + "'", kCoupleHelp);
-        }
-        ++i;
-      } else if (rest[i] == "--kernel-noise") return usage_error("--kernel-noise needs a seed", kCoupleHelp);
       else if (rest[i] == "--out") return usage_error("--out needs a value", kCoupleHelp);
       else if (rest[i] == "--resume" && i + 1 < rest.size()) resume = rest[++i];
       else if (rest[i] == "--resume") return usage_error("--resume needs a folder", kCoupleHelp);
+      else if (rest[i] == "--replay" && i + 1 < rest.size()) replay = rest[++i];
+      else if (rest[i] == "--replay") return usage_error("--replay needs a run folder", kCoupleHelp);
+      else if (rest[i] == "--kernel-noise" && i + 1 < rest.size()) {
+        const auto v = whole_number(rest[++i], 0);
+        if (!v) return usage_error("--kernel-noise needs a seed, a whole number >= 0, not '" + rest[i] + "'", kCoupleHelp);
+        noise = *v;
+      } else if (rest[i] == "--kernel-noise") return usage_error("--kernel-noise needs a seed", kCoupleHelp);
       else if (rest[i] == "--stop-after-windows" && i + 1 < rest.size()) {
-        try {
-          std::size_t used = 0;
-          stop_after = std::stoll(rest[i + 1], &used);
-          if (used != rest[i + 1].size() || stop_after < 1) throw std::invalid_argument("");
-        } catch (const std::exception&) {
-          return usage_error("--stop-after-windows needs a whole number >= 1, not '" + rest[i + 1] + "'", kCoupleHelp);
-        }
-        ++i;
+        const auto v = whole_number(rest[++i], 1);
+        if (!v) return usage_error("--stop-after-windows needs a whole number >= 1, not '" + rest[i] + "'", kCoupleHelp);
+        stop_after = *v;
       } else if (rest[i] == "--stop-after-windows") return usage_error("--stop-after-windows needs a number", kCoupleHelp);
       else if (rest[i] == "--overwrite") overwrite = true;
       else if (rest[i] == "--quiet") granulate::Log::get().set_quiet(true);

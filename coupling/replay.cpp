@@ -19,6 +19,7 @@
 #include "couple_inputs.hpp"
 #include "granulate/coupling/couple.hpp"
 #include "granulate/coupling/driver.hpp"
+#include "granulate/coupling/pbm_kernels.hpp"
 #include "granulate/errors.hpp"
 #include "granulate/h5.hpp"
 #include "granulate/log.hpp"
@@ -32,69 +33,56 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// One recorded window: when, why, and what it gave the PBM.
+/// One recorded window: when, and what it gave the PBM (kernels per compartment, exchange, spray split; as
+/// pbm_kernels makes them), with the kernels' standard errors and the total spray rate.
 struct Recorded {
   double t = 0;
-  std::string why;
-  std::vector<double> kernel, kernel_err, exchange, split;  // nc x n x n, nc x n x n, nc x nc, nc
-  double spray_rate = 0;                                   // m^3/s in total (the split shares it)
+  PbmKernels k;
+  std::vector<double> kernel_err;  // nc x n x n, as the kernels
+  double spray_rate = 0;           // m^3/s in total (the split shares it)
 };
 
 /// The recorded windows as a window source: the latest window at or before the asked time.
 class ReplaySource : public WindowSource {
  public:
-  ReplaySource(std::vector<Recorded> rec, std::size_t n, std::size_t nc, bool spray, long long noise_seed)
-      : rec_(std::move(rec)), n_(n), nc_(nc), spray_(spray) {
+  ReplaySource(std::vector<Recorded> rec, bool spray, long long noise_seed) : rec_(std::move(rec)), spray_(spray) {
     // Noisy kernels drawn once per window, in window order: a seed gives one replay whatever asks when.
     if (noise_seed < 0) return;
     std::mt19937_64 rng((std::uint64_t)noise_seed);
-    for (Recorded& r : rec_)
-      for (std::size_t c = 0; c < nc_; ++c)
-        for (std::size_t i = 0; i < n_; ++i)
-          for (std::size_t j = i; j < n_; ++j) {
-            const std::size_t q = c * n_ * n_ + i * n_ + j, qt = c * n_ * n_ + j * n_ + i;
-            const double b = r.kernel[q], rel = b > 0 ? r.kernel_err[q] / b : 0.0;
+    for (Recorded& r : rec_) {
+      const std::size_t n = r.k.classes;
+      for (std::size_t c = 0; c < r.k.compartments; ++c) {
+        std::vector<double>& beta = r.k.beta[c];
+        for (std::size_t i = 0; i < n; ++i)
+          for (std::size_t j = i; j < n; ++j) {
+            const std::size_t q = i * n + j, qt = j * n + i;
+            const double b = beta[q], rel = b > 0 ? r.kernel_err[c * n * n + q] / b : 0.0;
             if (!(rel > 0)) continue;
             // Gamma with shape 1/rel^2 and scale rel^2: mean 1, standard deviation rel, never negative.
             std::gamma_distribution<double> g(1 / (rel * rel), rel * rel);
             const double f = g(rng);
-            r.kernel[q] = b * f;
-            if (qt != q) r.kernel[qt] *= f;  // the pair's other cell (the same unordered pair)
+            beta[q] = b * f;
+            if (qt != q) beta[qt] *= f;  // the pair's other cell (the same unordered pair)
           }
+      }
+    }
   }
   WindowReport window(double t, const std::vector<double>&, const std::string&) override {
     std::size_t k = 0;
     for (std::size_t w = 0; w < rec_.size(); ++w)
       if (rec_[w].t <= t + 1e-6 * std::max(1.0, std::fabs(t))) k = w;
-    const Recorded& r = rec_[k];
     WindowReport rep;
-    for (std::size_t c = 0; c < nc_; ++c) {
-      pbm::Kernel kern;
-      kern.kind = pbm::KernelKind::Tabulated;
-      kern.n = n_;
-      kern.table.assign(r.kernel.begin() + std::ptrdiff_t(c * n_ * n_), r.kernel.begin() + std::ptrdiff_t((c + 1) * n_ * n_));
-      rep.update.kernels.emplace_back(c, std::move(kern));
-    }
-    if (nc_ > 1 && r.exchange.size() == nc_ * nc_) {
-      std::vector<std::vector<double>> ex(nc_, std::vector<double>(nc_, 0.0));
-      for (std::size_t a = 0; a < nc_; ++a)
-        for (std::size_t b = 0; b < nc_; ++b) ex[a][b] = a == b ? 0.0 : r.exchange[a * nc_ + b];
-      rep.update.exchange = std::move(ex);
-    }
-    if (spray_ && r.split.size() == nc_)
-      for (std::size_t c = 0; c < nc_; ++c) rep.update.spray_rates.emplace_back(c, r.spray_rate * r.split[c]);
+    // As the DEM source makes its update (a 1-D PBM takes no spray).
+    rep.update = kernel_update(rec_[k].k, rec_[k].spray_rate);
+    if (!spray_) rep.update.spray_rates.clear();
     rep.note = "replay of window " + std::to_string(k);
-    used_.push_back(k);
     return rep;
   }
   const std::vector<Recorded>& records() const { return rec_; }
-  const std::vector<std::size_t>& used() const { return used_; }
 
  private:
   std::vector<Recorded> rec_;
-  std::size_t n_, nc_;
   bool spray_;
-  std::vector<std::size_t> used_;
 };
 
 }  // namespace
@@ -133,13 +121,16 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
       H5::Group g = ws.openGroup(ws.getObjnameByIdx(k));
       Recorded r;
       r.t = h5::read_attr(g, "t");
-      r.why = h5::read_text_attr(g, "why");
-      r.kernel = h5::read_doubles(g, "kernel");
-      r.kernel_err = g.nameExists("kernel_err") ? h5::read_doubles(g, "kernel_err") : std::vector<double>(r.kernel.size(), 0.0);
-      r.exchange = h5::read_doubles(g, "exchange");
-      if (g.nameExists("spray_split")) r.split = h5::read_doubles(g, "spray_split");
+      const std::vector<double> kernel = h5::read_doubles(g, "kernel");
+      if (kernel.size() != nc * n * n) throw InputError(run_h5 + ": window " + ws.getObjnameByIdx(k) + " has a kernel of another shape");
+      r.k.classes = n;
+      r.k.compartments = nc;
+      for (std::size_t c = 0; c < nc; ++c)
+        r.k.beta.emplace_back(kernel.begin() + std::ptrdiff_t(c * n * n), kernel.begin() + std::ptrdiff_t((c + 1) * n * n));
+      r.kernel_err = g.nameExists("kernel_err") ? h5::read_doubles(g, "kernel_err") : std::vector<double>(kernel.size(), 0.0);
+      r.k.exchange = h5::read_doubles(g, "exchange");
+      if (g.nameExists("spray_split")) r.k.spray_split = h5::read_doubles(g, "spray_split");
       r.spray_rate = g.attrExists("spray_rate") ? h5::read_attr(g, "spray_rate") : 0.0;
-      if (r.kernel.size() != nc * n * n) throw InputError(run_h5 + ": window " + ws.getObjnameByIdx(k) + " has a kernel of another shape");
       rec.push_back(std::move(r));
     }
     if (rec.empty()) throw InputError(run_h5 + ": no windows recorded");
@@ -151,6 +142,14 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
     return 2;
   }
   const std::string dir = out_dir.empty() ? run_dir + "/replay" : out_dir;
+  {
+    // The replay never writes over the run it reads (--overwrite included).
+    std::error_code ec;
+    if (fs::exists(dir) && fs::equivalent(dir, run_dir, ec)) {
+      log.error(dir + ": the run being replayed; give the replay its own --out");
+      return 2;
+    }
+  }
   std::unique_ptr<pbm::PbmWriter> writer;
   try {
     prepare_output_dir(dir, {"couple.h5", "couple.log"}, overwrite);
@@ -167,7 +166,7 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
   }
   install_stop_handlers();
   const auto w0 = std::chrono::steady_clock::now();
-  ReplaySource src(std::move(rec), n, nc, two_d, noise_seed);
+  ReplaySource src(std::move(rec), two_d, noise_seed);
   pbm::SolverOptions opt = model.solver;
   opt.keep_history = false;
   opt.should_stop = [] { return stop_signal() != 0; };

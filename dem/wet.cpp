@@ -162,7 +162,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       lt += dt * load_t_[j] / (2.0 / 7.0 * p.m[j]);
     }
     const wet::BridgeForce F = wet::bridge_force(e.nrm, e.vrel, e.fcap, e.d, ln, lt);
-    if (e.d.cn * dt > e.ms || e.d.ct * dt > 2.0 / 7.0 * e.ms) ++limited;
+    if (wet::dampers_stiff(e.d, e.ms, dt)) ++limited;
     const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S), arm_j = b.j >= 0 ? e.nrm * (p.r[std::size_t(b.j)] + 0.5 * e.S) : Vec3{};
     b.ca = F.ca;
     b.fcap = e.fcap;

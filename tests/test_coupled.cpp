@@ -645,7 +645,11 @@ TEST(CoupledRun, AReplayOnTheRecordedKernelsReproducesTheRunAndItsNoiseFollowsTh
               worst / total, largest_rel, noise);
   EXPECT_LT(worst, 1e-6 * total);
   EXPECT_GT(noise, 1e-9 * total);
-  // Refused: a configuration changed since the run (exit 2, nothing written), a folder without a run.
+  // Refused: writing over the run it replays (even with --overwrite; the run stays complete), a
+  // configuration changed since the run (exit 2, nothing written), a folder without a run.
+  EXPECT_EQ(t::run_program({"couple", cfg, "--replay", r, "--out", r, "--overwrite", "--quiet"}, c.dir + "/z.txt"), 2) << t::slurp(c.dir + "/z.txt");
+  EXPECT_NE(t::slurp(c.dir + "/z.txt").find("the run being replayed"), std::string::npos) << t::slurp(c.dir + "/z.txt");
+  EXPECT_EQ(t::h5_status(r + "/couple.h5"), "complete");
   const std::string cfg2 = t::write_file(c.dir + "/couple.yaml", t::slurp(cfg) + "asperity: 2.0e-5\n");
   EXPECT_EQ(t::run_program({"couple", cfg2, "--replay", r, "--out", c.dir + "/x", "--quiet"}, c.dir + "/x.txt"), 2);
   EXPECT_NE(t::slurp(c.dir + "/x.txt").find("other configuration files"), std::string::npos) << t::slurp(c.dir + "/x.txt");

@@ -60,6 +60,10 @@ inline BridgeDampers bridge_dampers(const Vec3& vrel, double S, double mu, doubl
   return d;
 }
 
+/// Whether a bridge's dampers are stiffer than an explicit step allows on its reduced mass m* (c_n dt > m*,
+/// or c_t dt > 2/7 m*): where the implicit form matters (counted as viscous_implicit_limited).
+inline bool dampers_stiff(const BridgeDampers& d, double ms, double dt) { return d.cn * dt > ms || d.ct * dt > 2.0 / 7.0 * ms; }
+
 /// The bridge force with the dampers' implicit denominators given: c_n / (1 + load_n), c_t / (1 + load_t).
 /// For an isolated pair load = c dt / m* (tangentially on 2/7 m*), implicit_damping's form. A particle
 /// with k bridges needs the sum of its bridges' dampers there (load_n = dt (C_i / m_i + C_j / m_j), C_i
@@ -87,7 +91,7 @@ inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, double S, doubl
   const BridgeDampers d = bridge_dampers(vrel, S, mu, gamma, Rs, viscous, ca_switch);
   const double mt = 2.0 / 7.0 * ms;
   BridgeForce out = bridge_force(n, vrel, fcap, d, d.cn * dt / ms, d.ct * dt / mt);
-  out.stiff = d.cn * dt > ms || d.ct * dt > mt;
+  out.stiff = dampers_stiff(d, ms, dt);
   return out;
 }
 
