@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   }
   const double window = std::atof(argv[1]);
   double total_ps = 0, total_s = 0;
+  std::string thesis;  // "WBA H h, DBA H h": the projections, labelled by the spray (binder in it: WBA)
   for (int a = 2; a < argc; ++a) {
     const SceneConfig c = load_scene(argv[a]);
     SetupReport rep;
@@ -90,13 +91,21 @@ int main(int argc, char** argv) {
                 by_zone.windows().size(), t_stats[0], 100 * t_stats[0] / step_time, t_stats[1], 100 * t_stats[1] / step_time, t_stats[2],
                 100 * t_stats[2] / step_time);
     const double full_steps = 44.0 / s.dt;
-    std::printf("  projected full 44 s run at this rate with %zu elements: %.1f h\n", s.p.size(), full_steps * double(s.p.size()) / (ps / step_time) / 3600);
+    const double hours = full_steps * double(s.p.size()) / (ps / step_time) / 3600;
+    std::printf("  projected full 44 s run at this rate with %zu elements: %.1f h\n", s.p.size(), hours);
+    const bool wba = std::any_of(c.nozzles.begin(), c.nozzles.end(), [](const NozzleConfig& n) { return n.concentration > 0; });
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%s%s %.1f h", thesis.empty() ? "" : ", ", wba ? "WBA" : "DBA", hours);
+    thesis += buf;
     total_ps += ps;
     total_s += step_time;
   }
   struct rusage ru;
   getrusage(RUSAGE_SELF, &ru);
   std::printf("threads %d, peak memory %.1f MiB\n", omp_get_max_threads(), ru.ru_maxrss / 1024.0);
+  // The thesis' 44 s runs at the timed windows' rates (early in the spray: a lower bound while the bridges
+  // are tens, not thousands; docs/performance.md "Wet model").
+  std::printf("thesis 44 s projected: %s\n", thesis.c_str());
   std::printf("wet particle-steps/s: %.4g\n", total_ps / total_s);
   return 0;
 }

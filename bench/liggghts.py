@@ -1,0 +1,167 @@
+#!/usr/bin/python3
+"""Helpers of bench/compare-liggghts.sh (docs/performance.md "Side by side with LIGGGHTS").
+
+  liggghts.py data RUN.h5 OUT.data        the last snapshot of a granulate run as a LIGGGHTS read_data file
+                                          (atom_style granular: id type diameter density x y z, and velocities);
+                                          types follow the run's material names: api 1, binder 2 (steel, the
+                                          walls, is type 3 in the input script)
+  liggghts.py report OUT                  reads OUT/granulate-*/run.h5 and OUT/liggghts-*/log.*, prints the table
+                                          of particle-steps/s, the physics comparison and the last line
+                                            liggghts ratio: dry R (2 threads), R1 (1 thread); wet W (2 threads)
+
+Speeds: granulate's are its "done:" line (steps x particles / wall time of the stepping loop, outputs
+included); LIGGGHTS' are its "Loop time of T on P procs for N steps with M atoms" line (M N / T). Both
+exclude reading the bed and building the meshes. The physics: the time averages over the window of the
+translational kinetic energy, the mean particle speed and the impeller torque about the z axis (granulate's
+run.h5 time series; LIGGGHTS' thermo rows at the same interval). A wet pair of runs adds the mean number of
+liquid bridges (granulate's `bridges` series; LIGGGHTS' bonded pairs of compute pair/gran/local are not
+available in 3.8's thermo, so its count is the number of pairs within the rupture distance, counted from
+its dumps where written).
+"""
+import glob
+import os
+import re
+import sys
+
+import numpy as np
+
+
+def write_data(run, out):
+    import h5py
+
+    os.environ.setdefault("HDF5_USE_FILE_LOCKING", "FALSE")
+    with h5py.File(run, "r") as f:
+        names = f.attrs["material_names"]
+        names = (names.decode() if isinstance(names, bytes) else str(names)).split(",")
+        snaps = sorted(f["snapshots"].keys())
+        if not snaps:
+            sys.exit(f"liggghts.py: {run}: no snapshot")
+        s = f["snapshots"][snaps[-1]]
+        ids = s["id"][()]
+        mat = s["material"][()]
+        r = s["radius"][()]
+        x = s["position"][()]
+        v = s["velocity"][()]
+        w = s["angular_velocity"][()]
+        cfg = f["config"][()]
+        cfg = cfg.decode() if isinstance(cfg, bytes) else str(cfg)
+    import yaml  # python3-yaml: the resolved configuration gives the densities
+
+    c = yaml.safe_load(cfg)
+    density = {m["name"]: float(m["density"]) for m in c["materials"]}
+    types = {"api": 1, "binder": 2}
+    for n in set(names[k] for k in mat):
+        if n not in types:
+            sys.exit(f"liggghts.py: material {n} has no LIGGGHTS type here (api, binder)")
+    g = c["granulator"]
+    R, H = float(g["bowl_radius"]), float(g["bowl_height"])
+    with open(out, "w") as o:
+        o.write(f"LIGGGHTS data file of {run} ({snaps[-1]}), written by bench/liggghts.py\n\n")
+        o.write(f"{len(ids)} atoms\n3 atom types\n\n")
+        o.write(f"{-R - 0.01:.6f} {R + 0.01:.6f} xlo xhi\n{-R - 0.01:.6f} {R + 0.01:.6f} ylo yhi\n{-0.01:.6f} {H + 0.01:.6f} zlo zhi\n\n")
+        o.write("Atoms\n\n")
+        for k in range(len(ids)):
+            n = names[mat[k]]
+            o.write(f"{ids[k] + 1} {types[n]} {2 * r[k]:.17g} {density[n]:.17g} {x[k, 0]:.17g} {x[k, 1]:.17g} {x[k, 2]:.17g}\n")
+        o.write("\nVelocities\n\n")
+        for k in range(len(ids)):
+            o.write(f"{ids[k] + 1} {v[k, 0]:.17g} {v[k, 1]:.17g} {v[k, 2]:.17g} {w[k, 0]:.17g} {w[k, 1]:.17g} {w[k, 2]:.17g}\n")
+
+
+def granulate_run(d):
+    """Speed (particle-steps/s) and the time series of one granulate run folder."""
+    import h5py
+
+    log = open(d + ".out").read()
+    m = re.search(r"done: .*?\(([0-9.e+]+) particle-steps/s\)", log)
+    if not m:
+        return None
+    with h5py.File(os.path.join(d, "run.h5"), "r") as f:
+        ts = f["timeseries"]
+        r = {
+            "speed": float(m.group(1)),
+            "t": ts["time"][()],
+            "ke": ts["kinetic_energy"][()],
+            "v": ts["mean_speed"][()],
+            "torque": ts["impeller_torque"][()],
+        }
+        if "bridges" in ts:
+            r["bridges"] = ts["bridges"][()]
+    return r
+
+
+def liggghts_run(d):
+    """Speed and thermo rows (step atoms ke mean-speed torque-z [bridges]) of one LIGGGHTS run folder."""
+    log = open(os.path.join(d, "log.liggghts")).read()
+    m = re.search(r"Loop time of ([0-9.e+]+) on (\d+) procs for (\d+) steps with (\d+) atoms", log)
+    if not m:
+        return None
+    rows = []
+    head = list(re.finditer(r"^\s*Step\s+Atoms.*$", log, re.M))
+    if not head:
+        return None
+    lines = log[head[-1].start():].split("Loop time")[0].splitlines()
+    ncol = len(lines[0].split())
+    for line in lines[1:]:  # thermo rows: ncol numbers (warnings and other lines in between are skipped)
+        p = line.split()
+        try:
+            if len(p) == ncol:
+                rows.append([float(q) for q in p])
+        except ValueError:
+            continue
+    a = np.array(rows)
+    r = {"speed": int(m.group(4)) * int(m.group(3)) / float(m.group(1)), "t": a[:, 0] * 1e-5, "ke": a[:, 2], "v": a[:, 3], "torque": a[:, 4]}
+    if a.shape[1] > 5:
+        r["bridges"] = a[:, 5]
+    return r
+
+
+def window_mean(r, key):
+    """Time average over the window (trapezoid over the rows after t = 0: the start is the shared bed)."""
+    t, y = r["t"], r[key]
+    return float(np.trapz(y, t) / (t[-1] - t[0])) if len(t) > 1 else float("nan")
+
+
+def report(out):
+    res = {}
+    for d in sorted(glob.glob(os.path.join(out, "granulate-*")) + glob.glob(os.path.join(out, "liggghts-*"))):
+        if not os.path.isdir(d):
+            continue
+        name = os.path.basename(d)  # CODE-CASE-THREADS-rROUND
+        code, case, threads, _ = name.split("-")
+        r = granulate_run(d) if code == "granulate" else liggghts_run(d)
+        if r is None:
+            print(f"liggghts.py: {name}: no timing line (failed? see its log)", file=sys.stderr)
+            continue
+        res.setdefault((code, case, threads), []).append(r)
+    med = {}
+    print("| code | scene | threads/processes | runs | particle-steps/s (median) | kinetic energy (J) | mean speed (m/s) | impeller torque (N m) | bridges |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for k in sorted(res):
+        rs = res[k]
+        med[k] = float(np.median([r["speed"] for r in rs]))
+        ke, v, tq = (np.mean([window_mean(r, q) for r in rs]) for q in ("ke", "v", "torque"))
+        br = np.mean([window_mean(r, "bridges") for r in rs]) if all("bridges" in r for r in rs) else float("nan")
+        print(f"| {k[0]} | {k[1]} | {k[2]} | {len(rs)} | {med[k]:.3g} | {ke:.4g} | {v:.4g} | {tq:.4g} | {br:.4g} |")
+    for case in sorted(set(k[1] for k in res)):
+        a, b = res.get(("granulate", case, "2")), res.get(("liggghts", case, "2"))
+        if not a or not b:
+            continue
+        for q, label in (("ke", "kinetic energy"), ("v", "mean speed"), ("torque", "impeller torque")):
+            x, y = np.mean([window_mean(r, q) for r in a]), np.mean([window_mean(r, q) for r in b])
+            print(f"{case}: {label}: granulate {x:.4g}, LIGGGHTS {y:.4g}: {100 * (x / y - 1):+.1f} %")
+
+    def ratio(case, n):
+        a, b = med.get(("granulate", case, n)), med.get(("liggghts", case, n))
+        return f"{a / b:.2f}" if a and b else "n/a"
+
+    print(f"liggghts ratio: dry {ratio('dry', '2')} (2 threads), {ratio('dry', '1')} (1 thread); wet {ratio('wet', '2')} (2 threads)")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 4 and sys.argv[1] == "data":
+        write_data(sys.argv[2], sys.argv[3])
+    elif len(sys.argv) == 3 and sys.argv[1] == "report":
+        report(sys.argv[2])
+    else:
+        sys.exit(__doc__)
