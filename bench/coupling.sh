@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Coupling accuracy against cost (issue "Coupling, part 2"; docs/performance.md "Coupling"): the quick WBA
 # case of examples/wba-vs-dba (static compartments, solid x liquid PBM, kernel wet-stokes) with the quick
-# scene's spray rate held to SPRAY_STOP s (default 1 s: 3.3x the quick scene's 0.3 s of liquid; the bed
-# granulates from about 0.5 s on and its largest granules run off the 8-class grid, so this case cannot
-# judge the schemes yet: docs/performance.md "Coupling"), wet massing to END s (default 1.4 s), coupled
-#   (a) reference: a DEM window at every REF s of process time (default 0.025 s; the PBM's output interval
+# scene's spray rate held to SPRAY_STOP s (default 0.75 s: 2.5x the quick scene's 0.3 s of liquid; the bed's
+# d50 grows x2.5 by END = 2.2 s, nothing leaves the 12-class grid: docs/performance.md "Coupling",
+# measurement 4), coupled
+#   (a) reference: a DEM window at every REF s of process time (default 0.05 s; the PBM's output interval
 #       too), with SEEDS DEM seeds (its own spread),
 #   (b) fixed-interval coupling at 2, 5 and 10 x REF,
 #   (c) triggered coupling at 10 %, 25 % and 50 % mean-size change (and the spray's stop, a process event),
@@ -20,12 +20,13 @@
 #   coupling triggered: d50 error E at W s (reference R s)
 # usage: bench/coupling.sh [--end END] [--spray-stop S] [--ref REF] [--seeds SEEDS] [--noise NOISE] [--kernel K]
 #                          [--classes N] [--liquid-classes M] [OUT]
-#        (defaults 1.4, 1, 0.025, 3, 8, wet-stokes, 8, 22, bench/out/coupling; the size classes are the coupling's and
-#        the PBM's grid, ratio 2 from the 2 mm sphere's class; the next case to measure, docs/performance.md:
-#        --spray-stop 0.75 --end 3.5 --ref 0.05 --classes 12 --liquid-classes 27)
+#        (defaults 2.2, 0.75, 0.05, 3, 8, wet-stokes, 12, 27, bench/out/coupling; the size classes are the coupling's
+#        and the PBM's grid, ratio 2 from the 2 mm sphere's class. 55 min here for the 9 runs, two at a time.
+#        Beyond ~2.4 s the DEM stops at its 1.0 r overlap guard: 2 mm spheres squeezed against granules of
+#        10-13 mm radius; the earlier cases: --spray-stop 1 --end 1.4 --ref 0.025 --classes 8 --liquid-classes 22)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-end=1.4 spray_stop=1 ref=0.025 seeds=3 noise=8 kernel=wet-stokes classes=8 lclasses=22
+end=2.2 spray_stop=0.75 ref=0.05 seeds=3 noise=8 kernel=wet-stokes classes=12 lclasses=27
 while [ $# -gt 0 ]; do
   case $1 in
     --end) end=$2; shift 2 ;;
@@ -46,7 +47,7 @@ if [ -e "$out" ]; then echo "bench/coupling.sh: $out exists (remove it, or name 
 mkdir -p "$out/configs"
 cp build/app/granulate "$out/granulate"
 { cat configs/wba-quick.yaml; echo "safety: {max_overlap_ratio: 1.0}"; } > "$out/configs/scene.yaml"
-bin=$PWD/$out/granulate
+bin=$(realpath "$out")/granulate
 src=$PWD/examples/wba-vs-dba
 x() { /usr/bin/python3 -c "print('%g' % ($1))"; }
 pbm() {  # NAME TRIGGERS: a PBM file for one variant

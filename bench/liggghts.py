@@ -13,10 +13,8 @@ Speeds: granulate's are its "done:" line (steps x particles / wall time of the s
 included); LIGGGHTS' are its "Loop time of T on P procs for N steps with M atoms" line (M N / T). Both
 exclude reading the bed and building the meshes. The physics: the time averages over the window of the
 translational kinetic energy, the mean particle speed and the impeller torque about the z axis (granulate's
-run.h5 time series; LIGGGHTS' thermo rows at the same interval). A wet pair of runs adds the mean number of
-liquid bridges (granulate's `bridges` series; LIGGGHTS' bonded pairs of compute pair/gran/local are not
-available in 3.8's thermo, so its count is the number of pairs within the rupture distance, counted from
-its dumps where written).
+run.h5 time series; LIGGGHTS' thermo rows at the same interval). Runs are folders CODE-SCENE-N-rK (N threads
+or processes, round K); a scene other than "dry" (the wet variant, not written yet) is reported the same way.
 """
 import glob
 import os

@@ -51,9 +51,19 @@ void MeshWall::prepare(double r_max) {
     for (int k = k0; k <= k1; ++k)
       for (int j = j0; j <= j1; ++j)
         for (int i = i0; i <= i1; ++i) {
-          // Skip cells whose every point is farther than r_max from the triangle's plane.
+          // Skip cells whose every point is farther than r_max from the triangle: no point of the cell is
+          // farther than half_diag from its centre, so a centre farther than half_diag + pad from the
+          // triangle keeps the whole cell beyond pad > r_max. The plane test rejects most cells cheaply; the
+          // exact distance then drops the cells that only the triangle's bounding box reaches. That matters
+          // for fans: the bowl's floor and lid are wedges from the centre, coplanar, each with a bounding box
+          // over a quadrant, so the plane test alone listed ~10-20 wedges in a floor cell where 2-4 are near.
+          // Dropping triangles that cannot touch leaves each cell's remaining order, hence the contacts and
+          // their order, unchanged.
           const Vec3 centre = lo_ + Vec3{(i + 0.5) * cell_, (j + 0.5) * cell_, (k + 0.5) * cell_};
           if (std::fabs(dot(tri_n_[t], centre) - tri_off_[t]) > half_diag + pad) continue;
+          const auto& tr = mesh.triangles[t];
+          const ClosestPoint cp = closest_point_on_triangle(centre, mesh.vertices[tr[0]], mesh.vertices[tr[1]], mesh.vertices[tr[2]]);
+          if (norm2(centre - cp.point) > (half_diag + pad) * (half_diag + pad)) continue;
           bins[(static_cast<std::size_t>(k) * ny_ + j) * nx_ + i].push_back(static_cast<int>(t));
         }
   }
