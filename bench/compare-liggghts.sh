@@ -119,7 +119,9 @@ thermo 1000
 thermo_modify lost ignore norm no
 run $steps
 EOF
-cp "$out/settle/bowl.stl" "$out/settle/impeller.stl" "$out/"
+# ASCII copies for LIGGGHTS (its reader takes a binary STL for text; granulate reads either and builds the
+# same meshes from its granulator section).
+for m in bowl impeller; do /usr/bin/python3 bench/liggghts.py stl-ascii "$out/settle/$m.stl" "$out/$m.stl"; done
 
 # 3. Alternating runs.
 run_granulate() {  # THREADS ROUND

@@ -5,6 +5,8 @@
                                           (atom_style granular: id type diameter density x y z, and velocities);
                                           types follow the run's material names: api 1, binder 2 (steel, the
                                           walls, is type 3 in the input script)
+  liggghts.py stl-ascii IN.stl OUT.stl   a binary STL as ASCII STL (LIGGGHTS 3.8's reader parses a binary file as text
+                                          and stops on a stray quote byte: "Unbalanced quotes in input line")
   liggghts.py report OUT                  reads OUT/granulate-*/run.h5 and OUT/liggghts-*/log.*, prints the table
                                           of particle-steps/s, the physics comparison and the last line
                                             liggghts ratio: dry R (2 threads), R1 (1 thread); wet W (2 threads)
@@ -64,6 +66,27 @@ def write_data(run, out):
         o.write("\nVelocities\n\n")
         for k in range(len(ids)):
             o.write(f"{ids[k] + 1} {v[k, 0]:.17g} {v[k, 1]:.17g} {v[k, 2]:.17g} {w[k, 0]:.17g} {w[k, 1]:.17g} {w[k, 2]:.17g}\n")
+
+
+def stl_ascii(src, dst):
+    import struct
+
+    data = open(src, "rb").read()
+    if data[:5] == b"solid" and b"facet" in data[:400]:  # already ASCII
+        open(dst, "wb").write(data)
+        return
+    n = struct.unpack_from("<I", data, 80)[0]
+    if len(data) < 84 + 50 * n:
+        sys.exit(f"liggghts.py: {src}: {n} triangles announced, {len(data)} bytes (a truncated binary STL?)")
+    with open(dst, "w") as o:
+        o.write("solid granulate\n")
+        for k in range(n):
+            v = struct.unpack_from("<12f", data, 84 + 50 * k)
+            o.write(f"facet normal {v[0]:.9g} {v[1]:.9g} {v[2]:.9g}\n outer loop\n")
+            for j in range(3):
+                o.write(f"  vertex {v[3 + 3 * j]:.9g} {v[4 + 3 * j]:.9g} {v[5 + 3 * j]:.9g}\n")
+            o.write(" endloop\nendfacet\n")
+        o.write("endsolid granulate\n")
 
 
 def granulate_run(d):
@@ -159,6 +182,8 @@ def report(out):
 if __name__ == "__main__":
     if len(sys.argv) == 4 and sys.argv[1] == "data":
         write_data(sys.argv[2], sys.argv[3])
+    elif len(sys.argv) == 4 and sys.argv[1] == "stl-ascii":
+        stl_ascii(sys.argv[2], sys.argv[3])
     elif len(sys.argv) == 3 and sys.argv[1] == "report":
         report(sys.argv[2])
     else:
