@@ -47,7 +47,7 @@ cp build/app/granulate "$out/granulate"
 bin=$(realpath "$out")/granulate
 steps=$(/usr/bin/python3 -c "print(round($time_s / 1e-5))")
 
-# 1. The shared bed: dry-mix's insertion and materials, the mesh bowl, the impeller at rest, 0.2 s.
+# 1. The shared bed: dry-mix's insertion and materials, the mesh bowl, the impeller at rest, SETTLE s.
 sed -e "s/^  end_time: .*/  end_time: $settle/" -e "s/^  lid: true/  lid: true\n  bowl_contact: mesh\n  bowl_segments: $segments/" \
     -e 's/^    start_time: 0.2 .*/    start_time: 1.0e9/' -e "s/^  interval: 0.01/  interval: $settle/" \
     -e 's/^  checkpoint_interval: .*/  checkpoint_interval: 0/' configs/dry-mix.yaml > "$out/settle.yaml"

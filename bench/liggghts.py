@@ -106,23 +106,21 @@ def granulate_run(d):
             "v": ts["mean_speed"][()],
             "torque": ts["impeller_torque"][()],
         }
-        if "bridges" in ts:
-            r["bridges"] = ts["bridges"][()]
     return r
 
 
 def liggghts_run(d):
-    """Speed and thermo rows (step atoms ke mean-speed torque-z [bridges]) of one LIGGGHTS run folder."""
+    """Speed and thermo rows (step atoms ke mean-speed torque-z) of one LIGGGHTS run folder."""
     log = open(os.path.join(d, "log.liggghts")).read()
     m = re.search(r"Loop time of ([0-9.e+]+) on (\d+) procs for (\d+) steps with (\d+) atoms", log)
     if not m:
         return None
-    rows = []
     head = list(re.finditer(r"^\s*Step\s+Atoms.*$", log, re.M))
     if not head:
         return None
     lines = log[head[-1].start():].split("Loop time")[0].splitlines()
     ncol = len(lines[0].split())
+    rows = []
     for line in lines[1:]:  # thermo rows: ncol numbers (warnings and other lines in between are skipped)
         p = line.split()
         try:
@@ -131,10 +129,7 @@ def liggghts_run(d):
         except ValueError:
             continue
     a = np.array(rows)
-    r = {"speed": int(m.group(4)) * int(m.group(3)) / float(m.group(1)), "t": a[:, 0] * 1e-5, "ke": a[:, 2], "v": a[:, 3], "torque": a[:, 4]}
-    if a.shape[1] > 5:
-        r["bridges"] = a[:, 5]
-    return r
+    return {"speed": int(m.group(4)) * int(m.group(3)) / float(m.group(1)), "t": a[:, 0] * 1e-5, "ke": a[:, 2], "v": a[:, 3], "torque": a[:, 4]}
 
 
 def window_mean(r, key):
@@ -155,22 +150,22 @@ def report(out):
             print(f"liggghts.py: {name}: no timing line (failed? see its log)", file=sys.stderr)
             continue
         res.setdefault((code, case, threads), []).append(r)
-    med = {}
-    print("| code | scene | threads/processes | runs | particle-steps/s (median) | kinetic energy (J) | mean speed (m/s) | impeller torque (N m) | bridges |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    quantities = (("ke", "kinetic energy"), ("v", "mean speed"), ("torque", "impeller torque"))
+    med, means = {}, {}  # per (code, scene, threads): the median speed, the mean over runs of each window mean
+    print("| code | scene | threads/processes | runs | particle-steps/s (median) | kinetic energy (J) | mean speed (m/s) | impeller torque (N m) |")
+    print("|---|---|---|---|---|---|---|---|")
     for k in sorted(res):
         rs = res[k]
         med[k] = float(np.median([r["speed"] for r in rs]))
-        ke, v, tq = (np.mean([window_mean(r, q) for r in rs]) for q in ("ke", "v", "torque"))
-        br = np.mean([window_mean(r, "bridges") for r in rs]) if all("bridges" in r for r in rs) else float("nan")
-        print(f"| {k[0]} | {k[1]} | {k[2]} | {len(rs)} | {med[k]:.3g} | {ke:.4g} | {v:.4g} | {tq:.4g} | {br:.4g} |")
+        means[k] = {q: float(np.mean([window_mean(r, q) for r in rs])) for q, _ in quantities}
+        ke, v, tq = (means[k][q] for q, _ in quantities)
+        print(f"| {k[0]} | {k[1]} | {k[2]} | {len(rs)} | {med[k]:.3g} | {ke:.4g} | {v:.4g} | {tq:.4g} |")
     for case in sorted(set(k[1] for k in res)):
-        a, b = res.get(("granulate", case, "2")), res.get(("liggghts", case, "2"))
+        a, b = means.get(("granulate", case, "2")), means.get(("liggghts", case, "2"))
         if not a or not b:
             continue
-        for q, label in (("ke", "kinetic energy"), ("v", "mean speed"), ("torque", "impeller torque")):
-            x, y = np.mean([window_mean(r, q) for r in a]), np.mean([window_mean(r, q) for r in b])
-            print(f"{case}: {label}: granulate {x:.4g}, LIGGGHTS {y:.4g}: {100 * (x / y - 1):+.1f} %")
+        for q, label in quantities:
+            print(f"{case}: {label}: granulate {a[q]:.4g}, LIGGGHTS {b[q]:.4g}: {100 * (a[q] / b[q] - 1):+.1f} %")
 
     def ratio(case, n):
         a, b = med.get(("granulate", case, n)), med.get(("liggghts", case, n))
