@@ -38,7 +38,8 @@ done
 out=${1:-bench/out/liggghts}
 if ! command -v liggghts > /dev/null; then
   echo "installing LIGGGHTS 3.8 (Debian package liggghts)" >&2
-  if [ "$(id -u)" = 0 ]; then apt-get install -y liggghts > /dev/null; else sudo apt-get install -y liggghts > /dev/null; fi
+  sudo=""; [ "$(id -u)" = 0 ] || sudo=sudo
+  $sudo apt-get update -qq && DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq liggghts > /dev/null
 fi
 [ -x build/app/granulate ] || scripts/build.sh > /dev/null
 if [ -e "$out" ]; then echo "bench/compare-liggghts.sh: $out exists (remove it, or name another OUT)" >&2; exit 2; fi
