@@ -13,7 +13,7 @@ namespace granulate::coupling {
 namespace {
 
 constexpr char kMagic[8] = {'G', 'R', 'N', 'C', 'P', 'L', 'C', 'K'};
-constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kVersion = 2;  // 2: the penetration clock (last_dem_time, penetration_credit)
 
 /// Binary archive of plain values and vectors (little-endian host layout: a checkpoint is read back on the
 /// machine kind that wrote it, as the DEM's).
@@ -101,7 +101,7 @@ void fields(A& a, C& c) {
   for (auto& [comp, rate] : u.spray_rates) { a.pod(comp); a.pod(rate); }
   a.vec(c.N0);
   a.pod(c.dem_wall); a.pod(c.wall);
-  a.pod(c.source.residual); a.str(c.source.rng); a.vec(c.source.last_comp); a.vec(c.source.last_split); a.pod(c.source.rpm_now); a.pod(c.source.last_update);
+  a.pod(c.source.residual); a.str(c.source.rng); a.vec(c.source.last_comp); a.vec(c.source.last_split); a.pod(c.source.rpm_now); a.pod(c.source.last_update); a.pod(c.source.last_dem_time); a.pod(c.source.penetration_credit);
 }
 
 }  // namespace

@@ -115,6 +115,8 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
       h5::attr(g, "droplets_removed", u.droplets_removed);
       h5::attr(g, "liquid_short", (long long)u.liquid_short);
       h5::attr(g, "liquid_penetrated", u.penetrated);
+      h5::attr(g, "penetration_time", u.penetration_time);
+      h5::attr(g, "dem_time_between", u.dem_time_between);
     }
   }
   if (!k.spray_split.empty()) h5::dataset(g, "spray_split", k.spray_split, {nc});

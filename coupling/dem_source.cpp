@@ -25,6 +25,7 @@ DemWindowSource::DemWindowSource(System& s, const CouplingConfig& c, std::vector
   if (o_.kernel != "wet-stokes" && o_.kernel != "wet" && o_.kernel != "all")
     throw std::invalid_argument("coupling kernel '" + o_.kernel + "': expected wet-stokes, wet or all");
   c_.compare.clear();  // the coupled run measures the first definition only
+  last_dem_time_ = s_.time;
 }
 
 double DemWindowSource::bed_volume() const {
@@ -67,6 +68,8 @@ SourceState DemWindowSource::state() const {
   st.last_split = last_split_;
   st.rpm_now = rpm_now_;
   st.last_update = last_update_;
+  st.last_dem_time = last_dem_time_;
+  st.penetration_credit = penetration_credit_;
   return st;
 }
 
@@ -79,6 +82,8 @@ void DemWindowSource::restore(const SourceState& st) {
   last_split_ = st.last_split;
   rpm_now_ = st.rpm_now;
   last_update_ = st.last_update;
+  last_dem_time_ = st.last_dem_time;
+  penetration_credit_ = st.penetration_credit;
 }
 
 namespace {
@@ -203,13 +208,21 @@ void DemWindowSource::set_bed_liquid(const std::vector<double>& N, BedUpdate& u)
     }
     w.set_liquid(s_.p, i, mass, c_new);
   }
-  // The process time since the last update: the PBM's liquid has been in the granules that long, and
-  // its surface part penetrates the pores by the exact Washburn uptake (the DEM's own term; its windows
-  // advance penetration in DEM time only, a few hundredths of a second each).
-  const double dt = u.t - last_update_;
-  if (dt > 0)
-    for (const auto& [i, l] : target) u.penetrated += w.penetrate(s_.p, i, dt) / rho;
+  // Penetration over the process time the DEM did not run: the process time since the last update less
+  // the DEM time since the last liquid set (the window, its settling and this update's growth stages, in
+  // all of which the DEM penetrated by its own Washburn term). The surface part penetrates the pores by
+  // the exact Washburn uptake (WetModel::penetrate). DEM time beyond the process time (windows that
+  // follow each other, each with its settling) is carried as a negative credit against later updates,
+  // so that over the run the bed penetrates for the process time once (docs/coupling.md "PBM -> DEM").
+  u.dem_time_between = s_.time - last_dem_time_;
+  penetration_credit_ += (u.t - last_update_) - u.dem_time_between;
+  if (penetration_credit_ > 0) {
+    u.penetration_time = penetration_credit_;
+    for (const auto& [i, l] : target) u.penetrated += w.penetrate(s_.p, i, penetration_credit_) / rho;
+    penetration_credit_ = 0;
+  }
   last_update_ = u.t;
+  last_dem_time_ = s_.time;
   for (std::size_t i = 0; i < s_.p.size(); ++i)
     if (is_granule(s_, i)) u.liquid_after += granule_liquid(i);
 }
@@ -412,7 +425,8 @@ WindowReport DemWindowSource::window(double t, const std::vector<double>& N, con
   // bed is updated and settles and on for the statistics window only while the process sprays.
   apply_process(t);
   const bool spray = s_.wet.enabled && !s_.wet.nozzles.empty() && o_.spraying;
-  // No state, or the start: a probe of the bed as it is.
+  // No state, or the start: a probe of the bed as it is (the penetration clock starts with it).
+  if (why == "start") last_dem_time_ = s_.time;
   if (!N.empty() && why != "start") {
     if (spray) s_.wet.set_spraying(false, s_.time);
     updates_.push_back(update_bed(t, N));

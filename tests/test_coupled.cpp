@@ -555,7 +555,7 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
   ASSERT_EQ(trig.size(), 3u);
   const double want_t[] = {0.0, 0.3, 0.5, 0.8};
   const char* want_why[] = {"start", "interval", "process event", "interval"};
-  double worst_ratio = 0, worst_dem = 0, probe = 0;
+  double worst_ratio = 0, worst_dem = 0, probe = 0, credit = 0, t_last = 0, penetrated = 0;
   for (std::size_t k = 0; k < 4; ++k) {
     char name[32];
     std::snprintf(name, sizeof name, "w%05zu", k);
@@ -577,6 +577,15 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
       continue;
     }
     EXPECT_EQ(h5_attr(g, "liquid_short"), 0.0) << name;
+    // The update penetrates for the process time the DEM did not run: the process time since the last
+    // update less the DEM time since its liquid set, a shortfall carried as a negative credit.
+    const double dem = h5_attr(g, "dem_time_between");
+    EXPECT_GT(dem, 0.0) << name;
+    credit += (want_t[k] - t_last) - dem;
+    t_last = want_t[k];
+    EXPECT_NEAR(h5_attr(g, "penetration_time"), std::max(credit, 0.0), 1e-9) << name;
+    if (credit > 0) credit = 0;
+    penetrated += h5_attr(g, "liquid_penetrated");
     const double ratio_dem = h5_attr(g, "liquid_after") / h5_attr(g, "bed_volume"), ratio_pbm = h5_attr(g, "liquid_pbm") / h5_attr(g, "solid_pbm");
     worst_ratio = std::max(worst_ratio, std::fabs(ratio_dem / ratio_pbm - 1));
   }
@@ -592,6 +601,7 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
   EXPECT_LT(worst_ratio, 1e-12);
   EXPECT_LT(worst_dem, 1e-12);
   EXPECT_GT(probe, 0.0);
+  EXPECT_GT(penetrated, 0.0);
 }
 
 TEST(CoupledRun, AReplayOnTheRecordedKernelsReproducesTheRunAndItsNoiseFollowsTheKernelErrors) {

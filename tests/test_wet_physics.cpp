@@ -285,25 +285,32 @@ TEST(WetTerms, BridgesTakeTheirSharesAndMixViscosityAndSurfaceTensionByVolume) {
   std::printf("measured: equal-sphere share %.7f; mixed bridge mu %.6f Pa s (volume mean 0.393627)\n", (same.wi + same.bi) / (w + bnd), mix.mu);
 }
 
-TEST(WetTerms, SetLiquidKeepsTheSplitAndTheConcentrationsAndBooksWaterAndBinderApart) {
-  // PBM -> DEM (wet::set_liquid): a wet particle's liquid scaled to the target keeps its surface / pore split
-  // and each part's concentration; a dry one takes it on its surface at c_new; pore liquid beyond the pores'
-  // capacity moves to the surface. Hand values, to round-off.
+TEST(WetTerms, SetLiquidPutsWhatIsGainedOnTheSurfaceAndKeepsTheRestsSplit) {
+  // PBM -> DEM (wet::set_liquid): liquid a wet particle gains arrives on its surface at c_new, what it held
+  // keeps its surface / pore split and each part's concentration; liquid it loses leaves every part in
+  // proportion; a dry one takes it all on its surface at c_new; pore liquid beyond the pores' capacity
+  // moves to the surface. Hand values, to round-off.
   const wt::LiquidSet now{0.6, 0.03, 0.3, 0.015};  // kg: surface c = 0.0476, pores the same
-  const wt::LiquidSet a = wt::set_liquid(now, 2 * 0.945, 0.1, 10.0);
-  EXPECT_NEAR(a.ew, 1.2, 1e-14);
-  EXPECT_NEAR(a.eb, 0.06, 1e-15);
-  EXPECT_NEAR(a.iw, 0.6, 1e-14);
-  EXPECT_NEAR(a.ib, 0.03, 1e-15);
+  const wt::LiquidSet a = wt::set_liquid(now, 2 * 0.945, 0.1, 10.0);  // gains 0.945 kg at c = 0.1
+  EXPECT_NEAR(a.ew, 0.6 + 0.8505, 1e-14);
+  EXPECT_NEAR(a.eb, 0.03 + 0.0945, 1e-15);
+  EXPECT_EQ(a.iw, 0.3);
+  EXPECT_EQ(a.ib, 0.015);
+  const wt::LiquidSet half = wt::set_liquid(now, 0.5 * 0.945, 0.1, 10.0);  // loses half of each part
+  EXPECT_NEAR(half.ew, 0.3, 1e-15);
+  EXPECT_NEAR(half.eb, 0.015, 1e-16);
+  EXPECT_NEAR(half.iw, 0.15, 1e-15);
+  EXPECT_NEAR(half.ib, 0.0075, 1e-16);
   const wt::LiquidSet dry = wt::set_liquid(wt::LiquidSet{}, 0.5, 0.05, 10.0);
   EXPECT_NEAR(dry.ew, 0.475, 1e-15);
   EXPECT_NEAR(dry.eb, 0.025, 1e-15);
   EXPECT_EQ(dry.iw + dry.ib, 0.0);
-  // Pores of 0.45 kg: of the 0.63 kg scaled into them, 0.18 kg (2/7 of each part) moves to the surface.
-  const wt::LiquidSet full = wt::set_liquid(now, 3 * 0.945, 0.0, 0.45);
-  EXPECT_NEAR(full.iw + full.ib, 0.45, 1e-14);
+  // Pores of 0.21 kg: of the 0.315 kg in them, 0.105 kg (1/3 of each part) moves to the surface.
+  const wt::LiquidSet full = wt::set_liquid(now, 3 * 0.945, 0.0, 0.21);
+  EXPECT_NEAR(full.iw + full.ib, 0.21, 1e-14);
+  EXPECT_NEAR(full.iw, 0.2, 1e-14);
   EXPECT_NEAR(full.ew + full.eb + full.iw + full.ib, 3 * 0.945, 1e-14);
-  EXPECT_NEAR(full.ib / (full.iw + full.ib), 0.015 / 0.315, 1e-14);
+  EXPECT_NEAR(full.eb, 0.03 + 0.005, 1e-15);
   const wt::LiquidSet none = wt::set_liquid(now, -1.0, 0.0, 1.0);
   EXPECT_EQ(none.ew + none.eb + none.iw + none.ib, 0.0);
 }

@@ -21,6 +21,8 @@ struct SourceState {
   std::vector<double> last_split;   // the last spray split measured
   double rpm_now = -1;
   double last_update = 0;           // process time of the last PBM -> DEM update, s
+  double last_dem_time = 0;         // the DEM's clock at that update's liquid set, s
+  double penetration_credit = 0;    // process time the update's penetration still owes (< 0: DEM time ahead), s
 };
 
 struct CoupledCheckpoint {

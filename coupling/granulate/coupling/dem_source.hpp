@@ -63,7 +63,9 @@ struct BedUpdate {
   // droplets in flight from the last window's probe spray are removed (their liquid is the PBM's to count).
   double liquid_before = 0, liquid_after = 0, liquid_pbm = 0, solid_pbm = 0;
   double droplets_removed = 0;    // m^3
-  double penetrated = 0;          // m^3 moved into the pores over the process time since the last update
+  double penetrated = 0;          // m^3 moved into the pores over the process time the DEM did not run
+  double penetration_time = 0;    // that process time, s (process time since the last update less DEM time)
+  double dem_time_between = 0;    // DEM time since the last update's liquid set (window, settling, growth), s
   std::size_t liquid_short = 0;   // granules whose bridges already hold more than their PBM liquid (kept)
 };
 
@@ -114,6 +116,8 @@ class DemWindowSource : public WindowSource {
   std::vector<double> last_split_;     // the last spray split measured (a window without spray keeps it)
   double rpm_now_ = -1;
   double last_update_ = 0;             // process time of the last update (the start: 0)
+  double last_dem_time_ = 0;           // the DEM's clock at the last liquid set (the start window's start), s
+  double penetration_credit_ = 0;      // process time not yet penetrated less DEM time that penetrated, s
 };
 
 }  // namespace granulate::coupling

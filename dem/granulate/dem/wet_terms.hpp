@@ -106,10 +106,12 @@ inline double pore_room(double porosity, double r, double liquid_density, double
 }
 
 /// A particle's liquid brought to `target` kg (external + internal) by a coupled population balance
-/// (docs/coupling.md, "PBM -> DEM"): the split between surface and pores and each part's concentration
-/// are kept (the DEM's penetration and dissolution history); a dry particle receives it on its surface at
-/// concentration `c_new`; pore liquid beyond `pore_capacity` (kg) moves to the surface. Water and binder
-/// are returned separately so that the caller books the change exactly.
+/// (docs/coupling.md, "PBM -> DEM"). Liquid the particle gains arrives on its surface at concentration
+/// `c_new` (it is sprayed liquid, or liquid a coalescence brought: it has not penetrated yet), and what
+/// it holds keeps its surface / pore split and each part's concentration (the DEM's penetration and
+/// dissolution history); liquid it loses leaves every part in proportion. Pore liquid beyond
+/// `pore_capacity` (kg) moves to the surface. Water and binder are returned separately so that the
+/// caller books the change exactly.
 struct LiquidSet {
   double ew = 0, eb = 0, iw = 0, ib = 0;
 };
@@ -117,11 +119,14 @@ inline LiquidSet set_liquid(const LiquidSet& now, double target, double c_new, d
   LiquidSet out;
   target = std::max(0.0, target);
   const double held = now.ew + now.eb + now.iw + now.ib;
-  if (held > 0) {
+  if (held > 0 && target <= held) {
     const double f = target / held;
     out = {now.ew * f, now.eb * f, now.iw * f, now.ib * f};
   } else {
-    out = {target * (1 - c_new), target * c_new, 0, 0};
+    const double add = target - std::max(0.0, held);
+    out = now;
+    out.ew += add * (1 - c_new);
+    out.eb += add * c_new;
   }
   const double internal = out.iw + out.ib;
   if (internal > pore_capacity && internal > 0) {
