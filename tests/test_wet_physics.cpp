@@ -285,22 +285,26 @@ TEST(WetTerms, BridgesTakeTheirSharesAndMixViscosityAndSurfaceTensionByVolume) {
   std::printf("measured: equal-sphere share %.7f; mixed bridge mu %.6f Pa s (volume mean 0.393627)\n", (same.wi + same.bi) / (w + bnd), mix.mu);
 }
 
-TEST(WetTerms, SetLiquidPutsWhatIsGainedOnTheSurfaceAndKeepsTheRestsSplit) {
-  // PBM -> DEM (wet::set_liquid): liquid a wet particle gains arrives on its surface at c_new, what it held
-  // keeps its surface / pore split and each part's concentration; liquid it loses leaves every part in
-  // proportion; a dry one takes it all on its surface at c_new; pore liquid beyond the pores' capacity
-  // moves to the surface. Hand values, to round-off.
+TEST(WetTerms, SetLiquidChangesTheSurfaceLiquidAndKeepsThePores) {
+  // PBM -> DEM (wet::set_liquid): liquid a wet particle gains arrives on its surface at c_new; liquid it
+  // loses leaves the surface in its proportions, the pores only once the surface is empty; each part keeps
+  // its concentration; a dry one takes it all on its surface at c_new; pore liquid beyond the pores'
+  // capacity moves to the surface. Hand values, to round-off.
   const wt::LiquidSet now{0.6, 0.03, 0.3, 0.015};  // kg: surface c = 0.0476, pores the same
   const wt::LiquidSet a = wt::set_liquid(now, 2 * 0.945, 0.1, 10.0);  // gains 0.945 kg at c = 0.1
   EXPECT_NEAR(a.ew, 0.6 + 0.8505, 1e-14);
   EXPECT_NEAR(a.eb, 0.03 + 0.0945, 1e-15);
   EXPECT_EQ(a.iw, 0.3);
   EXPECT_EQ(a.ib, 0.015);
-  const wt::LiquidSet half = wt::set_liquid(now, 0.5 * 0.945, 0.1, 10.0);  // loses half of each part
-  EXPECT_NEAR(half.ew, 0.3, 1e-15);
-  EXPECT_NEAR(half.eb, 0.015, 1e-16);
-  EXPECT_NEAR(half.iw, 0.15, 1e-15);
-  EXPECT_NEAR(half.ib, 0.0075, 1e-16);
+  const wt::LiquidSet half = wt::set_liquid(now, 0.5 * 0.945, 0.1, 10.0);  // loses 0.4725 of the 0.63 kg surface
+  EXPECT_NEAR(half.ew, 0.15, 1e-15);
+  EXPECT_NEAR(half.eb, 0.0075, 1e-16);
+  EXPECT_EQ(half.iw, 0.3);
+  EXPECT_EQ(half.ib, 0.015);
+  const wt::LiquidSet low = wt::set_liquid(now, 0.105, 0.1, 10.0);  // below the 0.315 kg of pore liquid
+  EXPECT_EQ(low.ew + low.eb, 0.0);
+  EXPECT_NEAR(low.iw, 0.1, 1e-15);
+  EXPECT_NEAR(low.ib, 0.005, 1e-16);
   const wt::LiquidSet dry = wt::set_liquid(wt::LiquidSet{}, 0.5, 0.05, 10.0);
   EXPECT_NEAR(dry.ew, 0.475, 1e-15);
   EXPECT_NEAR(dry.eb, 0.025, 1e-15);

@@ -106,12 +106,14 @@ inline double pore_room(double porosity, double r, double liquid_density, double
 }
 
 /// A particle's liquid brought to `target` kg (external + internal) by a coupled population balance
-/// (docs/coupling.md, "PBM -> DEM"). Liquid the particle gains arrives on its surface at concentration
-/// `c_new` (it is sprayed liquid, or liquid a coalescence brought: it has not penetrated yet), and what
-/// it holds keeps its surface / pore split and each part's concentration (the DEM's penetration and
-/// dissolution history); liquid it loses leaves every part in proportion. Pore liquid beyond
-/// `pore_capacity` (kg) moves to the surface. Water and binder are returned separately so that the
-/// caller books the change exactly.
+/// (docs/coupling.md, "PBM -> DEM"). Only the surface liquid changes while it can: liquid the particle
+/// gains arrives on its surface at concentration `c_new` (sprayed liquid, or liquid the PBM's
+/// redistribution brought: it has not penetrated), liquid it loses leaves the surface (in its water /
+/// binder proportions) and the pores only once the surface is empty. The pore liquid, bound by the DEM's
+/// penetration, is thus kept: an update that moves liquid between granules moves none out of the pores
+/// (losing every part in proportion and gaining on the surface drained them, measured: after the spray
+/// of bench/coupling.sh's reference, from 19 % to 4 % of the bed's liquid in 28 updates). Pore liquid beyond `pore_capacity` (kg) moves to the surface.
+/// Water and binder are returned separately so that the caller books the change exactly.
 struct LiquidSet {
   double ew = 0, eb = 0, iw = 0, ib = 0;
 };
@@ -120,8 +122,14 @@ inline LiquidSet set_liquid(const LiquidSet& now, double target, double c_new, d
   target = std::max(0.0, target);
   const double held = now.ew + now.eb + now.iw + now.ib;
   if (held > 0 && target <= held) {
-    const double f = target / held;
-    out = {now.ew * f, now.eb * f, now.iw * f, now.ib * f};
+    const double surface = now.ew + now.eb, pores = now.iw + now.ib;
+    if (target >= pores) {  // the surface gives what is lost
+      const double f = surface > 0 ? (target - pores) / surface : 0.0;
+      out = {now.ew * f, now.eb * f, now.iw, now.ib};
+    } else {  // the surface is emptied, the pores give the rest
+      const double f = target / pores;
+      out = {0, 0, now.iw * f, now.ib * f};
+    }
   } else {
     const double add = target - std::max(0.0, held);
     out = now;
