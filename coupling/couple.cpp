@@ -117,6 +117,8 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
       h5::attr(g, "liquid_penetrated", u.penetrated);
       h5::attr(g, "penetration_time", u.penetration_time);
       h5::attr(g, "dem_time_between", u.dem_time_between);
+      h5::attr(g, "pores_before_set", u.pores_before);
+      h5::attr(g, "pores_after_set", u.pores_after);
     }
   }
   if (!k.spray_split.empty()) h5::dataset(g, "spray_split", k.spray_split, {nc});

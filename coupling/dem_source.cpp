@@ -200,6 +200,7 @@ void DemWindowSource::set_bed_liquid(const std::vector<double>& N, BedUpdate& u)
       rupture = true;
     }
   if (rupture) w.rupture_bridges_of(s_.p, intact);
+  for (const auto& [i, l] : target) u.pores_before += (w.L.iw[i] + w.L.ib[i]) / rho;
   for (auto& [i, l] : target) {
     double mass = l * f * rho - w.L.bridged[i];
     if (mass < 0) {
@@ -208,6 +209,7 @@ void DemWindowSource::set_bed_liquid(const std::vector<double>& N, BedUpdate& u)
     }
     w.set_liquid(s_.p, i, mass, c_new);
   }
+  for (const auto& [i, l] : target) u.pores_after += (w.L.iw[i] + w.L.ib[i]) / rho;
   // Penetration over the process time the DEM did not run: the process time since the last update less
   // the DEM time since the last liquid set (the window, its settling and this update's growth stages, in
   // all of which the DEM penetrated by its own Washburn term). The surface part penetrates the pores by
@@ -304,18 +306,39 @@ BedUpdate DemWindowSource::update_bed(double t, const std::vector<double>& N) {
                                 std::to_string(cur.size()) + " granules of " + cfg::format_number(bed_volume()) + " m^3 against classes from " +
                                 cfg::format_number(pivots_.front()) + " m^3)");
   u.merged = plan.removed.size();
-  // 1. Merged granules: their bridges rupture (each side takes its liquid back), then their liquid goes to
-  // a kept granule (round robin over the kept ones): the liquid stays in the bed.
+  // 1. Merged granules: their bridges rupture (each side takes its liquid back), then their liquid goes
+  // where their solid went: to the kept granules that grow, in proportion to their growth (surface to
+  // surface, pores to pores), round robin over the kept ones where none grows. Sent to granules
+  // regardless of their growth, the merged pores' liquid overflowed the small ones' pores at every
+  // update and left the pores (measured: docs/performance.md "Coupling", measurement 5).
   std::vector<char> keep(s_.p.size(), 1);
   for (std::size_t r : plan.removed) keep[slot[r]] = 0;
   if (s_.wet.enabled && !plan.removed.empty() && !plan.keep.empty()) {
     auto& L = s_.wet.L;
     s_.wet.rupture_bridges_of(s_.p, keep);
-    std::size_t j = 0;
-    for (std::size_t r : plan.removed) {
-      const std::size_t from = slot[r], to = slot[plan.keep[j++ % plan.keep.size()]];
-      L.ew[to] += L.ew[from]; L.eb[to] += L.eb[from]; L.iw[to] += L.iw[from]; L.ib[to] += L.ib[from];
-      L.ew[from] = L.eb[from] = L.iw[from] = L.ib[from] = 0;
+    std::vector<double> gain(plan.keep.size());
+    double total_gain = 0;
+    for (std::size_t k = 0; k < plan.keep.size(); ++k) total_gain += (gain[k] = std::max(0.0, plan.volume[k] - cur[plan.keep[k]]));
+    if (total_gain > 0) {
+      double ew = 0, eb = 0, iw = 0, ib = 0;
+      for (std::size_t r : plan.removed) {
+        const std::size_t from = slot[r];
+        ew += L.ew[from]; eb += L.eb[from]; iw += L.iw[from]; ib += L.ib[from];
+        L.ew[from] = L.eb[from] = L.iw[from] = L.ib[from] = 0;
+      }
+      for (std::size_t k = 0; k < plan.keep.size(); ++k) {
+        if (gain[k] <= 0) continue;
+        const std::size_t to = slot[plan.keep[k]];
+        const double f = gain[k] / total_gain;
+        L.ew[to] += ew * f; L.eb[to] += eb * f; L.iw[to] += iw * f; L.ib[to] += ib * f;
+      }
+    } else {
+      std::size_t j = 0;
+      for (std::size_t r : plan.removed) {
+        const std::size_t from = slot[r], to = slot[plan.keep[j++ % plan.keep.size()]];
+        L.ew[to] += L.ew[from]; L.eb[to] += L.eb[from]; L.iw[to] += L.iw[from]; L.ib[to] += L.ib[from];
+        L.ew[from] = L.eb[from] = L.iw[from] = L.ib[from] = 0;
+      }
     }
   }
   // The kept granules by id (slots move when the merged ones are removed), with their old and new radii.

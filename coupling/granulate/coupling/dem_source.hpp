@@ -65,6 +65,7 @@ struct BedUpdate {
   double droplets_removed = 0;    // m^3
   double penetrated = 0;          // m^3 moved into the pores over the process time the DEM did not run
   double penetration_time = 0;    // that process time, s (process time since the last update less DEM time)
+  double pores_before = 0, pores_after = 0;  // the granules' pore liquid before and after the liquid set, m^3
   double dem_time_between = 0;    // DEM time since the last update's liquid set (window, settling, growth), s
   std::size_t liquid_short = 0;   // granules whose bridges already hold more than their PBM liquid (kept)
 };
