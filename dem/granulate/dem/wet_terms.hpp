@@ -112,8 +112,9 @@ inline double pore_room(double porosity, double r, double liquid_density, double
 /// binder proportions) and the pores only once the surface is empty. The pore liquid, bound by the DEM's
 /// penetration, is thus kept: an update that moves liquid between granules moves none out of the pores
 /// (losing every part in proportion and gaining on the surface drained them, measured: after the spray
-/// of bench/coupling.sh's reference, from 19 % to 4 % of the bed's liquid in 28 updates). Pore liquid beyond `pore_capacity` (kg) moves to the surface.
-/// Water and binder are returned separately so that the caller books the change exactly.
+/// of bench/coupling.sh's reference, from 19 % to 4 % of the bed's liquid in 28 updates). Pore liquid
+/// beyond `pore_capacity` (kg) moves to the surface. Water and binder are returned separately so that the
+/// caller books the change exactly.
 struct LiquidSet {
   double ew = 0, eb = 0, iw = 0, ib = 0;
 };
