@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "granulate/config.hpp"
+#include "granulate/coupling/arrival.hpp"
 #include "granulate/coupling/resample.hpp"
 #include "granulate/dem/window.hpp"
 
@@ -201,26 +202,37 @@ void DemWindowSource::set_bed_liquid(const std::vector<double>& N, BedUpdate& u)
     }
   if (rupture) w.rupture_bridges_of(s_.p, intact);
   for (const auto& [i, l] : target) u.pores_before += (w.L.iw[i] + w.L.ib[i]) / rho;
+  // Penetration over the process time the DEM did not run: the process time since the last update less
+  // the DEM time since the last liquid set (the window, its settling and this update's growth stages, in
+  // all of which the DEM penetrated by its own Washburn term). DEM time beyond the process time (windows
+  // that follow each other, each with its settling) is carried as a negative credit against later
+  // updates, so that over the run the bed penetrates for the process time once (docs/coupling.md
+  // "PBM -> DEM"). Over that time each granule's liquid arrives as it came, in steps of at most
+  // arrival_step, its surface penetrating the pores by the DEM's exact Washburn uptake (WetModel::penetrate)
+  // after each (arrival.hpp: set once and penetrated for the whole time, every drop had been there from the
+  // stretch's start).
+  u.dem_time_between = s_.time - last_dem_time_;
+  penetration_credit_ += (u.t - last_update_) - u.dem_time_between;
+  const double T = penetration_credit_ > 0 ? penetration_credit_ : 0.0;
   for (auto& [i, l] : target) {
     double mass = l * f * rho - w.L.bridged[i];
     if (mass < 0) {
       ++u.liquid_short;
       mass = 0;
     }
-    w.set_liquid(s_.p, i, mass, c_new);
+    const double m0 = w.L.ew[i] + w.L.eb[i] + w.L.iw[i] + w.L.ib[i];
+    const std::size_t g = i;
+    u.penetrated += arrive_and_penetrate(
+                        m0, mass, T, o_.arrival_step, [&](double m) { w.set_liquid(s_.p, g, m, c_new); },
+                        [&](double dt) { return w.penetrate(s_.p, g, dt); }) /
+                    rho;
   }
+  // What the set itself did to the pores (capacity overflow, losses beyond the surface): the pores now less
+  // what penetrated.
   for (const auto& [i, l] : target) u.pores_after += (w.L.iw[i] + w.L.ib[i]) / rho;
-  // Penetration over the process time the DEM did not run: the process time since the last update less
-  // the DEM time since the last liquid set (the window, its settling and this update's growth stages, in
-  // all of which the DEM penetrated by its own Washburn term). The surface part penetrates the pores by
-  // the exact Washburn uptake (WetModel::penetrate). DEM time beyond the process time (windows that
-  // follow each other, each with its settling) is carried as a negative credit against later updates,
-  // so that over the run the bed penetrates for the process time once (docs/coupling.md "PBM -> DEM").
-  u.dem_time_between = s_.time - last_dem_time_;
-  penetration_credit_ += (u.t - last_update_) - u.dem_time_between;
-  if (penetration_credit_ > 0) {
-    u.penetration_time = penetration_credit_;
-    for (const auto& [i, l] : target) u.penetrated += w.penetrate(s_.p, i, penetration_credit_) / rho;
+  u.pores_after -= u.penetrated;
+  if (T > 0) {
+    u.penetration_time = T;
     penetration_credit_ = 0;
   }
   last_update_ = u.t;

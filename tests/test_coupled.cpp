@@ -12,12 +12,15 @@
 #include <filesystem>
 
 #include "cli_helpers.hpp"
+#include "granulate/coupling/arrival.hpp"
 #include "granulate/coupling/driver.hpp"
 #include "granulate/coupling/pbm_kernels.hpp"
 #include "granulate/coupling/resample.hpp"
 #include "granulate/coupling/dem_source.hpp"
 #include "granulate/dem/config.hpp"
 #include "granulate/dem/setup.hpp"
+#include "granulate/dem/binder_solution.hpp"
+#include "granulate/dem/wet_terms.hpp"
 #include "granulate/pbm/analytic.hpp"
 
 using namespace granulate::coupling;
@@ -339,6 +342,49 @@ TEST(Resample, LiquidGoesOnThePivotsConservingNumberAndLiquidAndTheWettestStayWe
   const std::vector<double> want{2.0, 0.0, 8.0, 0.0, 0.0, 2.0};  // ranks: 3.0 > 0.5 > 0.2 > 0.1 > 0 = 0
   for (std::size_t j = 0; j < cur.size(); ++j) EXPECT_EQ(got[j], want[j]) << j;
   EXPECT_EQ(assign_liquid(cur, {0, 0, 0, 0, 0}, y), std::vector<double>(6, 0.0));
+}
+
+TEST(Arrival, LiquidArrivingAtAConstantRateMeetsTheExactWashburnUptake) {
+  // PBM -> DEM over a PBM-only stretch (arrival.hpp): a dry granule gains liquid at q = sqrt(1/0.6) kg/s
+  // for T = 1 s, its pores taking it by Washburn, dw/dt = K / (2 w), K = 1 kg^2/s, pores never full.
+  // Exact: arrival-limited (w = q t) until K / (2 w) = q, at t* = K / (2 q^2) = 0.3 s, then
+  // w = sqrt(w*^2 + K (t - t*)), so w(T) = sqrt(K T - K^2 / (4 q^2)) = 0.92195 kg. The steps' only error
+  // is the step holding t*. The granule's liquid runs through wet::set_liquid and the uptake through
+  // binder::washburn_uptake, as WetModel's do.
+  const double K = 1.0, q = std::sqrt(1 / 0.6), T = 1.0, capacity = 100.0;
+  const double exact = std::sqrt(K * T - K * K / (4 * q * q));
+  auto run = [&](double max_step, granulate::dem::wet::LiquidSet& L) {
+    auto set = [&](double m) { L = granulate::dem::wet::set_liquid(L, m, 0.05, capacity); };
+    auto penetrate = [&](double dt) {
+      const double ext = L.ew + L.eb, in = L.iw + L.ib;
+      const double dw = granulate::dem::binder::washburn_uptake(in, K, dt, ext, capacity - in);
+      if (!(dw > 0)) return 0.0;
+      const double f = dw / ext;
+      L.iw += L.ew * f; L.ib += L.eb * f;
+      L.ew -= L.ew * f; L.eb -= L.eb * f;
+      return dw;
+    };
+    return arrive_and_penetrate(0.0, q * T, T, max_step, set, penetrate);
+  };
+  granulate::dem::wet::LiquidSet once, seven, fine;
+  const double w1 = run(2 * T, once), w7 = run(T / 7, seven), w700 = run(T / 700, fine);
+  std::printf("measured: pores %.6f (one step, every drop there from the start), %.6f (7 steps), %.12f (700), exact %.12f\n", w1, w7, w700, exact);
+  EXPECT_NEAR(w1, 1.0, 1e-12);  // sqrt(K T): 8.5 % too much
+  EXPECT_GT(w1 / exact - 1, 0.08);
+  EXPECT_NEAR(w7 / exact - 1, 0.0, 1e-3);
+  EXPECT_NEAR(w700 / exact - 1, 0.0, 1e-12);
+  for (const granulate::dem::wet::LiquidSet* L : {&once, &seven, &fine}) {
+    EXPECT_NEAR(L->ew + L->eb + L->iw + L->ib, q * T, 1e-12);  // ends at m1, nothing lost
+    EXPECT_NEAR(L->eb / (L->ew + L->eb), 0.05, 1e-12);         // the surface keeps the arriving liquid's concentration
+    EXPECT_NEAR(L->ib / (L->iw + L->ib), 0.05, 1e-12);
+  }
+  EXPECT_NEAR(fine.iw + fine.ib, w700, 1e-12);
+  // No time to penetrate: one set, nothing moved.
+  granulate::dem::wet::LiquidSet none;
+  EXPECT_EQ(arrive_and_penetrate(0.0, 2.0, 0.0, 0.01, [&](double m) { none = granulate::dem::wet::set_liquid(none, m, 0.0, capacity); },
+                                 [](double) { return 1.0; }),
+            0.0);
+  EXPECT_EQ(none.ew, 2.0);
 }
 
 TEST(CoupledRun, GranulateCoupleRunsAWindowAtEveryTriggerAndConservesTheBed) {

@@ -33,6 +33,10 @@ struct DemSourceOptions {
   long long stage_steps = 20;     // DEM steps after each growth stage, repeated while overlaps are large:
   double relax_overlap = 0.25;    // ... until the largest overlap is below this x the smaller radius
   long long relax_max_steps = 5000;  // ... or this many steps after the stage (counted in BedUpdate::relax_capped)
+  /// Process seconds per step in which the liquid of a PBM-only stretch arrives on the bed, its surface
+  /// penetrating after each (arrival.hpp). 5 ms: the pores of a dry 2 mm API under the quick scenes' WBA
+  /// solution fill in ~1.5 s, so that the uptake's first-order error in the step stays below ~0.3 %.
+  double arrival_step = 0.005;
   bool with_spray = false;        // the PBM has a liquid coordinate: pass the spray split on
   std::function<double(double)> sprayed_volume_rate;  // m^3/s of liquid sprayed at process time t
   unsigned seed = 1;              // placement of split-off granules
