@@ -43,6 +43,10 @@ void validate_scene(const SceneConfig& c, cfg::Diagnostics& d) {
         d.error(p + ".radius_distribution.median", cfg::format_number(rd.median), "a median within [min, max]");
     }
   }
+  for (std::size_t k = 0; k < c.particles.from_file.size(); ++k)
+    if (c.particles.from_file[k].liquid > 0 && !c.liquid)
+      d.error("particles.from_file[" + std::to_string(k) + "].liquid", cfg::format_number(c.particles.from_file[k].liquid),
+              "0 without a `liquid` section (a liquid film needs the liquid's properties)");
   names.insert("steel");
   auto known = [&](const std::string& path, const std::string& name) {
     if (!names.count(name)) {

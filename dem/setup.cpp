@@ -116,6 +116,11 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
   std::vector<ExplicitParticle> given = c.particles.explicit_;
   for (std::size_t k = 0; k < c.particles.from_file.size(); ++k) {
     FileParticles fp = read_particle_file(c, k);
+    if (c.particles.from_file[k].liquid > 0)  // a uniform film (add_liquid puts it on the API particles only)
+      for (auto& e : fp.particles) {
+        e.liquid = c.particles.from_file[k].liquid;
+        e.concentration = c.particles.from_file[k].concentration;
+      }
     rep.notes.push_back(fp.note);
     for (auto& w : fp.warnings) rep.warnings.push_back(std::move(w));
     given.insert(given.end(), std::make_move_iterator(fp.particles.begin()), std::make_move_iterator(fp.particles.end()));
@@ -208,6 +213,7 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     lq.ca_switch = lc.viscous_capillary_number;
     lq.viscous = lc.viscous_forces;
     lq.wall_rabinovich = lc.wall_capillary == "rabinovich";
+    lq.wall_bridges = lc.wall_bridges;
     lq.high_viscosity = lc.high_viscosity;
     for (const auto& m : mats)
       if (m.kind == "api") {

@@ -316,7 +316,7 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
     }
   }
   // Wall bridges: a wet API touching a wall without a bridge to it forms one with half its external liquid.
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < n && liq.wall_bridges; ++i) {
     if (dead[i] || kind(p.mat[i]) != Kind::Api || L.ew[i] + L.eb[i] <= 0) continue;
     const int* hw = &walls.wall[i * WallHistory::kSlots];
     for (int s = 0; s < WallHistory::kSlots && hw[s] >= 0; ++s) {

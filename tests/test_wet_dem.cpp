@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <memory>
 
 #include "granulate/dem/binder_solution.hpp"
 #include "granulate/dem/bridge.hpp"
@@ -345,4 +347,59 @@ TEST(WetDem, ReferenceSystemsLoadWithTheThesisNumbers) {
     std::printf("measured: %s: %zu particles, auto time step %.6e s\n", name, s.p.size(), rep.dt);
   }
   for (const char* name : {"wba-quick", "dba-quick"}) EXPECT_NO_THROW(load_scene(std::string(GRANULATE_SOURCE_DIR) + "/configs/" + name + ".yaml"));
+}
+
+TEST(WetDem, AFilmOnAFileBedAndWallBridgesOff) {
+  // particles.from_file[].liquid puts the same external liquid on every API of the file (a uniform film,
+  // bench/compare-liggghts.sh's wet variant), none on binder; liquid.wall_bridges off: a wet API resting
+  // on the floor forms no wall bridge, while its pair bridge forms as before. A film without a liquid
+  // section is refused by name.
+  const std::string dir = granulate::test::temp_dir() + "/film";
+  std::filesystem::create_directories(dir);
+  const std::string csv = dir + "/bed.csv";
+  {
+    std::FILE* f = std::fopen(csv.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("x,y,z,r,material\n0,0,0.002,0.002,api\n0.00399,0,0.002,0.002,api\n0.012,0,0.002,0.002,binder\n", f);
+    std::fclose(f);
+  }
+  const double film = 5e-6, conc = 0.05547;
+  auto scene = [&](bool wall_bridges) {
+    SceneConfig c = wet_scene(0);
+    c.simulation.gravity = {0, 0, -9.81};
+    granulate::dem::test::add_floor(c);
+    ParticleFileConfig pf;
+    pf.file = csv;
+    pf.liquid = film;
+    pf.concentration = conc;
+    c.particles.from_file.push_back(pf);
+    c.liquid->wall_bridges = wall_bridges;
+    return c;
+  };
+  for (bool on : {true, false}) {
+    System s = make(scene(on));
+    ASSERT_EQ(s.p.size(), 3u);
+    EXPECT_NEAR(s.wet.L.ew[0], film * (1 - conc), 1e-20);
+    EXPECT_NEAR(s.wet.L.eb[1], film * conc, 1e-20);
+    EXPECT_EQ(s.wet.L.ew[2] + s.wet.L.eb[2], 0.0);
+    EXPECT_NEAR(s.p.m[0], kApiMass + film, 1e-15 * kApiMass);  // the liquid moves with the particle
+    for (int k = 0; k < 200; ++k) s.step();
+    int pair = 0, wall = 0;
+    for (const auto& b : s.wet.bridges) (b.j >= 0 ? pair : wall)++;
+    std::printf("measured: wall_bridges %s: %d pair bridge(s), %d wall bridge(s)\n", on ? "on" : "off", pair, wall);
+    EXPECT_EQ(pair, 1);
+    EXPECT_EQ(wall, on ? 2 : 0);
+    EXPECT_NEAR(s.wet.L.ew[0] + s.wet.L.eb[0] + s.wet.L.bridged[0], film, 1e-12 * film);  // nothing lost to the bridges
+  }
+  SceneConfig dry = scene(true);
+  dry.liquid.reset();
+  granulate::cfg::Diagnostics d("film.yaml", std::make_shared<granulate::cfg::Locations>());
+  validate_scene(dry, d);
+  std::string what;
+  try {
+    d.throw_if_errors();
+  } catch (const granulate::cfg::ConfigError& e) {
+    what = e.what();
+  }
+  EXPECT_NE(what.find("particles.from_file[0].liquid"), std::string::npos) << what;
 }

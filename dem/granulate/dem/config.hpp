@@ -325,6 +325,8 @@ struct ParticleFileConfig {
   std::string format = "auto";
   std::vector<std::string> types;  // LIGGGHTS atom type t -> types[t - 1]
   std::string material;            // CSV without a material column
+  double liquid = 0;               // kg of external liquid on each API of the file at the start (a uniform film)
+  double concentration = 0;        // binder mass fraction of that liquid
   template <class V>
   void describe(V& v) {
     v.text("file", file,
@@ -335,6 +337,8 @@ struct ParticleFileConfig {
              Spec("File format (docs/particle-files.md); `auto`: `.csv` is csv, `.h5` is run, anything else a LIGGGHTS dump."));
     v.str_list("types", types, Spec("LIGGGHTS dumps: the material of atom type 1, 2, ... in order (required for that format)"));
     v.text("material", material, Spec("CSV files without a `material` column: the material of every particle"));
+    v.num("liquid", liquid, Spec("External liquid mass on each API particle of the file at the start (a uniform film; needs a `liquid` section)").unit("kg").ge(0));
+    v.num("concentration", concentration, Spec("Binder mass fraction of that liquid").ge(0).le(0.12));
   }
 };
 
@@ -359,6 +363,7 @@ struct LiquidConfig {
   double dissolution_fraction = 0.95;
   double viscous_capillary_number = 1e-3;
   bool viscous_forces = true;
+  bool wall_bridges = true;
   std::string wall_capillary = "thesis";
   double high_viscosity = 0.02;      // Pa s, class threshold of the diagnostics (SPEC §7)
   template <class V>
@@ -370,6 +375,7 @@ struct LiquidConfig {
     v.num("dissolution_fraction", dissolution_fraction, Spec("Fraction of saturation reached in dissolution_time").gt(0).lt(1));
     v.num("viscous_capillary_number", viscous_capillary_number, Spec("Capillary number above which the lubrication and Goldman viscous forces act").ge(0));
     v.flag("viscous_forces", viscous_forces, Spec("Include the viscous bridge forces above the capillary-number switch"));
+    v.flag("wall_bridges", wall_bridges, Spec("Wet particles form liquid bridges with the walls (off: particle pairs only, as LIGGGHTS' capillary models)"));
     v.choice("wall_capillary", wall_capillary, {"thesis", "rabinovich"}, Spec("Particle-wall capillary force: thesis eq. 11, or the Rabinovich sphere-plane form"));
     v.num("high_viscosity", high_viscosity, Spec("Viscosity separating the high and low viscosity classes of the diagnostics").unit("Pa s").gt(0));
   }

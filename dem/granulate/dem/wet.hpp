@@ -45,6 +45,7 @@ struct LiquidParams {
   double ca_switch = 1e-3;       // capillary number above which viscous forces act
   bool viscous = true;
   bool wall_rabinovich = false;  // particle-wall capillary: thesis eq. 11 (false) or Rabinovich
+  bool wall_bridges = true;      // particle-wall bridges form (off: pairs only)
   double high_viscosity = 0.02;  // Pa s, diagnostics threshold
 };
 
