@@ -19,14 +19,29 @@
 # R_i R_j / (R_i + R_j) between particles (R at walls), so it gets 2 mu_r between equal spheres (0.02) and
 # mu_r at the walls (0.01): the same torque. Differences that stay: our Coulomb cap uses the elastic normal
 # force (LIGGGHTS: the total), our rolling moment cannot reverse the relative rotation within a step.
-# The wet variant (issue item) is not in this script yet (docs/performance.md says what remains).
-# usage: bench/compare-liggghts.sh [--time T] [--rounds N] [--settle S] [--bowl-segments B] [OUT]
-#        (defaults 0.3, 3, 0.2, 72 (4 B triangles in bowl and lid), bench/out/liggghts; a short --settle and --time only check the pipeline)
+# The wet variant: the same settled bed with a uniform surface film of FILM x each sphere's volume (water:
+# surface tension 0.0741 N/m, viscosity 8.9e-4 Pa s, density 1000 kg/m^3, contact angle 1.0487 rad), pair
+# bridges only (LIGGGHTS 3.8's cohesion models take no walls: liquid.wall_bridges false here), no
+# penetration (washburn_constant 0) and the viscous forces at every capillary number; LIGGGHTS with
+# `cohesion easo/capillary/viscous`. How its inputs are matched to ours (its source, 3.8): the bridge volume
+# is Shi & McCarthy's as ours and the rupture distance Lian's as ours if surfaceLiquidContentInitial is the
+# film's volume over the sphere's (its code scales the volume by 1000 and the distance by 0.1 = 1000^(-1/3);
+# read as a per cent, as its manual says, every bridge would hold 100x the liquid); its effective contact
+# angle is 0.5 theta_i theta_j (a product), so each type gets sqrt(2 x 1.0487) rad = 82.98 deg; its
+# neighbour cut-off is maxSeparationDistanceRatio x the radius (1.15: a 0.6 mm gap, beyond the 0.54 mm
+# rupture distance of the default film). The capillary (ours: SPEC section 4; its: Soulie) and viscous
+# (ours: lubrication + Goldman; its: Nase at a fixed minimum separation) laws differ: the bench compares
+# cost and reports both; bridges: ours counted, LIGGGHTS' not exposed (pairs within the rupture distance
+# at the end, from a dump, bound it). Wet runs: 2 threads / 2 processes, alternately, ROUNDS times.
+# usage: bench/compare-liggghts.sh [--time T] [--rounds N] [--settle S] [--bowl-segments B] [--film F] [--no-wet] [OUT]
+#        (defaults 0.3, 3, 0.2, 72 (4 B triangles in bowl and lid), 0.01, bench/out/liggghts; a short --settle and --time only check the pipeline)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-time_s=0.3 rounds=3 settle=0.2 segments=72
+time_s=0.3 rounds=3 settle=0.2 segments=72 film=0.01 wet=1
 while [ $# -gt 0 ]; do
   case $1 in
+    --film) film=$2; shift 2 ;;
+    --no-wet) wet=0; shift ;;
     --time) time_s=$2; shift 2 ;;
     --rounds) rounds=$2; shift 2 ;;
     --settle) settle=$2; shift 2 ;;
@@ -120,6 +135,20 @@ thermo 1000
 thermo_modify lost ignore norm no
 run $steps
 EOF
+# 2c. The wet variant of both (the film as a liquid mass per sphere for granulate: rho_l x FILM x volume).
+mfilm=$(/usr/bin/python3 -c "import math; print('%.10g' % (1000 * $film * 4 / 3 * math.pi * 0.002 ** 3))")
+ca=$(/usr/bin/python3 -c "import math; print('%.6g' % (math.degrees(math.sqrt(2 * 1.0487))))")
+sed -e "s|^# bench/compare-liggghts.sh: the settled dry-mix bed.*|# bench/compare-liggghts.sh: the settled dry-mix bed with a film of $film x the volume, $time_s s at 443 rpm (the LIGGGHTS side: in.wet)|" \
+    -e 's|^  - {name: api, density: 1557, |  - {name: api, kind: api, washburn_constant: 0, density: 1557, |' \
+    -e 's|^  - {name: binder, density: 1210, |  - {name: binder, kind: api, washburn_constant: 0, density: 1210, |' \
+    -e "s|^    - file: settle/run.h5|    - {file: settle/run.h5, liquid: $mfilm}|" \
+    -e "s|^output: {interval: 0.01, snapshots: false, checkpoint_interval: 0}|output: {interval: 0.01, snapshots: true, snapshot_interval: $time_s, checkpoint_interval: 0}|" "$out/granulate-dry.yaml" > "$out/granulate-wet.yaml"
+echo "liquid: {density: 1000, contact_angle: 1.0487, wall_bridges: false, viscous_capillary_number: 0}" >> "$out/granulate-wet.yaml"
+sed -e "s|^# bench/compare-liggghts.sh: the settled dry-mix bed.*|# bench/compare-liggghts.sh: the settled dry-mix bed with a film of $film x the volume, $time_s s at 443 rpm (the granulate side: granulate-wet.yaml)|" \
+    -e "s|^pair_style gran model hertz tangential history rolling_friction cdt|pair_style gran model hertz tangential history cohesion easo/capillary/viscous rolling_friction cdt|" \
+    -e "s|^run $steps|run $steps\nwrite_dump all custom end.dump id type radius x y z modify sort id|" \
+    "$out/in.dry" > "$out/in.wet"
+sed -i "s|^fix m5 all|fix w1 all property/global surfaceLiquidContentInitial scalar $film\nfix w2 all property/global surfaceTension scalar 0.0741\nfix w3 all property/global fluidViscosity scalar 8.9e-4\nfix w4 all property/global contactAngle peratomtype $ca $ca $ca\nfix w5 all property/global minSeparationDistanceRatio scalar 1.01\nfix w6 all property/global maxSeparationDistanceRatio scalar 1.15\nfix m5 all|" "$out/in.wet"
 # ASCII copies for LIGGGHTS (its reader takes a binary STL for text; granulate reads either and builds the
 # same meshes from its granulator section).
 for m in bowl impeller; do /usr/bin/python3 bench/liggghts.py stl-ascii "$out/settle/$m.stl" "$out/$m.stl"; done
@@ -130,16 +159,22 @@ run_granulate() {  # THREADS ROUND
   OMP_NUM_THREADS=$1 "$bin" run "$out/granulate-dry.yaml" --out "$d" > "$d.out" 2>&1 || echo "granulate ($1 threads, round $2) failed: $d.out" >&2
   grep -h "^.*done:" "$d.out" | sed "s|^|granulate $1 thread(s), round $2: |" >&2 || true
 }
-run_liggghts() {  # PROCESSES ROUND
-  local d=$out/liggghts-dry-$1-r$2
+run_liggghts() {  # PROCESSES ROUND [CASE]
+  local case=${3:-dry}
+  local d=$out/liggghts-$case-$1-r$2
   mkdir -p "$d"
   if [ "$1" = 1 ]; then
-    (cd "$d" && OMP_NUM_THREADS=1 liggghts -in ../in.dry -log log.liggghts -echo none > screen.txt 2>&1) || echo "LIGGGHTS (1 process, round $2) failed: $d/log.liggghts" >&2
+    (cd "$d" && OMP_NUM_THREADS=1 liggghts -in "../in.$case" -log log.liggghts -echo none > screen.txt 2>&1) || echo "LIGGGHTS ($case, 1 process, round $2) failed: $d/log.liggghts" >&2
   else
-    (cd "$d" && OMP_NUM_THREADS=1 mpirun --allow-run-as-root --oversubscribe -np "$1" liggghts -in ../in.dry -log log.liggghts -echo none > screen.txt 2>&1) ||
-      echo "LIGGGHTS ($1 processes, round $2) failed: $d/log.liggghts" >&2
+    (cd "$d" && OMP_NUM_THREADS=1 mpirun --allow-run-as-root --oversubscribe -np "$1" liggghts -in "../in.$case" -log log.liggghts -echo none > screen.txt 2>&1) ||
+      echo "LIGGGHTS ($case, $1 processes, round $2) failed: $d/log.liggghts" >&2
   fi
-  grep -h "^Loop time" "$d/log.liggghts" | sed "s|^|LIGGGHTS $1 process(es), round $2: |" >&2 || true
+  grep -h "^Loop time" "$d/log.liggghts" | sed "s|^|LIGGGHTS $case $1 process(es), round $2: |" >&2 || true
+}
+run_granulate_wet() {  # THREADS ROUND
+  local d=$out/granulate-wet-$1-r$2
+  OMP_NUM_THREADS=$1 "$bin" run "$out/granulate-wet.yaml" --out "$d" > "$d.out" 2>&1 || echo "granulate (wet, $1 threads, round $2) failed: $d.out" >&2
+  grep -h "^.*done:" "$d.out" | sed "s|^|granulate wet $1 thread(s), round $2: |" >&2 || true
 }
 for k in $(seq 1 "$rounds"); do
   run_granulate 1 "$k"
@@ -147,4 +182,10 @@ for k in $(seq 1 "$rounds"); do
   run_granulate 2 "$k"
   run_liggghts 2 "$k"
 done
+if [ "$wet" = 1 ]; then
+  for k in $(seq 1 "$rounds"); do
+    run_granulate_wet 2 "$k"
+    run_liggghts 2 "$k" wet
+  done
+fi
 /usr/bin/python3 bench/liggghts.py report "$out" | tee "$out/report.md"

@@ -16,7 +16,7 @@ included); LIGGGHTS' are its "Loop time of T on P procs for N steps with M atoms
 exclude reading the bed and building the meshes. The physics: the time averages over the window of the
 translational kinetic energy, the mean particle speed and the impeller torque about the z axis (granulate's
 run.h5 time series; LIGGGHTS' thermo rows at the same interval). Runs are folders CODE-SCENE-N-rK (N threads
-or processes, round K); a scene other than "dry" (the wet variant, not written yet) is reported the same way.
+or processes, round K); a scene other than "dry" (the wet variant) is reported the same way, with its bridges.
 """
 import glob
 import os
@@ -106,7 +106,41 @@ def granulate_run(d):
             "v": ts["mean_speed"][()],
             "torque": ts["impeller_torque"][()],
         }
+        if "bridges" in ts:  # the wet variant: bridges counted, and the geometric bound at the end
+            r["bridges"] = ts["bridges"][()]
+            snaps = sorted(f["snapshots"].keys()) if "snapshots" in f else []
+            if snaps:
+                g = f["snapshots"][snaps[-1]]
+                r["bound"] = pairs_within_rupture(g["position"][()].reshape(-1, 3), g["radius"][()], film_of(d))
     return r
+
+
+def film_of(d):
+    """The film (x the sphere's volume) of a wet run, from its folder's scene (the LIGGGHTS input beside it)."""
+    m = re.search(r"surfaceLiquidContentInitial scalar ([0-9.eE+-]+)", open(os.path.join(os.path.dirname(d), "in.wet")).read())
+    return float(m.group(1))
+
+
+def pairs_within_rupture(x, r, film, theta=1.0487):
+    """Pairs whose gap is below the rupture distance of a bridge between them (Lian, (1 + theta/2) V^(1/3), V
+    Shi & McCarthy's from both films): an upper bound of the bridges a code can hold at that moment."""
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(x).query_pairs(2 * r.max() + (1 + theta / 2) * np.cbrt(2 * film * 4 / 3 * np.pi * r.max() ** 3), output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    ri, rj = r[i], r[j]
+    li, lj = film * 4 / 3 * np.pi * ri**3, film * 4 / 3 * np.pi * rj**3
+    V = 0.5 * li * (1 - np.sqrt(1 - rj**2 / (ri + rj) ** 2)) + 0.5 * lj * (1 - np.sqrt(1 - ri**2 / (ri + rj) ** 2))
+    gap = np.linalg.norm(x[i] - x[j], axis=1) - ri - rj
+    return int(np.count_nonzero(gap < (1 + theta / 2) * np.cbrt(V)))
+
+
+def read_dump(path):
+    """Positions and radii of a LIGGGHTS `write_dump custom ... id type radius x y z`."""
+    lines = open(path).read().splitlines()
+    k = lines.index(next(l for l in lines if l.startswith("ITEM: ATOMS")))
+    a = np.array([[float(q) for q in l.split()] for l in lines[k + 1:] if l.strip()])
+    return a[:, 3:6], a[:, 2]
 
 
 def liggghts_run(d):
@@ -129,7 +163,11 @@ def liggghts_run(d):
         except ValueError:
             continue
     a = np.array(rows)
-    return {"speed": int(m.group(4)) * int(m.group(3)) / float(m.group(1)), "t": a[:, 0] * 1e-5, "ke": a[:, 2], "v": a[:, 3], "torque": a[:, 4]}
+    r = {"speed": int(m.group(4)) * int(m.group(3)) / float(m.group(1)), "t": a[:, 0] * 1e-5, "ke": a[:, 2], "v": a[:, 3], "torque": a[:, 4]}
+    if os.path.exists(os.path.join(d, "end.dump")):
+        x, rad = read_dump(os.path.join(d, "end.dump"))
+        r["bound"] = pairs_within_rupture(x, rad, film_of(d))
+    return r
 
 
 def window_mean(r, key):
@@ -160,6 +198,13 @@ def report(out):
         means[k] = {q: float(np.mean([window_mean(r, q) for r in rs])) for q, _ in quantities}
         ke, v, tq = (means[k][q] for q, _ in quantities)
         print(f"| {k[0]} | {k[1]} | {k[2]} | {len(rs)} | {med[k]:.3g} | {ke:.4g} | {v:.4g} | {tq:.4g} |")
+    for k in sorted(res):
+        rs = res[k]
+        if any("bound" in r for r in rs):
+            counted = [window_mean(r, "bridges") for r in rs if "bridges" in r]
+            bound = [r["bound"] for r in rs if "bound" in r]
+            print(f"{k[1]}: {k[0]} {k[2]}: bridges {np.mean(counted):.0f} (window mean, counted)" if counted else f"{k[1]}: {k[0]} {k[2]}: bridges not exposed",
+                  f"; pairs within the rupture distance at the end {np.mean(bound):.0f}")
     for case in sorted(set(k[1] for k in res)):
         a, b = means.get(("granulate", case, "2")), means.get(("liggghts", case, "2"))
         if not a or not b:

@@ -16,6 +16,18 @@ int System::material_index(const std::string& name) const {
   return -1;
 }
 
+namespace {
+/// Start of thread t's block of particle indices (of nt) in a pass over a half list: contiguous ascending
+/// blocks with about equal numbers of listed pairs (offset: the list's n + 1 row offsets).
+std::size_t pair_block(const std::vector<int>& offset, std::size_t n, std::size_t t, std::size_t nt) {
+  if (t == 0 || n == 0) return 0;
+  if (t >= nt) return n;
+  const double target = double(offset[n]) * double(t) / double(nt);
+  const auto it = std::lower_bound(offset.begin(), offset.begin() + long(n), target, [](int o, double v) { return double(o) < v; });
+  return std::size_t(it - offset.begin());
+}
+}  // namespace
+
 double System::min_rayleigh_time() const {
   double tr = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < p.size(); ++i) {
@@ -203,8 +215,14 @@ void System::compute_forces() {
     for (auto& b : event_buffers_) b.clear();
   }
   // ---- pass 1: every listed pair once (half list), results stored per pair -----------------------------
-#pragma omp parallel for schedule(static) if (parallel) reduction(max : max_ov)
-  for (std::size_t i = 0; i < n; ++i) {
+  // Each thread takes one contiguous, ascending block of i holding an equal share of the listed pairs: the
+  // half list stores a pair under its lower index, so equal blocks of i would give the first thread ~3/4
+  // of the pairs (docs/performance.md "Threads").
+#pragma omp parallel if (parallel) reduction(max : max_ov)
+  {
+  const std::size_t nt = std::size_t(omp_get_num_threads()), th = std::size_t(omp_get_thread_num());
+  const std::size_t i_lo = pair_block(list.offset, n, th, nt), i_hi = pair_block(list.offset, n, th + 1, nt);
+  for (std::size_t i = i_lo; i < i_hi; ++i) {
     const Vec3 xi_ = p.x[i], vi = p.v[i], wi = p.w[i];
     const double ri = p.r[i], mi = p.m[i];
     const PairParams* prow = pairs.row(p.mat[i]);  // nullptr: many materials, derived per contact
@@ -251,14 +269,14 @@ void System::compute_forces() {
       if (!list.active[q]) {  // the contact began at this evaluation
         list.active[q] = 1;
         if (record)
-          event_buffers_[std::size_t(omp_get_thread_num())].push_back(
-              ContactEvent{int(i), k, p.id[i], p.id[k], -dot(vrel, nrm)});
+          event_buffers_[th].push_back(ContactEvent{int(i), k, p.id[i], p.id[k], -dot(vrel, nrm)});
       }
     }
   }
+  }
   if (record) {
-    // schedule(static) gives each thread one contiguous, ascending block of i, in thread order: the
-    // concatenation is ordered by (i, j) for any thread count.
+    // Each thread had one contiguous, ascending block of i, in thread order: the concatenation is ordered
+    // by (i, j) for any thread count.
     contact_events.clear();
     for (const auto& b : event_buffers_) contact_events.insert(contact_events.end(), b.begin(), b.end());
   } else if (!contact_events.empty()) {
@@ -269,7 +287,10 @@ void System::compute_forces() {
   bool overflow = false;
   long long pw = 0, slot_over = 0;
   const int np = int(planes.size()), nc = int(cylinders.size());
-#pragma omp parallel for schedule(static) if (parallel) reduction(max : max_ov) reduction(|| : overflow) reduction(+ : pw, slot_over)
+  // Dynamic chunks: the walls' work sits with the particles near them (a floor layer, the impeller), which
+  // a static split by index gives to one thread; every result is per particle and the reductions are
+  // order-free, so the outcome does not depend on the schedule.
+#pragma omp parallel for schedule(dynamic, 64) if (parallel) reduction(max : max_ov) reduction(|| : overflow) reduction(+ : pw, slot_over)
   for (std::size_t k = 0; k < n; ++k) {
     Vec3 F = gravity * p.m[k], T{};
     int contacts = 0;

@@ -55,21 +55,27 @@ void WetModel::build_incidence(std::size_t n) {
   }
   for (std::size_t k = 0; k < n; ++k) inc_offset[k + 1] += inc_offset[k];
   incidence.assign(inc_offset[n], 0);
-  std::vector<int> fill(inc_offset.begin(), inc_offset.end() - 1);
+  inc_partner.assign(inc_offset[n], 0);
+  std::vector<int>& fill = inc_fill_;
+  fill.assign(inc_offset.begin(), inc_offset.end() - 1);
   for (std::size_t q = 0; q < bridges.size(); ++q) {
     const Bridge& b = bridges[q];
+    inc_partner[fill[b.i]] = b.j;
     incidence[fill[b.i]++] = int(q << 1);
-    if (b.j >= 0) incidence[fill[b.j]++] = int(q << 1) | 1;
+    if (b.j >= 0) {
+      inc_partner[fill[b.j]] = b.i;
+      incidence[fill[b.j]++] = int(q << 1) | 1;
+    }
   }
   for (std::size_t k = 0; k < n; ++k) L.bridges[k] = inc_offset[k + 1] - inc_offset[k];
   incidence_stale = false;
 }
 
 bool WetModel::has_bridge(int a, int c) const {
-  for (int e = inc_offset[a]; e < inc_offset[a + 1]; ++e) {
-    const Bridge& b = bridges[std::size_t(incidence[e] >> 1)];
-    if ((b.i == a && b.j == c) || (b.i == c && b.j == a)) return true;
-  }
+  // The partners beside the incidence: no load of the bridges themselves (this runs for every active
+  // contact of every step).
+  for (int e = inc_offset[a]; e < inc_offset[a + 1]; ++e)
+    if (inc_partner[e] == c) return true;
   return false;
 }
 
@@ -84,6 +90,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
     b.fcap = b.ca = 0;
   };
   eval_.resize(nb);
+  const double cos_theta = std::cos(liq.theta);
   // 1. Per bridge: geometry, capillary force and the viscous dampers.
 #pragma omp parallel for schedule(static) if (nb >= kMinParallel)
   for (std::size_t q = 0; q < nb; ++q) {
@@ -122,9 +129,9 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       release(b);
       continue;
     }
-    e.fcap = b.j >= 0 ? bridge::capillary_pp(p.r[i], p.r[b.j], b.gamma, liq.theta, V, e.S)
-                      : (liq.wall_rabinovich ? bridge::capillary_pw_rabinovich(e.Rs, b.gamma, liq.theta, V, e.S)
-                                             : bridge::capillary_pw(e.Rs, b.gamma, liq.theta, V, e.S));
+    e.fcap = b.j >= 0 ? bridge::capillary_pp_cos(p.r[i], p.r[b.j], b.gamma, cos_theta, V, e.S)
+                      : (liq.wall_rabinovich ? bridge::capillary_pw_rabinovich_cos(e.Rs, b.gamma, cos_theta, V, e.S)
+                                             : bridge::capillary_pw_cos(e.Rs, b.gamma, cos_theta, V, e.S));
     e.d = wet::bridge_dampers(e.vrel, e.S, b.mu, b.gamma, e.Rs, liq.viscous, liq.ca_switch);
     e.live = 1;
   }
@@ -202,7 +209,8 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
     for (std::size_t q = 0; q < bridges.size(); ++q) {
       Bridge& b = bridges[q];
       if (!b.broken) {
-        bridges[k++] = b;
+        if (k != q) bridges[k] = b;  // (most steps nothing ruptures: no copy of the intact ones)
+        ++k;
         continue;
       }
       L.take_back(b);
@@ -335,8 +343,14 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
     bridges_changed = true;
   }
   // ---- 3. Washburn penetration: external -> internal liquid, limited by the pores -------------------
+  // (Skipped where no material penetrates: a wet scene without Washburn uptake, e.g. the LIGGGHTS
+  // comparison's film, would otherwise visit every particle every step for nothing.)
+  bool penetrates = false;
+  for (const WetMaterial& wm : mat) penetrates |= wm.kind == Kind::Api && wm.washburn > 0;
+  if (penetrates) {
 #pragma omp parallel for schedule(static) if (n >= kMinParallel)
-  for (std::size_t i = 0; i < n; ++i) penetrate(p, i, dt);
+    for (std::size_t i = 0; i < n; ++i) penetrate(p, i, dt);
+  }
   // ---- 4. masses and radii; fully dissolved binder and absorbed droplets leave -----------------------
   bool any_dead = false;
   for (std::size_t i = 0; i < n; ++i) {
@@ -368,7 +382,8 @@ void WetModel::rupture_bridges_of(Particles& p, const std::vector<char>& keep) {
     const Bridge& b = bridges[q];
     const bool gi = !keep[b.i], gj = b.j >= 0 && !keep[b.j];
     if (!gi && !gj) {
-      bridges[k++] = b;
+      if (k != q) bridges[k] = b;
+      ++k;
       continue;
     }
     L.take_back(b);

@@ -28,23 +28,31 @@ inline double rupture_distance(double V, double theta) { return (1 + 0.5 * theta
 /// Capillary force between two spheres (Rabinovich et al. 2005; SPEC §4 restores the "-1" lost from the
 /// thesis' eq. 9): F = 4 pi r gamma cos(theta) [1 - 1 / sqrt(1 + V / (pi r S^2))], r the reduced radius.
 /// At contact (S -> S_min) it tends to the well-known 4 pi r gamma cos(theta); it falls with S.
-inline double capillary_pp(double ri, double rj, double gamma, double theta, double V, double S) {
+/// (The _cos forms take cos(theta): the bridge loop computes it once, not per bridge and step.)
+inline double capillary_pp_cos(double ri, double rj, double gamma, double cos_theta, double V, double S) {
   const double r = reduced_radius(ri, rj), s = std::max(S, kMinGap);
-  return 4 * M_PI * r * gamma * std::cos(theta) * (1 - 1 / std::sqrt(1 + V / (M_PI * r * s * s)));
+  return 4 * M_PI * r * gamma * cos_theta * (1 - 1 / std::sqrt(1 + V / (M_PI * r * s * s)));
+}
+inline double capillary_pp(double ri, double rj, double gamma, double theta, double V, double S) {
+  return capillary_pp_cos(ri, rj, gamma, std::cos(theta), V, S);
 }
 
 /// Capillary force sphere-wall, the thesis' eq. 11 read dimensionally: F = 4 pi r gamma cos(theta) /
 /// (1 + S sqrt(pi r / V)).
-inline double capillary_pw(double r, double gamma, double theta, double V, double S) {
+inline double capillary_pw_cos(double r, double gamma, double cos_theta, double V, double S) {
   const double s = std::max(S, kMinGap);
-  return 4 * M_PI * r * gamma * std::cos(theta) / (1 + s * std::sqrt(M_PI * r / V));
+  return 4 * M_PI * r * gamma * cos_theta / (1 + s * std::sqrt(M_PI * r / V));
 }
+inline double capillary_pw(double r, double gamma, double theta, double V, double S) { return capillary_pw_cos(r, gamma, std::cos(theta), V, S); }
 
 /// The Rabinovich sphere-plane form, offered as an option: 4 pi r gamma cos(theta) [1 - 1 / sqrt(1 + 2V /
 /// (pi r S^2))].
-inline double capillary_pw_rabinovich(double r, double gamma, double theta, double V, double S) {
+inline double capillary_pw_rabinovich_cos(double r, double gamma, double cos_theta, double V, double S) {
   const double s = std::max(S, kMinGap);
-  return 4 * M_PI * r * gamma * std::cos(theta) * (1 - 1 / std::sqrt(1 + 2 * V / (M_PI * r * s * s)));
+  return 4 * M_PI * r * gamma * cos_theta * (1 - 1 / std::sqrt(1 + 2 * V / (M_PI * r * s * s)));
+}
+inline double capillary_pw_rabinovich(double r, double gamma, double theta, double V, double S) {
+  return capillary_pw_rabinovich_cos(r, gamma, std::cos(theta), V, S);
 }
 
 /// Capillary number Ca = mu U / gamma, U the relative speed.

@@ -183,6 +183,7 @@ struct WetModel {
   LiquidState L;
   std::vector<Bridge> bridges;
   std::vector<int> inc_offset, incidence;  // bridges of each particle, ascending bridge index
+  std::vector<int> inc_partner;            // beside incidence: the bridge's other member (a wall: -1 - wall)
   bool incidence_stale = true;
   std::vector<Nozzle> nozzles;
   // Liquid and binder that left with particles removed from the domain, and binder fully dissolved
@@ -241,6 +242,7 @@ struct WetModel {
 
  private:
   std::vector<char> changed_, dead_, keep_;  // scratch of transfer (no allocation per step)
+  std::vector<int> inc_fill_;               // scratch of build_incidence
   // Scratch of bridge_forces: each bridge's evaluation, each bridge member's summed dampers (kg/s).
   struct BridgeEval {
     Vec3 nrm, vrel;
