@@ -217,7 +217,7 @@ void System::compute_forces() {
   // ---- pass 1: every listed pair once (half list), results stored per pair -----------------------------
   // Each thread takes one contiguous, ascending block of i holding an equal share of the listed pairs: the
   // half list stores a pair under its lower index, so equal blocks of i would give the first thread ~3/4
-  // of the pairs (docs/performance.md "Threads").
+  // of the pairs (docs/performance.md "Threads and the wet step").
 #pragma omp parallel if (parallel) reduction(max : max_ov)
   {
   const std::size_t nt = std::size_t(omp_get_num_threads()), th = std::size_t(omp_get_thread_num());
