@@ -135,24 +135,21 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
     e.d = wet::bridge_dampers(e.vrel, e.S, b.mu, b.gamma, e.Rs, liq.viscous, liq.ca_switch);
     e.live = 1;
   }
-  // 2. Per particle: its bridges' summed dampers (kg/s), serially in ascending bridge order (the order of
-  // the incidence: thread-count independent); only the members of acting bridges are touched.
+  // 2. Per particle: its bridges' summed dampers (kg/s), in ascending bridge order (the incidence's order:
+  // thread-count independent sums, and in parallel over the particles).
   load_n_.resize(np);
   load_t_.resize(np);
-  for (std::size_t q = 0; q < nb; ++q) {
-    if (!eval_[q].live) continue;
-    load_n_[std::size_t(bridges[q].i)] = load_t_[std::size_t(bridges[q].i)] = 0;
-    if (bridges[q].j >= 0) load_n_[std::size_t(bridges[q].j)] = load_t_[std::size_t(bridges[q].j)] = 0;
-  }
-  for (std::size_t q = 0; q < nb; ++q) {
-    const BridgeEval& e = eval_[q];
-    if (!e.live || !e.d.active) continue;
-    load_n_[std::size_t(bridges[q].i)] += e.d.cn;
-    load_t_[std::size_t(bridges[q].i)] += e.d.ct;
-    if (bridges[q].j >= 0) {
-      load_n_[std::size_t(bridges[q].j)] += e.d.cn;
-      load_t_[std::size_t(bridges[q].j)] += e.d.ct;
+#pragma omp parallel for schedule(static) if (np >= kMinParallel)
+  for (std::size_t k = 0; k < np; ++k) {
+    double cn = 0, ct = 0;
+    for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) {
+      const BridgeEval& ev = eval_[std::size_t(incidence[e] >> 1)];
+      if (!ev.live || !ev.d.active) continue;
+      cn += ev.d.cn;
+      ct += ev.d.ct;
     }
+    load_n_[k] = cn;
+    load_t_[k] = ct;
   }
   // 3. Per bridge: the force, each damper over 1 + its members' summed loads (wet_terms.hpp bridge_force).
 #pragma omp parallel for schedule(static) if (nb >= kMinParallel) reduction(+ : limited)
