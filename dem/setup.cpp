@@ -332,6 +332,10 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     rep.stable_dt = c.simulation.stable_fraction * M_PI * std::sqrt(0.5 * mmin / c.contact.linear_stiffness);
     if (!c.simulation.timestep) s.dt = c.simulation.timestep_fraction / c.simulation.stable_fraction * rep.stable_dt;
   }
+  // Multi-rate stepping: the step above is the droplets' (sub-)step; the bulk steps bulk_steps times it.
+  const double fine_dt = s.dt;
+  s.substeps = int(c.simulation.bulk_steps);
+  s.dt = fine_dt * double(s.substeps);
   rep.dt = s.dt;
   {
     // A step that cannot advance the clock at end_time (t + dt == t), or one that needs more steps than
@@ -349,19 +353,43 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     WetMaterial& w = s.wet.mat[m];
     if (w.kind != Kind::Binder && w.kind != Kind::Droplet) continue;
     const Material& mm = s.materials[m];
-    w.min_radius = s.dt / (c.simulation.stable_fraction * rayleigh_time(1.0, mm.density, mm.G, mm.nu));
+    // (droplets step the sub-step; binder crumbs, in the bulk, the bulk step)
+    w.min_radius = (w.kind == Kind::Droplet ? fine_dt : s.dt) / (c.simulation.stable_fraction * rayleigh_time(1.0, mm.density, mm.G, mm.nu));
   }
   std::ostringstream os;
-  os << "time step " << s.dt << " s = " << s.dt / rep.rayleigh_time << " x the smallest Rayleigh time (" << rep.rayleigh_time
+  os << "time step " << fine_dt << " s = " << fine_dt / rep.rayleigh_time << " x the smallest Rayleigh time (" << rep.rayleigh_time
      << " s); stable step " << rep.stable_dt << " s";
   rep.notes.push_back(os.str());
-  if (s.dt > rep.stable_dt) {
+  // With bulk_steps > 1 the step to check is the bulk's against the bulk's own materials (droplets sub-cycle).
+  double checked_dt = fine_dt, checked_stable = rep.stable_dt, checked_tr = rep.rayleigh_time;
+  if (s.substeps > 1 && s.model == NormalModel::Hertz) {
+    double tr = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < s.p.size(); ++i) {
+      const int m = s.p.mat[i];
+      if (s.wet.enabled && s.wet.kind(m) == Kind::Droplet) continue;
+      tr = std::min(tr, rayleigh_time(s.p.r[i], s.materials[m].density, s.materials[m].G, s.materials[m].nu));
+    }
+    if (std::isfinite(tr)) {
+      checked_dt = s.dt;
+      checked_tr = tr;
+      checked_stable = c.simulation.stable_fraction * tr;
+      std::ostringstream m;
+      m << "multi-rate: bulk step " << s.dt << " s = " << s.substeps << " x " << fine_dt << " s = " << s.dt / tr
+        << " x the bulk's smallest Rayleigh time (" << tr << " s); droplets sub-cycle at " << fine_dt << " s";
+      rep.notes.push_back(m.str());
+    }
+  } else if (s.substeps > 1) {
+    checked_dt = s.dt;
+    checked_stable = rep.stable_dt;
+  }
+  if (checked_dt > checked_stable) {
     std::ostringstream w;
-    w << "the time step " << s.dt << " s exceeds the stable step " << rep.stable_dt << " s (simulation.stable_fraction = "
-      << c.simulation.stable_fraction << " of the smallest Rayleigh time " << rep.rayleigh_time << " s)";
+    w << "the " << (checked_dt == fine_dt ? "time" : "bulk") << " step " << checked_dt << " s exceeds the stable step " << checked_stable
+      << " s (simulation.stable_fraction = " << c.simulation.stable_fraction << " of the smallest Rayleigh time " << checked_tr << " s)";
     if (c.simulation.timestep_policy == "refuse")
-      throw cfg::ConfigError({cfg::Issue{c.source_file, c.line_of("simulation.timestep"), "simulation.timestep", cfg::format_number(s.dt),
-                                         "a step at most the stable step " + cfg::format_number(rep.stable_dt) + " s (timestep_policy = refuse)"}});
+      throw cfg::ConfigError({cfg::Issue{c.source_file, c.line_of(checked_dt == fine_dt ? "simulation.timestep" : "simulation.bulk_steps"), checked_dt == fine_dt ? "simulation.timestep" : "simulation.bulk_steps",
+                                         checked_dt == fine_dt ? cfg::format_number(fine_dt) : std::to_string(s.substeps),
+                                         "a step at most the stable step " + cfg::format_number(checked_stable) + " s (timestep_policy = refuse)"}});
     rep.warnings.push_back(w.str());
   }
   return s;

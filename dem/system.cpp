@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <sstream>
 
@@ -25,6 +26,32 @@ std::size_t pair_block(const std::vector<int>& offset, std::size_t n, std::size_
   const double target = double(offset[n]) * double(t) / double(nt);
   const auto it = std::lower_bound(offset.begin(), offset.begin() + long(n), target, [](int o, double v) { return double(o) < v; });
   return std::size_t(it - offset.begin());
+}
+
+/// One particle pair in contact (overlap delta > 0, unit normal nrm from k towards i): the contact force on
+/// i (k receives its opposite), the torques on i and k and the relative velocity of the contact points,
+/// with the pair's tangential spring advanced over dt (the pair pass and the droplets' sub-cycle).
+template <class Law>
+inline void pair_contact(const PairParams& pp, const Vec3& nrm, double delta, double ri, double rk, double mi, double mk,
+                         const Vec3& vi, const Vec3& wi, const Vec3& vk, const Vec3& wk, double inv_Ii, double inv_Ik, double dt,
+                         Vec3& spring, Vec3& fi, Vec3& ti, Vec3& tk, Vec3& vrel) {
+  const double rs = ri + rk;
+  const Vec3 arm_i = nrm * -(ri - 0.5 * delta), arm_k = nrm * (rk - 0.5 * delta);
+  vrel = vi + cross(wi, arm_i) - vk - cross(wk, arm_k);
+  const ContactForce cf = contact_force<Law>(pp, nrm, delta, vrel, ri * rk / rs, mi * mk / (mi + mk), dt, spring);
+  ti = cross(arm_i, cf.force);
+  tk = cross(arm_k, -cf.force);
+  if (pp.mu_r > 0) {
+    const Vec3 wrel = wi - wk;
+    const double wn = norm(wrel);
+    if (wn > 0) {
+      const double M = rolling_moment(pp.mu_r, cf.fn_elastic, wn, dt, ri * inv_Ii, rk * inv_Ik);
+      const Vec3 what = wrel / wn;
+      ti -= what * (M * ri);
+      tk += what * (M * rk);
+    }
+  }
+  fi = cf.force;
 }
 }  // namespace
 
@@ -138,6 +165,11 @@ void System::initialize() {
   set_wall_time(time);
   build_list();
   compute_forces_dispatch();
+  if (substeps > 1 && wet.enabled) {  // the droplets' forces, which the bulk pass skips
+    prepare_fast();
+    sub_ = anchor_sub_ = 0;
+    droplet_pass_dispatch(dt / substeps, false);
+  }
   if (capture_contacts) capture_contacts_now();
   initialized_ = true;
 }
@@ -203,12 +235,95 @@ void System::build_list() {
 }
 
 template <class Law>
+void System::particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& contacts, WallTally& wt) {
+  const int np = int(planes.size()), nc = int(cylinders.size());
+  const Vec3 xk = p.x[k];
+  const double rk = p.r[k];
+  WallContactList wl;
+  for (int w = 0; w < np; ++w) planes[w].contacts(w, xk, rk, wl);
+  for (int w = 0; w < nc; ++w) cylinders[w].contacts(np + w, xk, rk, wl);
+  for (std::size_t w = 0; w < meshes.size(); ++w) meshes[w].contacts(np + nc + int(w), xk, rk, wl);
+  if (wl.overflow) wt.overflow = true;
+  int* hw = &wall_hist.wall[k * WallHistory::kSlots];
+  std::int64_t* hf = &wall_hist.feature[k * WallHistory::kSlots];
+  Vec3* hx = &wall_hist.xi[k * WallHistory::kSlots];
+  // New slot contents (only the first nslots entries are used; left uninitialised on purpose).
+  struct Slot {
+    int wall;
+    std::int64_t feature;
+    double xi[3], fc[3], tq;
+  };
+  union SlotStore {
+    Slot s[WallHistory::kSlots];
+    SlotStore() {}
+  } ns;
+  int nslots = 0;
+  for (int c = 0; c < wl.n; ++c) {
+    const WallContact& wc = wl.items[c];
+    Vec3 xi{};
+    for (int s = 0; s < WallHistory::kSlots && hw[s] >= 0; ++s)
+      if (hw[s] == wc.wall && hf[s] == wc.feature) { xi = hx[s]; break; }
+    const int wmat = wc.wall < np ? planes[wc.wall].material
+                     : wc.wall < np + nc ? cylinders[wc.wall - np].material
+                                         : meshes[wc.wall - np - nc].material;
+    const Vec3 wwall = wc.wall >= np + nc ? meshes[wc.wall - np - nc].angular_velocity() : Vec3{};
+    const PairParams pp = pairs.get(p.mat[k], wmat);
+    const Vec3 arm = wc.point - xk;
+    const Vec3 vrel = p.v[k] + cross(p.w[k], arm) - wc.wall_velocity;
+    wt.max_ov = std::max(wt.max_ov, wc.delta / rk);
+    const ContactForce cf = contact_force<Law>(pp, wc.normal, wc.delta, vrel, rk, p.m[k], h, xi);
+    F += cf.force;
+    T += cross(arm, cf.force);
+    if (pp.mu_r > 0) {
+      const Vec3 wrel = p.w[k] - wwall;
+      const double wn = norm(wrel);
+      if (wn > 0) {
+        const double M = rolling_moment(pp.mu_r, cf.fn_elastic, wn, h, rk * p.inv_I[k], 0.0);
+        T -= wrel * (M * rk / wn);
+      }
+    }
+    if (nslots < WallHistory::kSlots) {
+      // Torque of this contact on a mesh about its axis (diagnostic: impeller torque and power).
+      double tq = 0;
+      if (wc.wall >= np + nc) {
+        const MeshWall& mw = meshes[wc.wall - np - nc];
+        tq = dot(cross(wc.point - mw.axis_point, -cf.force), mw.axis);
+      }
+      ns.s[nslots] = Slot{wc.wall, wc.feature, {xi.x, xi.y, xi.z}, {cf.force.x, cf.force.y, cf.force.z}, tq};
+      ++nslots;
+    } else {
+      ++wt.slot_over;
+    }
+    ++contacts;
+    ++wt.pw;
+  }
+  Vec3* hfc = &wall_hist.force[k * WallHistory::kSlots];
+  double* htq = &wall_hist.torque[k * WallHistory::kSlots];
+  for (int s = 0; s < nslots; ++s) {
+    hw[s] = ns.s[s].wall;
+    hf[s] = ns.s[s].feature;
+    hx[s] = {ns.s[s].xi[0], ns.s[s].xi[1], ns.s[s].xi[2]};
+    hfc[s] = {ns.s[s].fc[0], ns.s[s].fc[1], ns.s[s].fc[2]};
+    htq[s] = ns.s[s].tq;
+  }
+  for (int s = nslots; s < WallHistory::kSlots && hw[s] >= 0; ++s) {  // clear slots that were in use
+    hw[s] = -1;
+    hf[s] = 0;
+    hx[s] = Vec3{};
+    hfc[s] = Vec3{};
+    htq[s] = 0;
+  }
+}
+
+template <class Law>
 void System::compute_forces() {
   const std::size_t n = p.size();
   const bool parallel = n >= kMinParallel;
   const double t0 = omp_get_wtime();
   double max_ov = 0;
   const bool record = record_contact_events || wet.enabled;  // the wet model counts bounces from the events
+  // Multi-rate: the droplets' pairs and walls belong to their sub-cycle (droplet_pass), not to this pass.
+  const std::uint8_t* fast = substeps > 1 && wet.enabled && no_pair_.size() == n ? no_pair_.data() : nullptr;
   if (record) {
     const std::size_t nt = std::size_t(omp_get_max_threads());
     if (event_buffers_.size() < nt) event_buffers_.resize(nt);
@@ -223,47 +338,30 @@ void System::compute_forces() {
   const std::size_t nt = std::size_t(omp_get_num_threads()), th = std::size_t(omp_get_thread_num());
   const std::size_t i_lo = pair_block(list.offset, n, th, nt), i_hi = pair_block(list.offset, n, th + 1, nt);
   for (std::size_t i = i_lo; i < i_hi; ++i) {
+    if (fast && fast[i]) continue;
     const Vec3 xi_ = p.x[i], vi = p.v[i], wi = p.w[i];
     const double ri = p.r[i], mi = p.m[i];
     const PairParams* prow = pairs.row(p.mat[i]);  // nullptr: many materials, derived per contact
     PairParams derived;
     for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) {
       const int k = list.j[q];
+      if (fast && fast[k]) continue;
       const Vec3 d = xi_ - p.x[k];
       const double rk = p.r[k];
       const double rs = ri + rk;
       const double dist2 = norm2(d);
       if (dist2 >= rs * rs) {
-        // Contact ended: history restarts at the next contact. Test before writing: most listed pairs are
-        // not in contact, and rewriting their zeros every step costs memory bandwidth.
-        if (list.active[q]) {
-          list.active[q] = 0;
-          list.xi[q] = Vec3{};
-        }
+        list.end_contact(q);  // (contact ended, or none)
         continue;
       }
       const double dist = std::sqrt(dist2);
       const Vec3 nrm = d / dist;
       const double delta = rs - dist;
       max_ov = std::max(max_ov, delta / std::min(ri, rk));
-      const Vec3 arm_i = nrm * -(ri - 0.5 * delta), arm_k = nrm * (rk - 0.5 * delta);
-      const Vec3 wk = p.w[k];
-      const Vec3 vrel = vi + cross(wi, arm_i) - p.v[k] - cross(wk, arm_k);
-      const double mk = p.m[k];
       const PairParams& pp = prow ? prow[p.mat[k]] : (derived = pairs.get(p.mat[i], p.mat[k]));
-      const ContactForce cf = contact_force<Law>(pp, nrm, delta, vrel, ri * rk / rs, mi * mk / (mi + mk), dt, list.xi[q]);
-      Vec3 ti = cross(arm_i, cf.force), tk = cross(arm_k, -cf.force);
-      if (pp.mu_r > 0) {
-        const Vec3 wrel = wi - wk;
-        const double wn = norm(wrel);
-        if (wn > 0) {
-          const double M = rolling_moment(pp.mu_r, cf.fn_elastic, wn, dt, ri * p.inv_I[i], rk * p.inv_I[k]);
-          const Vec3 what = wrel / wn;
-          ti -= what * (M * ri);
-          tk += what * (M * rk);
-        }
-      }
-      list.f_i[q] = cf.force;
+      Vec3 fi, ti, tk, vrel;
+      pair_contact<Law>(pp, nrm, delta, ri, rk, mi, p.m[k], vi, wi, p.v[k], p.w[k], p.inv_I[i], p.inv_I[k], dt, list.xi[q], fi, ti, tk, vrel);
+      list.f_i[q] = fi;
       list.t_i[q] = ti;
       list.t_j[q] = tk;
       if (!list.active[q]) {  // the contact began at this evaluation
@@ -284,14 +382,16 @@ void System::compute_forces() {
   }
   const double t1 = omp_get_wtime();
   // ---- pass 2: per particle, gather pair results in fixed order, then walls -----------------------------
-  bool overflow = false;
-  long long pw = 0, slot_over = 0;
-  const int np = int(planes.size()), nc = int(cylinders.size());
+  WallTally wsum;
   // Dynamic chunks: the walls' work sits with the particles near them (a floor layer, the impeller), which
   // a static split by index gives to one thread; every result is per particle and the reductions are
   // order-free, so the outcome does not depend on the schedule.
-#pragma omp parallel for schedule(dynamic, 64) if (parallel) reduction(max : max_ov) reduction(|| : overflow) reduction(+ : pw, slot_over)
+#pragma omp parallel if (parallel)
+  {
+  WallTally wt;
+#pragma omp for schedule(dynamic, 64)
   for (std::size_t k = 0; k < n; ++k) {
+    if (fast && fast[k]) continue;  // a droplet: its forces come from the sub-cycle
     Vec3 F = gravity * p.m[k], T{};
     int contacts = 0;
     for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) {
@@ -302,86 +402,22 @@ void System::compute_forces() {
       if (code & 1) { F -= list.f_i[q]; T += list.t_j[q]; }
       else { F += list.f_i[q]; T += list.t_i[q]; }
     }
-    const Vec3 xk = p.x[k];
-    const double rk = p.r[k];
-    WallContactList wl;
-    for (int w = 0; w < np; ++w) planes[w].contacts(w, xk, rk, wl);
-    for (int w = 0; w < nc; ++w) cylinders[w].contacts(np + w, xk, rk, wl);
-    for (std::size_t w = 0; w < meshes.size(); ++w) meshes[w].contacts(np + nc + int(w), xk, rk, wl);
-    if (wl.overflow) overflow = true;
-    int* hw = &wall_hist.wall[k * WallHistory::kSlots];
-    std::int64_t* hf = &wall_hist.feature[k * WallHistory::kSlots];
-    Vec3* hx = &wall_hist.xi[k * WallHistory::kSlots];
-    // New slot contents (only the first nslots entries are used; left uninitialised on purpose).
-    struct Slot {
-      int wall;
-      std::int64_t feature;
-      double xi[3], fc[3], tq;
-    };
-    union SlotStore {
-      Slot s[WallHistory::kSlots];
-      SlotStore() {}
-    } ns;
-    int nslots = 0;
-    for (int c = 0; c < wl.n; ++c) {
-      const WallContact& wc = wl.items[c];
-      Vec3 xi{};
-      for (int s = 0; s < WallHistory::kSlots && hw[s] >= 0; ++s)
-        if (hw[s] == wc.wall && hf[s] == wc.feature) { xi = hx[s]; break; }
-      const int wmat = wc.wall < np ? planes[wc.wall].material
-                       : wc.wall < np + nc ? cylinders[wc.wall - np].material
-                                           : meshes[wc.wall - np - nc].material;
-      const Vec3 wwall = wc.wall >= np + nc ? meshes[wc.wall - np - nc].angular_velocity() : Vec3{};
-      const PairParams pp = pairs.get(p.mat[k], wmat);
-      const Vec3 arm = wc.point - xk;
-      const Vec3 vrel = p.v[k] + cross(p.w[k], arm) - wc.wall_velocity;
-      max_ov = std::max(max_ov, wc.delta / rk);
-      const ContactForce cf = contact_force<Law>(pp, wc.normal, wc.delta, vrel, rk, p.m[k], dt, xi);
-      F += cf.force;
-      T += cross(arm, cf.force);
-      if (pp.mu_r > 0) {
-        const Vec3 wrel = p.w[k] - wwall;
-        const double wn = norm(wrel);
-        if (wn > 0) {
-          const double M = rolling_moment(pp.mu_r, cf.fn_elastic, wn, dt, rk * p.inv_I[k], 0.0);
-          T -= wrel * (M * rk / wn);
-        }
-      }
-      if (nslots < WallHistory::kSlots) {
-        // Torque of this contact on a mesh about its axis (diagnostic: impeller torque and power).
-        double tq = 0;
-        if (wc.wall >= np + nc) {
-          const MeshWall& mw = meshes[wc.wall - np - nc];
-          tq = dot(cross(wc.point - mw.axis_point, -cf.force), mw.axis);
-        }
-        ns.s[nslots] = Slot{wc.wall, wc.feature, {xi.x, xi.y, xi.z}, {cf.force.x, cf.force.y, cf.force.z}, tq};
-        ++nslots;
-      } else {
-        ++slot_over;
-      }
-      ++contacts;
-      ++pw;
-    }
-    Vec3* hfc = &wall_hist.force[k * WallHistory::kSlots];
-    double* htq = &wall_hist.torque[k * WallHistory::kSlots];
-    for (int s = 0; s < nslots; ++s) {
-      hw[s] = ns.s[s].wall;
-      hf[s] = ns.s[s].feature;
-      hx[s] = {ns.s[s].xi[0], ns.s[s].xi[1], ns.s[s].xi[2]};
-      hfc[s] = {ns.s[s].fc[0], ns.s[s].fc[1], ns.s[s].fc[2]};
-      htq[s] = ns.s[s].tq;
-    }
-    for (int s = nslots; s < WallHistory::kSlots && hw[s] >= 0; ++s) {  // clear slots that were in use
-      hw[s] = -1;
-      hf[s] = 0;
-      hx[s] = Vec3{};
-      hfc[s] = Vec3{};
-      htq[s] = 0;
-    }
+    particle_walls<Law>(k, dt, F, T, contacts, wt);
     p.f[k] = F;
     p.t[k] = T;
     p.contacts[k] = contacts;
   }
+#pragma omp critical
+  {
+    wsum.pw += wt.pw;
+    wsum.slot_over += wt.slot_over;
+    wsum.max_ov = std::max(wsum.max_ov, wt.max_ov);
+    wsum.overflow = wsum.overflow || wt.overflow;
+  }
+  }
+  max_ov = std::max(max_ov, wsum.max_ov);
+  const long long pw = wsum.pw, slot_over = wsum.slot_over;
+  const bool overflow = wsum.overflow;
   timers.pairs += t1 - t0;
   timers.walls_gather += omp_get_wtime() - t1;
   last_max_overlap_ = max_ov;
@@ -424,6 +460,14 @@ void System::remove_particles(const std::vector<char>& keep) {
   for (ContactEvent& e : contact_events) {  // observers read the events after the step
     e.i = map[std::size_t(e.i)];
     e.j = map[std::size_t(e.j)];
+  }
+  if (!fast_events_.empty()) {  // (multi-rate: this step's droplet events, merged after the bulk's forces)
+    std::size_t k = 0;
+    for (const ContactEvent& e : fast_events_) {
+      const int a = map[std::size_t(e.i)], b = map[std::size_t(e.j)];
+      if (a >= 0 && b >= 0) fast_events_[k++] = ContactEvent{a, b, e.id_i, e.id_j, e.approach_speed};
+    }
+    fast_events_.resize(k);
   }
   list.remap(map);
   wall_hist.compact(map, p.size());
@@ -516,8 +560,23 @@ void System::check_state() {
   }
 }
 
+void System::report_bad(std::size_t i) const {
+  std::ostringstream os;
+  const Vec3 x = p.x[i], v = p.v[i];
+  const bool finite = isfinite(x) && isfinite(v) && isfinite(p.w[i]);
+  os << (finite ? "runaway kinetic energy: particle " : "non-finite state: particle ") << p.id[i] << " "
+     << where(time, step_count) << " has position (" << x.x << ", " << x.y << ", " << x.z << ") m and velocity ("
+     << v.x << ", " << v.y << ", " << v.z << ") m/s";
+  if (finite) os << ", speed " << norm(v) << " m/s > safety.max_speed = " << max_speed << " m/s";
+  throw InstabilityError(os.str());
+}
+
 void System::step() {
   if (!initialized_) initialize();
+  if (substeps > 1) {
+    step_multirate();
+    return;
+  }
   const std::size_t n0 = p.size();
   bool parallel = n0 >= kMinParallel;
   double ta = omp_get_wtime();
@@ -552,16 +611,275 @@ void System::step() {
     if (!(v2 <= vmax2) || !std::isfinite(v2) || !isfinite(p.x[i]) || !isfinite(p.w[i])) bad = std::min(bad, (long long)i);
   }
   timers.integrate += omp_get_wtime() - tb;
-  if (bad != std::numeric_limits<long long>::max()) {
-    std::ostringstream os;
-    const Vec3 x = p.x[bad], v = p.v[bad];
-    const bool finite = isfinite(x) && isfinite(v) && isfinite(p.w[bad]);
-    os << (finite ? "runaway kinetic energy: particle " : "non-finite state: particle ") << p.id[bad] << " "
-       << where(time, step_count) << " has position (" << x.x << ", " << x.y << ", " << x.z << ") m and velocity ("
-       << v.x << ", " << v.y << ", " << v.z << ") m/s";
-    if (finite) os << ", speed " << norm(v) << " m/s > safety.max_speed = " << max_speed << " m/s";
-    throw InstabilityError(os.str());
+  if (bad != std::numeric_limits<long long>::max()) report_bad(std::size_t(bad));
+  check_state();
+  if (capture_contacts) capture_contacts_now();
+  wet_transfer();
+}
+
+// ---- multi-rate stepping (substeps > 1; docs/performance.md "Multi-rate stepping") --------------------
+void System::droplet_pass_dispatch(double h, bool commit) {
+  if (model == NormalModel::Hertz) droplet_pass<HertzMindlin>(h, commit);
+  else droplet_pass<LinearSpringDashpot>(h, commit);
+}
+
+template <class Law>
+void System::droplet_pass(double h, bool commit) {
+  // The droplets' forces at sub-step sub_: a droplet at its own p.x, a bulk partner on its drift,
+  // p.x + p.v (sub_ - anchor_sub_) h plus what the droplets' pushes moved it (fdx_, velocity fdv_), the walls
+  // at this sub-step's time. Serial, in ascending droplet slot: the partners' impulse sums do not depend on the
+  // thread count. commit = false (initialize): forces only, nothing booked.
+  const double lag = double(sub_ - anchor_sub_) * h;
+  auto pos = [&](std::size_t o) { return no_pair_[o] ? p.x[o] : p.x[o] + p.v[o] * lag + fdx_[o]; };
+  auto first_of = [&](int q) {
+    return std::size_t(std::upper_bound(list.offset.begin(), list.offset.end(), q) - list.offset.begin() - 1);
+  };
+  WallTally wt;
+  for (const std::size_t k : fast_) {
+    if (frozen_[k]) continue;
+    const Vec3 xk = p.x[k];
+    const double rk = p.r[k];
+    auto partner = [&](int code) { return code & 1 ? first_of(code >> 1) : std::size_t(list.j[code >> 1]); };
+    auto overlaps = [&](std::size_t o) {
+      const double rs = rk + p.r[o];
+      return norm2(xk - pos(o)) < rs * rs;
+    };
+    // First contact with an API that takes the droplet: it stops there and the transfer at the end of the
+    // bulk step absorbs it, as the reference step absorbs it at its first step in contact (its momentum
+    // goes to the API with its liquid; no contact force acts).
+    bool freeze = false;
+    if (commit && wet.enabled)
+      for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1] && !freeze; ++e) {
+        const std::size_t o = partner(list.incidence[e]);
+        freeze = wet.kind(p.mat[o]) == Kind::Api && overlaps(o) && wet.absorption(p, o, k).mass > 0;
+      }
+    if (freeze) {
+      frozen_[k] = 1;
+      for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) {
+        const int code = list.incidence[e], q = code >> 1;
+        const std::size_t o = partner(code);
+        if (overlaps(o)) {
+          if (!list.active[q]) {
+            list.active[q] = 1;
+            const std::size_t a = std::min(o, k), b = std::max(o, k);
+            const Vec3 nrm = normalized((a == k ? xk : pos(a)) - (b == k ? xk : pos(b)));
+            const Vec3 va = a == k ? p.v[k] : p.v[a] + fdv_[a], vb = b == k ? p.v[k] : p.v[b] + fdv_[b];
+            fast_events_.push_back(ContactEvent{int(a), int(b), p.id[a], p.id[b], -dot(va - vb, nrm)});
+          }
+          list.f_i[q] = list.t_i[q] = list.t_j[q] = Vec3{};
+        } else {
+          list.end_contact(q);
+        }
+      }
+      p.f[k] = gravity * p.m[k];
+      p.t[k] = Vec3{};
+      continue;
+    }
+    Vec3 F = gravity * p.m[k], T{};
+    int contacts = 0;
+    for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) {
+      const int code = list.incidence[e], q = code >> 1;
+      const std::size_t o = partner(code);
+      const std::size_t a = code & 1 ? o : k, b = code & 1 ? k : o;  // the list's orientation (a < b)
+      const Vec3 xa = a == k ? xk : pos(a), xb = b == k ? xk : pos(b);
+      const Vec3 d = xa - xb;
+      const double rs = p.r[a] + p.r[b], dist2 = norm2(d);
+      if (dist2 >= rs * rs) {
+        list.end_contact(q);
+        continue;
+      }
+      const double dist = std::sqrt(dist2);
+      const Vec3 nrm = d / dist;
+      const double delta = rs - dist;
+      fast_max_ov_ = std::max(fast_max_ov_, delta / std::min(p.r[a], p.r[b]));
+      Vec3 fa, ta, tb, vrel;
+      const Vec3 va = a == k ? p.v[k] : p.v[a] + fdv_[a], vb = b == k ? p.v[k] : p.v[b] + fdv_[b];
+      const Vec3 wa = a == k ? p.w[k] : p.w[a] + fdw_[a], wb = b == k ? p.w[k] : p.w[b] + fdw_[b];
+      pair_contact<Law>(pairs.get(p.mat[a], p.mat[b]), nrm, delta, p.r[a], p.r[b], p.m[a], p.m[b], va, wa, vb, wb, p.inv_I[a], p.inv_I[b],
+                        h, list.xi[q], fa, ta, tb, vrel);
+      // The pair's reaction reaches the partner as an impulse after this pass (step_multirate), not through
+      // the gather (which adds these zeros).
+      list.f_i[q] = list.t_i[q] = list.t_j[q] = Vec3{};
+      if (!list.active[q]) {
+        list.active[q] = 1;
+        if (commit) fast_events_.push_back(ContactEvent{int(a), int(b), p.id[a], p.id[b], -dot(vrel, nrm)});
+      }
+      ++contacts;
+      const Vec3 fk = a == k ? fa : -fa, tk = a == k ? ta : tb, to = a == k ? tb : ta;
+      F += fk;
+      T += tk;
+      if (commit) {
+        if (!imp_flag_[o]) {
+          imp_flag_[o] = 1;
+          imp_touched_.push_back(o);
+        }
+        imp_f_[o] -= fk * h;
+        imp_t_[o] += to * h;
+      }
+    }
+    particle_walls<Law>(k, h, F, T, contacts, wt);
+    p.f[k] = F;
+    p.t[k] = T;
+    p.contacts[k] = contacts;
   }
+  fast_max_ov_ = std::max(fast_max_ov_, wt.max_ov);
+  fast_pw_ = wt.pw;
+  slot_overflows_ += wt.slot_over;
+  if (wt.overflow)
+    throw InstabilityError("a droplet touches more than " + std::to_string(WallContactList::kCapacity) + " wall features at once at step " +
+                           std::to_string(step_count) + ", sub-step " + std::to_string(sub_) + ": the mesh is much finer than the droplets");
+}
+
+void System::prepare_fast() {
+  // After a list build (no_pair_ flags the droplets): the droplets' slots and the sub-cycle's scratch.
+  const std::size_t n = p.size();
+  fast_.clear();
+  if (wet.enabled && no_pair_.size() == n)
+    for (std::size_t i = 0; i < n; ++i)
+      if (no_pair_[i]) fast_.push_back(i);
+  frozen_.assign(n, 0);
+  if (imp_f_.size() != n) {  // (all zero between steps)
+    imp_f_.assign(n, Vec3{});
+    imp_t_.assign(n, Vec3{});
+    fdx_.assign(n, Vec3{});
+    fdv_.assign(n, Vec3{});
+    fdw_.assign(n, Vec3{});
+    imp_flag_.assign(n, 0);
+  }
+}
+
+void System::step_multirate() {
+  const int N = substeps;
+  const double h = dt / N, half = 0.5 * dt, hh = 0.5 * h;
+  std::size_t n = p.size();
+  bool parallel = n >= kMinParallel;
+  double ta = omp_get_wtime();
+  auto is_fast = [&](std::size_t i) { return wet.enabled && no_pair_.size() == p.size() && no_pair_[i]; };
+  // 1. The bulk's first half kick (a droplet kicks in its sub-steps).
+  if (force_rebuild_ || list.x_ref.size() != n) build_list();  // (droplets inserted at the last step's end)
+#pragma omp parallel for schedule(static) if (parallel)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (is_fast(i)) continue;
+    p.v[i] += p.f[i] * (half * p.inv_m[i]);
+    p.w[i] += p.t[i] * (half * p.inv_I[i]);
+  }
+  // 2. The list must hold every pair that can touch within this step: a bulk particle moves |v| dt on its
+  // drift, a droplet about as far (gravity and its contacts aside; a droplet that strays farther rebuilds
+  // the list at that sub-step).
+  {
+    const double tb = omp_get_wtime();
+    timers.integrate += tb - ta;
+    const double lim = 0.5 * skin - list.max_growth;
+    bool need = !(lim > 0);
+#pragma omp parallel for schedule(static) reduction(|| : need) if (parallel)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double reach = std::sqrt(norm2(p.x[i] - list.x_ref[i])) + std::sqrt(norm2(p.v[i])) * dt * (is_fast(i) ? 1.5 : 1.0);
+      if (reach > lim) need = true;
+    }
+    if (need) build_list();
+    ta = omp_get_wtime();
+    timers.neighbor += ta - tb;
+  }
+  prepare_fast();
+  fast_events_.clear();
+  fast_max_ov_ = 0;
+  fast_pw_ = 0;
+  anchor_sub_ = 0;
+  const double t0 = time;
+  // 3. The droplets' sub-cycle: N velocity-Verlet steps of h.
+  if (!fast_.empty()) {
+    const double lim = 0.5 * skin - list.max_growth, lim2 = lim * lim;
+    for (sub_ = 1; sub_ <= N; ++sub_) {
+      for (const std::size_t k : fast_) {
+        if (frozen_[k]) continue;
+        p.v[k] += p.f[k] * (hh * p.inv_m[k]);
+        p.w[k] += p.t[k] * (hh * p.inv_I[k]);
+        p.x[k] += p.v[k] * h;
+      }
+      for (const std::size_t o : imp_touched_) fdx_[o] += fdv_[o] * h;  // pushed partners drift their extra velocity
+      set_wall_time(t0 + double(sub_) * h);
+      bool stray = false;
+      for (const std::size_t k : fast_) stray |= norm2(p.x[k] - list.x_ref[k]) > lim2;
+      if (stray) {  // bulk positions to this sub-step, then a new list
+#pragma omp parallel for schedule(static) if (parallel)
+        for (std::size_t i = 0; i < n; ++i)
+          if (!is_fast(i)) p.x[i] += p.v[i] * (double(sub_ - anchor_sub_) * h);
+        for (const std::size_t o : imp_touched_) {
+          p.x[o] += fdx_[o];
+          p.v[o] += fdv_[o];
+          p.w[o] += fdw_[o];
+          fdx_[o] = fdv_[o] = fdw_[o] = Vec3{};
+        }
+        anchor_sub_ = sub_;
+        build_list();
+      }
+      droplet_pass_dispatch(h, true);
+      // The partners' reaction: this sub-step's impulse on each, in full (a partner is 12x a droplet's mass
+      // or more; momentum is exact either way).
+      for (const std::size_t o : imp_touched_) {
+        fdv_[o] += imp_f_[o] * p.inv_m[o];
+        fdw_[o] += imp_t_[o] * p.inv_I[o];
+        imp_f_[o] = imp_t_[o] = Vec3{};
+      }
+      for (const std::size_t k : fast_) {
+        if (frozen_[k]) continue;
+        p.v[k] += p.f[k] * (hh * p.inv_m[k]);
+        p.w[k] += p.t[k] * (hh * p.inv_I[k]);
+      }
+    }
+  }
+  // 4. The bulk's drift to the step's end, with what the droplets' pushes added to their partners.
+  const double rest = anchor_sub_ == 0 ? dt : double(N - anchor_sub_) * h;
+#pragma omp parallel for schedule(static) if (parallel)
+  for (std::size_t i = 0; i < n; ++i)
+    if (!is_fast(i)) p.x[i] += p.v[i] * rest;
+  for (const std::size_t o : imp_touched_) {
+    p.x[o] += fdx_[o];
+    p.v[o] += fdv_[o];
+    p.w[o] += fdw_[o];
+    fdx_[o] = fdv_[o] = fdw_[o] = Vec3{};
+    imp_flag_[o] = 0;
+  }
+  imp_touched_.clear();
+  double tb = omp_get_wtime();
+  timers.droplets += tb - ta;
+  time += dt;
+  ++step_count;
+  set_wall_time(time);
+  remove_outside();
+  ta = omp_get_wtime();
+  if (force_rebuild_ || list.needs_rebuild(p.x)) build_list();
+  tb = omp_get_wtime();
+  timers.neighbor += tb - ta;
+  // 5. The bulk's forces (the droplets' pairs and walls skipped) and its second half kick.
+  compute_forces_dispatch();
+  // The droplets' contact events join the bulk's, ordered by (i, j) as the wet transfer walks them.
+  std::sort(fast_events_.begin(), fast_events_.end(), [](const ContactEvent& x, const ContactEvent& y) { return x.i != y.i ? x.i < y.i : x.j < y.j; });
+  if (!fast_events_.empty()) {
+    std::vector<ContactEvent> merged;
+    merged.reserve(contact_events.size() + fast_events_.size());
+    std::merge(contact_events.begin(), contact_events.end(), fast_events_.begin(), fast_events_.end(), std::back_inserter(merged),
+               [](const ContactEvent& x, const ContactEvent& y) { return x.i != y.i ? x.i < y.i : x.j < y.j; });
+    contact_events.swap(merged);
+  }
+  last_max_overlap_ = std::max(last_max_overlap_, fast_max_ov_);
+  last_pw_ += fast_pw_;
+  ta = omp_get_wtime();
+  n = p.size();
+  parallel = n >= kMinParallel;
+  long long bad = std::numeric_limits<long long>::max();
+  const double vmax2 = std::min(max_speed * max_speed, std::numeric_limits<double>::max());
+#pragma omp parallel for schedule(static) if (parallel) reduction(min : bad)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!is_fast(i)) {
+      p.v[i] += p.f[i] * (half * p.inv_m[i]);
+      p.w[i] += p.t[i] * (half * p.inv_I[i]);
+    }
+    const double v2 = norm2(p.v[i]);
+    if (!(v2 <= vmax2) || !std::isfinite(v2) || !isfinite(p.x[i]) || !isfinite(p.w[i])) bad = std::min(bad, (long long)i);
+  }
+  timers.integrate += omp_get_wtime() - ta;
+  if (bad != std::numeric_limits<long long>::max()) report_bad(std::size_t(bad));
   check_state();
   if (capture_contacts) capture_contacts_now();
   wet_transfer();

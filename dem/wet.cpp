@@ -241,7 +241,6 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
       }
     }
   };
-  auto held = [&](std::size_t a) { return L.ew[a] + L.eb[a] + L.iw[a] + L.ib[a] + L.bridged[a]; };
   auto dissolve = [&](std::size_t holder, std::size_t binder_p) {
     const WetMaterial& bm = mat[std::size_t(p.mat[binder_p])];
     const double gain = wet::dissolution(L.ew[holder], L.eb[holder], liq.c_sat, liq.k_diss, dt, L.solid[binder_p], bm.density, bm.min_radius);
@@ -289,8 +288,7 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
       if (ka > kc) { std::swap(a, c); std::swap(ka, kc); }
       if (ka == Kind::Api && kc == Kind::Droplet) {
         // Absorption up to the retention limit; the API takes the droplet's momentum with its liquid.
-        const wet::Absorption ab = wet::absorb(wet::retention_room(mat[std::size_t(p.mat[a])].max_retention, L.solid[a], held(a)),
-                                               L.ew[c], L.eb[c], mat[std::size_t(p.mat[c])].min_radius, liq.density);
+        const wet::Absorption ab = absorption(p, a, c);
         if (ab.mass <= 0) {  // saturated: the contact force bounces the droplet
           if (just_began(i, k)) ++bounced;
           continue;

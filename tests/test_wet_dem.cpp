@@ -296,6 +296,26 @@ void expect_identical(const System& a, const System& b) {
   EXPECT_EQ(a.wet.bridges.size(), b.wet.bridges.size());
   EXPECT_EQ(a.wet.bridges_formed, b.wet.bridges_formed);
 }
+/// Scene c to 0.02 s three ways: a on 1 thread; b on 2 threads, checkpointed (file `name`) at 0.01 s;
+/// r resumed from that checkpoint.
+void run_threads_and_resume(const SceneConfig& c, const char* name, System& a, System& b, System& r) {
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  a = make(c);
+  a.advance_to(0.02);
+  omp_set_num_threads(2);
+  b = make(c);
+  b.advance_to(0.01);
+  const std::string path = granulate::test::temp_dir() + "/" + name;
+  save_checkpoint(path, b, RunCounters{}, 7);
+  b.advance_to(0.02);
+  SetupReport rep;
+  r = build_system(c, rep);
+  RunCounters rc;
+  load_checkpoint(path, r, rc, 7);
+  r.advance_to(0.02);
+  omp_set_num_threads(saved);
+}
 }  // namespace
 
 TEST(WetDem, BitIdenticalAcrossThreadsAndThroughACheckpoint) {
@@ -303,22 +323,8 @@ TEST(WetDem, BitIdenticalAcrossThreadsAndThroughACheckpoint) {
   // give the same bits; a run resumed from a checkpoint (liquid, bridges, nozzle streams) continues
   // bit-identically.
   const SceneConfig c = mini_wet_granulator();
-  const int saved = omp_get_max_threads();
-  omp_set_num_threads(1);
-  System a = make(c);
-  a.advance_to(0.02);
-  omp_set_num_threads(2);
-  System b = make(c);
-  b.advance_to(0.01);
-  const std::string path = granulate::test::temp_dir() + "/wet.ck";
-  save_checkpoint(path, b, RunCounters{}, 7);
-  b.advance_to(0.02);
-  SetupReport rep;
-  System r = build_system(c, rep);
-  RunCounters rc;
-  load_checkpoint(path, r, rc, 7);
-  r.advance_to(0.02);
-  omp_set_num_threads(saved);
+  System a, b, r;
+  run_threads_and_resume(c, "wet.ck", a, b, r);
   std::printf("measured: mini wet granulator at 0.02 s: %zu elements, %lld absorbed, %lld bridges formed, %zu bridges\n", a.p.size(),
               a.wet.absorbed, a.wet.bridges_formed, a.wet.bridges.size());
   EXPECT_GT(a.wet.absorbed, 20);
@@ -402,4 +408,150 @@ TEST(WetDem, AFilmOnAFileBedAndWallBridgesOff) {
     what = e.what();
   }
   EXPECT_NE(what.find("particles.from_file[0].liquid"), std::string::npos) << what;
+}
+
+// ---- multi-rate stepping (simulation.bulk_steps; docs/performance.md "Multi-rate stepping") ------------
+namespace {
+/// The wet scene at the droplets' reference step 2.70734e-6 s, the bulk at bulk_steps times it.
+System make_multirate(SceneConfig c, int bulk_steps) {
+  c.simulation.timestep = 2.70734e-6;
+  c.simulation.bulk_steps = bulk_steps;
+  SetupReport rep;
+  System s = build_system(c, rep);
+  s.initialize();
+  return s;
+}
+Vec3 momentum(const System& s) {
+  Vec3 P{};
+  for (std::size_t i = 0; i < s.p.size(); ++i) P += s.p.v[i] * s.p.m[i];
+  return P;
+}
+}  // namespace
+
+TEST(Multirate, FreeFlightIsBallisticForDropletAndBulk) {
+  // Under gravity alone, velocity Verlet is exact for a constant force: a droplet (sub-cycled, 8 steps of
+  // dt/8) and an API (one bulk step dt) both follow x0 + v0 t + g t^2 / 2 to round-off.
+  SceneConfig c = wet_scene(0);
+  c.simulation.gravity = {0, 0, -9.81};
+  add(c, "api", {0, 0, 0}, {0.3, 0, 1.0});
+  add(c, "droplet", {0.02, 0, 0}, {0, 0.5, 2.0});
+  System s = make_multirate(c, 8);
+  ASSERT_EQ(s.substeps, 8);
+  ASSERT_NEAR(s.dt, 8 * 2.70734e-6, 1e-18);
+  s.advance_to(0.05);
+  const double t = s.time;
+  const Vec3 api{0.3 * t, 0, 1.0 * t - 0.5 * 9.81 * t * t}, drop{0.02, 0.5 * t, 2.0 * t - 0.5 * 9.81 * t * t};
+  std::printf("measured: after %.6f s, API off the parabola by %.2e m, droplet by %.2e m\n", t, norm(s.p.x[0] - api), norm(s.p.x[1] - drop));
+  EXPECT_LT(norm(s.p.x[0] - api), 1e-12);
+  EXPECT_LT(norm(s.p.x[1] - drop), 1e-12);
+}
+
+TEST(Multirate, ADropletBouncingOffAWallMatchesTheReferenceStep) {
+  // Droplet on steel, the stiffest contact of the scenes (contact time ~3e-5 s, ~11 reference steps): the
+  // droplet sub-cycles at the reference step, so with no bulk partner its bounce is the reference's to
+  // round-off. Its rebound speed is e = 0.575 of the impact speed within the 3 % by which the Hertz
+  // dashpot's restitution departs from e at 1 m/s (measured 0.5578).
+  Vec3 rebound[2];
+  for (int k = 0; k < 2; ++k) {
+    SceneConfig c = wet_scene(0);
+    granulate::dem::test::add_floor(c, 0);
+    add(c, "droplet", {0, 0, 1.2e-3}, {0, 0, -1.0});
+    add(c, "api", {0.05, 0, 0.01});  // a bulk particle far away: the bulk steps dt
+    System s = make_multirate(c, k == 0 ? 1 : 8);
+    s.advance_to(1e-3);
+    rebound[k] = s.p.v[0];
+  }
+  std::printf("measured: rebound %.12f m/s (reference step) and %.12f m/s (bulk_steps 8)\n", rebound[0].z, rebound[1].z);
+  EXPECT_NEAR(rebound[1].z, rebound[0].z, 1e-9);
+  EXPECT_NEAR(rebound[0].z, 0.575, 0.04 * 0.575);
+}
+
+TEST(Multirate, ABounceOffASaturatedApiConservesMomentum) {
+  // A droplet meets a saturated API head-on (no gravity): its contact is sub-cycled and the API gets the
+  // reaction as an impulse after each sub-step, so the total momentum is exact, and the API answers the
+  // push within the sub-step: the droplet's rebound is the reference step's (measured equal to 9 digits).
+  const double max_liquid = 0.45 * kApiMass;
+  double rebound[2];
+  for (int k = 0; k < 2; ++k) {
+    SceneConfig c = wet_scene(0);
+    add(c, "api", {0, 0, 0}, {}, max_liquid);
+    add(c, "droplet", {3.2e-3, 0, 0}, {-0.5, 0, 0});
+    System s = make_multirate(c, k == 0 ? 1 : 8);
+    const Vec3 P0 = momentum(s);
+    s.advance_to(2e-3);
+    ASSERT_EQ(s.p.size(), 2u);
+    EXPECT_EQ(s.wet.absorbed, 0);
+    EXPECT_EQ(s.wet.bounced, 1);
+    const Vec3 P = momentum(s);
+    EXPECT_LT(norm(P - P0), 1e-12 * norm(P0));
+    rebound[k] = s.p.v[1].x;
+  }
+  std::printf("measured: droplet rebound %.9f m/s (reference step), %.9f m/s (bulk_steps 8)\n", rebound[0], rebound[1]);
+  EXPECT_GT(rebound[1], 0);
+  EXPECT_NEAR(rebound[1], rebound[0], 1e-6 * rebound[0]);
+}
+
+TEST(Multirate, ADryApiAbsorbsTheDropletAtFirstContact) {
+  // A droplet falls onto a dry API: absorbed whole at the bulk step of its first contact (the reference
+  // absorbs it at its first step in contact), momentum conserved to round-off.
+  double when[2], v_api[2];
+  for (int k = 0; k < 2; ++k) {
+    SceneConfig c = wet_scene(0);
+    add(c, "api", {0, 0, 0}, {0.1, 0, 0});
+    add(c, "droplet", {0, 0, 3.5e-3}, {0, 0, -1.0});
+    System s = make_multirate(c, k == 0 ? 1 : 8);
+    const Vec3 P0 = momentum(s);
+    while (s.p.size() == 2 && s.time < 2e-3) s.step();
+    ASSERT_EQ(s.p.size(), 1u);
+    EXPECT_LT(norm(momentum(s) - P0), 1e-12 * norm(P0));
+    EXPECT_NEAR(total_liquid(s, 0), kDropMass, 1e-15);
+    when[k] = s.time;
+    v_api[k] = s.p.v[0].z;
+    if (k == 1) {
+      EXPECT_LE(std::fabs(when[1] - when[0]), s.dt);
+    }
+  }
+  // Touching at t = 0.5e-3 / 1 m/s = 5e-4 s.
+  std::printf("measured: absorbed at %.6e s (reference step), %.6e s (bulk_steps 8, bulk step %.3e s); API v_z %.6e, %.6e m/s\n",
+              when[0], when[1], 8 * 2.70734e-6, v_api[0], v_api[1]);
+  EXPECT_NEAR(when[0], 5e-4, 2 * 2.70734e-6);
+  EXPECT_NEAR(v_api[1], v_api[0], 1e-3 * std::fabs(v_api[0]));
+}
+
+TEST(Multirate, BitIdenticalAcrossThreadsAndThroughACheckpoint) {
+  // The sub-cycle runs serially in droplet order, the bulk passes as at the reference step: 1 and 2
+  // threads give the same bits, and a resumed run continues bit-identically.
+  SceneConfig c = mini_wet_granulator();
+  c.simulation.bulk_steps = 4;
+  System a, b, r;
+  run_threads_and_resume(c, "wet-multirate.ck", a, b, r);
+  std::printf("measured: mini wet granulator, bulk_steps 4, at 0.02 s: %zu elements, %lld absorbed, %lld bounced, %lld bridges formed\n",
+              a.p.size(), a.wet.absorbed, a.wet.bounced, a.wet.bridges_formed);
+  EXPECT_EQ(a.substeps, 4);
+  EXPECT_GT(a.wet.absorbed, 20);
+  EXPECT_GT(a.wet.bridges_formed, 5);
+  EXPECT_LT(std::fabs(a.wet_balance().water_error), 1e-12);
+  expect_identical(a, b);
+  expect_identical(a, r);
+}
+
+TEST(Multirate, ABulkStepBeyondTheBulksStableStepIsRefusedByName) {
+  // 64 x 2.70734e-6 s = 1.7e-4 s > 0.4 x the API's Rayleigh time 2.68e-4 s.
+  SceneConfig c = wet_scene(0);
+  add(c, "api", {0, 0, 0});
+  c.simulation.timestep = 2.70734e-6;
+  c.simulation.bulk_steps = 64;
+  c.simulation.timestep_policy = "refuse";
+  SetupReport rep;
+  try {
+    build_system(c, rep);
+    FAIL() << "accepted";
+  } catch (const granulate::cfg::ConfigError& e) {
+    const std::string m = e.what();
+    std::printf("measured: refused: %s\n", m.substr(m.find("simulation.bulk_steps")).c_str());
+    EXPECT_NE(m.find("simulation.bulk_steps"), std::string::npos);
+    EXPECT_NE(m.find("64"), std::string::npos);
+  }
+  c.simulation.bulk_steps = 16;  // 4.3e-5 s = 0.16 x: accepted
+  EXPECT_NO_THROW(build_system(c, rep));
 }

@@ -32,6 +32,14 @@ class PairList {
   long long builds = 0;
 
   std::size_t pairs() const { return j.size(); }
+  /// Pair q is not in contact (any more): its spring restarts at the next contact. Tests before writing:
+  /// most listed pairs are not in contact, and rewriting their zeros every step costs memory bandwidth.
+  void end_contact(int q) {
+    if (active[q]) {
+      active[q] = 0;
+      xi[q] = Vec3{};
+    }
+  }
   /// Rebuilds from positions and radii; history of pairs present before is kept (also when particles were
   /// appended since the last build). Pairs of two particles with no_pair[i] != 0 are not listed (droplets
   /// pass through each other).

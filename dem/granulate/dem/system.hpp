@@ -34,6 +34,7 @@ class InstabilityError : public std::runtime_error {
 /// Wall-clock seconds spent in each phase (for the benchmark's time split).
 struct Timers {
   double pairs = 0, walls_gather = 0, neighbor = 0, integrate = 0, output = 0;
+  double droplets = 0;  // the multi-rate sub-cycle (System::substeps > 1): droplet kicks, drifts and forces
 };
 
 /// Per-particle tangential history of wall contacts: up to kSlots per particle.
@@ -137,7 +138,14 @@ class System {
   std::vector<MeshWall> meshes;
   Particles p;
   Vec3 gravity{0, 0, -9.81};
-  double dt = 1e-6;
+  double dt = 1e-6;  // the step of every particle; with substeps > 1 the bulk step
+  /// Multi-rate stepping (docs/performance.md "Multi-rate stepping"): with substeps = N > 1 every particle
+  /// but the droplets steps dt, and the droplets sub-cycle N steps of dt / N inside it, against the bulk
+  /// moving on its drift, the walls at each sub-step's time. The reaction of a droplet's contacts reaches
+  /// its partners as an impulse after each sub-step (momentum exact), and a droplet that
+  /// touches an API that can take it stops there, to be absorbed at the step's end as at the reference
+  /// step. 1: every particle at dt (the reference scheme).
+  int substeps = 1;
   double skin = 5e-4;
   double max_speed = 50, max_overlap_ratio = 0.5;
   bool has_domain = false;
@@ -234,6 +242,34 @@ class System {
   /// WallFootingQuery for the wet model: the deepest feature of wall `wall` within `reach` of particle i.
   bool wall_footing(std::size_t i, int wall, double reach, WallFooting& out) const;
   bool force_rebuild_ = false;
+  // ---- multi-rate (substeps > 1) ----
+  void step_multirate();
+  void prepare_fast();
+  /// Throws InstabilityError naming particle i's runaway or non-finite state.
+  [[noreturn]] void report_bad(std::size_t i) const;
+  template <class Law>
+  void droplet_pass(double h, bool commit);
+  void droplet_pass_dispatch(double h, bool commit);
+  /// Walls of particle k over a step h: adds their forces to F, T, updates its wall slots (shared by the
+  /// gather and the droplets' sub-cycle).
+  struct WallTally {
+    long long pw = 0, slot_over = 0;
+    double max_ov = 0;
+    bool overflow = false;
+  };
+  template <class Law>
+  void particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& contacts, WallTally& wt);
+  std::vector<std::size_t> fast_;           // droplet slots, ascending (sub-cycled)
+  std::vector<std::uint8_t> frozen_;        // per slot: a droplet that met an API that absorbs it, this bulk step
+  std::vector<Vec3> imp_f_, imp_t_;         // a sub-step's reaction impulses of the droplets' contacts on bulk partners, N s, N m s
+  std::vector<Vec3> fdx_, fdv_, fdw_;       // what those impulses added to a partner's position and velocities so far in this step
+  std::vector<std::uint8_t> imp_flag_;      // per slot: listed in imp_touched_
+  std::vector<std::size_t> imp_touched_;
+  std::vector<ContactEvent> fast_events_;   // droplet contacts that began in this bulk step
+  int anchor_sub_ = 0;                      // sub-step at which the bulk positions were last advanced
+  int sub_ = 0;                             // current sub-step (1..N)
+  double fast_max_ov_ = 0;
+  long long fast_pw_ = 0;
   std::vector<std::vector<ContactEvent>> event_buffers_;  // one per thread, concatenated in thread order
   std::vector<std::uint8_t> no_pair_;  // particles whose mutual pairs are not listed (droplets)
   void build_list();

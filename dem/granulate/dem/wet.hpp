@@ -237,6 +237,13 @@ struct WetModel {
   /// wet::set_liquid, a dry particle taking it at concentration c_new; the change is booked in
   /// water_coupled / binder_coupled so the balances stay exact.
   void set_liquid(Particles& p, std::size_t i, double mass, double c_new);
+  /// The absorption of droplet c by API a now (wet::absorb up to a's retention limit; mass 0: a is
+  /// saturated and c bounces). The transfer's rule, and the multi-rate sub-cycle's test of first contact.
+  wet::Absorption absorption(const Particles& p, std::size_t a, std::size_t c) const {
+    const double held = L.ew[a] + L.eb[a] + L.iw[a] + L.ib[a] + L.bridged[a];
+    return wet::absorb(wet::retention_room(mat[std::size_t(p.mat[a])].max_retention, L.solid[a], held), L.ew[c], L.eb[c],
+                       mat[std::size_t(p.mat[c])].min_radius, liq.density);
+  }
   /// Rebuilds the bridge incidence of n particles (and L.bridges).
   void build_incidence(std::size_t n);
 

@@ -1,0 +1,174 @@
+#!/usr/bin/python3
+"""Multi-rate stepping, accuracy against cost: the report of bench/multirate.sh.
+
+For each scene and setting (simulation.bulk_steps N, several seeds each) it compares with the reference
+(N = 1, the same seeds):
+  - every SPEC §7 diagnostic of run.h5's time series, averaged over the early (0.2-0.35 s) and the late
+    (0.35-0.5 s) half of the quick scenes' spray;
+  - the water and binder balance errors (largest |error| over the run);
+  - the coupling statistics of part 1 in kernels.h5 (the run's own compartments): beta of the 2 mm class
+    pair in each compartment and the exchange rates, in the first (0.2-0.3 s) and the last (0.4-0.5 s)
+    window.
+A quantity passes when the setting's seed mean differs from the reference's seed mean by at most 2 sigma,
+sigma being the reference's seed-to-seed standard deviation (the issue's criterion); z = difference / sigma
+is printed beside it. A balance passes below 1e-12. A setting passes when every quantity of both scenes
+passes. Wall times are the runs' own (bench/multirate.sh runs them two at a time, one thread each).
+
+Writes OUT/multirate.md and OUT/multirate.csv; last line
+  "multirate: fastest passing setting bulk_steps N (speed-up S x)"  or  "multirate: no setting passes".
+Usage: multirate_report.py OUT
+"""
+import csv
+import os
+import re
+import sys
+from collections import defaultdict
+
+import h5py
+import numpy as np
+
+DIAGNOSTICS = [  # (run.h5 timeseries name, label); SPEC §7 and the issue's list
+    ("fraction_high_viscosity", "APIs of high viscosity (fraction)"),
+    ("fraction_low_viscosity", "APIs of low viscosity (fraction)"),
+    ("fraction_dry", "dry APIs (fraction)"),
+    ("viscosity_mean", "mean viscosity of wet APIs (Pa s)"),
+    ("liquid_external_fraction", "liquid on surfaces / sprayed"),
+    ("liquid_internal_fraction", "liquid in pores / sprayed (penetration)"),
+    ("liquid_droplets_fraction", "liquid in droplets / sprayed"),
+    ("liquid_bridges_fraction", "liquid in bridges / sprayed"),
+    ("bridges_per_api", "bridges per API"),
+    ("collision_frequency_dry", "collisions of dry APIs (1/s)"),
+    ("collision_frequency_low", "collisions of low-viscosity APIs (1/s)"),
+    ("collision_frequency_high", "collisions of high-viscosity APIs (1/s)"),
+    ("capillary_number_mean", "capillary number (mean)"),
+    ("bridge_force_per_api", "bridge force per API (N)"),
+    ("undissolved_binder_fraction", "undissolved binder (fraction)"),
+    ("mean_speed", "mean speed (m/s)"),
+    ("kinetic_energy", "kinetic energy (J)"),
+    ("impeller_torque", "impeller torque (N m)"),
+]
+PHASES = {"early": (0.2, 0.35), "late": (0.35, 0.5 + 1e-9)}
+BALANCES = ["water_balance_error", "binder_balance_error"]
+
+
+def run_quantities(path):
+    """Every compared quantity of one run: {name: value}."""
+    q = {}
+    with h5py.File(os.path.join(path, "run.h5"), "r") as f:
+        ts = f["timeseries"]
+        t = ts["time"][()]
+        for name, _ in DIAGNOSTICS:
+            if name not in ts:
+                continue
+            y = ts[name][()]
+            for ph, (a, b) in PHASES.items():
+                m = (t > a + 1e-9) & (t <= b)
+                if m.any():
+                    q[f"{name} ({ph})"] = float(np.mean(y[m]))
+        for name in BALANCES:
+            q[name] = float(np.max(np.abs(ts[name][()])))
+    kp = os.path.join(path, "kernels.h5")
+    if os.path.exists(kp):
+        with h5py.File(kp, "r") as f:
+            ws = sorted(f["windows"].keys())
+            for label, w in (("first window", ws[0]), ("last window", ws[-1])):
+                g = f["windows"][w]
+                for c in sorted(k for k in g.keys() if re.fullmatch(r"c\d+", k)):
+                    q[f"beta_11 {c} ({label})"] = float(g[c]["beta"][1, 1])
+                ex = g["exchange"][()]
+                for i in range(ex.shape[0]):
+                    for j in range(ex.shape[1]):
+                        if i != j:
+                            q[f"exchange {i}->{j} ({label})"] = float(ex[i, j])
+    return q
+
+
+def main(out):
+    walls = {}
+    with open(os.path.join(out, "walltimes.txt")) as f:
+        for line in f:
+            name, sec = line.split()
+            walls[name] = float(sec)
+    runs = defaultdict(dict)  # (scene, N) -> seed -> quantities
+    for name in sorted(walls):
+        m = re.fullmatch(r"(.+)-n(\d+)-s(\d+)", name)
+        scene, n, seed = m.group(1), int(m.group(2)), int(m.group(3))
+        runs[(scene, n)][seed] = run_quantities(os.path.join(out, "runs", name))
+    scenes = sorted({s for s, _ in runs})
+    settings = sorted({n for _, n in runs})
+    rows = []
+    verdict = {}  # N -> passes (all scenes)
+    speed = {}
+    md = ["# Multi-rate stepping: accuracy against cost", "",
+          f"Produced by `bench/multirate.sh {out}`. Reference: bulk_steps 1 (every particle at 2.70734e-6 s). A quantity "
+          "passes when the setting's seed mean is within 2 sigma of the reference's seed mean (sigma: the "
+          "reference's seed-to-seed standard deviation); z = (setting - reference) / sigma. Balances: largest |error| "
+          "over the run, passing below 1e-12. Wall time: median over the seeds, one thread, two runs at a time.", ""]
+    for scene in scenes:
+        ref = runs.get((scene, 1))
+        if not ref:
+            continue
+        seeds = sorted(ref)
+        ref_wall = np.median([walls[f"{scene}-n1-s{s}"] for s in seeds])
+        md += [f"## {scene} ({len(seeds)} seeds)", ""]
+        header = "| quantity | reference mean | sigma |" + "".join(f" N={n} z |" for n in settings if n > 1)
+        md += [header, "|" + "---|" * (3 + sum(1 for n in settings if n > 1))]
+        names = sorted(set().union(*[set(v) for v in ref.values()]), key=lambda k: (k.startswith(("beta", "exchange")), k))
+        fails = defaultdict(list)
+        for qn in names:
+            r = np.array([ref[s][qn] for s in seeds if qn in ref[s]])
+            mu, sig = float(np.mean(r)), float(np.std(r, ddof=1)) if len(r) > 1 else 0.0
+            line = f"| {qn} | {mu:.4g} | {sig:.3g} |"
+            for n in settings:
+                if n == 1:
+                    continue
+                got = runs.get((scene, n), {})
+                v = np.array([got[s][qn] for s in sorted(got) if qn in got[s]])
+                if len(v) == 0:
+                    line += " - |"
+                    continue
+                m = float(np.mean(v))
+                if qn in BALANCES:
+                    ok = m < 1e-12
+                    cell = f"{m:.1e}"
+                else:
+                    d = m - mu
+                    ok = abs(d) <= 2 * sig if sig > 0 else abs(d) <= 1e-12 * max(1.0, abs(mu))
+                    cell = f"{d / sig:+.2f}" if sig > 0 else ("0" if ok else "inf")
+                if not ok:
+                    fails[n].append(qn)
+                line += f" {cell}{'' if ok else ' FAIL'} |"
+                rows.append({"scene": scene, "quantity": qn, "bulk_steps": n, "reference_mean": mu, "reference_sigma": sig,
+                             "setting_mean": m, "passes": int(ok)})
+            md.append(line)
+        md += [""]
+        for n in settings:
+            if n == 1 or (scene, n) not in runs:
+                continue
+            w = np.median([walls[f"{scene}-n{n}-s{s}"] for s in sorted(runs[(scene, n)])])
+            speed.setdefault(n, []).append(ref_wall / w)
+            verdict[n] = verdict.get(n, True) and not fails[n]
+            md.append(f"- bulk_steps {n}: wall {w:.0f} s against {ref_wall:.0f} s (x{ref_wall / w:.2f}); "
+                      + ("every quantity within 2 sigma" if not fails[n] else f"{len(fails[n])} outside 2 sigma: " + ", ".join(fails[n])))
+        md += [""]
+    with open(os.path.join(out, "multirate.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()) if rows else ["scene"])
+        w.writeheader()
+        w.writerows(rows)
+    passing = [n for n in sorted(verdict) if verdict[n]]
+    if passing:
+        n = max(passing)
+        last = f"multirate: fastest passing setting bulk_steps {n} (speed-up {min(speed[n]):.2f} x)"
+    else:
+        last = "multirate: no setting passes"
+    md += [last, ""]
+    with open(os.path.join(out, "multirate.md"), "w") as f:
+        f.write("\n".join(md))
+    print("\n".join(md[:-2]))
+    print(last)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    main(sys.argv[1])
