@@ -103,7 +103,9 @@ def main(out):
           f"Produced by `bench/multirate.sh {out}`. Reference: bulk_steps 1 (every particle at 2.70734e-6 s). A quantity "
           "passes when the setting's seed mean is within 2 sigma of the reference's seed mean (sigma: the "
           "reference's seed-to-seed standard deviation); z = (setting - reference) / sigma. Balances: largest |error| "
-          "over the run, passing below 1e-12. Wall time: median over the seeds, one thread, two runs at a time.", ""]
+          "over the run, passing below 1e-12. Wall time: median over the seeds, one thread, two runs at a time. "
+          "(The difference of two 5-seed means scatters by sqrt(2/5) sigma = 0.63 sigma, so |z| <= 2 is 3.2 of its "
+          "standard errors: a difference of 2 sigma is a bias, not noise.)", ""]
     for scene in scenes:
         ref = runs.get((scene, 1))
         if not ref:
@@ -118,6 +120,9 @@ def main(out):
         for qn in names:
             r = np.array([ref[s][qn] for s in seeds if qn in ref[s]])
             mu, sig = float(np.mean(r)), float(np.std(r, ddof=1)) if len(r) > 1 else 0.0
+            # A quantity the seeds leave unchanged (e.g. the sprayed solution's viscosity, 0.05 Pa s on every
+            # wet API) scatters by round-off only: its spread is floored at 1e-9 of its value.
+            sig = max(sig, 1e-9 * abs(mu))
             line = f"| {qn} | {mu:.4g} | {sig:.3g} |"
             for n in settings:
                 if n == 1:

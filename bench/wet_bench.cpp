@@ -2,7 +2,7 @@
 // time a window of spraying. Prints the time per model term and, last, "wet particle-steps/s: N" with N
 // counting every element present (API, binder, droplets) over the timed windows of all systems given.
 // Usage: granulate_bench_wet WINDOW_S CONFIG... (environment GRANULATE_BENCH_WARM: seconds of spraying
-// before the window, default 0.02)
+// before the window, default 0.02; GRANULATE_BENCH_BULK_STEPS: simulation.bulk_steps for every scene)
 // The coupling's statistics (coupling::KernelStatistics: static, dynamic and spray-footprint compartments) watch the timed
 // window as they would in a run with a `coupling` section; their own time is measured around their calls
 // and reported as a share of the window ("extraction").
@@ -30,7 +30,9 @@ int main(int argc, char** argv) {
   double total_ps = 0, total_s = 0;
   std::string thesis;  // "WBA H h, DBA H h": the projections, labelled by the spray (binder in it: WBA)
   for (int a = 2; a < argc; ++a) {
-    const SceneConfig c = load_scene(argv[a]);
+    SceneConfig c = load_scene(argv[a]);
+    // GRANULATE_BENCH_BULK_STEPS: the multi-rate setting to time instead of the scene's (docs/performance.md).
+    if (const char* n = std::getenv("GRANULATE_BENCH_BULK_STEPS")) c.simulation.bulk_steps = std::atoll(n);
     SetupReport rep;
     System s = build_system(c, rep);
     s.initialize();
@@ -40,7 +42,8 @@ int main(int argc, char** argv) {
     const double warm = spray + (warm_env ? std::atof(warm_env) : 0.02);  // droplets in flight, first absorptions
     const double w0 = omp_get_wtime();
     s.advance_to(warm);
-    std::printf("%s: %zu elements at t = %.3f s (reached in %.1f s), dt = %.6g s\n", argv[a], s.p.size(), s.time, omp_get_wtime() - w0, s.dt);
+    std::printf("%s: %zu elements at t = %.3f s (reached in %.1f s), dt = %.6g s (bulk_steps %d)\n", argv[a], s.p.size(), s.time,
+                omp_get_wtime() - w0, s.dt, s.substeps);
     s.timers = Timers{};
     s.wet.timers = WetTimers{};
     const long long b0 = s.list.builds, f0 = s.wet.bridges_formed, a0 = s.wet.absorbed;
