@@ -383,12 +383,13 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     checked_stable = rep.stable_dt;
   }
   if (checked_dt > checked_stable) {
+    const bool bulk = checked_dt != fine_dt;  // the bulk step failed: bulk_steps is the key to name
+    const char* key = bulk ? "simulation.bulk_steps" : "simulation.timestep";
     std::ostringstream w;
-    w << "the " << (checked_dt == fine_dt ? "time" : "bulk") << " step " << checked_dt << " s exceeds the stable step " << checked_stable
+    w << "the " << (bulk ? "bulk" : "time") << " step " << checked_dt << " s exceeds the stable step " << checked_stable
       << " s (simulation.stable_fraction = " << c.simulation.stable_fraction << " of the smallest Rayleigh time " << checked_tr << " s)";
     if (c.simulation.timestep_policy == "refuse")
-      throw cfg::ConfigError({cfg::Issue{c.source_file, c.line_of(checked_dt == fine_dt ? "simulation.timestep" : "simulation.bulk_steps"), checked_dt == fine_dt ? "simulation.timestep" : "simulation.bulk_steps",
-                                         checked_dt == fine_dt ? cfg::format_number(fine_dt) : std::to_string(s.substeps),
+      throw cfg::ConfigError({cfg::Issue{c.source_file, c.line_of(key), key, bulk ? std::to_string(s.substeps) : cfg::format_number(fine_dt),
                                          "a step at most the stable step " + cfg::format_number(checked_stable) + " s (timestep_policy = refuse)"}});
     rep.warnings.push_back(w.str());
   }

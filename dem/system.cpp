@@ -323,7 +323,7 @@ void System::compute_forces() {
   double max_ov = 0;
   const bool record = record_contact_events || wet.enabled;  // the wet model counts bounces from the events
   // Multi-rate: the droplets' pairs and walls belong to their sub-cycle (droplet_pass), not to this pass.
-  const std::uint8_t* fast = substeps > 1 && wet.enabled && no_pair_.size() == n ? no_pair_.data() : nullptr;
+  const std::uint8_t* fast = fast_flags();
   if (record) {
     const std::size_t nt = std::size_t(omp_get_max_threads());
     if (event_buffers_.size() < nt) event_buffers_.resize(nt);
@@ -578,7 +578,7 @@ void System::step() {
     return;
   }
   const std::size_t n0 = p.size();
-  bool parallel = n0 >= kMinParallel;
+  const bool parallel = n0 >= kMinParallel;
   double ta = omp_get_wtime();
   const double h = 0.5 * dt;
 #pragma omp parallel for schedule(static) if (parallel)
@@ -597,15 +597,23 @@ void System::step() {
   ta = omp_get_wtime();
   timers.neighbor += ta - tb;
   compute_forces_dispatch();
-  tb = omp_get_wtime();
+  finish_step(nullptr);
+}
+
+void System::finish_step(const std::uint8_t* skip) {
+  // The second half kick (not of the particles flagged in skip: the multi-rate droplets, kicked in their
+  // sub-steps), the safety checks, the contact capture and the liquid transfer.
+  const double tb = omp_get_wtime(), h = 0.5 * dt;
   const std::size_t n = p.size();
-  parallel = n >= kMinParallel;
+  const bool parallel = n >= kMinParallel;
   long long bad = std::numeric_limits<long long>::max();
   const double vmax2 = std::min(max_speed * max_speed, std::numeric_limits<double>::max());
 #pragma omp parallel for schedule(static) if (parallel) reduction(min : bad)
   for (std::size_t i = 0; i < n; ++i) {
-    p.v[i] += p.f[i] * (h * p.inv_m[i]);
-    p.w[i] += p.t[i] * (h * p.inv_I[i]);
+    if (!(skip && skip[i])) {
+      p.v[i] += p.f[i] * (h * p.inv_m[i]);
+      p.w[i] += p.t[i] * (h * p.inv_I[i]);
+    }
     const double v2 = norm2(p.v[i]);
     // !(v2 <= vmax2) is also true for NaN; v2 itself overflows to inf above ~1.3e154 m/s.
     if (!(v2 <= vmax2) || !std::isfinite(v2) || !isfinite(p.x[i]) || !isfinite(p.w[i])) bad = std::min(bad, (long long)i);
@@ -631,6 +639,9 @@ void System::droplet_pass(double h, bool commit) {
   // thread count. commit = false (initialize): forces only, nothing booked.
   const double lag = double(sub_ - anchor_sub_) * h;
   auto pos = [&](std::size_t o) { return no_pair_[o] ? p.x[o] : p.x[o] + p.v[o] * lag + fdx_[o]; };
+  // (a droplet's fdv_, fdw_ stay zero: only bulk partners are pushed)
+  auto vel = [&](std::size_t o) { return p.v[o] + fdv_[o]; };
+  auto spin = [&](std::size_t o) { return p.w[o] + fdw_[o]; };
   auto first_of = [&](int q) {
     return std::size_t(std::upper_bound(list.offset.begin(), list.offset.end(), q) - list.offset.begin() - 1);
   };
@@ -662,9 +673,7 @@ void System::droplet_pass(double h, bool commit) {
           if (!list.active[q]) {
             list.active[q] = 1;
             const std::size_t a = std::min(o, k), b = std::max(o, k);
-            const Vec3 nrm = normalized((a == k ? xk : pos(a)) - (b == k ? xk : pos(b)));
-            const Vec3 va = a == k ? p.v[k] : p.v[a] + fdv_[a], vb = b == k ? p.v[k] : p.v[b] + fdv_[b];
-            fast_events_.push_back(ContactEvent{int(a), int(b), p.id[a], p.id[b], -dot(va - vb, nrm)});
+            fast_events_.push_back(ContactEvent{int(a), int(b), p.id[a], p.id[b], -dot(vel(a) - vel(b), normalized(pos(a) - pos(b)))});
           }
           list.f_i[q] = list.t_i[q] = list.t_j[q] = Vec3{};
         } else {
@@ -681,8 +690,7 @@ void System::droplet_pass(double h, bool commit) {
       const int code = list.incidence[e], q = code >> 1;
       const std::size_t o = partner(code);
       const std::size_t a = code & 1 ? o : k, b = code & 1 ? k : o;  // the list's orientation (a < b)
-      const Vec3 xa = a == k ? xk : pos(a), xb = b == k ? xk : pos(b);
-      const Vec3 d = xa - xb;
+      const Vec3 d = pos(a) - pos(b);
       const double rs = p.r[a] + p.r[b], dist2 = norm2(d);
       if (dist2 >= rs * rs) {
         list.end_contact(q);
@@ -693,10 +701,8 @@ void System::droplet_pass(double h, bool commit) {
       const double delta = rs - dist;
       fast_max_ov_ = std::max(fast_max_ov_, delta / std::min(p.r[a], p.r[b]));
       Vec3 fa, ta, tb, vrel;
-      const Vec3 va = a == k ? p.v[k] : p.v[a] + fdv_[a], vb = b == k ? p.v[k] : p.v[b] + fdv_[b];
-      const Vec3 wa = a == k ? p.w[k] : p.w[a] + fdw_[a], wb = b == k ? p.w[k] : p.w[b] + fdw_[b];
-      pair_contact<Law>(pairs.get(p.mat[a], p.mat[b]), nrm, delta, p.r[a], p.r[b], p.m[a], p.m[b], va, wa, vb, wb, p.inv_I[a], p.inv_I[b],
-                        h, list.xi[q], fa, ta, tb, vrel);
+      pair_contact<Law>(pairs.get(p.mat[a], p.mat[b]), nrm, delta, p.r[a], p.r[b], p.m[a], p.m[b], vel(a), spin(a), vel(b), spin(b),
+                        p.inv_I[a], p.inv_I[b], h, list.xi[q], fa, ta, tb, vrel);
       // The pair's reaction reaches the partner as an impulse after this pass (step_multirate), not through
       // the gather (which adds these zeros).
       list.f_i[q] = list.t_i[q] = list.t_j[q] = Vec3{};
@@ -730,6 +736,10 @@ void System::droplet_pass(double h, bool commit) {
                            std::to_string(step_count) + ", sub-step " + std::to_string(sub_) + ": the mesh is much finer than the droplets");
 }
 
+const std::uint8_t* System::fast_flags() const {
+  return substeps > 1 && wet.enabled && no_pair_.size() == p.size() ? no_pair_.data() : nullptr;
+}
+
 void System::prepare_fast() {
   // After a list build (no_pair_ flags the droplets): the droplets' slots and the sub-cycle's scratch.
   const std::size_t n = p.size();
@@ -751,10 +761,11 @@ void System::prepare_fast() {
 void System::step_multirate() {
   const int N = substeps;
   const double h = dt / N, half = 0.5 * dt, hh = 0.5 * h;
-  std::size_t n = p.size();
-  bool parallel = n >= kMinParallel;
+  const std::size_t n = p.size();
+  const bool parallel = n >= kMinParallel;
   double ta = omp_get_wtime();
-  auto is_fast = [&](std::size_t i) { return wet.enabled && no_pair_.size() == p.size() && no_pair_[i]; };
+  // (fast_flags() is read again after every list build: a build resizes the flags)
+  auto is_fast = [&](std::size_t i) { const std::uint8_t* f = fast_flags(); return f && f[i]; };
   // 1. The bulk's first half kick (a droplet kicks in its sub-steps).
   if (force_rebuild_ || list.x_ref.size() != n) build_list();  // (droplets inserted at the last step's end)
 #pragma omp parallel for schedule(static) if (parallel)
@@ -786,6 +797,15 @@ void System::step_multirate() {
   fast_pw_ = 0;
   anchor_sub_ = 0;
   const double t0 = time;
+  // What the droplets' pushes added to their partners, into the partners' state.
+  auto apply_pushes = [&] {
+    for (const std::size_t o : imp_touched_) {
+      p.x[o] += fdx_[o];
+      p.v[o] += fdv_[o];
+      p.w[o] += fdw_[o];
+      fdx_[o] = fdv_[o] = fdw_[o] = Vec3{};
+    }
+  };
   // 3. The droplets' sub-cycle: N velocity-Verlet steps of h.
   if (!fast_.empty()) {
     const double lim = 0.5 * skin - list.max_growth, lim2 = lim * lim;
@@ -804,12 +824,7 @@ void System::step_multirate() {
 #pragma omp parallel for schedule(static) if (parallel)
         for (std::size_t i = 0; i < n; ++i)
           if (!is_fast(i)) p.x[i] += p.v[i] * (double(sub_ - anchor_sub_) * h);
-        for (const std::size_t o : imp_touched_) {
-          p.x[o] += fdx_[o];
-          p.v[o] += fdv_[o];
-          p.w[o] += fdw_[o];
-          fdx_[o] = fdv_[o] = fdw_[o] = Vec3{};
-        }
+        apply_pushes();
         anchor_sub_ = sub_;
         build_list();
       }
@@ -833,13 +848,8 @@ void System::step_multirate() {
 #pragma omp parallel for schedule(static) if (parallel)
   for (std::size_t i = 0; i < n; ++i)
     if (!is_fast(i)) p.x[i] += p.v[i] * rest;
-  for (const std::size_t o : imp_touched_) {
-    p.x[o] += fdx_[o];
-    p.v[o] += fdv_[o];
-    p.w[o] += fdw_[o];
-    fdx_[o] = fdv_[o] = fdw_[o] = Vec3{};
-    imp_flag_[o] = 0;
-  }
+  apply_pushes();
+  for (const std::size_t o : imp_touched_) imp_flag_[o] = 0;
   imp_touched_.clear();
   double tb = omp_get_wtime();
   timers.droplets += tb - ta;
@@ -854,35 +864,17 @@ void System::step_multirate() {
   // 5. The bulk's forces (the droplets' pairs and walls skipped) and its second half kick.
   compute_forces_dispatch();
   // The droplets' contact events join the bulk's, ordered by (i, j) as the wet transfer walks them.
-  std::sort(fast_events_.begin(), fast_events_.end(), [](const ContactEvent& x, const ContactEvent& y) { return x.i != y.i ? x.i < y.i : x.j < y.j; });
   if (!fast_events_.empty()) {
+    auto by_pair = [](const ContactEvent& x, const ContactEvent& y) { return x.i != y.i ? x.i < y.i : x.j < y.j; };
+    std::sort(fast_events_.begin(), fast_events_.end(), by_pair);
     std::vector<ContactEvent> merged;
     merged.reserve(contact_events.size() + fast_events_.size());
-    std::merge(contact_events.begin(), contact_events.end(), fast_events_.begin(), fast_events_.end(), std::back_inserter(merged),
-               [](const ContactEvent& x, const ContactEvent& y) { return x.i != y.i ? x.i < y.i : x.j < y.j; });
+    std::merge(contact_events.begin(), contact_events.end(), fast_events_.begin(), fast_events_.end(), std::back_inserter(merged), by_pair);
     contact_events.swap(merged);
   }
   last_max_overlap_ = std::max(last_max_overlap_, fast_max_ov_);
   last_pw_ += fast_pw_;
-  ta = omp_get_wtime();
-  n = p.size();
-  parallel = n >= kMinParallel;
-  long long bad = std::numeric_limits<long long>::max();
-  const double vmax2 = std::min(max_speed * max_speed, std::numeric_limits<double>::max());
-#pragma omp parallel for schedule(static) if (parallel) reduction(min : bad)
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!is_fast(i)) {
-      p.v[i] += p.f[i] * (half * p.inv_m[i]);
-      p.w[i] += p.t[i] * (half * p.inv_I[i]);
-    }
-    const double v2 = norm2(p.v[i]);
-    if (!(v2 <= vmax2) || !std::isfinite(v2) || !isfinite(p.x[i]) || !isfinite(p.w[i])) bad = std::min(bad, (long long)i);
-  }
-  timers.integrate += omp_get_wtime() - ta;
-  if (bad != std::numeric_limits<long long>::max()) report_bad(std::size_t(bad));
-  check_state();
-  if (capture_contacts) capture_contacts_now();
-  wet_transfer();
+  finish_step(fast_flags());
 }
 
 void System::advance_to(double t_end) {

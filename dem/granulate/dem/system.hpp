@@ -245,6 +245,10 @@ class System {
   // ---- multi-rate (substeps > 1) ----
   void step_multirate();
   void prepare_fast();
+  /// The second half kick (skip[i] != 0: not particle i), safety checks, contact capture, liquid transfer.
+  void finish_step(const std::uint8_t* skip);
+  /// With substeps > 1 in a wet scene, the droplet flags of the current list (no_pair_); else nullptr.
+  const std::uint8_t* fast_flags() const;
   /// Throws InstabilityError naming particle i's runaway or non-finite state.
   [[noreturn]] void report_bad(std::size_t i) const;
   template <class Law>
