@@ -43,7 +43,7 @@ run_one() {
     return 1
   fi
   t1=$(date +%s.%N)
-  echo "$name $(echo "$t1 - $t0" | bc)" >> "$out/walltimes.txt"
+  echo "$name $(awk -v a="$t0" -v b="$t1" 'BEGIN { printf "%.3f", b - a }')" >> "$out/walltimes.txt"
   echo "  $name done ($(tail -n 1 "$out/walltimes.txt" | cut -d' ' -f2) s)"
 }
 export -f run_one
