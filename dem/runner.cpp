@@ -310,6 +310,7 @@ int run_scene(const RunOptions& opt) {
   std::ostringstream tm;
   tm << "time split (s): pairs " << s.timers.pairs << ", walls+gather " << s.timers.walls_gather << ", neighbour search "
      << s.timers.neighbor << ", integration " << s.timers.integrate << ", output " << s.timers.output;
+  if (s.substeps > 1) tm << ", droplet sub-cycle " << s.timers.droplets;  // (simulation.bulk_steps > 1)
   log.info(tm.str());
   if (s.wet.enabled) {
     const WetBalance b = s.wet_balance();
