@@ -222,7 +222,11 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
       }
   }
   s.wall_reach_margin = reach;
-  for (auto& m : s.meshes) m.prepare(std::max(rmax + reach, 1e-6));
+  for (auto& m : s.meshes) {
+    // Each particle keeps the triangles within its radius + one neighbour skin (MeshWall::contacts_cached).
+    m.candidate_skin = c.neighbor.skin;
+    m.prepare(std::max(rmax + reach, 1e-6));
+  }
   if (c.safety.domain) {
     s.has_domain = true;
     s.domain_lo = c.safety.domain->min;

@@ -234,6 +234,12 @@ void System::build_list() {
   force_rebuild_ = false;
 }
 
+void System::size_wall_cache() {
+  // Entries past a removal belong to other particles now; their id tells, and they refresh.
+  const std::size_t want = p.size() * meshes.size();
+  if (wall_cand_.size() != want) wall_cand_.resize(want);
+}
+
 template <class Law>
 void System::particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& contacts, WallTally& wt) {
   const int np = int(planes.size()), nc = int(cylinders.size());
@@ -242,7 +248,8 @@ void System::particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& cont
   WallContactList wl;
   for (int w = 0; w < np; ++w) planes[w].contacts(w, xk, rk, wl);
   for (int w = 0; w < nc; ++w) cylinders[w].contacts(np + w, xk, rk, wl);
-  for (std::size_t w = 0; w < meshes.size(); ++w) meshes[w].contacts(np + nc + int(w), xk, rk, wl);
+  MeshCandidates* cand = wall_cand_.data() + k * meshes.size();
+  for (std::size_t w = 0; w < meshes.size(); ++w) meshes[w].contacts_cached(np + nc + int(w), xk, rk, p.id[k], cand[w], wl);
   if (wl.overflow) wt.overflow = true;
   int* hw = &wall_hist.wall[k * WallHistory::kSlots];
   std::int64_t* hf = &wall_hist.feature[k * WallHistory::kSlots];
@@ -382,6 +389,7 @@ void System::compute_forces() {
   }
   const double t1 = omp_get_wtime();
   // ---- pass 2: per particle, gather pair results in fixed order, then walls -----------------------------
+  size_wall_cache();
   WallTally wsum;
   // Dynamic chunks: the walls' work sits with the particles near them (a floor layer, the impeller), which
   // a static split by index gives to one thread; every result is per particle and the reductions are
@@ -646,6 +654,7 @@ void System::droplet_pass(double h, bool commit) {
     return std::size_t(std::upper_bound(list.offset.begin(), list.offset.end(), q) - list.offset.begin() - 1);
   };
   WallTally wt;
+  size_wall_cache();
   for (const std::size_t k : fast_) {
     if (frozen_[k]) continue;
     const Vec3 xk = p.x[k];

@@ -20,7 +20,12 @@ void MeshWall::prepare(double r_max) {
   // A triangle is registered in every cell its bounding box, grown by r_max, touches; a particle then only
   // tests the triangles of its own cell.
   const Vec3 lo = mesh.bbox_min(), hi = mesh.bbox_max();
-  const double pad = r_max * 1.01;
+  // The grid lists, in each cell, every triangle within pad of some point of it: pad covers the
+  // particles' reach and the candidates' skin (contacts_cached), with 1 % to spare for round-off.
+  const double skin = std::isfinite(candidate_skin) && candidate_skin > 0 ? candidate_skin : 0.0;
+  const double pad = (r_max + skin) * 1.01;
+  pad_ = pad;
+  ++gen_;
   lo_ = lo - Vec3{pad, pad, pad};
   const Vec3 ext = hi - lo + Vec3{2 * pad, 2 * pad, 2 * pad};
   cell_ = std::max(2.0 * r_max, 1e-9);
@@ -104,13 +109,70 @@ std::vector<Vec3> MeshWall::lab_vertices() const {
   return out;
 }
 
+long MeshWall::cell_of(const Vec3& p) const {
+  const double fx = std::floor((p.x - lo_.x) / cell_), fy = std::floor((p.y - lo_.y) / cell_), fz = std::floor((p.z - lo_.z) / cell_);
+  // Compared as doubles: a position far outside (or not finite) must not overflow the int conversion.
+  if (!(fx >= 0 && fy >= 0 && fz >= 0 && fx < nx_ && fy < ny_ && fz < nz_)) return -1;
+  return (long(fz) * ny_ + long(fy)) * nx_ + long(fx);
+}
+
 void MeshWall::contacts(int wall, const Vec3& x, double r, WallContactList& out) const {
   const Vec3 p = to_body(x);
-  const int i = int(std::floor((p.x - lo_.x) / cell_)), j = int(std::floor((p.y - lo_.y) / cell_)),
-            k = int(std::floor((p.z - lo_.z) / cell_));
-  if (i < 0 || j < 0 || k < 0 || i >= nx_ || j >= ny_ || k >= nz_) return;
-  const std::size_t c = (static_cast<std::size_t>(k) * ny_ + j) * nx_ + i;
+  const long c = cell_of(p);
+  if (c < 0) return;
+  narrow_phase(wall, p, r, cell_tris_.data() + cell_start_[c], cell_start_[c + 1] - cell_start_[c], out);
+}
 
+void MeshWall::contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& e,
+                               WallContactList& out) const {
+  const double skin = candidate_skin;
+  // The refresh radius r + skin must stay inside what the grid lists (pad_); otherwise, or with the cache
+  // off, scan the cell.
+  if (!(skin > 0) || !(r + skin < pad_ * (1 - 1e-9))) {
+    contacts(wall, x, r, out);
+    return;
+  }
+  const Vec3 p = to_body(x);
+  bool valid = e.id == id && e.gen == gen_;
+  if (valid) {
+    // |p - ref| + max(0, r - r_ref) <= skin, with a margin for the round-off of the distances.
+    const double room = skin * (1 - 1e-9) - std::max(0.0, r - e.r_ref);
+    valid = room > 0 && norm2(p - e.ref) <= room * room;
+  }
+  if (!valid) {
+    e.id = id;
+    e.gen = gen_;
+    e.ref = p;
+    e.r_ref = r;
+    e.n = 0;
+    const long c = cell_of(p);
+    if (c >= 0) {
+      const double R = (r + skin) * (1 + 1e-9), R2 = R * R;
+      for (int q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
+        const int t = cell_tris_[q];
+        const double dn = dot(tri_n_[t], p) - tri_off_[t];
+        if (dn * dn >= R2) continue;
+        const auto& tri = mesh.triangles[t];
+        const ClosestPoint cp = closest_point_on_triangle(p, mesh.vertices[tri[0]], mesh.vertices[tri[1]], mesh.vertices[tri[2]]);
+        if (norm2(p - cp.point) >= R2) continue;
+        if (e.n == MeshCandidates::kMax) {
+          e.n = MeshCandidates::kOverflow;
+          break;
+        }
+        e.tri[e.n++] = t;
+      }
+    }
+  }
+  if (e.n == 0) return;
+  if (e.n == MeshCandidates::kOverflow) {
+    const long c = cell_of(p);
+    if (c >= 0) narrow_phase(wall, p, r, cell_tris_.data() + cell_start_[c], cell_start_[c + 1] - cell_start_[c], out);
+    return;
+  }
+  narrow_phase(wall, p, r, e.tri, e.n, out);
+}
+
+void MeshWall::narrow_phase(int wall, const Vec3& p, double r, const int* tris, int count, WallContactList& out) const {
   // Narrow phase: closest feature of every nearby triangle.
   struct Hit {
     std::int64_t key;
@@ -125,8 +187,8 @@ void MeshWall::contacts(int wall, const Vec3& x, double r, WallContactList& out)
   Hit* hits = store.h;
   int nh = 0;
   const double r2 = r * r;
-  for (int q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
-    const int t = cell_tris_[q];
+  for (int q = 0; q < count; ++q) {
+    const int t = tris[q];
     const double dn = dot(tri_n_[t], p) - tri_off_[t];
     if (dn * dn >= r2) continue;  // farther than r from the triangle's plane
     const auto& tri = mesh.triangles[t];

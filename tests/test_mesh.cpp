@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <random>
 
 #include "granulate/dem/granulator.hpp"
 #include "granulate/dem/mesh.hpp"
@@ -235,4 +236,113 @@ TEST(Mesh, ASpeedChangeKeepsTheAngleContinuousAndTurnsAtTheNewRate) {
   w.set_speed(3 * M_PI, 0.5);
   w.set_time(0.6);
   EXPECT_NEAR(w.angle(), 4 * M_PI * 0.2 + M_PI * 0.2 + 3 * M_PI * 0.1, 1e-12);
+}
+
+namespace {
+
+/// Fan of n triangles around the origin in the plane z = 0: its centre vertex is shared by all n.
+TriMesh flat_fan_n(double L, int n) {
+  TriMesh m;
+  m.vertices.push_back({0, 0, 0});
+  for (int k = 0; k < n; ++k) m.vertices.push_back({L * std::cos(2 * M_PI * k / n), L * std::sin(2 * M_PI * k / n), 0});
+  for (int k = 0; k < n; ++k) m.triangles.push_back({0, 1 + k, 1 + (k + 1) % n});
+  return m;
+}
+
+/// Compares every field of two wall contact lists exactly (the cached query must not change a bit).
+void expect_same_contacts(const WallContactList& a, const WallContactList& b, const std::string& where) {
+  ASSERT_EQ(a.n, b.n) << where;
+  EXPECT_EQ(a.overflow, b.overflow) << where;
+  for (int c = 0; c < a.n; ++c) {
+    const WallContact &x = a.items[c], &y = b.items[c];
+    EXPECT_EQ(x.wall, y.wall) << where;
+    EXPECT_EQ(x.feature, y.feature) << where;
+    EXPECT_EQ(x.delta, y.delta) << where;
+    EXPECT_EQ(x.point.x, y.point.x) << where;
+    EXPECT_EQ(x.point.y, y.point.y) << where;
+    EXPECT_EQ(x.point.z, y.point.z) << where;
+    EXPECT_EQ(x.normal.x, y.normal.x) << where;
+    EXPECT_EQ(x.normal.z, y.normal.z) << where;
+    EXPECT_EQ(x.wall_velocity.x, y.wall_velocity.x) << where;
+    EXPECT_EQ(x.wall_velocity.y, y.wall_velocity.y) << where;
+  }
+}
+
+/// Random walks of spheres near a mesh: contacts_cached must give exactly what the cell scan gives, at
+/// every step, through moves within and beyond the skin, radius growth, a new particle in a slot, and a
+/// re-prepared grid. Returns the number of candidate refreshes per query (the cache must be reused); counts
+/// the queries that took the overflow path (more than MeshCandidates::kMax triangles near) in `overflows`.
+double walk_and_compare(MeshWall& w, double r0, double box, double step_len, int steps, long& overflows) {
+  overflows = 0;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  constexpr int kParticles = 64;
+  std::vector<Vec3> x(kParticles);
+  std::vector<double> r(kParticles, r0);
+  std::vector<std::int64_t> id(kParticles);
+  std::vector<MeshCandidates> cand(kParticles);
+  for (int k = 0; k < kParticles; ++k) {
+    x[k] = {box * u(rng), box * u(rng), w.mesh.bbox_min().z + (w.mesh.bbox_max().z - w.mesh.bbox_min().z + 2 * r0) * 0.5 * (1 + u(rng)) - r0};
+    id[k] = k;
+  }
+  long refreshes = 0, queries = 0, touching = 0;
+  for (int s = 0; s < steps; ++s) {
+    w.set_time(1e-4 * s);
+    if (s == steps / 2) w.prepare(r0 * 1.5);  // a re-grid (particles grown): every entry is stale
+    for (int k = 0; k < kParticles; ++k) {
+      x[k] += Vec3{u(rng), u(rng), u(rng)} * step_len;
+      if (s % 97 == 13 && k % 5 == 0) x[k] += Vec3{u(rng), u(rng), u(rng)} * (10 * step_len);  // a jump
+      if (s % 50 == 7 && k % 7 == 0) r[k] = std::min(r[k] * 1.02, r0 * 1.5);  // growth
+      if (s % 211 == 5 && k % 9 == 0) id[k] += 1000;  // another particle in this slot
+      WallContactList a, b;
+      w.contacts(0, x[k], r[k], a);
+      const Vec3 before = cand[k].ref;
+      const std::int64_t id_before = cand[k].id;
+      w.contacts_cached(0, x[k], r[k], id[k], cand[k], b);
+      if (!(cand[k].ref == before) || cand[k].id != id_before) ++refreshes;
+      ++queries;
+      touching += a.n > 0;
+      overflows += cand[k].n == MeshCandidates::kOverflow;
+      expect_same_contacts(a, b, "step " + std::to_string(s) + ", particle " + std::to_string(k));
+      if (::testing::Test::HasFailure()) return 0;
+    }
+  }
+  EXPECT_GT(touching, queries / 20) << "the walk must touch the mesh often enough to test anything";
+  return double(refreshes) / double(queries);
+}
+
+}  // namespace
+
+TEST(Mesh, CachedCandidatesGiveTheCellScansContactsOnAFan) {
+  // A fan of 16 triangles (its centre vertex shared by more than MeshCandidates::kMax): face, edge and
+  // vertex contacts, and the overflow path at the centre.
+  const double r = 1e-3;
+  MeshWall w;
+  w.name = "fan";
+  w.mesh = flat_fan_n(0.01, 16);
+  w.candidate_skin = 2.5e-4;
+  w.prepare(r);
+  long overflows = 0;
+  const double per_query = walk_and_compare(w, r, 0.006, 6e-5, 600, overflows);
+  std::printf("fan: %.3f candidate refreshes per query, %ld queries by the overflow path\n", per_query, overflows);
+  EXPECT_GT(overflows, 0);
+  EXPECT_LT(per_query, 0.25);
+}
+
+TEST(Mesh, CachedCandidatesGiveTheCellScansContactsOnATurningImpeller) {
+  // The generated impeller turning at 443 rpm: the body-frame motion (rotation) refreshes entries too.
+  const double r = 2e-3;
+  ImpellerConfig im;
+  MeshWall w;
+  w.name = "impeller";
+  w.mesh = make_impeller_mesh(im);
+  w.rotating = true;
+  w.omega = 443 * 2 * M_PI / 60;
+  w.start_time = 0;
+  w.candidate_skin = 5e-4;
+  w.prepare(r);
+  long overflows = 0;
+  const double per_query = walk_and_compare(w, r, 0.05, 5e-5, 400, overflows);
+  std::printf("impeller: %.3f candidate refreshes per query\n", per_query);
+  EXPECT_LT(per_query, 0.5);
 }

@@ -275,6 +275,11 @@ class System {
   double fast_max_ov_ = 0;
   long long fast_pw_ = 0;
   std::vector<std::vector<ContactEvent>> event_buffers_;  // one per thread, concatenated in thread order
+  /// Per particle and mesh (index k * meshes.size() + w), the mesh triangles near it (contacts_cached).
+  /// A cache: results never depend on it, so it is neither checkpointed nor kept in order on compaction
+  /// (each entry names its particle's id and is refreshed when that does not match).
+  std::vector<MeshCandidates> wall_cand_;
+  void size_wall_cache();
   std::vector<std::uint8_t> no_pair_;  // particles whose mutual pairs are not listed (droplets)
   void build_list();
   bool initialized_ = false;

@@ -69,6 +69,22 @@ struct CylinderWall {
   }
 };
 
+/// One particle's nearby triangles of one mesh, kept between steps (System keeps one per particle and
+/// mesh; MeshWall::contacts_cached). They are every triangle within r_ref + skin of the body-frame
+/// position `ref`, in ascending index: while the particle stays within skin - max(0, r - r_ref) of ref
+/// (in the mesh's body frame, so a turning mesh counts), every triangle it can touch is among them, and
+/// the contacts found from them are the ones, in the same order, that a scan of the whole cell finds.
+struct MeshCandidates {
+  static constexpr int kMax = 12;
+  static constexpr int kOverflow = kMax + 1;  // more than kMax near: scan the cell at every step
+  Vec3 ref;                 // body frame, m
+  double r_ref = 0;         // radius at the refresh, m
+  std::int64_t id = -1;     // the particle the entry was made for; -1: none
+  std::uint32_t gen = 0;    // MeshWall::generation() it was made under
+  std::int32_t n = 0;       // triangles held, or kOverflow
+  std::int32_t tri[kMax];
+};
+
 /// Triangle mesh wall with a uniform broad-phase grid built in the mesh's own (body) frame, so a rotating
 /// mesh never needs its grid rebuilt: particle positions are rotated into the body frame instead.
 class MeshWall {
@@ -87,8 +103,13 @@ class MeshWall {
   /// Changes the rotation speed to `new_omega` (rad/s) at time t, the angle continuous.
   void set_speed(double new_omega, double t);
 
+  /// Skin of the per-particle candidate triangles (contacts_cached), m; 0 turns the cache off. Set before
+  /// prepare(), which sizes the grid to hold r_max + candidate_skin.
+  double candidate_skin = 0;
   /// Builds topology and the broad-phase grid for particles of radius up to r_max.
   void prepare(double r_max);
+  /// Counts prepare() calls: a candidate entry made under another grid is stale.
+  std::uint32_t generation() const { return gen_; }
   /// The r_max of the last prepare(): particles (and bridges) reaching farther may miss triangles.
   double reach() const { return reach_; }
   /// Sets the pose for time t (angle and angular velocity).
@@ -97,6 +118,11 @@ class MeshWall {
   Vec3 angular_velocity() const { return axis * omega_now_; }
   /// Contacts of sphere (x, r) with the mesh; a contact on a shared edge or vertex is reported once.
   void contacts(int wall, const Vec3& x, double r, WallContactList& out) const;
+  /// The same contacts, in the same order, as contacts(): tested only against the particle's candidate
+  /// triangles `c`, which are refreshed from the cell grid when the particle (id) has moved (or grown)
+  /// beyond candidate_skin since they were found. Most particles touch no wall and have no candidates: a
+  /// step then costs one rotation and one distance test, not a scan of the cell (docs/performance.md).
+  void contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& c, WallContactList& out) const;
   /// Current lab-frame vertex positions (for output).
   std::vector<Vec3> lab_vertices() const;
   Vec3 to_lab(const Vec3& pb) const { return rotating ? axis_point + rot(pb - axis_point, c_, s_) : pb; }
@@ -106,8 +132,13 @@ class MeshWall {
   Vec3 rot(const Vec3& v, double c, double s) const {
     return v * c + cross(axis, v) * s + axis * (dot(axis, v) * (1 - c));
   }
+  /// Contacts of the sphere (body-frame p, r) with the `count` triangles `tris` (ascending).
+  void narrow_phase(int wall, const Vec3& p, double r, const int* tris, int count, WallContactList& out) const;
+  /// Index of the cell holding body-frame p, or -1 outside the grid (then no triangle is within pad_).
+  long cell_of(const Vec3& p) const;
   double angle_ = 0, omega_now_ = 0, c_ = 1, s_ = 0;
-  double reach_ = 0;
+  double reach_ = 0, pad_ = 0;
+  std::uint32_t gen_ = 0;
   Vec3 lo_;
   double cell_ = 1;
   int nx_ = 0, ny_ = 0, nz_ = 0;
