@@ -10,9 +10,15 @@ namespace granulate::dem {
 void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, double skin_, const std::uint8_t* no_pair) {
   skin = skin_;
   const std::size_t n = x.size();
-  std::vector<int> old_offset = std::move(offset), old_j = std::move(j);
-  std::vector<Vec3> old_xi = std::move(xi);
-  std::vector<std::uint8_t> old_active = std::move(active);
+  // The previous list goes to the old_* buffers (their storage is reused for the new list next build).
+  std::swap(offset, old_offset_);
+  std::swap(j, old_j_);
+  std::swap(xi, old_xi_);
+  std::swap(active, old_active_);
+  const std::vector<int>& old_offset = old_offset_;
+  const std::vector<int>& old_j = old_j_;
+  const std::vector<Vec3>& old_xi = old_xi_;
+  const std::vector<std::uint8_t>& old_active = old_active_;
   offset.assign(n + 1, 0);
   j.clear();
   xi.clear();
@@ -37,71 +43,97 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
   while ((ext.x / cell + 1) * (ext.y / cell + 1) * (ext.z / cell + 1) > 8.0 * n + 1000) cell *= 1.5;
   const int nx = int(ext.x / cell) + 1, ny = int(ext.y / cell) + 1, nz = int(ext.z / cell) + 1;
   const std::size_t ncell = std::size_t(nx) * ny * nz;
-  std::vector<int> cid(n), start(ncell + 1, 0), sorted(n);
+  // Scratch kept between builds (no allocation per build once sized).
+  cid_.resize(n);
+  sorted_.resize(n);
+  xs_.resize(n);
+  rs_.resize(n);
+  start_.assign(ncell + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
     const int cx = std::min(nx - 1, int((x[i].x - lo.x) / cell)), cy = std::min(ny - 1, int((x[i].y - lo.y) / cell)),
               cz = std::min(nz - 1, int((x[i].z - lo.z) / cell));
-    cid[i] = int((std::size_t(cz) * ny + cy) * nx + cx);
-    ++start[cid[i] + 1];
+    cid_[i] = int((std::size_t(cz) * ny + cy) * nx + cx);
+    ++start_[cid_[i] + 1];
   }
-  for (std::size_t c = 0; c < ncell; ++c) start[c + 1] += start[c];
-  {
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) sorted[fill[cid[i]]++] = int(i);  // ascending i within a cell
+  for (std::size_t c = 0; c < ncell; ++c) start_[c + 1] += start_[c];
+  fill_.assign(start_.begin(), start_.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) {  // ascending i within a cell
+    const int q = fill_[cid_[i]]++;
+    sorted_[q] = int(i);
+    // Positions and radii in cell order: the search below reads each neighbour cell as one contiguous run.
+    xs_[q] = x[i];
+    rs_[q] = r[i];
   }
 
   // Each thread fills the partner lists of a contiguous block of particles; blocks are concatenated in order,
   // so the list does not depend on the thread count.
   const int nthreads = n >= kMinParallel ? omp_get_max_threads() : 1;
-  std::vector<std::vector<int>> part_j(nthreads);
-  std::vector<std::vector<int>> part_count(nthreads);
+  if (int(part_j_.size()) < nthreads) {
+    part_j_.resize(nthreads);
+    part_count_.resize(nthreads);
+  }
   std::vector<std::size_t> block_lo(nthreads + 1);
   for (int t = 0; t <= nthreads; ++t) block_lo[t] = n * t / nthreads;
 #pragma omp parallel num_threads(nthreads)
   {
     const int t = omp_get_thread_num();
-    auto& pj = part_j[t];
-    auto& pc = part_count[t];
-    std::vector<int> cand;
+    auto& pj = part_j_[t];
+    auto& pc = part_count_[t];
+    pj.clear();
+    pc.clear();
+    int cand[512];
+    std::vector<int> cand_big;  // (only if a particle has more than 512 partners: huge radius ratios)
     for (std::size_t i = block_lo[t]; i < block_lo[t + 1]; ++i) {
-      cand.clear();
-      const int c = cid[i];
+      int nc = 0;
+      cand_big.clear();
+      const int c = cid_[i];
       const int cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
+      const Vec3 xi_ = x[i];
+      const double ri = r[i];
+      const bool npi = no_pair && no_pair[i];
+      // The cells cx-1 .. cx+1 of one row are consecutive, so their particles are one run of sorted_.
+      const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, nx - 1);
       for (int dz = -1; dz <= 1; ++dz) {
         const int z = cz + dz;
         if (z < 0 || z >= nz) continue;
         for (int dy = -1; dy <= 1; ++dy) {
           const int y = cy + dy;
           if (y < 0 || y >= ny) continue;
-          for (int dx = -1; dx <= 1; ++dx) {
-            const int xx = cx + dx;
-            if (xx < 0 || xx >= nx) continue;
-            const std::size_t cc = (std::size_t(z) * ny + y) * nx + xx;
-            for (int q = start[cc]; q < start[cc + 1]; ++q) {
-              const int k = sorted[q];
-              if (k <= int(i)) continue;
-              if (no_pair && no_pair[i] && no_pair[k]) continue;
-              const double cut = r[i] + r[k] + skin;
-              if (norm2(x[i] - x[k]) < cut * cut) cand.push_back(k);
-            }
+          const std::size_t row = (std::size_t(z) * ny + y) * nx;
+          const int q0 = start_[row + x0], q1 = start_[row + x1 + 1];
+          for (int q = q0; q < q1; ++q) {
+            const int k = sorted_[q];
+            if (k <= int(i)) continue;
+            const double cut = ri + rs_[q] + skin;
+            if (norm2(xi_ - xs_[q]) >= cut * cut) continue;
+            if (npi && no_pair[k]) continue;
+            if (nc < 512) cand[nc++] = k;
+            else cand_big.push_back(k);
           }
         }
       }
-      std::sort(cand.begin(), cand.end());
-      pc.push_back(int(cand.size()));
-      pj.insert(pj.end(), cand.begin(), cand.end());
+      if (!cand_big.empty()) {
+        cand_big.insert(cand_big.end(), cand, cand + nc);
+        std::sort(cand_big.begin(), cand_big.end());
+        pc.push_back(int(cand_big.size()));
+        pj.insert(pj.end(), cand_big.begin(), cand_big.end());
+        continue;
+      }
+      std::sort(cand, cand + nc);
+      pc.push_back(nc);
+      pj.insert(pj.end(), cand, cand + nc);
     }
   }
   std::size_t total = 0;
-  for (int t = 0; t < nthreads; ++t) total += part_j[t].size();
+  for (int t = 0; t < nthreads; ++t) total += part_j_[t].size();
   j.reserve(total);
   std::size_t i = 0;
   for (int t = 0; t < nthreads; ++t) {
-    for (int cnt : part_count[t]) {
+    for (int cnt : part_count_[t]) {
       offset[i + 1] = offset[i] + cnt;
       ++i;
     }
-    j.insert(j.end(), part_j[t].begin(), part_j[t].end());
+    j.insert(j.end(), part_j_[t].begin(), part_j_[t].end());
   }
   xi.assign(j.size(), Vec3{});
   active.assign(j.size(), 0);

@@ -65,6 +65,15 @@ class PairList {
   void carry_history(const std::vector<int>& old_offset, const std::vector<int>& old_j, const std::vector<Vec3>& old_xi,
                      const std::vector<std::uint8_t>& old_active);
   void build_incidence(std::size_t n);
+  // Build scratch, kept to avoid allocating per build: cell of each particle, cell starts, particles in
+  // cell order with their positions and radii, per-thread partner runs.
+  std::vector<int> cid_, start_, fill_, sorted_;
+  std::vector<int> old_offset_, old_j_;
+  std::vector<Vec3> old_xi_;
+  std::vector<std::uint8_t> old_active_;
+  std::vector<Vec3> xs_;
+  std::vector<double> rs_;
+  std::vector<std::vector<int>> part_j_, part_count_;
   std::vector<HistoryEntry> pending_;  // history waiting for the next build (after remap / restore)
   bool has_pending_ = false;
 };
