@@ -248,9 +248,12 @@ void PairList::remap(const std::vector<int>& map) {
   for (auto e : h) {
     const int a = map[e.i], b = map[e.j];
     if (a < 0 || b < 0) continue;
-    HistoryEntry m = e;  // order is preserved by compaction, so a < b
+    HistoryEntry m = e;
     m.i = std::min(a, b);
     m.j = std::max(a, b);
+    // The spring is i's displacement against j: a pair whose members change places (a permutation,
+    // System::reorder_particles; compaction keeps a < b) keeps it from the other side.
+    if (a > b) m.xi = -e.xi;
     out.push_back(m);
   }
   offset.clear();

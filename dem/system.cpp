@@ -234,6 +234,75 @@ void System::build_list() {
   force_rebuild_ = false;
 }
 
+namespace {
+/// Spreads the low 21 bits of v to every third bit (Morton interleave).
+std::uint64_t spread3(std::uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 32) & 0x1f00000000ffffull;
+  v = (v | v << 16) & 0x1f0000ff0000ffull;
+  v = (v | v << 8) & 0x100f00f00f00f00full;
+  v = (v | v << 4) & 0x10c30c30c30c30c3ull;
+  v = (v | v << 2) & 0x1249249249249249ull;
+  return v;
+}
+}  // namespace
+
+void System::reorder_particles() {
+  // Why: the slots otherwise keep the order in which particles were made, and mixing spreads neighbours
+  // over all of memory: the pair pass reads its partners from anywhere, and each thread's block of slots
+  // is spread over the whole bed, so most of what one thread reads the other thread wrote in the pass
+  // before (cache lines moving between cores every step). In Morton order of the pair grid's cells,
+  // neighbours sit in nearby slots and a block of slots is a compact region (docs/performance.md
+  // "Particle order").
+  const std::size_t n = p.size();
+  if (sort_interval <= 0 || n < kMinParallel || step_count % sort_interval != 0) return;
+  double rmax = 0;
+  Vec3 lo = p.x[0];
+  for (std::size_t i = 0; i < n; ++i) {
+    rmax = std::max(rmax, p.r[i]);
+    lo = {std::min(lo.x, p.x[i].x), std::min(lo.y, p.x[i].y), std::min(lo.z, p.x[i].z)};
+  }
+  // Cells of one diameter, not the list's (diameter + skin): the order then does not depend on the skin,
+  // and runs with different skins stay bit-identical.
+  const double cell = 2 * rmax;
+  if (!(cell > 0) || !std::isfinite(cell) || !isfinite(lo)) return;  // (a bad state is reported by the step's checks)
+  std::vector<std::pair<std::uint64_t, std::size_t>> key(n);
+  auto cell_of = [&](double v, double l) {
+    const double c = std::floor((v - l) / cell);
+    return std::uint64_t(c > 0 ? (c < 2097151 ? c : 2097151) : 0);
+  };
+  for (std::size_t i = 0; i < n; ++i)
+    key[i] = {spread3(cell_of(p.x[i].x, lo.x)) | spread3(cell_of(p.x[i].y, lo.y)) << 1 | spread3(cell_of(p.x[i].z, lo.z)) << 2, i};
+  std::sort(key.begin(), key.end());  // (key, slot): a strict order, the same on every run
+  std::vector<std::size_t> order(n);
+  bool identity = true;
+  for (std::size_t k = 0; k < n; ++k) {
+    order[k] = key[k].second;
+    identity = identity && order[k] == k;
+  }
+  if (identity) return;
+  std::vector<int> map(n);
+  for (std::size_t k = 0; k < n; ++k) map[order[k]] = int(k);
+  list.remap(map);  // the pair history, renumbered (i < j), waits for the rebuild below
+  p.permute(order);
+  wall_hist.permute(order);
+  if (wall_cand_.size() == n * meshes.size()) {
+    std::vector<MeshCandidates> out(wall_cand_.size());
+    const std::size_t nm = meshes.size();
+    for (std::size_t k = 0; k < n; ++k)
+      for (std::size_t w = 0; w < nm; ++w) out[k * nm + w] = wall_cand_[order[k] * nm + w];
+    wall_cand_.swap(out);
+  }
+  if (wet.enabled) wet.permute(order, map);
+  for (ContactEvent& e : contact_events) {  // (the last step's, already read by the observers)
+    if (e.i >= 0) e.i = map[std::size_t(e.i)];
+    if (e.j >= 0) e.j = map[std::size_t(e.j)];
+    if (e.i > e.j && e.j >= 0) std::swap(e.i, e.j), std::swap(e.id_i, e.id_j);
+  }
+  force_rebuild_ = true;
+  ++reorders_;
+}
+
 void System::size_wall_cache() {
   // Entries past a removal belong to other particles now; their id tells, and they refresh.
   const std::size_t want = p.size() * meshes.size();
@@ -391,13 +460,16 @@ void System::compute_forces() {
   // ---- pass 2: per particle, gather pair results in fixed order, then walls -----------------------------
   size_wall_cache();
   WallTally wsum;
-  // Dynamic chunks: the walls' work sits with the particles near them (a floor layer, the impeller), which
-  // a static split by index gives to one thread; every result is per particle and the reductions are
+  // Static, as the kicks: each thread gathers the forces of the slots it kicks, so p.f, p.t stay in its
+  // cache; with the slots in Morton order (reorder_particles) a thread's slots are one region of the bed
+  // and most pair results it reads it wrote itself in pass 1. (Dynamic chunks of 64, chosen when the slots
+  // were in creation order to spread the wall work, moved every result between the cores: 1.6x slower at
+  // 2 threads, docs/performance.md "Particle order".) Every result is per particle and the reductions are
   // order-free, so the outcome does not depend on the schedule.
 #pragma omp parallel if (parallel)
   {
   WallTally wt;
-#pragma omp for schedule(dynamic, 64)
+#pragma omp for schedule(static)
   for (std::size_t k = 0; k < n; ++k) {
     if (fast && fast[k]) continue;  // a droplet: its forces come from the sub-cycle
     Vec3 F = gravity * p.m[k], T{};
@@ -581,6 +653,7 @@ void System::report_bad(std::size_t i) const {
 
 void System::step() {
   if (!initialized_) initialize();
+  reorder_particles();
   if (substeps > 1) {
     step_multirate();
     return;

@@ -411,6 +411,26 @@ void WetModel::compact(const std::vector<char>& keep, const std::vector<int>& ma
   incidence_stale = true;
 }
 
+void WetModel::permute(const std::vector<std::size_t>& order, const std::vector<int>& map) {
+  L.permute(order);
+  for (Bridge& b : bridges) {
+    b.i = map[b.i];
+    if (b.j < 0) continue;  // a wall bridge
+    b.j = map[b.j];
+    if (b.i > b.j) {  // keep i < j: i's side becomes j's
+      std::swap(b.i, b.j);
+      std::swap(b.wi, b.wj);
+      std::swap(b.bi, b.bj);
+      std::swap(b.ti, b.tj);
+      b.fi = -b.fi;
+    }
+  }
+  // Bridges in the order of their particles too (by i, then j; a wall bridge, j < 0, first): the bridge
+  // passes then stream through the bridges of each thread's region (docs/performance.md "Particle order").
+  std::stable_sort(bridges.begin(), bridges.end(), [](const Bridge& x, const Bridge& y) { return x.i != y.i ? x.i < y.i : x.j < y.j; });
+  incidence_stale = true;
+}
+
 bool WetModel::spray(Particles& p, std::int64_t& next_id, const Vec3& gravity, double time, const WallTouchQuery& touches_wall) {
   if (nozzles.empty()) return false;
   const double t0 = omp_get_wtime();

@@ -2,6 +2,8 @@
 // each against an independent calculation.
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include <omp.h>
 
 #include <cmath>
@@ -331,6 +333,55 @@ TEST(WetDem, BitIdenticalAcrossThreadsAndThroughACheckpoint) {
   EXPECT_GT(a.wet.bridges_formed, 5);
   expect_identical(a, b);
   expect_identical(a, r);
+}
+
+TEST(WetDem, ReorderingTheSlotsKeepsThreadAndResumeIdentityAndThePhysics) {
+  // neighbor.sort_interval: the slots are put in Morton order every 37 steps (the default is 1000; this
+  // scene reorders ~200 times). Bit-identity across thread counts and through a checkpoint holds, and
+  // the physics are those of the unsorted run: every particle, found by id, where the run that never
+  // reorders has it, up to the round-off of the changed summation order that the contacts amplify.
+  SceneConfig c = mini_wet_granulator();
+  c.neighbor.sort_interval = 37;
+  System a, b, r;
+  run_threads_and_resume(c, "wet-sorted.ck", a, b, r);
+  bool reordered = false;
+  for (std::size_t k = 1; k < a.p.size(); ++k) reordered = reordered || a.p.id[k] < a.p.id[k - 1];
+  std::printf("measured: mini wet granulator, sort_interval 37, at 0.02 s: %lld reorderings, %zu elements, %lld absorbed, %lld bridges formed\n",
+              a.reorders(), a.p.size(), a.wet.absorbed, a.wet.bridges_formed);
+  EXPECT_GT(a.reorders(), 100);
+  EXPECT_TRUE(reordered) << "the slots must be out of id order";
+  EXPECT_GT(a.wet.bridges_formed, 5);
+  EXPECT_LT(std::fabs(a.wet_balance().water_error), 1e-12);
+  expect_identical(a, b);
+  expect_identical(a, r);
+
+  // Against the run that never reorders, over the same 0.02 s.
+  SceneConfig c0 = c;
+  c0.neighbor.sort_interval = 0;
+  System s = make(c), u = make(c0);
+  s.advance_to(0.02);
+  u.advance_to(0.02);
+  ASSERT_GT(s.reorders(), 100);
+  ASSERT_EQ(u.reorders(), 0);
+  ASSERT_EQ(s.p.size(), u.p.size());
+  std::map<std::int64_t, std::size_t> at;
+  for (std::size_t k = 0; k < u.p.size(); ++k) at[u.p.id[k]] = k;
+  double dx = 0, dl = 0;
+  for (std::size_t k = 0; k < s.p.size(); ++k) {
+    const auto it = at.find(s.p.id[k]);
+    ASSERT_NE(it, at.end());
+    dx = std::max(dx, norm(s.p.x[k] - u.p.x[it->second]));
+    dl = std::max(dl, std::fabs(s.wet.L.ew[k] - u.wet.L.ew[it->second]));
+  }
+  std::printf("measured: sorted against unsorted at 0.02 s: largest position difference %.3e m, external liquid %.3e kg; bridges %zu and %zu, absorbed %lld and %lld\n",
+              dx, dl, s.wet.bridges.size(), u.wet.bridges.size(), s.wet.absorbed, u.wet.absorbed);
+  // The same discrete history (bridges, absorptions: equal counts above) and continuous amounts equal to
+  // round-off grown over 7387 steps: positions within 5e-6 of a radius, liquid within 1e-5 of a droplet.
+  EXPECT_LT(dx, 1e-8);
+  EXPECT_LT(dl, 1e-5 * s.wet.nozzles[0].droplet_mass);
+  EXPECT_EQ(s.wet.bridges.size(), u.wet.bridges.size());
+  EXPECT_EQ(s.wet.absorbed, u.wet.absorbed);
+  EXPECT_EQ(s.wet.bridges_formed, u.wet.bridges_formed);
 }
 
 TEST(WetDem, ReferenceSystemsLoadWithTheThesisNumbers) {

@@ -112,9 +112,11 @@ struct ContactConfig {
 
 struct NeighborConfig {
   double skin = 0.0006;  // m
+  long long sort_interval = 1000;  // steps
   template <class V>
   void describe(V& v) {
     v.num("skin", skin, Spec("Verlet-list skin; the list is rebuilt when a particle has moved skin/2").unit("m").gt(0));
+    v.integer("sort_interval", sort_interval, Spec("Steps between reorderings of the particles' slots along a space-filling curve, at every step number divisible by it (memory locality, and each thread's particles in one region: docs/performance.md \"Particle order\"); 0 = never. Scenes under 512 particles are never reordered").ge(0));
   }
 };
 

@@ -48,7 +48,8 @@ class PairList {
   /// skin/2: a pair that was not listed (farther apart than r_i + r_j + skin) cannot have come into contact
   /// before that.
   bool needs_rebuild(const std::vector<Vec3>& x) const;
-  /// Renumbers after particle removal (map old -> new, -1 removed); the list must be rebuilt afterwards.
+  /// Renumbers after particle removal or a permutation of the slots (map old -> new, -1 removed); the
+  /// list must be rebuilt afterwards.
   void remap(const std::vector<int>& map);
   /// History of every pair in contact (or holding a spring): (i, j, xi, in contact) for checkpoints, and
   /// its restoration. Carrying "in contact" matters for contact events: a contact whose spring is zero

@@ -21,6 +21,14 @@ struct FieldInfo {
   const char* unit;
 };
 
+/// v[k] <- v[order[k]] (order a permutation of the slots: the reordering of every per-particle array).
+template <class T>
+void permute_array(std::vector<T>& v, const std::vector<std::size_t>& order) {
+  std::vector<T> out(v.size());
+  for (std::size_t k = 0; k < order.size(); ++k) out[k] = v[order[k]];
+  v.swap(out);
+}
+
 /// Keeps the entries with keep[i] != 0, in order (the compaction of every per-particle array).
 template <class T>
 void compact_array(std::vector<T>& v, const std::vector<char>& keep) {
@@ -79,6 +87,10 @@ struct Particles {
     mat[k] = material; id[k] = pid;
   }
   /// Keeps the particles with keep[i] != 0, in order; returns the old-to-new index map (-1 = removed).
+  /// Slot k takes the particle of slot order[k] (a permutation), every array alike.
+  void permute(const std::vector<std::size_t>& order) {
+    fields([&](const FieldInfo&, auto& a) { permute_array(a, order); });
+  }
   std::vector<int> compact(const std::vector<char>& keep) {
     std::vector<int> map(size(), -1);
     int k = 0;

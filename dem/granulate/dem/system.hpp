@@ -58,6 +58,20 @@ struct WallHistory {
     xi.resize(n * kSlots, Vec3{});
     force.resize(n * kSlots, Vec3{});
   }
+  /// Particle slot k takes the contact slots of particle order[k] (Particles::permute).
+  void permute(const std::vector<std::size_t>& order) {
+    auto blocks = [&](auto& a) {
+      std::vector<typename std::decay_t<decltype(a)>::value_type> out(a.size());
+      for (std::size_t k = 0; k < order.size(); ++k)
+        for (int s = 0; s < kSlots; ++s) out[k * kSlots + s] = a[order[k] * kSlots + s];
+      a.swap(out);
+    };
+    blocks(wall);
+    blocks(feature);
+    blocks(xi);
+    blocks(force);
+    blocks(torque);
+  }
   /// Moves particle i's slots to map[i] (map from Particles::compact; -1 = removed) and shrinks to n.
   void compact(const std::vector<int>& map, std::size_t n) {
     for (std::size_t i = 0; i < map.size(); ++i) {
@@ -147,6 +161,8 @@ class System {
   /// step. 1: every particle at dt (the reference scheme).
   int substeps = 1;
   double skin = 5e-4;
+  /// Steps between reorderings of the slots along a space-filling curve (reorder_particles); 0 = never.
+  long long sort_interval = 0;
   double max_speed = 50, max_overlap_ratio = 0.5;
   bool has_domain = false;
   double bowl_height = 0, bowl_radius = 0;  // the granulator's, when built in (diagnostic bins)
@@ -280,6 +296,18 @@ class System {
   /// (each entry names its particle's id and is refreshed when that does not match).
   std::vector<MeshCandidates> wall_cand_;
   void size_wall_cache();
+  /// At a step number divisible by sort_interval (and 512 particles or more): the slots in Morton order
+  /// of the pair grid's cells, every per-particle array, the pair and wall histories, the bridges and the
+  /// candidate cache with them. Depends only on the state and the step number: the same for any thread
+  /// count and through a checkpoint.
+  void reorder_particles();
+  long long reorders_ = 0;
+
+ public:
+  /// Reorderings of the slots so far (reorder_particles).
+  long long reorders() const { return reorders_; }
+
+ private:
   std::vector<std::uint8_t> no_pair_;  // particles whose mutual pairs are not listed (droplets)
   void build_list();
   bool initialized_ = false;

@@ -104,6 +104,9 @@ struct LiquidState {
     if (b.j >= 0) { ew[b.j] += b.wj; eb[b.j] += b.bj; bridged[b.j] -= b.wj + b.bj; }
   }
   /// Keeps the particles with keep[i] != 0, in order (as Particles::compact).
+  void permute(const std::vector<std::size_t>& order) {
+    fields([&](const FieldInfo&, auto& a) { permute_array(a, order); });
+  }
   void compact(const std::vector<char>& keep) {
     fields([&](const FieldInfo&, auto& a) { compact_array(a, keep); });
   }
@@ -219,6 +222,9 @@ struct WetModel {
   /// After Particles::compact(keep) returned `map` (old slot to new, -1 removed): the liquid state and the
   /// bridges follow.
   void compact(const std::vector<char>& keep, const std::vector<int>& map);
+  /// The particles' slots were permuted (slot k holds the particle of slot order[k]; map = its inverse):
+  /// the liquid follows, and each pair bridge is renumbered with i < j again (its sides swapped with it).
+  void permute(const std::vector<std::size_t>& order, const std::vector<int>& map);
   /// Inserts the droplets the nozzles owe at `time` into p (ids from next_id, at rest forces = weight);
   /// returns true when any was inserted (the caller grows its per-particle structures and rebuilds pairs).
   bool spray(Particles& p, std::int64_t& next_id, const Vec3& gravity, double time, const WallTouchQuery& touches_wall);
