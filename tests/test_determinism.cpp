@@ -66,6 +66,7 @@ TEST(Determinism, BitIdenticalAcrossThreadCountsAndSkins) {
   EXPECT_GT(a.diagnostics().pp_contacts, 100);  // the scene is not trivial
   EXPECT_GT(a.diagnostics().pw_contacts, 50);
   EXPECT_NE(a.list.builds, d.list.builds);
+  EXPECT_GE(a.reorders(), 2);  // the slots were put in spatial order (neighbor.sort_interval) on the way
   expect_identical(a, b);
   expect_identical(a, d);
 }
