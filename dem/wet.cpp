@@ -275,11 +275,44 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
       ++cursor;
     return cursor < began.size() && std::size_t(began[cursor].i) == i && std::size_t(began[cursor].j) == k;
   };
-  for (std::size_t i = 0; i < n; ++i) {
+  // 2a. In parallel: the contacts that can act this step. Two APIs with a bridge between them since an
+  // earlier step never do (a bridge formed in this step is in `formed`, not in the incidence, and each
+  // pair is visited once), and they are most of the contacts of a wet bed; nor do pairs of kinds that
+  // exchange nothing (API on API aside: droplet on API, binder on API or droplet). What acts depends on
+  // the liquid the earlier contacts of this step moved, so that is decided in the serial pass below, in
+  // the same (i, j) order as before: per-thread runs of ascending i, concatenated in thread order.
+  {
+    const int nt = n >= kMinParallel ? omp_get_max_threads() : 1;
+    if (int(todo_parts_.size()) < nt) todo_parts_.resize(std::size_t(nt));
+#pragma omp parallel num_threads(nt)
+    {
+      auto& mine = todo_parts_[std::size_t(omp_get_thread_num())];
+      mine.clear();
+#pragma omp for schedule(static)
+      for (std::size_t i = 0; i < n; ++i) {
+        const Kind ki = kind(p.mat[i]);
+        for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) {
+          if (!list.active[q]) continue;
+          const std::size_t k = std::size_t(list.j[q]);
+          const Kind kk = kind(p.mat[k]);
+          if (ki == Kind::Api && kk == Kind::Api) {
+            if (has_bridge(int(i), int(k))) continue;
+          } else if (!((ki == Kind::Api) != (kk == Kind::Api) || (ki == Kind::Binder && kk == Kind::Droplet) ||
+                       (ki == Kind::Droplet && kk == Kind::Binder))) {
+            continue;  // binder on binder, droplet on droplet: nothing to exchange
+          }
+          mine.push_back({int(i), q});
+        }
+      }
+    }
+    todo_.clear();
+    for (int t = 0; t < nt; ++t) todo_.insert(todo_.end(), todo_parts_[std::size_t(t)].begin(), todo_parts_[std::size_t(t)].end());
+  }
+  for (const auto& [ii, q] : todo_) {
+    const std::size_t i = std::size_t(ii);
     if (dead[i]) continue;
     const Kind ki = kind(p.mat[i]);
-    for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) {
-      if (!list.active[q]) continue;
+    {
       const std::size_t k = std::size_t(list.j[q]);
       if (dead[k] || dead[i]) continue;
       const Kind kk = kind(p.mat[k]);

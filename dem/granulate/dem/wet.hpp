@@ -14,6 +14,7 @@
 #include <functional>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "granulate/dem/particles.hpp"
@@ -256,6 +257,9 @@ struct WetModel {
  private:
   std::vector<char> changed_, dead_, keep_;  // scratch of transfer (no allocation per step)
   std::vector<int> inc_fill_;               // scratch of build_incidence
+  // Scratch of transfer: the contacts (i, pair index) that can act this step, per thread and joined.
+  std::vector<std::pair<int, int>> todo_;
+  std::vector<std::vector<std::pair<int, int>>> todo_parts_;
   // Scratch of bridge_forces: each bridge's evaluation, each bridge member's summed dampers (kg/s).
   struct BridgeEval {
     Vec3 nrm, vrel;
