@@ -251,7 +251,7 @@ void System::reorder_particles() {
   // Why: the slots otherwise keep the order in which particles were made, and mixing spreads neighbours
   // over all of memory: the pair pass reads its partners from anywhere, and each thread's block of slots
   // is spread over the whole bed, so most of what one thread reads the other thread wrote in the pass
-  // before (cache lines moving between cores every step). In Morton order of the pair grid's cells,
+  // before (cache lines moving between cores every step). In Morton order of cells one diameter wide,
   // neighbours sit in nearby slots and a block of slots is a compact region (docs/performance.md
   // "Particle order").
   const std::size_t n = p.size();

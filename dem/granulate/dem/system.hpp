@@ -297,7 +297,7 @@ class System {
   std::vector<MeshCandidates> wall_cand_;
   void size_wall_cache();
   /// At a step number divisible by sort_interval (and 512 particles or more): the slots in Morton order
-  /// of the pair grid's cells, every per-particle array, the pair and wall histories, the bridges and the
+  /// of cells one diameter wide, every per-particle array, the pair and wall histories, the bridges and the
   /// candidate cache with them. Depends only on the state and the step number: the same for any thread
   /// count and through a checkpoint.
   void reorder_particles();
