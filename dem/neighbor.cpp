@@ -81,11 +81,9 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
     auto& pc = part_count_[t];
     pj.clear();
     pc.clear();
-    int cand[512];
-    std::vector<int> cand_big;  // (only if a particle has more than 512 partners: huge radius ratios)
+    std::vector<int> cand;  // (one per thread and build: its capacity is kept from particle to particle)
     for (std::size_t i = block_lo[t]; i < block_lo[t + 1]; ++i) {
-      int nc = 0;
-      cand_big.clear();
+      cand.clear();
       const int c = cid_[i];
       const int cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
       const Vec3 xi_ = x[i];
@@ -107,21 +105,13 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
             const double cut = ri + rs_[q] + skin;
             if (norm2(xi_ - xs_[q]) >= cut * cut) continue;
             if (npi && no_pair[k]) continue;
-            if (nc < 512) cand[nc++] = k;
-            else cand_big.push_back(k);
+            cand.push_back(k);
           }
         }
       }
-      if (!cand_big.empty()) {
-        cand_big.insert(cand_big.end(), cand, cand + nc);
-        std::sort(cand_big.begin(), cand_big.end());
-        pc.push_back(int(cand_big.size()));
-        pj.insert(pj.end(), cand_big.begin(), cand_big.end());
-        continue;
-      }
-      std::sort(cand, cand + nc);
-      pc.push_back(nc);
-      pj.insert(pj.end(), cand, cand + nc);
+      std::sort(cand.begin(), cand.end());
+      pc.push_back(int(cand.size()));
+      pj.insert(pj.end(), cand.begin(), cand.end());
     }
   }
   std::size_t total = 0;

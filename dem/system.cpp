@@ -286,13 +286,7 @@ void System::reorder_particles() {
   list.remap(map);  // the pair history, renumbered (i < j), waits for the rebuild below
   p.permute(order);
   wall_hist.permute(order);
-  if (wall_cand_.size() == n * meshes.size()) {
-    std::vector<MeshCandidates> out(wall_cand_.size());
-    const std::size_t nm = meshes.size();
-    for (std::size_t k = 0; k < n; ++k)
-      for (std::size_t w = 0; w < nm; ++w) out[k * nm + w] = wall_cand_[order[k] * nm + w];
-    wall_cand_.swap(out);
-  }
+  if (wall_cand_.size() == n * meshes.size()) permute_blocks(wall_cand_, order, meshes.size());
   if (wet.enabled) wet.permute(order, map);
   for (ContactEvent& e : contact_events) {  // (the last step's, already read by the observers)
     if (e.i >= 0) e.i = map[std::size_t(e.i)];

@@ -116,12 +116,13 @@ long MeshWall::cell_of(const Vec3& p) const {
   return (long(fz) * ny_ + long(fy)) * nx_ + long(fx);
 }
 
-void MeshWall::contacts(int wall, const Vec3& x, double r, WallContactList& out) const {
-  const Vec3 p = to_body(x);
+void MeshWall::scan_cell(int wall, const Vec3& p, double r, WallContactList& out) const {
   const long c = cell_of(p);
   if (c < 0) return;
   narrow_phase(wall, p, r, cell_tris_.data() + cell_start_[c], cell_start_[c + 1] - cell_start_[c], out);
 }
+
+void MeshWall::contacts(int wall, const Vec3& x, double r, WallContactList& out) const { scan_cell(wall, to_body(x), r, out); }
 
 void MeshWall::contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& e,
                                WallContactList& out) const {
@@ -164,12 +165,8 @@ void MeshWall::contacts_cached(int wall, const Vec3& x, double r, std::int64_t i
     }
   }
   if (e.n == 0) return;
-  if (e.n == MeshCandidates::kOverflow) {
-    const long c = cell_of(p);
-    if (c >= 0) narrow_phase(wall, p, r, cell_tris_.data() + cell_start_[c], cell_start_[c + 1] - cell_start_[c], out);
-    return;
-  }
-  narrow_phase(wall, p, r, e.tri, e.n, out);
+  if (e.n == MeshCandidates::kOverflow) scan_cell(wall, p, r, out);
+  else narrow_phase(wall, p, r, e.tri, e.n, out);
 }
 
 void MeshWall::narrow_phase(int wall, const Vec3& p, double r, const int* tris, int count, WallContactList& out) const {

@@ -193,6 +193,16 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   timers.bridges += omp_get_wtime() - t0;
 }
 
+namespace {
+/// The contacts the transfer acts on, by their members' kinds: droplet on API (absorption), API on API
+/// (a bridge), binder on API or on a droplet (dissolution). Anything on a solid, and two binders or two
+/// droplets, exchange nothing.
+bool exchanges(Kind x, Kind y) {
+  if (x > y) std::swap(x, y);
+  return (x == Kind::Api && (y == Kind::Api || y == Kind::Binder || y == Kind::Droplet)) || (x == Kind::Binder && y == Kind::Droplet);
+}
+}  // namespace
+
 const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, const WallHistory& walls,
                                             const std::vector<ContactEvent>& began, double time, double dt) {
   const double t0 = omp_get_wtime();
@@ -278,7 +288,7 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
   // 2a. In parallel: the contacts that can act this step. Two APIs with a bridge between them since an
   // earlier step never do (a bridge formed in this step is in `formed`, not in the incidence, and each
   // pair is visited once), and they are most of the contacts of a wet bed; nor do pairs of kinds that
-  // exchange nothing (API on API aside: droplet on API, binder on API or droplet). What acts depends on
+  // exchange nothing (exchanges(), the pairs the serial pass handles). What acts depends on
   // the liquid the earlier contacts of this step moved, so that is decided in the serial pass below, in
   // the same (i, j) order as before: per-thread runs of ascending i, concatenated in thread order.
   {
@@ -295,12 +305,7 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
           if (!list.active[q]) continue;
           const std::size_t k = std::size_t(list.j[q]);
           const Kind kk = kind(p.mat[k]);
-          if (ki == Kind::Api && kk == Kind::Api) {
-            if (has_bridge(int(i), int(k))) continue;
-          } else if (!((ki == Kind::Api) != (kk == Kind::Api) || (ki == Kind::Binder && kk == Kind::Droplet) ||
-                       (ki == Kind::Droplet && kk == Kind::Binder))) {
-            continue;  // binder on binder, droplet on droplet: nothing to exchange
-          }
+          if (!exchanges(ki, kk) || (ki == Kind::Api && kk == Kind::Api && has_bridge(int(i), int(k)))) continue;
           mine.push_back({int(i), q});
         }
       }
@@ -309,46 +314,43 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
     for (int t = 0; t < nt; ++t) todo_.insert(todo_.end(), todo_parts_[std::size_t(t)].begin(), todo_parts_[std::size_t(t)].end());
   }
   for (const auto& [ii, q] : todo_) {
-    const std::size_t i = std::size_t(ii);
-    if (dead[i]) continue;
+    const std::size_t i = std::size_t(ii), k = std::size_t(list.j[q]);
+    if (dead[i] || dead[k]) continue;  // (absorbed or dissolved earlier in this pass)
     const Kind ki = kind(p.mat[i]);
-    {
-      const std::size_t k = std::size_t(list.j[q]);
-      if (dead[k] || dead[i]) continue;
-      const Kind kk = kind(p.mat[k]);
-      std::size_t a = i, c = k;  // ordered so that kind(a) <= kind(c)
-      Kind ka = ki, kc = kk;
-      if (ka > kc) { std::swap(a, c); std::swap(ka, kc); }
-      if (ka == Kind::Api && kc == Kind::Droplet) {
-        // Absorption up to the retention limit; the API takes the droplet's momentum with its liquid.
-        const wet::Absorption ab = absorption(p, a, c);
-        if (ab.mass <= 0) {  // saturated: the contact force bounces the droplet
-          if (just_began(i, k)) ++bounced;
-          continue;
-        }
-        p.v[a] = (p.v[a] * p.m[a] + p.v[c] * ab.mass) / (p.m[a] + ab.mass);
-        L.ew[a] += ab.water;
-        L.eb[a] += ab.binder;
-        L.ew[c] -= ab.water;
-        L.eb[c] -= ab.binder;
-        changed[a] = changed[c] = 1;
-        if (ab.whole) {
-          L.ew[c] = L.eb[c] = 0;
-          dead[c] = 1;
-          unforce(c);
-          ++absorbed;
-        }
-      } else if (ka == Kind::Api && kc == Kind::Api) {
-        // (each listed pair is visited once per step, so a bridge formed this step cannot be formed twice)
-        if (L.ew[a] + L.eb[a] <= 0 || L.ew[c] + L.eb[c] <= 0 || has_bridge(int(a), int(c))) continue;
-        add_bridge(int(a), int(c), wet::pair_bridge(L.ew[a], L.eb[a], p.r[a], L.ew[c], L.eb[c], p.r[c], liq.density, liq.theta));
-      } else if (ka == Kind::Api && kc == Kind::Binder) {
-        // Dissolution by an unsaturated liquid (an API's external liquid, or a droplet below); dry or
-        // saturated liquid takes nothing (binder::dissolved_mass).
-        dissolve(a, c);
-      } else if (ka == Kind::Binder && kc == Kind::Droplet) {
-        dissolve(c, a);
+    const Kind kk = kind(p.mat[k]);
+    std::size_t a = i, c = k;  // ordered so that kind(a) <= kind(c)
+    Kind ka = ki, kc = kk;
+    if (ka > kc) { std::swap(a, c); std::swap(ka, kc); }
+    if (ka == Kind::Api && kc == Kind::Droplet) {
+      // Absorption up to the retention limit; the API takes the droplet's momentum with its liquid.
+      const wet::Absorption ab = absorption(p, a, c);
+      if (ab.mass <= 0) {  // saturated: the contact force bounces the droplet
+        if (just_began(i, k)) ++bounced;
+        continue;
       }
+      p.v[a] = (p.v[a] * p.m[a] + p.v[c] * ab.mass) / (p.m[a] + ab.mass);
+      L.ew[a] += ab.water;
+      L.eb[a] += ab.binder;
+      L.ew[c] -= ab.water;
+      L.eb[c] -= ab.binder;
+      changed[a] = changed[c] = 1;
+      if (ab.whole) {
+        L.ew[c] = L.eb[c] = 0;
+        dead[c] = 1;
+        unforce(c);
+        ++absorbed;
+      }
+    } else if (ka == Kind::Api && kc == Kind::Api) {
+      // (the pass above left out the pairs bridged before this step, and each listed pair is visited
+      // once, so a bridge formed this step cannot be formed twice)
+      if (L.ew[a] + L.eb[a] <= 0 || L.ew[c] + L.eb[c] <= 0) continue;
+      add_bridge(int(a), int(c), wet::pair_bridge(L.ew[a], L.eb[a], p.r[a], L.ew[c], L.eb[c], p.r[c], liq.density, liq.theta));
+    } else if (ka == Kind::Api && kc == Kind::Binder) {
+      // Dissolution by an unsaturated liquid (an API's external liquid, or a droplet below); dry or
+      // saturated liquid takes nothing (binder::dissolved_mass).
+      dissolve(a, c);
+    } else if (ka == Kind::Binder && kc == Kind::Droplet) {
+      dissolve(c, a);
     }
   }
   // Wall bridges: a wet API touching a wall without a bridge to it forms one with half its external liquid.

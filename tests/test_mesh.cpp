@@ -258,13 +258,11 @@ void expect_same_contacts(const WallContactList& a, const WallContactList& b, co
     EXPECT_EQ(x.wall, y.wall) << where;
     EXPECT_EQ(x.feature, y.feature) << where;
     EXPECT_EQ(x.delta, y.delta) << where;
-    EXPECT_EQ(x.point.x, y.point.x) << where;
-    EXPECT_EQ(x.point.y, y.point.y) << where;
-    EXPECT_EQ(x.point.z, y.point.z) << where;
-    EXPECT_EQ(x.normal.x, y.normal.x) << where;
-    EXPECT_EQ(x.normal.z, y.normal.z) << where;
-    EXPECT_EQ(x.wall_velocity.x, y.wall_velocity.x) << where;
-    EXPECT_EQ(x.wall_velocity.y, y.wall_velocity.y) << where;
+    for (const auto& [u, v] : {std::pair{x.point, y.point}, std::pair{x.normal, y.normal}, std::pair{x.wall_velocity, y.wall_velocity}}) {
+      EXPECT_EQ(u.x, v.x) << where;
+      EXPECT_EQ(u.y, v.y) << where;
+      EXPECT_EQ(u.z, v.z) << where;
+    }
   }
 }
 

@@ -21,11 +21,13 @@ struct FieldInfo {
   const char* unit;
 };
 
-/// v[k] <- v[order[k]] (order a permutation of the slots: the reordering of every per-particle array).
+/// Block k of `width` entries <- block order[k] (order a permutation of the slots): the reordering of a
+/// per-particle array (width 1) or of one holding `width` entries per particle.
 template <class T>
-void permute_array(std::vector<T>& v, const std::vector<std::size_t>& order) {
+void permute_blocks(std::vector<T>& v, const std::vector<std::size_t>& order, std::size_t width) {
   std::vector<T> out(v.size());
-  for (std::size_t k = 0; k < order.size(); ++k) out[k] = v[order[k]];
+  for (std::size_t k = 0; k < order.size(); ++k)
+    for (std::size_t s = 0; s < width; ++s) out[k * width + s] = v[order[k] * width + s];
   v.swap(out);
 }
 
@@ -86,11 +88,11 @@ struct Particles {
     inv_I[k] = 1.0 / (0.4 * mass * radius * radius);  // solid sphere, I = 2/5 m r^2
     mat[k] = material; id[k] = pid;
   }
-  /// Keeps the particles with keep[i] != 0, in order; returns the old-to-new index map (-1 = removed).
   /// Slot k takes the particle of slot order[k] (a permutation), every array alike.
   void permute(const std::vector<std::size_t>& order) {
-    fields([&](const FieldInfo&, auto& a) { permute_array(a, order); });
+    fields([&](const FieldInfo&, auto& a) { permute_blocks(a, order, 1); });
   }
+  /// Keeps the particles with keep[i] != 0, in order; returns the old-to-new index map (-1 = removed).
   std::vector<int> compact(const std::vector<char>& keep) {
     std::vector<int> map(size(), -1);
     int k = 0;

@@ -60,17 +60,11 @@ struct WallHistory {
   }
   /// Particle slot k takes the contact slots of particle order[k] (Particles::permute).
   void permute(const std::vector<std::size_t>& order) {
-    auto blocks = [&](auto& a) {
-      std::vector<typename std::decay_t<decltype(a)>::value_type> out(a.size());
-      for (std::size_t k = 0; k < order.size(); ++k)
-        for (int s = 0; s < kSlots; ++s) out[k * kSlots + s] = a[order[k] * kSlots + s];
-      a.swap(out);
-    };
-    blocks(wall);
-    blocks(feature);
-    blocks(xi);
-    blocks(force);
-    blocks(torque);
+    permute_blocks(wall, order, kSlots);
+    permute_blocks(feature, order, kSlots);
+    permute_blocks(xi, order, kSlots);
+    permute_blocks(force, order, kSlots);
+    permute_blocks(torque, order, kSlots);
   }
   /// Moves particle i's slots to map[i] (map from Particles::compact; -1 = removed) and shrinks to n.
   void compact(const std::vector<int>& map, std::size_t n) {
@@ -205,6 +199,8 @@ class System {
   /// Advances until time >= t_end (at most the steps needed).
   void advance_to(double t_end);
   Diagnostics diagnostics() const;
+  /// Reorderings of the slots so far (neighbor.sort_interval; reorder_particles).
+  long long reorders() const { return reorders_; }
   /// Total contact force exerted by the particles on each wall (global wall order: planes, cylinders, meshes).
   std::vector<Vec3> wall_forces() const;
   /// Particles whose wall contacts exceeded the history slots (their extra contacts restart their spring).
@@ -302,12 +298,6 @@ class System {
   /// count and through a checkpoint.
   void reorder_particles();
   long long reorders_ = 0;
-
- public:
-  /// Reorderings of the slots so far (reorder_particles).
-  long long reorders() const { return reorders_; }
-
- private:
   std::vector<std::uint8_t> no_pair_;  // particles whose mutual pairs are not listed (droplets)
   void build_list();
   bool initialized_ = false;

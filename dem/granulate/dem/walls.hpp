@@ -134,6 +134,8 @@ class MeshWall {
   }
   /// Contacts of the sphere (body-frame p, r) with the `count` triangles `tris` (ascending).
   void narrow_phase(int wall, const Vec3& p, double r, const int* tris, int count, WallContactList& out) const;
+  /// Contacts of the sphere (body-frame p, r) with every triangle its cell lists.
+  void scan_cell(int wall, const Vec3& p, double r, WallContactList& out) const;
   /// Index of the cell holding body-frame p, or -1 outside the grid (then no triangle is within pad_).
   long cell_of(const Vec3& p) const;
   double angle_ = 0, omega_now_ = 0, c_ = 1, s_ = 0;

@@ -104,10 +104,11 @@ struct LiquidState {
     ew[b.i] += b.wi; eb[b.i] += b.bi; bridged[b.i] -= b.wi + b.bi;
     if (b.j >= 0) { ew[b.j] += b.wj; eb[b.j] += b.bj; bridged[b.j] -= b.wj + b.bj; }
   }
-  /// Keeps the particles with keep[i] != 0, in order (as Particles::compact).
+  /// Slot k takes the liquid of slot order[k] (as Particles::permute).
   void permute(const std::vector<std::size_t>& order) {
-    fields([&](const FieldInfo&, auto& a) { permute_array(a, order); });
+    fields([&](const FieldInfo&, auto& a) { permute_blocks(a, order, 1); });
   }
+  /// Keeps the particles with keep[i] != 0, in order (as Particles::compact).
   void compact(const std::vector<char>& keep) {
     fields([&](const FieldInfo&, auto& a) { compact_array(a, keep); });
   }
