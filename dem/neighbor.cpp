@@ -83,7 +83,6 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
     pc.clear();
     std::vector<int> cand;  // (one per thread and build: its capacity is kept from particle to particle)
     for (std::size_t i = block_lo[t]; i < block_lo[t + 1]; ++i) {
-      cand.clear();
       const int c = cid_[i];
       const int cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
       const Vec3 xi_ = x[i];
@@ -91,6 +90,7 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
       const bool npi = no_pair && no_pair[i];
       // The cells cx-1 .. cx+1 of one row are consecutive, so their particles are one run of sorted_.
       const int x0 = std::max(cx - 1, 0), x1 = std::min(cx + 1, nx - 1);
+      int run_lo[9], run_hi[9], runs = 0, scanned = 0;
       for (int dz = -1; dz <= 1; ++dz) {
         const int z = cz + dz;
         if (z < 0 || z >= nz) continue;
@@ -98,20 +98,31 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
           const int y = cy + dy;
           if (y < 0 || y >= ny) continue;
           const std::size_t row = (std::size_t(z) * ny + y) * nx;
-          const int q0 = start_[row + x0], q1 = start_[row + x1 + 1];
-          for (int q = q0; q < q1; ++q) {
-            const int k = sorted_[q];
-            if (k <= int(i)) continue;
-            const double cut = ri + rs_[q] + skin;
-            if (norm2(xi_ - xs_[q]) >= cut * cut) continue;
-            if (npi && no_pair[k]) continue;
-            cand.push_back(k);
-          }
+          run_lo[runs] = start_[row + x0];
+          run_hi[runs] = start_[row + x1 + 1];
+          scanned += run_hi[runs] - run_lo[runs];
+          ++runs;
         }
       }
-      std::sort(cand.begin(), cand.end());
-      pc.push_back(int(cand.size()));
-      pj.insert(pj.end(), cand.begin(), cand.end());
+      // Every scanned particle is written and the count advanced only for a pair: no branch on the
+      // outcome (k > i and the distance test each go either way for about half the scanned particles;
+      // their mispredictions were a third of the build, docs/performance.md "Branch-free scans").
+      if (cand.size() < std::size_t(scanned)) cand.resize(std::size_t(scanned));
+      int* out = cand.data();
+      int cnt = 0;
+      const int self = int(i);
+      for (int u = 0; u < runs; ++u)
+        for (int q = run_lo[u]; q < run_hi[u]; ++q) {
+          const int k = sorted_[q];
+          const double cut = ri + rs_[q] + skin;
+          bool take = (k > self) & (norm2(xi_ - xs_[q]) < cut * cut);
+          if (npi) take = take & !no_pair[k];
+          out[cnt] = k;
+          cnt += take;
+        }
+      std::sort(out, out + cnt);
+      pc.push_back(cnt);
+      pj.insert(pj.end(), out, out + cnt);
     }
   }
   std::size_t total = 0;

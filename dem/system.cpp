@@ -394,6 +394,7 @@ void System::compute_forces() {
   const bool record = record_contact_events || wet.enabled;  // the wet model counts bounces from the events
   // Multi-rate: the droplets' pairs and walls belong to their sub-cycle (droplet_pass), not to this pass.
   const std::uint8_t* fast = fast_flags();
+  if (touching_.size() < std::size_t(omp_get_max_threads())) touching_.resize(std::size_t(omp_get_max_threads()));
   if (record) {
     const std::size_t nt = std::size_t(omp_get_max_threads());
     if (event_buffers_.size() < nt) event_buffers_.resize(nt);
@@ -407,38 +408,56 @@ void System::compute_forces() {
   {
   const std::size_t nt = std::size_t(omp_get_num_threads()), th = std::size_t(omp_get_thread_num());
   const std::size_t i_lo = pair_block(list.offset, n, th, nt), i_hi = pair_block(list.offset, n, th + 1, nt);
+  PairParams derived;
+  // (a) Which listed pairs touch: every pair is tested and its index written, the count advanced only
+  // for a contact, so the outcome (about half the listed pairs touch) costs no branch; a pair that has
+  // just separated (flagged, rare) gets its spring cleared.
+  std::vector<int>& touching = touching_[th];
+  touching.resize(i_hi > i_lo ? std::size_t(list.offset[i_hi] - list.offset[i_lo]) : 0);
+  int* tq = touching.data();
+  int nc = 0;
   for (std::size_t i = i_lo; i < i_hi; ++i) {
     if (fast && fast[i]) continue;
-    const Vec3 xi_ = p.x[i], vi = p.v[i], wi = p.w[i];
-    const double ri = p.r[i], mi = p.m[i];
-    const PairParams* prow = pairs.row(p.mat[i]);  // nullptr: many materials, derived per contact
-    PairParams derived;
+    const Vec3 xi_ = p.x[i];
+    const double ri = p.r[i];
     for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) {
       const int k = list.j[q];
-      if (fast && fast[k]) continue;
-      const Vec3 d = xi_ - p.x[k];
-      const double rk = p.r[k];
-      const double rs = ri + rk;
-      const double dist2 = norm2(d);
-      if (dist2 >= rs * rs) {
-        list.end_contact(q);  // (contact ended, or none)
-        continue;
+      const double rs = ri + p.r[k];
+      bool in = norm2(xi_ - p.x[k]) < rs * rs;
+      bool ended = (!in) & (list.active[q] != 0);
+      if (fast) {  // a droplet's pairs belong to its sub-cycle
+        in = in & !fast[k];
+        ended = ended & !fast[k];
       }
-      const double dist = std::sqrt(dist2);
-      const Vec3 nrm = d / dist;
-      const double delta = rs - dist;
-      max_ov = std::max(max_ov, delta / std::min(ri, rk));
-      const PairParams& pp = prow ? prow[p.mat[k]] : (derived = pairs.get(p.mat[i], p.mat[k]));
-      Vec3 fi, ti, tk, vrel;
-      pair_contact<Law>(pp, nrm, delta, ri, rk, mi, p.m[k], vi, wi, p.v[k], p.w[k], p.inv_I[i], p.inv_I[k], dt, list.xi[q], fi, ti, tk, vrel);
-      list.f_i[q] = fi;
-      list.t_i[q] = ti;
-      list.t_j[q] = tk;
-      if (!list.active[q]) {  // the contact began at this evaluation
-        list.active[q] = 1;
-        if (record)
-          event_buffers_[th].push_back(ContactEvent{int(i), k, p.id[i], p.id[k], -dot(vrel, nrm)});
-      }
+      tq[nc] = q;
+      nc += in;
+      if (ended) list.end_contact(q);
+    }
+  }
+  // (b) The contacts, in list order (ascending i, then j).
+  std::size_t i = i_lo;
+  for (int u = 0; u < nc; ++u) {
+    const int q = tq[u];
+    while (list.offset[i + 1] <= q) ++i;
+    const int k = list.j[q];
+    const Vec3 d = p.x[i] - p.x[k];
+    const double ri = p.r[i], rk = p.r[k];
+    const double rs = ri + rk;
+    const double dist = std::sqrt(norm2(d));
+    const Vec3 nrm = d / dist;
+    const double delta = rs - dist;
+    max_ov = std::max(max_ov, delta / std::min(ri, rk));
+    const PairParams* prow = pairs.row(p.mat[i]);  // nullptr: many materials, derived per contact
+    const PairParams& pp = prow ? prow[p.mat[k]] : (derived = pairs.get(p.mat[i], p.mat[k]));
+    Vec3 fi, ti, tk, vrel;
+    pair_contact<Law>(pp, nrm, delta, ri, rk, p.m[i], p.m[k], p.v[i], p.w[i], p.v[k], p.w[k], p.inv_I[i], p.inv_I[k], dt, list.xi[q], fi, ti, tk, vrel);
+    list.f_i[q] = fi;
+    list.t_i[q] = ti;
+    list.t_j[q] = tk;
+    if (!list.active[q]) {  // the contact began at this evaluation
+      list.active[q] = 1;
+      if (record)
+        event_buffers_[th].push_back(ContactEvent{int(i), k, p.id[i], p.id[k], -dot(vrel, nrm)});
     }
   }
   }
@@ -503,23 +522,22 @@ void System::compute_forces() {
                            " s: the mesh is much finer than the particles or the particle is deep inside a wall");
 }
 
-void System::remove_outside() {
+void System::remove_outside(bool checked) {
   if (!has_domain) return;
   const std::size_t n = p.size();
   const bool parallel = n >= kMinParallel;
-  auto outside = [&](const Vec3& x) {
-    return x.x < domain_lo.x || x.y < domain_lo.y || x.z < domain_lo.z || x.x > domain_hi.x || x.y > domain_hi.y || x.z > domain_hi.z;
-  };
-  bool any = false;
+  bool any = checked;
+  if (!checked) {
 #pragma omp parallel for schedule(static) if (parallel) reduction(|| : any)
-  for (std::size_t i = 0; i < n; ++i)
-    if (outside(p.x[i])) any = true;
+    for (std::size_t i = 0; i < n; ++i)
+      if (outside_domain(p.x[i])) any = true;
+  }
   if (!any) return;
   // Rare path: compact particles, pair history and wall history with one old-to-new map.
   std::vector<char> keep(n, 1);
   long long gone = 0;
   for (std::size_t i = 0; i < n; ++i)
-    if (outside(p.x[i])) {
+    if (outside_domain(p.x[i])) {
       keep[i] = 0;
       ++gone;
     }
@@ -656,16 +674,20 @@ void System::step() {
   const bool parallel = n0 >= kMinParallel;
   double ta = omp_get_wtime();
   const double h = 0.5 * dt;
-#pragma omp parallel for schedule(static) if (parallel)
+  // The drift also tells whether a particle left the domain (one pass over the positions, not two).
+  bool left = false;
+  const bool domain = has_domain;
+#pragma omp parallel for schedule(static) if (parallel) reduction(|| : left)
   for (std::size_t i = 0; i < n0; ++i) {
     p.v[i] += p.f[i] * (h * p.inv_m[i]);
     p.w[i] += p.t[i] * (h * p.inv_I[i]);
     p.x[i] += p.v[i] * dt;
+    left = left || (domain && outside_domain(p.x[i]));
   }
   time += dt;
   ++step_count;
   set_wall_time(time);
-  remove_outside();
+  if (left) remove_outside(true);
   double tb = omp_get_wtime();
   timers.integrate += tb - ta;
   if (force_rebuild_ || list.needs_rebuild(p.x)) build_list();
@@ -690,8 +712,12 @@ void System::finish_step(const std::uint8_t* skip) {
       p.w[i] += p.t[i] * (h * p.inv_I[i]);
     }
     const double v2 = norm2(p.v[i]);
-    // !(v2 <= vmax2) is also true for NaN; v2 itself overflows to inf above ~1.3e154 m/s.
-    if (!(v2 <= vmax2) || !std::isfinite(v2) || !isfinite(p.x[i]) || !isfinite(p.w[i])) bad = std::min(bad, (long long)i);
+    // !(v2 <= vmax2) is also true for NaN and inf (vmax2 is finite); v2 itself overflows to inf above
+    // ~1.3e154 m/s. a - a is 0 for finite a and NaN otherwise, so one compare tests position and spin
+    // (without a branch per component).
+    const Vec3 &x = p.x[i], &w = p.w[i];
+    const double z = (x.x - x.x) + (x.y - x.y) + (x.z - x.z) + (w.x - w.x) + (w.y - w.y) + (w.z - w.z);
+    if (!(v2 <= vmax2) | !(z == 0)) bad = std::min(bad, (long long)i);
   }
   timers.integrate += omp_get_wtime() - tb;
   if (bad != std::numeric_limits<long long>::max()) report_bad(std::size_t(bad));

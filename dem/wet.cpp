@@ -69,6 +69,70 @@ void WetModel::build_incidence(std::size_t n) {
   }
   for (std::size_t k = 0; k < n; ++k) L.bridges[k] = inc_offset[k + 1] - inc_offset[k];
   incidence_stale = false;
+  inc_bridges_ = bridges.size();
+}
+
+void WetModel::incidence_drop(const std::vector<int>& to) {
+  // In place: entries only leave, so each is written at or before where it is read; a row's start is
+  // overwritten only after it was read.
+  const std::size_t n = inc_offset.size() - 1;
+  int w = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const int lo = inc_offset[k], hi = inc_offset[k + 1];
+    inc_offset[k] = w;
+    for (int e = lo; e < hi; ++e) {
+      const int nq = to[std::size_t(incidence[e] >> 1)];
+      if (nq < 0) continue;
+      incidence[w] = (nq << 1) | (incidence[e] & 1);
+      inc_partner[w] = inc_partner[e];
+      ++w;
+    }
+    L.bridges[k] = w - inc_offset[k];
+  }
+  inc_offset[n] = w;
+  incidence.resize(std::size_t(w));
+  inc_partner.resize(std::size_t(w));
+  inc_bridges_ = 0;
+  for (int q : to) inc_bridges_ += q >= 0;
+}
+
+void WetModel::incidence_append() {
+  const std::size_t n = inc_offset.size() - 1;
+  // The new bridges' entries, by member and then bridge order (the order of a row).
+  inc_new_.clear();
+  for (std::size_t q = inc_bridges_; q < bridges.size(); ++q) {
+    const Bridge& b = bridges[q];
+    inc_new_.push_back({b.i, int(q << 1), b.j});
+    if (b.j >= 0) inc_new_.push_back({b.j, int(q << 1) | 1, b.i});
+  }
+  std::sort(inc_new_.begin(), inc_new_.end(), [](const IncEntry& a, const IncEntry& b) {
+    return a.member != b.member ? a.member < b.member : a.code < b.code;
+  });
+  const std::size_t total = incidence.size() + inc_new_.size();
+  inc_offset2_.resize(n + 1);
+  incidence2_.resize(total);
+  inc_partner2_.resize(total);
+  std::size_t cur = 0;
+  int w = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    inc_offset2_[k] = w;
+    for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e, ++w) {
+      incidence2_[std::size_t(w)] = incidence[std::size_t(e)];
+      inc_partner2_[std::size_t(w)] = inc_partner[std::size_t(e)];
+    }
+    if (cur < inc_new_.size() && std::size_t(inc_new_[cur].member) == k) {
+      for (; cur < inc_new_.size() && std::size_t(inc_new_[cur].member) == k; ++cur, ++w) {
+        incidence2_[std::size_t(w)] = inc_new_[cur].code;
+        inc_partner2_[std::size_t(w)] = inc_new_[cur].partner;
+      }
+      L.bridges[k] = w - inc_offset2_[k];
+    }
+  }
+  inc_offset2_[n] = w;
+  std::swap(inc_offset, inc_offset2_);
+  std::swap(incidence, incidence2_);
+  std::swap(inc_partner, inc_partner2_);
+  inc_bridges_ = bridges.size();
 }
 
 bool WetModel::has_bridge(int a, int c) const {
@@ -81,7 +145,8 @@ bool WetModel::has_bridge(int a, int c) const {
 
 void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& footing) {
   const double t0 = omp_get_wtime();
-  if (incidence_stale) build_incidence(p.size());
+  if (incidence_stale || inc_offset.size() != p.size() + 1) build_incidence(p.size());
+  else if (inc_bridges_ < bridges.size()) incidence_append();  // formed in the last transfer
   const std::size_t nb = bridges.size(), np = p.size();
   long long limited = 0;
   auto release = [](Bridge& b) {  // beyond its rupture distance: no force, ruptured by transfer
@@ -211,15 +276,21 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
   changed.assign(n, 0);
   bool bridges_changed = false;
   // ---- 1. ruptured bridges return their liquid to each side ------------------------------------------
+  // The incidence is kept in step with the compaction (incidence_drop, with the map old -> new index)
+  // unless it is to be rebuilt anyway.
+  const bool incremental = !incidence_stale && inc_offset.size() == n + 1 && inc_bridges_ == bridges.size();
   {
+    if (incremental) to_.resize(bridges.size());
     std::size_t k = 0;
     for (std::size_t q = 0; q < bridges.size(); ++q) {
       Bridge& b = bridges[q];
       if (!b.broken) {
+        if (incremental) to_[q] = int(k);
         if (k != q) bridges[k] = b;  // (most steps nothing ruptures: no copy of the intact ones)
         ++k;
         continue;
       }
+      if (incremental) to_[q] = -1;
       L.take_back(b);
       changed[b.i] = 1;
       if (b.j >= 0) changed[b.j] = 1;
@@ -231,7 +302,8 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
   // ---- 2. contacts: absorption, dissolution, bridge formation ----------------------------------------
   // Existing bridges, to find whether a contact (c >= 0) or a wall (c = -1 - wall) already has one: the
   // bridge incidence of a (few per particle).
-  if (bridges_changed || incidence_stale) build_incidence(n);
+  if (incidence_stale || !incremental) build_incidence(n);
+  else if (bridges_changed) incidence_drop(to_);
   std::vector<char>& dead = dead_;
   dead.assign(n, 0);
   // A particle that disappears (droplet absorbed, binder dissolved) must also take its contact forces out
@@ -369,8 +441,8 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
   if (!formed.empty()) {
     for (Bridge& b : formed) b.formed_at = time;
     bridges_formed += (long long)formed.size();
-    bridges.insert(bridges.end(), formed.begin(), formed.end());
-    bridges_changed = true;
+    bridges.insert(bridges.end(), formed.begin(), formed.end());  // (the incidence takes them at the next
+                                                                  // bridge_forces: incidence_append)
   }
   // ---- 3. Washburn penetration: external -> internal liquid, limited by the pores -------------------
   // (Skipped where no material penetrates: a wet scene without Washburn uptake, e.g. the LIGGGHTS
@@ -395,7 +467,6 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
     update_mass(p, i);
   }
   for (std::size_t i = 0; i < n; ++i) any_dead |= dead[i] != 0;
-  if (bridges_changed) incidence_stale = true;
   keep_.clear();
   if (any_dead) {
     keep_.resize(n);

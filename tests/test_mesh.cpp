@@ -344,3 +344,42 @@ TEST(Mesh, CachedCandidatesGiveTheCellScansContactsOnATurningImpeller) {
   std::printf("impeller: %.3f candidate refreshes per query\n", per_query);
   EXPECT_LT(per_query, 0.5);
 }
+
+TEST(Walls, TheCylindersSquaredDistanceRejectionKeepsEveryContact) {
+  // CylinderWall::contacts rejects spheres clear of the wall on the squared axis distance, before the
+  // square root. Against the exact test written out here (gap = R - rho inside, rho - R outside; a
+  // contact where gap < r), over spheres placed at gaps within a few ulps of touching as well as far off,
+  // every contact is found and none is added, with the same overlap.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> uni(0, 1);
+  long long found = 0, grazing = 0;
+  for (const bool inside : {true, false}) {
+    CylinderWall cyl;
+    cyl.axis_point = {0.01, -0.02, 0};
+    cyl.axis = {0, 0, 1};
+    cyl.radius = 0.062;
+    cyl.inside = inside;
+    for (int t = 0; t < 20000; ++t) {
+      const double r = 0.001 + 0.002 * uni(rng), phi = 2 * M_PI * uni(rng);
+      // A quarter at gaps within 1e-12 relative of touching, the rest anywhere within 3 r of the wall.
+      const bool graze = t % 4 == 0;
+      const double gap = graze ? r * (1 + 1e-12 * (2 * uni(rng) - 1)) : r * (6 * uni(rng) - 3);
+      const double rho = inside ? cyl.radius - gap : cyl.radius + gap;
+      const Vec3 x = cyl.axis_point + Vec3{rho * std::cos(phi), rho * std::sin(phi), 0.03 * uni(rng)};
+      WallContactList wl;
+      cyl.contacts(0, x, r, wl);
+      const Vec3 rel = x - cyl.axis_point;
+      const double rho_x = std::sqrt(rel.x * rel.x + rel.y * rel.y);
+      const double g = inside ? cyl.radius - rho_x : rho_x - cyl.radius;
+      const bool exact = rho_x > 0 && g < r;
+      ASSERT_EQ(wl.n, exact ? 1 : 0) << "inside " << inside << ", sphere " << t << ", gap - r = " << g - r;
+      if (exact) {
+        EXPECT_EQ(wl.items[0].delta, r - g);
+        ++found;
+        grazing += graze;
+      }
+    }
+  }
+  std::printf("measured: %lld contacts found, %lld of them grazing (gap within 1e-12 r of r)\n", found, grazing);
+  EXPECT_GT(grazing, 1000);
+}

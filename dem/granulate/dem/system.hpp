@@ -244,7 +244,11 @@ class System {
   void compute_forces();
   void compute_forces_dispatch();
   void set_wall_time(double t);
-  void remove_outside();
+  /// Removes the particles outside the domain (checked: the caller found one, skip the parallel search).
+  void remove_outside(bool checked = false);
+  bool outside_domain(const Vec3& x) const {
+    return x.x < domain_lo.x || x.y < domain_lo.y || x.z < domain_lo.z || x.x > domain_hi.x || x.y > domain_hi.y || x.z > domain_hi.z;
+  }
   void check_state();
   void capture_contacts_now();
   // The wet model's calls in a step (WetModel, wet.hpp): bridge forces after the contact passes; liquid
@@ -287,6 +291,7 @@ class System {
   double fast_max_ov_ = 0;
   long long fast_pw_ = 0;
   std::vector<std::vector<ContactEvent>> event_buffers_;  // one per thread, concatenated in thread order
+  std::vector<std::vector<int>> touching_;                // one per thread: the pair pass' contacts (list index)
   /// Per particle and mesh (index k * meshes.size() + w), the mesh triangles near it (contacts_cached).
   /// A cache: results never depend on it, so it is neither checkpointed nor kept in order on compaction
   /// (each entry names its particle's id and is refreshed when that does not match).

@@ -56,7 +56,13 @@ struct CylinderWall {
   void contacts(int wall, const Vec3& x, double r, WallContactList& out) const {
     const Vec3 rel = x - axis_point;
     const Vec3 radial = rel - axis * dot(rel, axis);
-    const double rho = norm(radial);
+    const double rho2 = norm2(radial);
+    // Most particles are well inside (or outside) the wall: rejected on the squared distance, without the
+    // square root and the division below. The margin (1e-9 relative) keeps every sphere the exact test
+    // would find: only spheres at least that much clear of it are rejected here.
+    const double clear = inside ? (radius - r) * (1 - 1e-9) : (radius + r) * (1 + 1e-9);
+    if (inside ? (clear > 0 && rho2 < clear * clear) : rho2 > clear * clear) return;
+    const double rho = std::sqrt(rho2);
     if (rho == 0) return;  // on the axis: no defined normal (and far from the wall for any sane radius)
     const Vec3 u = radial / rho;
     if (inside) {

@@ -254,10 +254,23 @@ struct WetModel {
   }
   /// Rebuilds the bridge incidence of n particles (and L.bridges).
   void build_incidence(std::size_t n);
+  /// The incidence after the bridges were compacted, bridge q now at to[q] (-1: gone; order kept): the
+  /// same as build_incidence would give, from the incidence alone (no pass over the bridges).
+  void incidence_drop(const std::vector<int>& to);
+  /// The incidence after bridges were appended beyond those it holds (their entries go last in each
+  /// member's row: ascending bridge order kept), as build_incidence would give.
+  void incidence_append();
 
  private:
   std::vector<char> changed_, dead_, keep_;  // scratch of transfer (no allocation per step)
   std::vector<int> inc_fill_;               // scratch of build_incidence
+  std::size_t inc_bridges_ = 0;             // bridges the incidence holds (bridges beyond: appended since)
+  std::vector<int> to_;                     // scratch of the rupture compaction: old -> new bridge index
+  std::vector<int> inc_offset2_, incidence2_, inc_partner2_;  // scratch of incidence_append (swapped in)
+  struct IncEntry {
+    int member, code, partner;
+  };
+  std::vector<IncEntry> inc_new_;  // scratch of incidence_append
   // Scratch of transfer: the contacts (i, pair index) that can act this step, per thread and joined.
   std::vector<std::pair<int, int>> todo_;
   std::vector<std::vector<std::pair<int, int>>> todo_parts_;
