@@ -24,7 +24,9 @@ if(GRANULATE_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 # Release: full optimisation, but no -ffast-math: results must be reproducible and NaN checks must work.
-set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+# -fno-math-errno only drops the errno bookkeeping of sqrt (a compare and a branch after every square root
+# of the contact passes); every result stays the same bits (docs/performance.md "Branch-free scans").
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG -fno-math-errno")
 
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(yaml-cpp REQUIRED)

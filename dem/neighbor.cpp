@@ -147,9 +147,7 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
   }
   // Per-pair results are written by the force pass before they are read (only for pairs in contact), so
   // they need no clearing here; resize keeps the old storage.
-  f_i.resize(j.size());
-  t_i.resize(j.size());
-  t_j.resize(j.size());
+  res.resize(j.size());
   // A pair with a stored spring was in contact: flag it too, so the force pass clears the spring if the
   // contact has just ended (the pass only clears flagged pairs).
   for (std::size_t q = 0; q < j.size(); ++q)

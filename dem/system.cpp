@@ -192,7 +192,7 @@ void System::capture_contacts_now() {
       c.pp_id.push_back(p.id[k]);
       c.pp_overlap.push_back(p.r[i] + p.r[k] - dist);
       c.pp_normal.push_back(dist > 0 ? d / dist : Vec3{0, 0, 1});
-      c.pp_force.push_back(list.f_i[q]);
+      c.pp_force.push_back(list.res[q].f_i);
     }
   for (std::size_t k = 0; k < p.size(); ++k)
     for (int sl = 0; sl < WallHistory::kSlots; ++sl) {
@@ -451,9 +451,7 @@ void System::compute_forces() {
     const PairParams& pp = prow ? prow[p.mat[k]] : (derived = pairs.get(p.mat[i], p.mat[k]));
     Vec3 fi, ti, tk, vrel;
     pair_contact<Law>(pp, nrm, delta, ri, rk, p.m[i], p.m[k], p.v[i], p.w[i], p.v[k], p.w[k], p.inv_I[i], p.inv_I[k], dt, list.xi[q], fi, ti, tk, vrel);
-    list.f_i[q] = fi;
-    list.t_i[q] = ti;
-    list.t_j[q] = tk;
+    list.res[q] = PairList::PairResult{fi, ti, tk};
     if (!list.active[q]) {  // the contact began at this evaluation
       list.active[q] = 1;
       if (record)
@@ -492,8 +490,9 @@ void System::compute_forces() {
       const int q = code >> 1;
       if (!list.active[q]) continue;
       ++contacts;
-      if (code & 1) { F -= list.f_i[q]; T += list.t_j[q]; }
-      else { F += list.f_i[q]; T += list.t_i[q]; }
+      const PairList::PairResult& r = list.res[q];
+      if (code & 1) { F -= r.f_i; T += r.t_j; }
+      else { F += r.f_i; T += r.t_i; }
     }
     particle_walls<Law>(k, dt, F, T, contacts, wt);
     p.f[k] = F;
@@ -777,7 +776,7 @@ void System::droplet_pass(double h, bool commit) {
             const std::size_t a = std::min(o, k), b = std::max(o, k);
             fast_events_.push_back(ContactEvent{int(a), int(b), p.id[a], p.id[b], -dot(vel(a) - vel(b), normalized(pos(a) - pos(b)))});
           }
-          list.f_i[q] = list.t_i[q] = list.t_j[q] = Vec3{};
+          list.res[q] = PairList::PairResult{};
         } else {
           list.end_contact(q);
         }
@@ -807,7 +806,7 @@ void System::droplet_pass(double h, bool commit) {
                         p.inv_I[a], p.inv_I[b], h, list.xi[q], fa, ta, tb, vrel);
       // The pair's reaction reaches the partner as an impulse after this pass (step_multirate), not through
       // the gather (which adds these zeros).
-      list.f_i[q] = list.t_i[q] = list.t_j[q] = Vec3{};
+      list.res[q] = PairList::PairResult{};
       if (!list.active[q]) {
         list.active[q] = 1;
         if (commit) fast_events_.push_back(ContactEvent{int(a), int(b), p.id[a], p.id[b], -dot(vrel, nrm)});

@@ -314,12 +314,12 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
       if (!list.active[q]) continue;
       if (code & 1) {  // c is the second member; the partner is the first
         const std::size_t first = std::size_t(std::upper_bound(list.offset.begin(), list.offset.end(), q) - list.offset.begin() - 1);
-        p.f[first] -= list.f_i[q];
-        p.t[first] -= list.t_i[q];
+        p.f[first] -= list.res[q].f_i;
+        p.t[first] -= list.res[q].t_i;
       } else {
         const std::size_t second = std::size_t(list.j[q]);
-        p.f[second] += list.f_i[q];
-        p.t[second] -= list.t_j[q];
+        p.f[second] += list.res[q].f_i;
+        p.t[second] -= list.res[q].t_j;
       }
     }
   };

@@ -90,6 +90,6 @@ TEST(Energy, SettledColumnWallReactionBalancesWeight) {
     const int q = s.list.offset[k];  // first partner of k is k + 1
     ASSERT_EQ(s.list.j[q], k + 1);
     ASSERT_TRUE(s.list.active[q]);
-    EXPECT_NEAR(-s.list.f_i[q].z, (9 - k) * mg, 1e-6 * (9 - k) * mg) << "contact " << k;
+    EXPECT_NEAR(-s.list.res[q].f_i.z, (9 - k) * mg, 1e-6 * (9 - k) * mg) << "contact " << k;
   }
 }

@@ -18,8 +18,13 @@ class PairList {
   // CSR: partners of i are j[offset[i] .. offset[i+1]).
   std::vector<int> offset, j;
   std::vector<Vec3> xi;  // tangential spring of each pair (zero when not in contact)
-  // Per-step results of the pair loop, gathered per particle in a fixed order (see incidence).
-  std::vector<Vec3> f_i, t_i, t_j;
+  // Per-step results of the pair loop, gathered per particle in a fixed order (see incidence): force on
+  // the first member, torques on both. One record per pair, so that the gather's read of a pair's force
+  // and torque is one or two cache lines, not three arrays' worth.
+  struct PairResult {
+    Vec3 f_i, t_i, t_j;
+  };
+  std::vector<PairResult> res;
   std::vector<std::uint8_t> active;  // in contact at the last evaluation: 1, or 2 if the contact began then
   // incidence[inc_offset[k] .. inc_offset[k+1]) lists pair indices touching particle k, encoded
   // (p << 1) | (k is the second member), ordered by partner index: sums are then independent of the
