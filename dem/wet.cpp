@@ -73,25 +73,42 @@ void WetModel::build_incidence(std::size_t n) {
 }
 
 void WetModel::incidence_drop(const std::vector<int>& to) {
-  // In place: entries only leave, so each is written at or before where it is read; a row's start is
-  // overwritten only after it was read.
+  // Each thread rewrites one block of rows into the spare arrays: it counts its block's surviving entries,
+  // the blocks' starts follow from the counts in thread order, then it copies them, renumbered.
   const std::size_t n = inc_offset.size() - 1;
-  int w = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    const int lo = inc_offset[k], hi = inc_offset[k + 1];
-    inc_offset[k] = w;
-    for (int e = lo; e < hi; ++e) {
-      const int nq = to[std::size_t(incidence[e] >> 1)];
-      if (nq < 0) continue;
-      incidence[w] = (nq << 1) | (incidence[e] & 1);
-      inc_partner[w] = inc_partner[e];
-      ++w;
+  const int nt = n >= kMinParallel ? omp_get_max_threads() : 1;
+  inc_block_.assign(std::size_t(nt) + 1, 0);
+  inc_offset2_.resize(n + 1);
+#pragma omp parallel num_threads(nt)
+  {
+    const std::size_t t = std::size_t(omp_get_thread_num()), lo = n * t / std::size_t(nt), hi = n * (t + 1) / std::size_t(nt);
+    int kept = 0;
+    for (int e = inc_offset[lo]; e < inc_offset[hi]; ++e) kept += to[std::size_t(incidence[std::size_t(e)] >> 1)] >= 0;
+    inc_block_[t + 1] = kept;
+#pragma omp barrier
+#pragma omp single
+    {
+      for (int u = 0; u < nt; ++u) inc_block_[std::size_t(u) + 1] += inc_block_[std::size_t(u)];
+      incidence2_.resize(std::size_t(inc_block_[std::size_t(nt)]));
+      inc_partner2_.resize(incidence2_.size());
     }
-    L.bridges[k] = w - inc_offset[k];
+    int w = inc_block_[t];
+    for (std::size_t k = lo; k < hi; ++k) {
+      inc_offset2_[k] = w;
+      for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) {
+        const int nq = to[std::size_t(incidence[std::size_t(e)] >> 1)];
+        if (nq < 0) continue;
+        incidence2_[std::size_t(w)] = (nq << 1) | (incidence[std::size_t(e)] & 1);
+        inc_partner2_[std::size_t(w)] = inc_partner[std::size_t(e)];
+        ++w;
+      }
+      L.bridges[k] = w - inc_offset2_[k];
+    }
   }
-  inc_offset[n] = w;
-  incidence.resize(std::size_t(w));
-  inc_partner.resize(std::size_t(w));
+  inc_offset2_[n] = inc_block_[std::size_t(nt)];
+  std::swap(inc_offset, inc_offset2_);
+  std::swap(incidence, incidence2_);
+  std::swap(inc_partner, inc_partner2_);
   inc_bridges_ = 0;
   for (int q : to) inc_bridges_ += q >= 0;
 }
@@ -112,23 +129,32 @@ void WetModel::incidence_append() {
   inc_offset2_.resize(n + 1);
   incidence2_.resize(total);
   inc_partner2_.resize(total);
-  std::size_t cur = 0;
-  int w = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    inc_offset2_[k] = w;
-    for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e, ++w) {
-      incidence2_[std::size_t(w)] = incidence[std::size_t(e)];
-      inc_partner2_[std::size_t(w)] = inc_partner[std::size_t(e)];
-    }
-    if (cur < inc_new_.size() && std::size_t(inc_new_[cur].member) == k) {
-      for (; cur < inc_new_.size() && std::size_t(inc_new_[cur].member) == k; ++cur, ++w) {
-        incidence2_[std::size_t(w)] = inc_new_[cur].code;
-        inc_partner2_[std::size_t(w)] = inc_new_[cur].partner;
+  // Each thread copies one block of rows, each row followed by its new entries; a block starts at its
+  // first row's old offset plus the new entries of the rows before it.
+  const int nt = n >= kMinParallel ? omp_get_max_threads() : 1;
+#pragma omp parallel num_threads(nt)
+  {
+    const std::size_t t = std::size_t(omp_get_thread_num()), lo = n * t / std::size_t(nt), hi = n * (t + 1) / std::size_t(nt);
+    std::size_t cur = std::size_t(std::lower_bound(inc_new_.begin(), inc_new_.end(), int(lo),
+                                                   [](const IncEntry& a, int m) { return a.member < m; }) -
+                                  inc_new_.begin());
+    int w = inc_offset[lo] + int(cur);
+    for (std::size_t k = lo; k < hi; ++k) {
+      inc_offset2_[k] = w;
+      for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e, ++w) {
+        incidence2_[std::size_t(w)] = incidence[std::size_t(e)];
+        inc_partner2_[std::size_t(w)] = inc_partner[std::size_t(e)];
       }
-      L.bridges[k] = w - inc_offset2_[k];
+      if (cur < inc_new_.size() && std::size_t(inc_new_[cur].member) == k) {
+        for (; cur < inc_new_.size() && std::size_t(inc_new_[cur].member) == k; ++cur, ++w) {
+          incidence2_[std::size_t(w)] = inc_new_[cur].code;
+          inc_partner2_[std::size_t(w)] = inc_new_[cur].partner;
+        }
+        L.bridges[k] = w - inc_offset2_[k];
+      }
     }
   }
-  inc_offset2_[n] = w;
+  inc_offset2_[n] = int(total);
   std::swap(inc_offset, inc_offset2_);
   std::swap(incidence, incidence2_);
   std::swap(inc_partner, inc_partner2_);

@@ -611,54 +611,61 @@ TEST(WetDem, TheIncidenceKeptInStepEqualsARebuild) {
   // The transfer keeps the bridge incidence in step with ruptures (incidence_drop) and the next force
   // pass takes the bridges formed since (incidence_append), instead of rebuilding it from the bridges
   // twice a step. Over random ruptures and formations, pair and wall bridges, both must give exactly the
-  // arrays (offsets, entries, partners) and the per-particle bridge counts of a rebuild.
-  constexpr std::size_t n = 200;
-  WetModel w;
-  for (std::size_t k = 0; k < n; ++k) w.L.add(1e-6, 0, 0);
-  std::mt19937_64 rng(7);
-  auto random_bridge = [&] {
-    Bridge b;
-    b.i = int(rng() % n);
-    b.j = rng() % 5 == 0 ? -1 - int(rng() % 3) : int(rng() % n);
-    if (b.j == b.i) b.j = (b.i + 1) % int(n);
-    if (b.j >= 0 && b.j < b.i) std::swap(b.i, b.j);
-    return b;
-  };
-  for (int q = 0; q < 300; ++q) w.bridges.push_back(random_bridge());
-  w.build_incidence(n);
-  auto expect_as_rebuilt = [&](const char* after, int round) {
-    WetModel fresh = w;
-    fresh.build_incidence(n);
-    EXPECT_EQ(w.inc_offset, fresh.inc_offset) << after << ", round " << round;
-    EXPECT_EQ(w.incidence, fresh.incidence) << after << ", round " << round;
-    EXPECT_EQ(w.inc_partner, fresh.inc_partner) << after << ", round " << round;
-    EXPECT_EQ(w.L.bridges, fresh.L.bridges) << after << ", round " << round;
-  };
-  long long dropped = 0, appended = 0;
-  for (int round = 0; round < 60; ++round) {
-    // Ruptures: the compaction keeps the order; to[q] is each bridge's new index (-1: gone).
-    std::vector<int> to(w.bridges.size());
-    std::size_t k = 0;
-    for (std::size_t q = 0; q < w.bridges.size(); ++q) {
-      if (rng() % 10 == 0) {
-        to[q] = -1;
-        ++dropped;
-        continue;
+  // arrays (offsets, entries, partners) and the per-particle bridge counts of a rebuild, with the rows
+  // split over two threads (the updates run in parallel above kMinParallel particles) and with one.
+  constexpr std::size_t n = 2000;
+  const int threads_before = omp_get_max_threads();
+  for (const int threads : {2, 1}) {
+    omp_set_num_threads(threads);
+    WetModel w;
+    for (std::size_t k = 0; k < n; ++k) w.L.add(1e-6, 0, 0);
+    std::mt19937_64 rng(7);
+    auto random_bridge = [&] {
+      Bridge b;
+      b.i = int(rng() % n);
+      b.j = rng() % 5 == 0 ? -1 - int(rng() % 3) : int(rng() % n);
+      if (b.j == b.i) b.j = (b.i + 1) % int(n);
+      if (b.j >= 0 && b.j < b.i) std::swap(b.i, b.j);
+      return b;
+    };
+    for (int q = 0; q < 3000; ++q) w.bridges.push_back(random_bridge());
+    w.build_incidence(n);
+    auto expect_as_rebuilt = [&](const char* after, int round) {
+      WetModel fresh = w;
+      fresh.build_incidence(n);
+      EXPECT_EQ(w.inc_offset, fresh.inc_offset) << after << ", round " << round;
+      EXPECT_EQ(w.incidence, fresh.incidence) << after << ", round " << round;
+      EXPECT_EQ(w.inc_partner, fresh.inc_partner) << after << ", round " << round;
+      EXPECT_EQ(w.L.bridges, fresh.L.bridges) << after << ", round " << round;
+    };
+    long long dropped = 0, appended = 0;
+    for (int round = 0; round < 60; ++round) {
+      // Ruptures: the compaction keeps the order; to[q] is each bridge's new index (-1: gone).
+      std::vector<int> to(w.bridges.size());
+      std::size_t k = 0;
+      for (std::size_t q = 0; q < w.bridges.size(); ++q) {
+        if (rng() % 10 == 0) {
+          to[q] = -1;
+          ++dropped;
+          continue;
+        }
+        to[q] = int(k);
+        w.bridges[k++] = w.bridges[q];
       }
-      to[q] = int(k);
-      w.bridges[k++] = w.bridges[q];
+      w.bridges.resize(k);
+      w.incidence_drop(to);
+      expect_as_rebuilt("ruptures", round);
+      // Formations: appended, taken at the next force pass.
+      const int add = int(rng() % 400);
+      for (int a = 0; a < add; ++a) w.bridges.push_back(random_bridge());
+      appended += add;
+      w.incidence_append();
+      expect_as_rebuilt("formations", round);
     }
-    w.bridges.resize(k);
-    w.incidence_drop(to);
-    expect_as_rebuilt("ruptures", round);
-    // Formations: appended, taken at the next force pass.
-    const int add = int(rng() % 40);
-    for (int a = 0; a < add; ++a) w.bridges.push_back(random_bridge());
-    appended += add;
-    w.incidence_append();
-    expect_as_rebuilt("formations", round);
+    std::printf("measured: %d thread(s): %lld bridges dropped and %lld appended over 60 rounds, %zu now\n", threads, dropped, appended,
+                w.bridges.size());
+    EXPECT_GT(dropped, 5000);
+    EXPECT_GT(appended, 5000);
   }
-  std::printf("measured: %lld bridges dropped and %lld appended over 60 rounds, %zu now\n", dropped, appended, w.bridges.size());
-  EXPECT_GT(dropped, 500);
-  EXPECT_GT(appended, 500);
+  omp_set_num_threads(threads_before);
 }

@@ -255,7 +255,8 @@ struct WetModel {
   /// Rebuilds the bridge incidence of n particles (and L.bridges).
   void build_incidence(std::size_t n);
   /// The incidence after the bridges were compacted, bridge q now at to[q] (-1: gone; order kept): the
-  /// same as build_incidence would give, from the incidence alone (no pass over the bridges).
+  /// same as build_incidence would give, from the incidence alone (no pass over the bridges). Both
+  /// updates run over blocks of rows in parallel (above kMinParallel particles).
   void incidence_drop(const std::vector<int>& to);
   /// The incidence after bridges were appended beyond those it holds (their entries go last in each
   /// member's row: ascending bridge order kept), as build_incidence would give.
@@ -266,7 +267,8 @@ struct WetModel {
   std::vector<int> inc_fill_;               // scratch of build_incidence
   std::size_t inc_bridges_ = 0;             // bridges the incidence holds (bridges beyond: appended since)
   std::vector<int> to_;                     // scratch of the rupture compaction: old -> new bridge index
-  std::vector<int> inc_offset2_, incidence2_, inc_partner2_;  // scratch of incidence_append (swapped in)
+  std::vector<int> inc_offset2_, incidence2_, inc_partner2_;  // scratch of the incidence updates (swapped in)
+  std::vector<int> inc_block_;                                // scratch of incidence_drop: the blocks' starts
   struct IncEntry {
     int member, code, partner;
   };
