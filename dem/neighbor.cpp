@@ -66,23 +66,26 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
   }
 
   // Each thread fills the partner lists of a contiguous block of particles; blocks are concatenated in order,
-  // so the list does not depend on the thread count.
+  // so the list does not depend on the thread count. The blocks follow the team the runtime gives (it may
+  // be smaller than asked for, e.g. with OMP_DYNAMIC), not the request.
   const int nthreads = n >= kMinParallel ? omp_get_max_threads() : 1;
   if (int(part_j_.size()) < nthreads) {
     part_j_.resize(nthreads);
     part_count_.resize(nthreads);
   }
-  std::vector<std::size_t> block_lo(nthreads + 1);
-  for (int t = 0; t <= nthreads; ++t) block_lo[t] = n * t / nthreads;
+  int team = 1;
 #pragma omp parallel num_threads(nthreads)
   {
-    const int t = omp_get_thread_num();
+    const int t = omp_get_thread_num(), T = omp_get_num_threads();
+#pragma omp single nowait
+    team = T;
+    const std::size_t block_lo[2] = {n * std::size_t(t) / std::size_t(T), n * std::size_t(t + 1) / std::size_t(T)};
     auto& pj = part_j_[t];
     auto& pc = part_count_[t];
     pj.clear();
     pc.clear();
     std::vector<int> cand;  // (one per thread and build: its capacity is kept from particle to particle)
-    for (std::size_t i = block_lo[t]; i < block_lo[t + 1]; ++i) {
+    for (std::size_t i = block_lo[0]; i < block_lo[1]; ++i) {
       const int c = cid_[i];
       const int cx = c % nx, cy = (c / nx) % ny, cz = c / (nx * ny);
       const Vec3 xi_ = x[i];
@@ -126,10 +129,10 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
     }
   }
   std::size_t total = 0;
-  for (int t = 0; t < nthreads; ++t) total += part_j_[t].size();
+  for (int t = 0; t < team; ++t) total += part_j_[t].size();
   j.reserve(total);
   std::size_t i = 0;
-  for (int t = 0; t < nthreads; ++t) {
+  for (int t = 0; t < team; ++t) {
     for (int cnt : part_count_[t]) {
       offset[i + 1] = offset[i] + cnt;
       ++i;

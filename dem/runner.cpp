@@ -2,6 +2,7 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -247,7 +248,7 @@ int run_scene(const RunOptions& opt) {
   }
   log.info(std::string("granulate ") + (resume ? "resuming " : "running ") + opt.config_path + " -> " + dir);
   log.info(std::to_string(s.p.size()) + " particles, " + std::to_string(s.wall_count()) + " walls, " +
-           std::to_string(omp_get_max_threads()) + " threads");
+           std::to_string(std::min(omp_get_max_threads(), omp_get_thread_limit())) + " threads");  // (OMP_THREAD_LIMIT caps the teams)
   for (const auto& n : rep.notes) log.info(n);
   for (const auto& w : rep.warnings) log.warn(w);
 

@@ -79,17 +79,20 @@ void WetModel::incidence_drop(const std::vector<int>& to) {
   const int nt = n >= kMinParallel ? omp_get_max_threads() : 1;
   inc_block_.assign(std::size_t(nt) + 1, 0);
   inc_offset2_.resize(n + 1);
+  std::size_t team = 1;  // (the team the runtime gives: blocks follow it, not the request)
 #pragma omp parallel num_threads(nt)
   {
-    const std::size_t t = std::size_t(omp_get_thread_num()), lo = n * t / std::size_t(nt), hi = n * (t + 1) / std::size_t(nt);
+    const std::size_t t = std::size_t(omp_get_thread_num()), T = std::size_t(omp_get_num_threads());
+    const std::size_t lo = n * t / T, hi = n * (t + 1) / T;
     int kept = 0;
     for (int e = inc_offset[lo]; e < inc_offset[hi]; ++e) kept += to[std::size_t(incidence[std::size_t(e)] >> 1)] >= 0;
     inc_block_[t + 1] = kept;
 #pragma omp barrier
 #pragma omp single
     {
-      for (int u = 0; u < nt; ++u) inc_block_[std::size_t(u) + 1] += inc_block_[std::size_t(u)];
-      incidence2_.resize(std::size_t(inc_block_[std::size_t(nt)]));
+      team = T;
+      for (std::size_t u = 0; u < T; ++u) inc_block_[u + 1] += inc_block_[u];
+      incidence2_.resize(std::size_t(inc_block_[T]));
       inc_partner2_.resize(incidence2_.size());
     }
     int w = inc_block_[t];
@@ -105,7 +108,7 @@ void WetModel::incidence_drop(const std::vector<int>& to) {
       L.bridges[k] = w - inc_offset2_[k];
     }
   }
-  inc_offset2_[n] = inc_block_[std::size_t(nt)];
+  inc_offset2_[n] = inc_block_[team];
   std::swap(inc_offset, inc_offset2_);
   std::swap(incidence, incidence2_);
   std::swap(inc_partner, inc_partner2_);
@@ -134,7 +137,8 @@ void WetModel::incidence_append() {
   const int nt = n >= kMinParallel ? omp_get_max_threads() : 1;
 #pragma omp parallel num_threads(nt)
   {
-    const std::size_t t = std::size_t(omp_get_thread_num()), lo = n * t / std::size_t(nt), hi = n * (t + 1) / std::size_t(nt);
+    const std::size_t t = std::size_t(omp_get_thread_num()), T = std::size_t(omp_get_num_threads());
+    const std::size_t lo = n * t / T, hi = n * (t + 1) / T;
     std::size_t cur = std::size_t(std::lower_bound(inc_new_.begin(), inc_new_.end(), int(lo),
                                                    [](const IncEntry& a, int m) { return a.member < m; }) -
                                   inc_new_.begin());
@@ -392,10 +396,13 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
   {
     const int nt = n >= kMinParallel ? omp_get_max_threads() : 1;
     if (int(todo_parts_.size()) < nt) todo_parts_.resize(std::size_t(nt));
+    int team = 1;  // (the team the runtime gives, which may be smaller than asked for)
 #pragma omp parallel num_threads(nt)
     {
       auto& mine = todo_parts_[std::size_t(omp_get_thread_num())];
       mine.clear();
+#pragma omp single nowait
+      team = omp_get_num_threads();
 #pragma omp for schedule(static)
       for (std::size_t i = 0; i < n; ++i) {
         const Kind ki = kind(p.mat[i]);
@@ -409,7 +416,7 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
       }
     }
     todo_.clear();
-    for (int t = 0; t < nt; ++t) todo_.insert(todo_.end(), todo_parts_[std::size_t(t)].begin(), todo_parts_[std::size_t(t)].end());
+    for (int t = 0; t < team; ++t) todo_.insert(todo_.end(), todo_parts_[std::size_t(t)].begin(), todo_parts_[std::size_t(t)].end());
   }
   for (const auto& [ii, q] : todo_) {
     const std::size_t i = std::size_t(ii), k = std::size_t(list.j[q]);

@@ -612,11 +612,15 @@ TEST(WetDem, TheIncidenceKeptInStepEqualsARebuild) {
   // pass takes the bridges formed since (incidence_append), instead of rebuilding it from the bridges
   // twice a step. Over random ruptures and formations, pair and wall bridges, both must give exactly the
   // arrays (offsets, entries, partners) and the per-particle bridge counts of a rebuild, with the rows
-  // split over two threads (the updates run in parallel above kMinParallel particles) and with one.
+  // split over two threads (the updates run in parallel above kMinParallel particles), with one, and
+  // asking for two inside a parallel region that gives one (nesting off).
   constexpr std::size_t n = 2000;
-  const int threads_before = omp_get_max_threads();
-  for (const int threads : {2, 1}) {
+  const int threads_before = omp_get_max_threads(), levels_before = omp_get_max_active_levels();
+  omp_set_max_active_levels(1);
+  for (const int mode : {2, 1, 3}) {
+    const int threads = mode == 1 ? 1 : 2;
     omp_set_num_threads(threads);
+    auto body = [&] {
     WetModel w;
     for (std::size_t k = 0; k < n; ++k) w.L.add(1e-6, 0, 0);
     std::mt19937_64 rng(7);
@@ -662,10 +666,61 @@ TEST(WetDem, TheIncidenceKeptInStepEqualsARebuild) {
       w.incidence_append();
       expect_as_rebuilt("formations", round);
     }
-    std::printf("measured: %d thread(s): %lld bridges dropped and %lld appended over 60 rounds, %zu now\n", threads, dropped, appended,
-                w.bridges.size());
+    std::printf("measured: %d thread(s)%s: %lld bridges dropped and %lld appended over 60 rounds, %zu now\n", threads,
+                mode == 3 ? " asked for, 1 given" : "", dropped, appended, w.bridges.size());
     EXPECT_GT(dropped, 5000);
     EXPECT_GT(appended, 5000);
+    };
+    if (mode == 3) {
+#pragma omp parallel num_threads(2)
+      {
+#pragma omp single
+        body();
+      }
+    } else {
+      body();
+    }
   }
+  omp_set_max_active_levels(levels_before);
   omp_set_num_threads(threads_before);
+}
+
+TEST(WetDem, ATeamSmallerThanAskedForGivesTheSameBits) {
+  // The runtime may give a parallel region fewer threads than omp_get_max_threads() says (OMP_DYNAMIC,
+  // OMP_THREAD_LIMIT below OMP_NUM_THREADS, or a caller's own parallel region): the list build, the
+  // transfer's contact pass and the incidence updates split their work by the team they get. Here the
+  // steps run inside a parallel region of 2 with nesting off, so each inner region asks for 2 and gets
+  // 1 (before, the list build left half its blocks unfilled: OMP_NUM_THREADS=4 OMP_THREAD_LIMIT=2 crashed
+  // `granulate run` with a segmentation fault). The run must equal the plain 1-thread run bit for bit.
+  const SceneConfig c = mini_wet_granulator();
+  const int saved = omp_get_max_threads(), saved_levels = omp_get_max_active_levels();
+  omp_set_num_threads(1);
+  System a = make(c);
+  a.advance_to(0.015);
+  omp_set_num_threads(2);
+  omp_set_max_active_levels(1);
+  System b = make(c);
+  int asked = 0, got = 0;
+#pragma omp parallel num_threads(2)
+  {
+#pragma omp single
+    {
+      asked = omp_get_max_threads();
+#pragma omp parallel num_threads(asked)
+      {
+#pragma omp single
+        got = omp_get_num_threads();
+      }
+      b.advance_to(0.015);
+    }
+  }
+  omp_set_max_active_levels(saved_levels);
+  omp_set_num_threads(saved);
+  std::printf("measured: inner regions asked for %d threads and got %d; %zu elements, %lld absorbed, %lld bridges formed\n", asked, got,
+              a.p.size(), a.wet.absorbed, a.wet.bridges_formed);
+  ASSERT_EQ(asked, 2);
+  ASSERT_EQ(got, 1);
+  EXPECT_GT(a.wet.absorbed, 0);
+  EXPECT_GT(a.wet.bridges_formed, 0);
+  expect_identical(a, b);
 }
