@@ -149,13 +149,11 @@ void WetModel::incidence_append() {
         incidence2_[std::size_t(w)] = incidence[std::size_t(e)];
         inc_partner2_[std::size_t(w)] = inc_partner[std::size_t(e)];
       }
-      if (cur < inc_new_.size() && std::size_t(inc_new_[cur].member) == k) {
-        for (; cur < inc_new_.size() && std::size_t(inc_new_[cur].member) == k; ++cur, ++w) {
-          incidence2_[std::size_t(w)] = inc_new_[cur].code;
-          inc_partner2_[std::size_t(w)] = inc_new_[cur].partner;
-        }
-        L.bridges[k] = w - inc_offset2_[k];
+      for (; cur < inc_new_.size() && std::size_t(inc_new_[cur].member) == k; ++cur, ++w) {
+        incidence2_[std::size_t(w)] = inc_new_[cur].code;
+        inc_partner2_[std::size_t(w)] = inc_new_[cur].partner;
       }
+      L.bridges[k] = w - inc_offset2_[k];
     }
   }
   inc_offset2_[n] = int(total);
@@ -332,7 +330,7 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
   // ---- 2. contacts: absorption, dissolution, bridge formation ----------------------------------------
   // Existing bridges, to find whether a contact (c >= 0) or a wall (c = -1 - wall) already has one: the
   // bridge incidence of a (few per particle).
-  if (incidence_stale || !incremental) build_incidence(n);
+  if (!incremental) build_incidence(n);
   else if (bridges_changed) incidence_drop(to_);
   std::vector<char>& dead = dead_;
   dead.assign(n, 0);
