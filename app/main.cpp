@@ -5,6 +5,7 @@
 #include <cstring>
 #include <iostream>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -91,7 +92,9 @@ failure, 4 I/O error, 130 interrupted
 )";
 
 const char* kCoupleHelp = R"(usage: granulate couple CONFIG [--out DIR | --resume DIR] [--overwrite] [--stop-after-windows N] [--quiet]
-       granulate couple CONFIG --replay RUN [--out DIR] [--kernel-noise SEED] [--overwrite] [--quiet]
+       granulate couple CONFIG --replay RUN [--out DIR] [--kernel-noise SEED]
+                        [--replay-every K | --replay-at T1,T2,...] [--replay-interpolate]
+                        [--overwrite] [--quiet]
 
 Runs a population balance whose kernels come from DEM windows (docs/coupling.md, "Coupled runs"). CONFIG
 names a DEM scene with a `coupling` section and a PBM whose grid is the coupling's classes (keys in
@@ -116,6 +119,12 @@ options:
   --kernel-noise SEED   with --replay: each window's kernel entries times a Gamma factor of mean 1 and the
                 entry's recorded relative statistical error (kernel_err); the spread of replays with several
                 seeds is the error bar the kernels' counting statistics give (bench/coupling_report.py)
+  --replay-every K      with --replay: only the start window and every K-th after it, their kernels held to
+                the next kept one: a sparser coupling on the same DEM beds (the kernels' time error alone)
+  --replay-at T1,T2,... with --replay: only the start window and the latest window at or before each of
+                these process times (e.g. the window times of a sparser run), held as above
+  --replay-interpolate  with --replay-every or --replay-at: the kept windows' kernels, exchange and spray
+                split linear in time between them, applied at every recorded window's time
   --quiet       no progress lines
 
 exit codes: 0 done, 2 bad configuration or input, 3 unstable DEM or solver failure (what was reached is
@@ -282,10 +291,31 @@ int real_main(int argc, char** argv) {
     if (has_help(rest)) { std::cout << kCoupleHelp; return 0; }
     std::string config, out, resume, replay;
     bool overwrite = false;
-    long long stop_after = 0, noise = -1;
+    long long stop_after = 0, noise = -1, every = 1;
+    bool interpolate = false;
+    std::vector<double> at;
     for (std::size_t i = 0; i < rest.size(); ++i) {
       if (rest[i] == "--out" && i + 1 < rest.size()) out = rest[++i];
       else if (rest[i] == "--out") return usage_error("--out needs a value", kCoupleHelp);
+      else if (rest[i] == "--replay-every" && i + 1 < rest.size()) {
+        const auto v = whole_number(rest[++i], 1);
+        if (!v) return usage_error("--replay-every needs a whole number >= 1, not '" + rest[i] + "'", kCoupleHelp);
+        every = *v;
+      } else if (rest[i] == "--replay-every") return usage_error("--replay-every needs a number", kCoupleHelp);
+      else if (rest[i] == "--replay-at" && i + 1 < rest.size()) {
+        // Process times, comma-separated, ascending.
+        std::stringstream ss(rest[++i]);
+        std::string item;
+        while (std::getline(ss, item, ',')) {
+          char* end = nullptr;
+          const double v = std::strtod(item.c_str(), &end);
+          if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(v) || v < 0 || (!at.empty() && !(v > at.back())))
+            return usage_error("--replay-at needs ascending process times >= 0, comma-separated, not '" + rest[i] + "'", kCoupleHelp);
+          at.push_back(v);
+        }
+        if (at.empty()) return usage_error("--replay-at needs at least one time", kCoupleHelp);
+      } else if (rest[i] == "--replay-at") return usage_error("--replay-at needs a list of times", kCoupleHelp);
+      else if (rest[i] == "--replay-interpolate") interpolate = true;
       else if (rest[i] == "--resume" && i + 1 < rest.size()) resume = rest[++i];
       else if (rest[i] == "--resume") return usage_error("--resume needs a folder", kCoupleHelp);
       else if (rest[i] == "--replay" && i + 1 < rest.size()) replay = rest[++i];
@@ -309,9 +339,17 @@ int real_main(int argc, char** argv) {
     if (config.empty()) return usage_error("couple needs a CONFIG file", kCoupleHelp);
     if (!out.empty() && !resume.empty()) return usage_error("give either --out or --resume", kCoupleHelp);
     if (noise >= 0 && replay.empty()) return usage_error("--kernel-noise goes with --replay", kCoupleHelp);
+    if ((every > 1 || !at.empty()) && replay.empty()) return usage_error("--replay-every and --replay-at go with --replay", kCoupleHelp);
+    if (every > 1 && !at.empty()) return usage_error("give either --replay-every or --replay-at", kCoupleHelp);
+    if (interpolate && every <= 1 && at.empty()) return usage_error("--replay-interpolate goes with --replay-every K (K >= 2) or --replay-at", kCoupleHelp);
     if (!replay.empty()) {
       if (!resume.empty() || stop_after > 0) return usage_error("--replay cannot go with --resume or --stop-after-windows", kCoupleHelp);
-      return granulate::coupling::run_replay(config, replay, out, overwrite, noise);
+      granulate::coupling::ReplayOptions ro;
+      ro.noise_seed = noise;
+      ro.every = std::size_t(every);
+      ro.at = at;
+      ro.interpolate = interpolate;
+      return granulate::coupling::run_replay(config, replay, out, overwrite, ro);
     }
     if (overwrite && !resume.empty()) return usage_error("--overwrite starts a new run: it cannot go with --resume", kCoupleHelp);
     return granulate::coupling::run_couple(config, resume.empty() ? out : resume, overwrite, !resume.empty(), stop_after);

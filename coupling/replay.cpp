@@ -7,19 +7,29 @@
 // entry's recorded relative statistical error (kernel_err / kernel, counting_error of the coalescing
 // impacts), independently per window and pair: the spread of a set of such replays is the error bar the
 // kernels' counting statistics give a result such as d50.
+//
+// With `--replay-every K` only the start window and every K-th window after it are kept: the run's PBM as a
+// sparser coupling would have seen it from the same DEM beds (the kernels' time discretisation error alone,
+// without the bed hand-over a sparser run also changes). The kept windows' kernels are held until the next
+// kept one, or with `--replay-interpolate` taken linearly in time between two kept windows, applied at every
+// recorded window's time (what a scheme that measured both ends of a stretch could apply: a
+// predictor-corrector in the kernels).
 #include <H5Cpp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 
 #include "couple_inputs.hpp"
 #include "granulate/coupling/couple.hpp"
 #include "granulate/coupling/driver.hpp"
 #include "granulate/coupling/pbm_kernels.hpp"
+#include "granulate/coupling/replay.hpp"
 #include "granulate/errors.hpp"
 #include "granulate/h5.hpp"
 #include "granulate/log.hpp"
@@ -33,23 +43,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// One recorded window: when, and what it gave the PBM (kernels per compartment, exchange, spray split; as
-/// pbm_kernels makes them), with the kernels' standard errors and the total spray rate.
-struct Recorded {
-  double t = 0;
-  PbmKernels k;
-  std::vector<double> kernel_err;  // nc x n x n, as the kernels
-  double spray_rate = 0;           // m^3/s in total (the split shares it)
-};
-
 /// The recorded windows as a window source: the latest window at or before the asked time.
 class ReplaySource : public WindowSource {
  public:
-  ReplaySource(std::vector<Recorded> rec, bool spray, long long noise_seed) : rec_(std::move(rec)), spray_(spray) {
+  ReplaySource(std::vector<RecordedWindow> rec, bool spray, long long noise_seed) : rec_(std::move(rec)), spray_(spray) {
     // Noisy kernels drawn once per window, in window order: a seed gives one replay whatever asks when.
     if (noise_seed < 0) return;
     std::mt19937_64 rng((std::uint64_t)noise_seed);
-    for (Recorded& r : rec_) {
+    for (RecordedWindow& r : rec_) {
       const std::size_t n = r.k.classes;
       for (std::size_t c = 0; c < r.k.compartments; ++c) {
         std::vector<double>& beta = r.k.beta[c];
@@ -78,16 +79,74 @@ class ReplaySource : public WindowSource {
     rep.note = "replay of window " + std::to_string(k);
     return rep;
   }
-  const std::vector<Recorded>& records() const { return rec_; }
+  const std::vector<RecordedWindow>& records() const { return rec_; }
 
  private:
-  std::vector<Recorded> rec_;
+  std::vector<RecordedWindow> rec_;
   bool spray_;
 };
 
 }  // namespace
 
-int run_replay(const std::string& config_path, const std::string& run_dir, const std::string& out_dir, bool overwrite, long long noise_seed) {
+std::vector<std::size_t> windows_every(std::size_t count, std::size_t every) {
+  std::vector<std::size_t> kept;
+  for (std::size_t w = 0; w < count; w += std::max<std::size_t>(every, 1)) kept.push_back(w);
+  return kept;
+}
+
+std::vector<std::size_t> windows_at(const std::vector<RecordedWindow>& rec, const std::vector<double>& times) {
+  std::vector<std::size_t> kept;
+  if (rec.empty()) return kept;
+  kept.push_back(0);
+  for (double t : times) {
+    std::size_t k = 0;
+    for (std::size_t w = 0; w < rec.size(); ++w)
+      if (rec[w].t <= t + 1e-6 * std::max(1.0, std::fabs(t))) k = w;
+    kept.push_back(k);
+  }
+  std::sort(kept.begin(), kept.end());
+  kept.erase(std::unique(kept.begin(), kept.end()), kept.end());
+  return kept;
+}
+
+std::vector<RecordedWindow> thin_windows(const std::vector<RecordedWindow>& rec, const std::vector<std::size_t>& kept, bool interpolate) {
+  if (kept.empty() || rec.empty()) return rec;
+  if (kept.front() != 0 || !std::is_sorted(kept.begin(), kept.end()) || kept.back() >= rec.size())
+    throw std::invalid_argument("thin_windows: the kept windows must ascend from the start window");
+  if (!interpolate) {
+    std::vector<RecordedWindow> out;
+    for (std::size_t w : kept) out.push_back(rec[w]);
+    return out;
+  }
+  auto lerp = [](std::vector<double>& a, const std::vector<double>& b, double s) {
+    if (a.size() != b.size()) return;  // e.g. a window without a spray split: the earlier one's stays
+    for (std::size_t q = 0; q < a.size(); ++q) a[q] = (1 - s) * a[q] + s * b[q];
+  };
+  std::vector<RecordedWindow> out = rec;
+  auto from = [&](std::size_t w, const RecordedWindow& src) {
+    out[w] = src;
+    out[w].t = rec[w].t;
+    out[w].spray_rate = rec[w].spray_rate;
+  };
+  for (std::size_t k = 0; k + 1 < kept.size(); ++k) {
+    const RecordedWindow &a = rec[kept[k]], &b = rec[kept[k + 1]];
+    for (std::size_t w = kept[k] + 1; w < kept[k + 1]; ++w) {
+      const double s = b.t > a.t ? (rec[w].t - a.t) / (b.t - a.t) : 0.0;
+      from(w, a);
+      RecordedWindow& r = out[w];
+      for (std::size_t c = 0; c < r.k.beta.size() && c < b.k.beta.size(); ++c) lerp(r.k.beta[c], b.k.beta[c], s);
+      lerp(r.kernel_err, b.kernel_err, s);
+      lerp(r.k.exchange, b.k.exchange, s);
+      lerp(r.k.spray_split, b.k.spray_split, s);
+    }
+  }
+  // After the last kept window nothing later is known: its kernels hold.
+  for (std::size_t w = kept.back() + 1; w < rec.size(); ++w) from(w, rec[kept.back()]);
+  return out;
+}
+
+int run_replay(const std::string& config_path, const std::string& run_dir, const std::string& out_dir, bool overwrite, const ReplayOptions& ro) {
+  const long long noise_seed = ro.noise_seed;
   Log& log = Log::get();
   std::optional<CoupleInputs> loaded = load_couple_inputs_or_report(config_path);
   if (!loaded) return 2;
@@ -98,7 +157,7 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
   const bool two_d = bool(model.net2);
   const std::size_t ny = two_d ? model.net2->liquid_grid().size() : 1;
   const std::string run_h5 = run_dir + "/couple.h5";
-  std::vector<Recorded> rec;
+  std::vector<RecordedWindow> rec;
   std::vector<double> N0;
   try {
     if (!fs::is_regular_file(run_h5)) throw InputError(run_dir + ": no couple.h5 (replay needs a finished granulate couple run)");
@@ -119,7 +178,7 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
     H5::Group ws = f.openGroup("/coupling/windows");
     for (hsize_t k = 0; k < ws.getNumObjs(); ++k) {
       H5::Group g = ws.openGroup(ws.getObjnameByIdx(k));
-      Recorded r;
+      RecordedWindow r;
       r.t = h5::read_attr(g, "t");
       const std::vector<double> kernel = h5::read_doubles(g, "kernel");
       if (kernel.size() != nc * n * n) throw InputError(run_h5 + ": window " + ws.getObjnameByIdx(k) + " has a kernel of another shape");
@@ -134,6 +193,7 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
       rec.push_back(std::move(r));
     }
     if (rec.empty()) throw InputError(run_h5 + ": no windows recorded");
+    if (ro.every > 1 || !ro.at.empty()) rec = thin_windows(rec, ro.at.empty() ? windows_every(rec.size(), ro.every) : windows_at(rec, ro.at), ro.interpolate);
   } catch (const InputError& e) {
     log.error(e.what());
     return 2;
@@ -155,11 +215,18 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
     prepare_output_dir(dir, {"couple.h5", "couple.log"}, overwrite);
     log.open_file(dir + "/couple.log", false);
     log.info("granulate couple " + config_path + " --replay " + run_dir + " -> " + dir + ": " + std::to_string(rec.size()) + " recorded windows" +
-             (noise_seed >= 0 ? ", kernels with their statistical noise (seed " + std::to_string(noise_seed) + ")" : ", kernels as recorded"));
+             (noise_seed >= 0 ? ", kernels with their statistical noise (seed " + std::to_string(noise_seed) + ")" : ", kernels as recorded") +
+             (ro.every > 1 || !ro.at.empty() ? std::string(", ") + std::to_string(rec.size()) + " of them applied (" +
+                                                       (ro.at.empty() ? "every " + std::to_string(ro.every) + "th kept" : "those at or before the given times") +
+                                                       (ro.interpolate ? ", interpolated between)" : ", held)")
+                                                 : ""));
     writer = std::make_unique<pbm::PbmWriter>(dir + "/couple.h5", pc, model.grid, two_d ? &model.net2->liquid_grid() : nullptr, N0);
     H5::Group root = writer->file().openGroup("/");
     h5::attr(root, "replay_of", run_dir);
     h5::attr(root, "kernel_noise_seed", noise_seed);
+    h5::attr(root, "replay_every", (long long)ro.every);
+    if (!ro.at.empty()) h5::dataset(root, "replay_at", ro.at, {ro.at.size()});
+    h5::attr(root, "replay_interpolate", (long long)ro.interpolate);
     h5::attr(root, "coupled_mode", std::string("replay"));
   } catch (...) {
     return report_exception(config_path);
@@ -173,7 +240,7 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
   const pbm::OutputTimes times = pbm::OutputTimes::uniform(pc.output_interval, pc.end_time);
   // The recorded windows' times are the roots: each update lands where the run applied it.
   pbm::Triggers triggers;
-  for (const Recorded& r : src.records())
+  for (const RecordedWindow& r : src.records())
     if (r.t > 1e-12 && r.t < pc.end_time) triggers.events.push_back(r.t);
   std::string status = "complete";
   int code = 0;

@@ -701,6 +701,20 @@ TEST(CoupledRun, AReplayOnTheRecordedKernelsReproducesTheRunAndItsNoiseFollowsTh
               worst / total, largest_rel, noise);
   EXPECT_LT(worst, 1e-6 * total);
   EXPECT_GT(noise, 1e-9 * total);
+  // A sparser replay (Replay.* tests the selection): the windows it kept are the ones it applied and
+  // recorded; --replay-interpolate alone and unordered --replay-at times are refused.
+  ASSERT_EQ(t::run_program({"couple", cfg, "--replay", r, "--out", c.dir + "/e", "--replay-every", "2", "--replay-interpolate", "--quiet"}, c.dir + "/e.txt"), 0)
+      << t::slurp(c.dir + "/e.txt");
+  ASSERT_EQ(t::run_program({"couple", cfg, "--replay", r, "--out", c.dir + "/h", "--replay-at", "0.4", "--quiet"}, c.dir + "/h.txt"), 0)
+      << t::slurp(c.dir + "/h.txt");
+  {
+    H5::H5File fe(c.dir + "/e/couple.h5", H5F_ACC_RDONLY), fh(c.dir + "/h/couple.h5", H5F_ACC_RDONLY);
+    EXPECT_EQ(fe.openGroup("/coupling/windows").getNumObjs(), ws.getNumObjs());  // interpolated: every window's time
+    EXPECT_EQ(fh.openGroup("/coupling/windows").getNumObjs(), 2u);                // the start window and the latest before 0.4 s (0.3 s)
+  }
+  EXPECT_EQ(t::run_program({"couple", cfg, "--replay", r, "--out", c.dir + "/f", "--replay-interpolate", "--quiet"}, c.dir + "/f.txt"), 2);
+  EXPECT_EQ(t::run_program({"couple", cfg, "--replay", r, "--out", c.dir + "/g", "--replay-at", "0.6,0.3", "--quiet"}, c.dir + "/g.txt"), 2);
+  EXPECT_NE(t::slurp(c.dir + "/g.txt").find("ascending"), std::string::npos) << t::slurp(c.dir + "/g.txt");
   // Refused: writing over the run it replays (even with --overwrite; the run stays complete), a
   // configuration changed since the run (exit 2, nothing written), a folder without a run.
   EXPECT_EQ(t::run_program({"couple", cfg, "--replay", r, "--out", r, "--overwrite", "--quiet"}, c.dir + "/z.txt"), 2) << t::slurp(c.dir + "/z.txt");

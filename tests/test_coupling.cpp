@@ -16,6 +16,7 @@
 #include "granulate/coupling/compartments.hpp"
 #include "granulate/coupling/granules.hpp"
 #include "granulate/coupling/rates.hpp"
+#include "granulate/coupling/replay.hpp"
 #include "granulate/coupling/statistics.hpp"
 #include "granulate/dem/window.hpp"
 #include "helpers.hpp"
@@ -960,4 +961,55 @@ TEST(Compartments, UnmeasuredPairsAreFilledFromAPowerLawOfTheMeasuredOnes) {
   const std::vector<double> none(n * n, 0.0);
   EXPECT_FALSE(fit_beta(beta, none, coll, pivots).fitted);
   EXPECT_EQ(fill_beta(beta, none, fit_beta(beta, none, coll, pivots), pivots), beta);
+}
+
+TEST(Replay, ASparserReplayHoldsOrInterpolatesTheKeptWindowsKernels) {
+  // Five recorded windows at t = 0, 1, 2, 3, 4 s whose one kernel entry doubles each time (1, 2, 4, 8, 16),
+  // with an exchange rising by 1 and a spray rate of their own. Kept every 2nd: the windows at 0, 2 and 4
+  // alone, as recorded. Interpolated between the kept ones: every window's time, the kernel and exchange on
+  // the straight line between the two kept windows around it, the spray rate each window's own; after the
+  // last kept window (every 3rd: 0 and 3) its kernel holds. Kept at times 0.5, 2.9999999, 3.5: the latest
+  // windows at or before them, the start window always, each once.
+  using namespace granulate::coupling;
+  std::vector<RecordedWindow> rec;
+  for (int w = 0; w < 5; ++w) {
+    RecordedWindow r;
+    r.t = w;
+    r.k.classes = 1;
+    r.k.compartments = 1;
+    r.k.beta = {{std::ldexp(1.0, w)}};
+    r.kernel_err = {0.1 * std::ldexp(1.0, w)};
+    r.k.exchange = {double(w)};
+    r.spray_rate = 10.0 + w;
+    rec.push_back(r);
+  }
+  const auto held = thin_windows(rec, windows_every(rec.size(), 2), false);
+  ASSERT_EQ(held.size(), 3u);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(held[k].t, 2.0 * double(k));
+    EXPECT_EQ(held[k].k.beta[0][0], std::ldexp(1.0, int(2 * k)));
+  }
+  const auto lin = thin_windows(rec, windows_every(rec.size(), 2), true);
+  ASSERT_EQ(lin.size(), 5u);
+  const double want[] = {1, 2.5, 4, 10, 16};
+  for (std::size_t w = 0; w < 5; ++w) {
+    EXPECT_EQ(lin[w].t, double(w));
+    EXPECT_DOUBLE_EQ(lin[w].k.beta[0][0], want[w]) << w;
+    EXPECT_DOUBLE_EQ(lin[w].kernel_err[0], 0.1 * want[w]) << w;
+    EXPECT_DOUBLE_EQ(lin[w].k.exchange[0], double(w)) << w;
+    EXPECT_EQ(lin[w].spray_rate, 10.0 + double(w)) << w;
+  }
+  const auto tail = thin_windows(rec, windows_every(rec.size(), 3), true);
+  ASSERT_EQ(tail.size(), 5u);
+  EXPECT_DOUBLE_EQ(tail[1].k.beta[0][0], 1 + 7.0 / 3);
+  EXPECT_DOUBLE_EQ(tail[2].k.beta[0][0], 1 + 14.0 / 3);
+  EXPECT_EQ(tail[3].k.beta[0][0], 8.0);
+  EXPECT_EQ(tail[4].k.beta[0][0], 8.0);  // held after the last kept window
+  EXPECT_EQ(tail[4].spray_rate, 14.0);
+  EXPECT_EQ(windows_at(rec, {0.5, 2.9999999, 3.5}), (std::vector<std::size_t>{0, 3}));
+  EXPECT_EQ(windows_at(rec, {1.0, 2.5}), (std::vector<std::size_t>{0, 1, 2}));
+  // Every window kept: the records unchanged.
+  const auto all = thin_windows(rec, windows_every(rec.size(), 1), true);
+  for (std::size_t w = 0; w < 5; ++w) EXPECT_EQ(all[w].k.beta[0][0], rec[w].k.beta[0][0]);
+  EXPECT_THROW(thin_windows(rec, {1, 2}, false), std::invalid_argument);
 }

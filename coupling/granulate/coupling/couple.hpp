@@ -106,6 +106,15 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
 /// kernels, exchange and spray split its windows recorded, each applied at its window's time. noise_seed
 /// >= 0: every window's kernel entries multiplied by Gamma factors of mean 1 and their recorded relative
 /// statistical error. Exit codes as run_couple's.
-int run_replay(const std::string& config_path, const std::string& run_dir, const std::string& out_dir, bool overwrite, long long noise_seed);
+/// every > 1: only the start window and every every-th after it; `at` (non-empty): the start window and
+/// the latest at or before each of those process times; their kernels held to the next kept window, or
+/// (interpolate) linear in time between two kept windows at every recorded window's time (coupling/replay.hpp).
+struct ReplayOptions {
+  long long noise_seed = -1;
+  std::size_t every = 1;
+  std::vector<double> at;
+  bool interpolate = false;
+};
+int run_replay(const std::string& config_path, const std::string& run_dir, const std::string& out_dir, bool overwrite, const ReplayOptions& o);
 
 }  // namespace granulate::coupling
