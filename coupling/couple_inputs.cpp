@@ -10,6 +10,7 @@
 #include "granulate/config.hpp"
 #include "granulate/dem/checkpoint.hpp"
 #include "granulate/h5.hpp"
+#include "granulate/log.hpp"
 
 namespace granulate::coupling {
 
@@ -62,6 +63,11 @@ CoupleInputs load_couple_inputs(const std::string& config_path) {
   d.throw_if_errors();
   scene = dem::load_scene(scene_path);
   if (cc.dem_seed >= 0) scene.simulation.seed = cc.dem_seed;
+  if (cc.safety) {
+    scene.safety = *cc.safety;
+    dem::validate_scene(scene, d);
+    d.throw_if_errors();
+  }
   if (cc.coupling) {
     // The couple file's coupling section replaces the scene's, checked as a scene's would be (its key
     // paths and lines are this file's).
@@ -126,6 +132,19 @@ CoupleInputs load_couple_inputs(const std::string& config_path) {
     if (!rotating) d.error("process.rpm", std::to_string(pr.rpm.size()) + " changes", "a scene with an impeller or a rotating mesh");
   }
   d.throw_if_errors();
+  // The PBM's spray against the DEM's: droplets land whole on the granules they hit. A PBM that sprays as a
+  // continuous drift (or with other droplets) wets other granules than the DEM's windows measure; said, not
+  // refused (a user may compare the two).
+  if (model.net2 && sched.rate > 0) {
+    double vd = 0;
+    for (const auto& nz : scene.nozzles)
+      for (const auto& m : scene.materials)
+        if (m.name == nz.material) vd = std::max(vd, 4.0 / 3.0 * M_PI * m.radius * m.radius * m.radius);
+    const double v = pc.spray_droplet_volume;
+    if (vd > 0 && !(std::fabs(v / vd - 1) < 0.01))
+      Log::get().warn(pbm_path + ": spray_droplet_volume " + cfg::format_number(v) + " m^3" + (v == 0 ? " (a continuous drift, every granule wetted)" : "") +
+                      ", but the scene's droplets are " + cfg::format_number(vd) + " m^3: the PBM and the DEM wet different granules (docs/pbm.md, spray in whole droplets)");
+  }
   return in;
 }
 

@@ -52,10 +52,14 @@ PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, 
         const std::size_t q = i * n + j;
         if (!wet) continue;  // a dry scene: no liquid, no coalescence
         bw[q] = aggregation_rate_constant(T > 0 ? c.wet_collisions[q] / T : 0.0, c.volume, c.NN_mean[q], i == j);
-        // The pair's liquid: the means of its classes' (viscosity over their wet granules, layer from the
-        // external liquid per granule spread over the pivot sphere's surface).
+        // The pair's liquid: the means of its classes' over their wet granules (a wet pair is two granules
+        // that carry external liquid: the dry granules of a class, in the mean over all of them, would thin
+        // the layer of the pairs that collide wet by the class's wet share), viscosity and layer (external
+        // liquid per wet granule spread over the pivot sphere's surface). Windows without the per-wet-granule
+        // mean (synthetic ones) take the mean over all granules.
         const double mu = 0.5 * (c.viscosity_mean[i] + c.viscosity_mean[j]);
-        auto layer = [&](std::size_t a) { return c.liquid_external[a] / p.liquid_density / (4 * M_PI * radius[a] * radius[a]); };
+        const std::vector<double>& ext = c.liquid_external_wet.size() == n ? c.liquid_external_wet : c.liquid_external;
+        auto layer = [&](std::size_t a) { return ext[a] / p.liquid_density / (4 * M_PI * radius[a] * radius[a]); };
         const double h = 0.5 * (layer(i) + layer(j));
         const double u = critical_speed(p, radius[i], radius[j], mu, h);
         psi[q] = bins > 0 ? fraction_below(&c.speed_hist[q * bins], bins, speed_max, u) : 0.0;

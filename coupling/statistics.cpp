@@ -197,6 +197,7 @@ struct KernelStatistics::Writer {
         h5::dataset(cg, "capillary_number_mean", c.capillary_number_mean, {n});
         h5::dataset(cg, "liquid_external", c.liquid_external, {n});
         h5::dataset(cg, "liquid_internal", c.liquid_internal, {n});
+        h5::dataset(cg, "liquid_external_wet", c.liquid_external_wet, {n});
         h5::dataset(cg, "viscosity_mean", c.viscosity_mean, {n});
         h5::dataset(cg, "surface_tension_mean", c.surface_tension_mean, {n});
         h5::dataset(cg, "dem_granules", c.dem_granules, {n});
@@ -748,7 +749,7 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
       c.C_wet.assign(nn, 0.0);
       for (std::size_t q = 0; q < nn; ++q) c.C_wet[q] = T > 0 ? x.wet_count[q] / T : 0.0;
       for (auto* v : {&c.bridges_per_granule, &c.bridge_force_mean, &c.capillary_number_mean, &c.liquid_external, &c.liquid_internal,
-                      &c.viscosity_mean, &c.surface_tension_mean})
+                      &c.liquid_external_wet, &c.viscosity_mean, &c.surface_tension_mean})
         v->assign(n_, 0.0);
       for (std::size_t a = 0; a < n_; ++a) {
         c.bridges_per_granule[a] = ratio(x.bridges[a], x.granules[a]);
@@ -756,6 +757,7 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
         c.capillary_number_mean[a] = ratio(x.ca[a], x.bridge_ends[a]);
         c.liquid_external[a] = ratio(x.ext[a], x.granules[a]);
         c.liquid_internal[a] = ratio(x.in[a], x.granules[a]);
+        c.liquid_external_wet[a] = ratio(x.ext[a], x.wet_granules[a]);  // dry granules add nothing to ext
         c.viscosity_mean[a] = ratio(x.visc[a], x.wet_granules[a]);
         c.surface_tension_mean[a] = ratio(x.gamma[a], x.wet_granules[a]);
       }

@@ -22,6 +22,30 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
       throw std::invalid_argument("porosity must satisfy 0 <= porosity_min <= porosity < 1 and consolidation_rate >= 0");
   }
   vol_scratch_.resize(comps_.size());
+  drop_.resize(comps_.size());
+  for (std::size_t c = 0; c < comps_.size(); ++c) {
+    const double vd = comps_[c].spray_droplet;
+    if (!(vd >= 0) || !std::isfinite(vd)) throw std::invalid_argument("spray droplet volume must be >= 0");
+    if (vd == 0) continue;
+    // Where a granule on liquid pivot k lands when a droplet hits it: y_k + v_d between two pivots (the
+    // fixed-pivot split keeps its number and liquid), or beyond the last one (it stays there and the rest
+    // of the droplet overflows).
+    drop_[c].resize(m);
+    for (std::size_t k = 0; k < m; ++k) {
+      DropTarget& t = drop_[c][k];
+      const double y = l_.y[k] + vd;
+      if (y >= l_.y[m - 1]) {
+        t.lo = m - 1;
+        t.a = 1;
+        t.over = y - l_.y[m - 1];
+        continue;
+      }
+      std::size_t lo = k;
+      while (lo + 1 < m && l_.y[lo + 1] <= y) ++lo;
+      t.lo = lo;
+      t.a = (l_.y[lo + 1] - y) / (l_.y[lo + 1] - l_.y[lo]);
+    }
+  }
   beta_.resize(comps_.size());
   for (std::size_t c = 0; c < comps_.size(); ++c)
     if (comps_[c].kernel) set_kernel(c, *comps_[c].kernel);
@@ -114,16 +138,31 @@ void Network2D::model_rhs(const double* N, double* dndt, const double* extras, d
       if (W <= 0) {
         overflow += Q;  // nothing to land on
       } else {
-        for (std::size_t p = 0; p < per; ++p) {
-          if (Nc[p] == 0) continue;
-          const std::size_t i = p / m, k = p % m;
-          const double gN = Q * surface_[i] / W * Nc[p];  // liquid per second onto this class
-          if (k + 1 < m) {
-            const double F = gN / (l_.y[k + 1] - l_.y[k]);
-            dc[p] -= F;
-            dc[p + 1] += F;
-          } else {
-            overflow += gN;
+        if (!drop_[c].empty()) {
+          // Whole droplets: hits per second on this cell, each moving one granule from y_k to y_k + v_d.
+          const double vd = comps_[c].spray_droplet;
+          for (std::size_t p = 0; p < per; ++p) {
+            if (Nc[p] == 0) continue;
+            const std::size_t i = p / m, k = p % m;
+            const double hits = Q * surface_[i] / (W * vd) * Nc[p];
+            const DropTarget& t = drop_[c][k];
+            dc[p] -= hits;
+            dc[i * m + t.lo] += hits * t.a;
+            if (t.a < 1) dc[i * m + t.lo + 1] += hits * (1 - t.a);
+            overflow += hits * t.over;
+          }
+        } else {
+          for (std::size_t p = 0; p < per; ++p) {
+            if (Nc[p] == 0) continue;
+            const std::size_t i = p / m, k = p % m;
+            const double gN = Q * surface_[i] / W * Nc[p];  // liquid per second onto this class
+            if (k + 1 < m) {
+              const double F = gN / (l_.y[k + 1] - l_.y[k]);
+              dc[p] -= F;
+              dc[p + 1] += F;
+            } else {
+              overflow += gN;
+            }
           }
         }
       }
@@ -176,7 +215,16 @@ void Network2D::jacobian_block(std::size_t c, const double* N, double* J) const 
   if (Q > 0) {
     double W = 0;
     for (std::size_t p = 0; p < per; ++p) W += surface_[p / m] * Nc[p];
-    if (W > 0)
+    if (W > 0 && !drop_[c].empty()) {
+      for (std::size_t p = 0; p < per; ++p) {
+        const std::size_t i = p / m;
+        const DropTarget& t = drop_[c][p % m];
+        const double d = Q * surface_[i] / (W * comps_[c].spray_droplet);
+        add(p, p, -d);
+        add(i * m + t.lo, p, d * t.a);
+        if (t.a < 1) add(i * m + t.lo + 1, p, d * (1 - t.a));
+      }
+    } else if (W > 0)
       for (std::size_t p = 0; p < per; ++p) {
         const std::size_t k = p % m;
         if (k + 1 >= m) continue;

@@ -87,6 +87,8 @@ PbmConfig load_pbm_config(const std::string& file) {
             "0 (off) or at least end_time / max_outputs = " + cfg::format_number(c.end_time / double(c.max_outputs)) + " s");
   if (c.triggers.liquid_content_change > 0 && !c.liquid_grid)
     d.error("triggers.liquid_content_change", cfg::format_number(c.triggers.liquid_content_change), "a liquid_grid section");
+  if (c.spray_droplet_volume > 0 && !c.liquid_grid)
+    d.error("spray_droplet_volume", cfg::format_number(c.spray_droplet_volume), "a liquid_grid section (droplets land on the liquid coordinate)");
   for (std::size_t i = 0; i < c.compartments.size(); ++i) {
     const auto& cc = c.compartments[i];
     const std::string p = "compartments[" + std::to_string(i) + "]";
@@ -282,6 +284,7 @@ PbmModel build_model(const PbmConfig& c, const std::string& config_path) {
     for (std::size_t q = 0; q < nc; ++q) {
       c2[q].kernel = kernels[q];
       c2[q].spray_rate = spray_rate_at(c.compartments[q], 0.0);
+      c2[q].spray_droplet = c.spray_droplet_volume;
       c2[q].breakage = comps[q].brk;
       if (const auto& cons = c.compartments[q].consolidation) {
         c2[q].porosity = cons->porosity;

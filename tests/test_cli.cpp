@@ -149,6 +149,11 @@ output_interval: 1
   text.erase(text.find("liquid_grid"), text.find("compartments") - text.find("liquid_grid"));
   EXPECT_EQ(run_program({"pbm", write_file(d + "/nolg.yaml", text), "--out", d + "/out2"}, d + "/log2.txt"), 2);
   EXPECT_NE(slurp(d + "/log2.txt").find("compartments[0].spray_rate"), std::string::npos) << slurp(d + "/log2.txt");
+  // So are droplets without one (the key, its value and what it needs named).
+  EXPECT_EQ(run_program({"pbm", write_file(d + "/nolg2.yaml", text + "spray_droplet_volume: 4.2e-9\n"), "--out", d + "/out3"}, d + "/log3.txt"), 2);
+  EXPECT_NE(slurp(d + "/log3.txt").find("spray_droplet_volume"), std::string::npos) << slurp(d + "/log3.txt");
+  EXPECT_NE(slurp(d + "/log3.txt").find("a liquid_grid section"), std::string::npos) << slurp(d + "/log3.txt");
+  EXPECT_FALSE(std::filesystem::exists(d + "/out3/pbm.h5"));
 }
 
 TEST(Cli, PbmSolverFailureKeepsTheOutputsReached) {

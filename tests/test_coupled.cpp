@@ -73,15 +73,17 @@ TEST(DemKernels, AWindowGivesWetBetaTimesEfficiencyExchangeAndSpraySplit) {
     c.C_wet = {60, 24, 24, 16};
     c.speed_hist.assign(nn * bins, 0.0);
     c.viscosity_mean = {0.05, 0.05};
-    // 100 um layers: liquid = h 4 pi r^2 rho_l.
-    c.liquid_external = {1e-4 * 4 * M_PI * r0 * r0 * 1000, 1e-4 * 4 * M_PI * r1 * r1 * 1000};
+    // 100 um layers on the wet granules: liquid = h 4 pi r^2 rho_l; half the granules dry, so the mean over
+    // all of them is half that, which must not thin the layer of the pairs that collide wet.
+    c.liquid_external_wet = {1e-4 * 4 * M_PI * r0 * r0 * 1000, 1e-4 * 4 * M_PI * r1 * r1 * 1000};
+    c.liquid_external = {0.5 * c.liquid_external_wet[0], 0.5 * c.liquid_external_wet[1]};
   }
   auto& h = w.comp[0].speed_hist;
   h[0 * bins + 0] = 30;                         // (0, 0): all below 0.5 m/s
   h[3 * bins + 3] = 8;                          // (1, 1): all above 1.5 m/s
   h[1 * bins + 0] = h[2 * bins + 0] = 6;        // (0, 1): half in bin 0
   h[1 * bins + 3] = h[2 * bins + 3] = 6;        //         half in the last
-  w.comp[1].liquid_external = {0, 0};           // compartment 1 dry surfaces: no coalescence
+  w.comp[1].liquid_external = w.comp[1].liquid_external_wet = {0, 0};  // compartment 1 dry surfaces: no coalescence
   w.exchange = {0, 2.5, 0.7, 0};
   w.spray_split = {0.8, 0.2};
   CoalescenceParams p;
@@ -105,6 +107,15 @@ TEST(DemKernels, AWindowGivesWetBetaTimesEfficiencyExchangeAndSpraySplit) {
   EXPECT_NEAR(k.beta_rel_err[0][1], 1 / std::sqrt(12 * k.psi[0][1]), 1e-12);
   EXPECT_EQ(k.beta_rel_err[0][3], 0.0);
   EXPECT_EQ(k.beta_rel_err[1][0], 0.0);
+  {
+    // A window without the per-wet-granule mean (older, synthetic) takes the mean over all granules: here
+    // a 50 um layer, so a lower critical speed, a smaller psi.
+    WindowStats w2 = w;
+    for (auto& c : w2.comp) c.liquid_external_wet.clear();
+    const PbmKernels k2 = pbm_kernels(w2, pivots, p, 2.0);
+    EXPECT_NEAR(k2.psi[0][0], critical_speed(p, r0, r0, 0.05, 5e-5) / 0.5, 1e-12);
+    EXPECT_LT(k2.psi[0][0], k.psi[0][0]);
+  }
   EXPECT_NEAR(counting_error(100, 0.3, 0.1), 0.3, 1e-15);  // batch means 3x Poisson: 3 / sqrt(100)
   EXPECT_NEAR(counting_error(100, 0.05, 0.1), 0.1, 1e-15);  // below Poisson: Poisson stands
   EXPECT_EQ(counting_error(0, 0.3, 0.1), 0.0);
@@ -663,6 +674,8 @@ TEST(CoupledRun, AReplayOnTheRecordedKernelsReproducesTheRunAndItsNoiseFollowsTh
                                         "scene: scene.yaml\npbm: pbm.yaml\nkernel: wet\nsettle_max: 0.01\nprocess: {spray_start: 0, spray_stop: 0.5}\n");
   const std::string r = c.dir + "/r";
   ASSERT_EQ(t::run_program({"couple", cfg, "--out", r, "--quiet"}, c.dir + "/r.txt"), 0) << t::slurp(c.dir + "/r.txt");
+  // Its PBM sprays as a drift while the scene sprays droplets: said (docs/pbm.md, spray in whole droplets).
+  EXPECT_NE(t::slurp(c.dir + "/r.txt").find("spray_droplet_volume 0 m^3 (a continuous drift"), std::string::npos) << t::slurp(c.dir + "/r.txt");
   ASSERT_EQ(t::run_program({"couple", cfg, "--replay", r, "--out", c.dir + "/p", "--quiet"}, c.dir + "/p.txt"), 0) << t::slurp(c.dir + "/p.txt");
   for (const char* s : {"1", "1", "2"})
     ASSERT_EQ(t::run_program({"couple", cfg, "--replay", r, "--out", c.dir + "/n" + s, "--overwrite", "--quiet", "--kernel-noise", s}, c.dir + "/n.txt"), 0)
@@ -793,6 +806,8 @@ TEST(CoupledRun, ContradictorySchedulesAndALiquidGridTooSmallAreRefusedBeforeAny
       {"pbm: pbm.yaml\nprocess: {rpm: [{time: 0.5, rpm: 300}, {time: 0.4, rpm: 200}]}\n", "process.rpm[1].time"},
       {"pbm: pbm.yaml\nprocess: {rpm: [{time: 0.5, rpm: 300}]}\n", "a scene with an impeller"},
       {"pbm: pbm_small.yaml\n", "beyond the grid's last pivot"},
+      {"pbm: pbm.yaml\nsafety: {max_overlap_ratio: 5}\n", "safety.max_overlap_ratio"},
+      {"pbm: pbm.yaml\nsafety: {max_overlap: 1.0}\n", "safety.max_overlap"},
   };
   for (std::size_t k = 0; k < cases.size(); ++k) {
     const std::string cfg = t::write_file(c.dir + "/bad" + std::to_string(k) + ".yaml", base + cases[k].first);
@@ -801,6 +816,11 @@ TEST(CoupledRun, ContradictorySchedulesAndALiquidGridTooSmallAreRefusedBeforeAny
     EXPECT_NE(t::slurp(out).find(cases[k].second), std::string::npos) << cases[k].first << t::slurp(out);
     EXPECT_FALSE(std::filesystem::exists(run + "/couple.h5")) << cases[k].first;
   }
+  // The couple file's safety section replaces the scene's: a speed limit below what the cup's falling
+  // particles reach stops the DEM (exit 3, the limit named), which the scene's own 50 m/s never does.
+  const std::string slow = t::write_file(c.dir + "/slow.yaml", base + "pbm: pbm.yaml\nsafety: {max_speed: 0.01}\n");
+  EXPECT_EQ(t::run_program({"couple", slow, "--out", c.dir + "/slow", "--quiet"}, c.dir + "/slow.txt"), 3) << t::slurp(c.dir + "/slow.txt");
+  EXPECT_NE(t::slurp(c.dir + "/slow.txt").find("safety.max_speed = 0.01"), std::string::npos) << t::slurp(c.dir + "/slow.txt");
 }
 
 TEST(ProcessSchedule, TheSprayStartsAndStopsAtItsTimesAndIsCountedOnce) {

@@ -390,6 +390,66 @@ TEST(PbmLiquid, SprayedLiquidEqualsLiquidAddedToGranules) {
   }
 }
 
+TEST(PbmLiquid, SprayInWholeDropletsWetsThePoissonShareOfTheGranules) {
+  // Droplets of volume v_d sprayed at Q onto N equal dry granules, no aggregation: each granule is hit at
+  // lambda = Q / (N v_d), independently, so after time T the dry share is exp(-lambda T) and the share
+  // holding exactly one droplet lambda T exp(-lambda T) (Poisson). With v_d a liquid pivot y_j, a first
+  // droplet lands exactly on y_j and nothing else lands there (a second goes to 2 y_j and beyond), so both
+  // shares are exact on the grid; the liquid held plus overflow is Q T. The continuous drift at the same
+  // rate leaves next to no granule dry (printed for contrast).
+  const Grid g = grid(1e-3, 1e3, 8);
+  const LiquidGrid l = LiquidGrid::make(1e-6, 2.0, 24);
+  const std::size_t j = 10, i0 = 3, m = l.size();
+  const double vd = l.y[j], N = 1000, lambda = 0.8, T = 2.5, Q = lambda * N * vd;
+  double dry_drift = 0;
+  for (double droplet : {vd, 0.0}) {
+    std::vector<Network2D::Compartment> comps(1);
+    comps[0].spray_rate = Q;
+    comps[0].spray_droplet = droplet;
+    const Network2D net(g, l, comps);
+    std::vector<double> N0(net.state_size(), 0.0);
+    N0[i0 * m] = N;
+    SolverOptions o;
+    o.rtol = 1e-10;
+    o.atol_scale = 1e-14;
+    const auto s = integrate_model(net, N0, {0.0, T}, o, Triggers{});
+    const Totals2D tot = totals(net, s.N.back());
+    const double dry = s.N.back()[i0 * m] / N, one = s.N.back()[i0 * m + j] / N;
+    EXPECT_NEAR(tot.liquid + s.extras.back()[2], Q * T, 1e-8 * Q * T);
+    EXPECT_NEAR(tot.number, N, 1e-8 * N);
+    if (droplet == 0) {
+      dry_drift = dry;
+      continue;
+    }
+    std::printf("measured: droplets: dry share %.10f (exact %.10f), one droplet %.10f (exact %.10f), liquid %.6e of Q T %.6e\n", dry,
+                std::exp(-lambda * T), one, lambda * T * std::exp(-lambda * T), tot.liquid + s.extras.back()[2], Q * T);
+    EXPECT_NEAR(dry, std::exp(-lambda * T), 1e-7);
+    EXPECT_NEAR(one, lambda * T * std::exp(-lambda * T), 1e-7);
+    // Every granule holds a multiple of the droplet (no cell between 0 and y_j is ever filled).
+    for (std::size_t k = 1; k < j; ++k) EXPECT_EQ(s.N.back()[i0 * m + k], 0.0) << k;
+  }
+  std::printf("measured: the continuous drift at the same rate leaves a dry share of %.3e\n", dry_drift);
+  EXPECT_LT(dry_drift, 1e-3);
+  // The Jacobian block the preconditioner uses is the droplet term's exact one (linear at fixed total surface).
+  std::vector<Network2D::Compartment> comps(1);
+  comps[0].spray_rate = Q;
+  comps[0].spray_droplet = vd;
+  const Network2D net(g, l, comps);
+  std::vector<double> x(net.state_size(), 0.0), f0(x.size()), f1(x.size()), ex(net.extra_size(), 0.3), er(net.extra_size());
+  for (std::size_t k = 0; k < m; ++k) x[i0 * m + k] = 10.0 + double(k);
+  std::vector<double> J(net.block_size() * net.block_size());
+  net.jacobian_block(0, x.data(), J.data());
+  net.model_rhs(x.data(), f0.data(), ex.data(), er.data());
+  double worst = 0, scale = 0;
+  for (std::size_t q = 0; q < x.size(); ++q) {
+    double jx = 0;
+    for (std::size_t r = 0; r < x.size(); ++r) jx += J[q * x.size() + r] * x[r];
+    worst = std::max(worst, std::fabs(jx - f0[q]));  // linear at fixed W: J x = f(x)
+    scale = std::max(scale, std::fabs(f0[q]));
+  }
+  EXPECT_LT(worst, 1e-12 * scale);
+}
+
 TEST(PbmLiquid, TwoDimensionalAggregationConservesAndMatchesTheSolidMarginal) {
   // Constant kernel on an (x, y) grid with spray: number follows the exact M0 (constant kernel is blind to
   // liquid), solid volume is conserved, and liquid in granules + lost + overflow = sprayed.

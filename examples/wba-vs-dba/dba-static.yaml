@@ -8,3 +8,4 @@ coupling:
   compartments: {mode: static}
   classes: {v_min: 2.3695e-8, ratio: 2, count: 8}
   window: {start: 0.2, length: 0.05}
+safety: {max_overlap_ratio: 1.0}   # granules of many particles' volume are single spheres: the impeller squeezes 2 mm spheres against them past 0.5 r (docs/performance.md "Coupling", measurement 3)

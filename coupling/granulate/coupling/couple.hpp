@@ -9,6 +9,7 @@
 
 #include "granulate/config.hpp"
 #include "granulate/coupling/config.hpp"
+#include "granulate/dem/config.hpp"
 
 namespace granulate::coupling {
 
@@ -58,6 +59,7 @@ struct CoupleConfig {
   long long growth_relax_max = 5000;
   ProcessConfig process;
   std::optional<CouplingConfig> coupling;  // replaces the scene's coupling section
+  std::optional<dem::SafetyConfig> safety;  // replaces the scene's safety section
   long long dem_seed = -1;                 // replaces the scene's simulation.seed (>= 0)
   template <class V>
   void describe(V& v) {
@@ -92,6 +94,10 @@ struct CoupleConfig {
     v.optional_section("coupling", coupling,
                        Spec("The coupling section (compartments, classes, windows; keys as the scene's `coupling`) used instead of the "
                             "scene's: one scene, several coupled studies"));
+    v.optional_section("safety", safety,
+                       Spec("The DEM's safety limits (keys as the scene's `safety`) used instead of the scene's: e.g. a larger "
+                            "max_overlap_ratio where the coupling grows single-sphere granules that the impeller squeezes small spheres "
+                            "against (docs/performance.md \"Coupling\", measurement 3)"));
   }
 };
 

@@ -42,6 +42,7 @@ struct WindowStats {
     std::vector<double> bridge_force_mean;        // n: |bridge force| per bridge end on granules of the class, N
     std::vector<double> capillary_number_mean;    // n: over the bridge ends on granules of the class
     std::vector<double> liquid_external, liquid_internal;  // n: kg per granule
+    std::vector<double> liquid_external_wet;      // n: kg per wet granule (one carrying external liquid): the layer of a wet pair
     std::vector<double> viscosity_mean, surface_tension_mean;  // n: of the external liquid, over the wet granules of the class
     double spray_received = 0;                    // water absorbed by this compartment's granules in the window, kg
     // DEM granules at the window's end (wet scenes): components of the bridge graph (bridges older than

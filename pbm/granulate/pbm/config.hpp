@@ -177,6 +177,7 @@ struct PbmConfig {
   double output_interval = 1;
   long long max_outputs = 100000;
   double lost_volume_warning = 0.01;
+  double spray_droplet_volume = 0;  // m^3; 0: the spray is a continuous drift in the liquid coordinate
   std::string base_dir = ".", source_file;                                           // not keys
   std::shared_ptr<cfg::Locations> locations = std::make_shared<cfg::Locations>();  // line of every key read
   template <class V>
@@ -193,6 +194,12 @@ struct PbmConfig {
     v.num("output_interval", output_interval, Spec("Time between outputs").unit("s").gt(0));
     v.integer("max_outputs", max_outputs,
               Spec("Most outputs a run may write (end_time / output_interval + 1); a larger count is a configuration error").ge(1).le(1e9));
+    v.num("spray_droplet_volume", spray_droplet_volume,
+          Spec("Volume of one sprayed droplet: the spray lands in whole droplets, each granule hit at Q a / (W v) per second (a: its "
+               "surface share) and its liquid raised by v, so that most granules stay dry while a few carry droplets, as in the DEM; "
+               "0 = a continuous drift, every granule wetted in proportion to its surface (needs liquid_grid; docs/pbm.md \"Spray\")")
+              .unit("m^3")
+              .ge(0));
     v.num("lost_volume_warning", lost_volume_warning,
           Spec("Fraction of the initial solid volume leaving the top of the grid above which the run warns (run log, "
                "pbm.h5 status `complete with warnings: ...`; exit code stays 0)").ge(0).le(1));

@@ -22,6 +22,10 @@ class Network2D {
   struct Compartment {
     std::optional<Kernel> kernel;  // aggregation kernel on solid classes (none: no aggregation)
     double spray_rate = 0;         // liquid volume per second sprayed into this compartment, m^3/s
+    // Spray in whole droplets of this volume (m^3): a granule of solid class i is hit at Q x_i^(2/3) /
+    // (sum(x^(2/3) N) v_d) per second and its liquid rises by v_d (split onto the two liquid pivots around
+    // the new content, number and liquid conserved). 0: a continuous upwind drift along y.
+    double spray_droplet = 0;
     // Consolidation: one intragranular porosity per compartment, d(eps)/dt = -rate (eps - eps_min), mixed
     // between compartments by the solid volume that the exchange carries.
     double porosity = 0.3, porosity_min = 0.3, consolidation_rate = 0;
@@ -71,6 +75,12 @@ class Network2D {
     double a = 1;       // number share of the lower liquid pivot
   };
   std::vector<std::vector<BreakTarget>> break_;  // per compartment: (parent k, l) x fragment pivot i
+  struct DropTarget {
+    std::size_t lo = 0;  // lower liquid pivot of y_k + v_d
+    double a = 1;        // number share of that pivot (the rest goes one up)
+    double over = 0;     // liquid beyond the last pivot per hit (overflow), m^3
+  };
+  std::vector<std::vector<DropTarget>> drop_;  // per compartment with droplets: per liquid pivot k
 };
 
 }  // namespace granulate::pbm
