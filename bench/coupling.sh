@@ -2,7 +2,7 @@
 # Coupling accuracy against cost (issue "Coupling, part 2"; docs/performance.md "Coupling"): the quick WBA
 # case of examples/wba-vs-dba (static compartments, solid x liquid PBM, kernel wet-stokes) with the quick
 # scene's spray rate held to SPRAY_STOP s (default 0.75 s: 2.5x the quick scene's 0.3 s of liquid; the bed's
-# d50 grows x5.1 by END = 2.2 s (x4.8 before the PBM sprayed whole droplets), nothing leaves the 12-class grid: docs/performance.md "Coupling",
+# d50 grows x5.3 by END = 2.2 s (x4.8 before the PBM sprayed whole droplets), nothing leaves the 12-class grid: docs/performance.md "Coupling",
 # measurements 5 and 8), coupled
 #   (a) reference: a DEM window at every REF s of process time (default 0.05 s; the PBM's output interval
 #       too), with SEEDS DEM seeds (its own spread),
