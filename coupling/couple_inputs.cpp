@@ -63,15 +63,11 @@ CoupleInputs load_couple_inputs(const std::string& config_path) {
   d.throw_if_errors();
   scene = dem::load_scene(scene_path);
   if (cc.dem_seed >= 0) scene.simulation.seed = cc.dem_seed;
-  if (cc.safety) {
-    scene.safety = *cc.safety;
-    dem::validate_scene(scene, d);
-    d.throw_if_errors();
-  }
-  if (cc.coupling) {
-    // The couple file's coupling section replaces the scene's, checked as a scene's would be (its key
-    // paths and lines are this file's).
-    scene.coupling = cc.coupling;
+  // The couple file's coupling and safety sections replace the scene's, checked as a scene's would be
+  // (their key paths and lines are this file's).
+  if (cc.safety) scene.safety = *cc.safety;
+  if (cc.coupling) scene.coupling = cc.coupling;
+  if (cc.safety || cc.coupling) {
     dem::validate_scene(scene, d);
     d.throw_if_errors();
   }

@@ -158,6 +158,7 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
   const std::size_t ny = two_d ? model.net2->liquid_grid().size() : 1;
   const std::string run_h5 = run_dir + "/couple.h5";
   std::vector<RecordedWindow> rec;
+  std::size_t recorded = 0, kept_count = 0;  // the run's windows; those a sparser replay keeps (0: all)
   std::vector<double> N0;
   try {
     if (!fs::is_regular_file(run_h5)) throw InputError(run_dir + ": no couple.h5 (replay needs a finished granulate couple run)");
@@ -193,7 +194,12 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
       rec.push_back(std::move(r));
     }
     if (rec.empty()) throw InputError(run_h5 + ": no windows recorded");
-    if (ro.every > 1 || !ro.at.empty()) rec = thin_windows(rec, ro.at.empty() ? windows_every(rec.size(), ro.every) : windows_at(rec, ro.at), ro.interpolate);
+    recorded = rec.size();
+    if (ro.every > 1 || !ro.at.empty()) {
+      const std::vector<std::size_t> kept = ro.at.empty() ? windows_every(rec.size(), ro.every) : windows_at(rec, ro.at);
+      kept_count = kept.size();
+      rec = thin_windows(rec, kept, ro.interpolate);
+    }
   } catch (const InputError& e) {
     log.error(e.what());
     return 2;
@@ -214,12 +220,12 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
   try {
     prepare_output_dir(dir, {"couple.h5", "couple.log"}, overwrite);
     log.open_file(dir + "/couple.log", false);
-    log.info("granulate couple " + config_path + " --replay " + run_dir + " -> " + dir + ": " + std::to_string(rec.size()) + " recorded windows" +
+    log.info("granulate couple " + config_path + " --replay " + run_dir + " -> " + dir + ": " + std::to_string(recorded) + " recorded windows" +
              (noise_seed >= 0 ? ", kernels with their statistical noise (seed " + std::to_string(noise_seed) + ")" : ", kernels as recorded") +
-             (ro.every > 1 || !ro.at.empty() ? std::string(", ") + std::to_string(rec.size()) + " of them applied (" +
-                                                       (ro.at.empty() ? "every " + std::to_string(ro.every) + "th kept" : "those at or before the given times") +
-                                                       (ro.interpolate ? ", interpolated between)" : ", held)")
-                                                 : ""));
+             (kept_count > 0 ? ", " + std::to_string(kept_count) + " of them kept (" +
+                                   (ro.at.empty() ? "every " + std::to_string(ro.every) + "th" : "the latest at or before each given time") +
+                                   (ro.interpolate ? "), interpolated between at every recorded window's time" : "), each held to the next")
+                             : ""));
     writer = std::make_unique<pbm::PbmWriter>(dir + "/couple.h5", pc, model.grid, two_d ? &model.net2->liquid_grid() : nullptr, N0);
     H5::Group root = writer->file().openGroup("/");
     h5::attr(root, "replay_of", run_dir);

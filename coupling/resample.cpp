@@ -95,18 +95,7 @@ ResamplePlan resample_bed(const std::vector<double>& current, const std::vector<
   return plan;
 }
 
-LiquidSplit split_liquid(double l, const std::vector<double>& y) {
-  LiquidSplit out;
-  if (y.empty() || !(l > y.front())) return out;  // dry (or no grid): all on the first pivot
-  if (l >= y.back()) {
-    out.lo = y.size() - 1;
-    return out;
-  }
-  const auto it = std::upper_bound(y.begin(), y.end(), l);  // y[lo] <= l < y[lo + 1]
-  out.lo = std::size_t(it - y.begin()) - 1;
-  out.a = (y[out.lo + 1] - l) / (y[out.lo + 1] - y[out.lo]);
-  return out;
-}
+LiquidSplit split_liquid(double l, const std::vector<double>& y) { return pbm::pivot_split(l, y); }
 
 std::vector<double> assign_liquid(const std::vector<double>& current, const std::vector<double>& number, const std::vector<double>& y) {
   if (number.size() != y.size()) throw std::invalid_argument("assign_liquid: numbers and pivots of different lengths");

@@ -34,16 +34,10 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
     for (std::size_t k = 0; k < m; ++k) {
       DropTarget& t = drop_[c][k];
       const double y = l_.y[k] + vd;
-      if (y >= l_.y[m - 1]) {
-        t.lo = m - 1;
-        t.a = 1;
-        t.over = y - l_.y[m - 1];
-        continue;
-      }
-      std::size_t lo = k;
-      while (lo + 1 < m && l_.y[lo + 1] <= y) ++lo;
-      t.lo = lo;
-      t.a = (l_.y[lo + 1] - y) / (l_.y[lo + 1] - l_.y[lo]);
+      const PivotSplit sp = pivot_split(y, l_.y);
+      t.lo = sp.lo;
+      t.a = sp.a;
+      t.over = std::max(0.0, y - l_.y[m - 1]);
     }
   }
   beta_.resize(comps_.size());
@@ -63,10 +57,9 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
           t.number = br->fragments(i, k);
           if (t.number <= 0) continue;
           const double yd = l_.y[ll] * br->volume_share(i, k) / t.number;  // <= y_l: fragments are smaller
-          std::size_t lo = 0;
-          while (lo + 1 < m && l_.y[lo + 1] <= yd) ++lo;
-          t.lo = lo;
-          t.a = lo + 1 < m ? (l_.y[lo + 1] - yd) / (l_.y[lo + 1] - l_.y[lo]) : 1.0;
+          const PivotSplit sp = pivot_split(yd, l_.y);
+          t.lo = sp.lo;
+          t.a = sp.a;
         }
   }
 }
@@ -137,32 +130,30 @@ void Network2D::model_rhs(const double* N, double* dndt, const double* extras, d
       for (std::size_t p = 0; p < per; ++p) W += surface_[p / m] * Nc[p];
       if (W <= 0) {
         overflow += Q;  // nothing to land on
+      } else if (!drop_[c].empty()) {
+        // Whole droplets: hits per second on this cell, each moving one granule from y_k to y_k + v_d.
+        const double vd = comps_[c].spray_droplet;
+        for (std::size_t p = 0; p < per; ++p) {
+          if (Nc[p] == 0) continue;
+          const std::size_t i = p / m, k = p % m;
+          const double hits = Q * surface_[i] / (W * vd) * Nc[p];
+          const DropTarget& t = drop_[c][k];
+          dc[p] -= hits;
+          dc[i * m + t.lo] += hits * t.a;
+          if (t.a < 1) dc[i * m + t.lo + 1] += hits * (1 - t.a);
+          overflow += hits * t.over;
+        }
       } else {
-        if (!drop_[c].empty()) {
-          // Whole droplets: hits per second on this cell, each moving one granule from y_k to y_k + v_d.
-          const double vd = comps_[c].spray_droplet;
-          for (std::size_t p = 0; p < per; ++p) {
-            if (Nc[p] == 0) continue;
-            const std::size_t i = p / m, k = p % m;
-            const double hits = Q * surface_[i] / (W * vd) * Nc[p];
-            const DropTarget& t = drop_[c][k];
-            dc[p] -= hits;
-            dc[i * m + t.lo] += hits * t.a;
-            if (t.a < 1) dc[i * m + t.lo + 1] += hits * (1 - t.a);
-            overflow += hits * t.over;
-          }
-        } else {
-          for (std::size_t p = 0; p < per; ++p) {
-            if (Nc[p] == 0) continue;
-            const std::size_t i = p / m, k = p % m;
-            const double gN = Q * surface_[i] / W * Nc[p];  // liquid per second onto this class
-            if (k + 1 < m) {
-              const double F = gN / (l_.y[k + 1] - l_.y[k]);
-              dc[p] -= F;
-              dc[p + 1] += F;
-            } else {
-              overflow += gN;
-            }
+        for (std::size_t p = 0; p < per; ++p) {
+          if (Nc[p] == 0) continue;
+          const std::size_t i = p / m, k = p % m;
+          const double gN = Q * surface_[i] / W * Nc[p];  // liquid per second onto this class
+          if (k + 1 < m) {
+            const double F = gN / (l_.y[k + 1] - l_.y[k]);
+            dc[p] -= F;
+            dc[p + 1] += F;
+          } else {
+            overflow += gN;
           }
         }
       }

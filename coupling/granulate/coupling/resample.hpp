@@ -17,6 +17,8 @@
 #include <cstddef>
 #include <vector>
 
+#include "granulate/pbm/grid.hpp"
+
 namespace granulate::coupling {
 
 struct ResamplePlan {
@@ -40,10 +42,7 @@ ResamplePlan resample_bed(const std::vector<double>& current, const std::vector<
 /// A liquid volume l (m^3) on liquid pivots y (ascending, y[0] = 0: dry) by the fixed-pivot split: a
 /// share `a` of the number on pivot `lo`, 1 - a on lo + 1, so that number and liquid are both conserved.
 /// Beyond the last pivot: all on the last one (the excess is the caller's to report).
-struct LiquidSplit {
-  std::size_t lo = 0;
-  double a = 1;
-};
+using LiquidSplit = pbm::PivotSplit;  // (pbm::pivot_split, which the PBM's own liquid terms use)
 LiquidSplit split_liquid(double l, const std::vector<double>& y);
 
 /// PBM -> DEM for the liquid of one size class: `current` liquid of the class's granules (m^3, any order),

@@ -1,13 +1,35 @@
 #pragma once
 // Geometric grid over granule solid volume: class i spans [edge[i], edge[i+1]) with pivot x[i] at the
 // geometric mean of its edges, edge[i+1] = ratio * edge[i].
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <limits>
 #include <string>
 #include <stdexcept>
 #include <vector>
 
 namespace granulate::pbm {
+
+/// The fixed-pivot split of a liquid volume l over ascending pivots y: a share `a` of the number on pivot
+/// `lo`, 1 - a on lo + 1, so that number and liquid are both conserved. At or below the first pivot all on
+/// it; at or beyond the last, all on the last (the excess is the caller's to report).
+struct PivotSplit {
+  std::size_t lo = 0;
+  double a = 1;
+};
+inline PivotSplit pivot_split(double l, const std::vector<double>& y) {
+  PivotSplit out;
+  if (y.empty() || !(l > y.front())) return out;
+  if (l >= y.back()) {
+    out.lo = y.size() - 1;
+    return out;
+  }
+  const auto it = std::upper_bound(y.begin(), y.end(), l);  // y[lo] <= l < y[lo + 1]
+  out.lo = std::size_t(it - y.begin()) - 1;
+  out.a = (y[out.lo + 1] - l) / (y[out.lo + 1] - y[out.lo]);
+  return out;
+}
 
 struct Grid {
   std::vector<double> x;     // pivots, m^3
