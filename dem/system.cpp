@@ -223,6 +223,7 @@ void System::compute_forces_dispatch() {
 }
 
 void System::build_list() {
+  touching_parts_ = 0;
   if (wet.enabled) {
     // Droplets pass through each other (SPEC §3): their pairs are not even searched.
     no_pair_.resize(p.size());
@@ -283,6 +284,7 @@ void System::reorder_particles() {
   if (identity) return;
   std::vector<int> map(n);
   for (std::size_t k = 0; k < n; ++k) map[order[k]] = int(k);
+  touching_parts_ = 0;
   list.remap(map);  // the pair history, renumbered (i < j), waits for the rebuild below
   p.permute(order);
   wall_hist.permute(order);
@@ -394,7 +396,12 @@ void System::compute_forces() {
   const bool record = record_contact_events || wet.enabled;  // the wet model counts bounces from the events
   // Multi-rate: the droplets' pairs and walls belong to their sub-cycle (droplet_pass), not to this pass.
   const std::uint8_t* fast = fast_flags();
-  if (touching_.size() < std::size_t(omp_get_max_threads())) touching_.resize(std::size_t(omp_get_max_threads()));
+  if (touching_.size() < std::size_t(omp_get_max_threads())) {
+    touching_.resize(std::size_t(omp_get_max_threads()));
+    touching_n_.resize(touching_.size());
+    touching_first_.resize(touching_.size());
+  }
+  std::size_t parts = 1;
   if (record) {
     const std::size_t nt = std::size_t(omp_get_max_threads());
     if (event_buffers_.size() < nt) event_buffers_.resize(nt);
@@ -434,6 +441,10 @@ void System::compute_forces() {
       if (ended) list.end_contact(q);
     }
   }
+  touching_n_[th] = nc;
+  touching_first_[th] = i_lo;
+#pragma omp single nowait
+  parts = nt;
   // (b) The contacts, in list order (ascending i, then j).
   std::size_t i = i_lo;
   for (int u = 0; u < nc; ++u) {
@@ -467,6 +478,9 @@ void System::compute_forces() {
   } else if (!contact_events.empty()) {
     contact_events.clear();
   }
+  // The liquid transfer of this step scans these contacts (wet_transfer); with multi-rate the droplets'
+  // contacts are not among them.
+  touching_parts_ = fast ? 0 : parts;
   const double t1 = omp_get_wtime();
   // ---- pass 2: per particle, gather pair results in fixed order, then walls -----------------------------
   size_wall_cache();
@@ -560,6 +574,7 @@ void System::remove_particles(const std::vector<char>& keep) {
     }
     fast_events_.resize(k);
   }
+  touching_parts_ = 0;
   list.remap(map);
   wall_hist.compact(map, p.size());
   force_rebuild_ = true;
@@ -612,7 +627,10 @@ void System::wet_forces() {
 
 void System::wet_transfer() {
   if (!wet.enabled) return;
-  const std::vector<char>& keep = wet.transfer(p, list, wall_hist, contact_events, time, dt);
+  TouchingPairs tp;
+  if (touching_parts_ > 0) tp = TouchingPairs{&touching_, &touching_n_, &touching_first_, touching_parts_};
+  touching_parts_ = 0;
+  const std::vector<char>& keep = wet.transfer(p, list, wall_hist, contact_events, time, dt, tp.n_parts > 0 ? &tp : nullptr);
   if (!keep.empty()) {
     const double t0 = omp_get_wtime();
     remove_particles(keep);

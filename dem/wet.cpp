@@ -286,6 +286,81 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   timers.bridges += omp_get_wtime() - t0;
 }
 
+bool WetModel::rupture_broken(std::vector<char>& changed, bool incremental) {
+  // In parallel over the same static blocks of bridges as bridge_forces' per-bridge passes, so that each
+  // thread reads the bridges it wrote: every block lists its ruptured bridges and counts its survivors,
+  // then (if anything ruptured) copies its survivors into the spare array at its start. Serial and
+  // compacting in place, this moved most of the 176-byte bridges each step on the core that had not
+  // written them: 1.0 s of a 9.5 s film-scene run at 2 threads (docs/performance.md). The liquid goes
+  // back afterwards, serially in ascending bridge order as before, so every sum is the same.
+  const std::size_t nb = bridges.size();
+  const int nt = nb >= kMinParallel ? omp_get_max_threads() : 1;
+  auto give_back = [&](const Bridge& b) {
+    L.take_back(b);
+    changed[b.i] = 1;
+    if (b.j >= 0) changed[b.j] = 1;
+    ++bridges_ruptured;
+  };
+  if (incremental) to_.resize(nb);
+  if (nt == 1) {  // one thread: in place, as before (only what follows the first ruptured one moves)
+    std::size_t k = 0;
+    for (std::size_t q = 0; q < nb; ++q) {
+      Bridge& b = bridges[q];
+      if (!b.broken) {
+        if (incremental) to_[q] = int(k);
+        if (k != q) bridges[k] = b;
+        ++k;
+        continue;
+      }
+      if (incremental) to_[q] = -1;
+      give_back(b);
+    }
+    const bool any = k != nb;
+    bridges.resize(k);
+    return any;
+  }
+  if (broken_parts_.size() < std::size_t(nt)) broken_parts_.resize(std::size_t(nt));
+  kept_start_.assign(std::size_t(nt) + 1, 0);
+  int team = 1;
+  std::size_t broken_total = 0;
+#pragma omp parallel num_threads(nt)
+  {
+    const std::size_t t = std::size_t(omp_get_thread_num()), T = std::size_t(omp_get_num_threads());
+    const std::size_t lo = nb * t / T, hi = nb * (t + 1) / T;
+    std::vector<int>& mine = broken_parts_[t];
+    mine.clear();
+    for (std::size_t q = lo; q < hi; ++q)
+      if (bridges[q].broken) mine.push_back(int(q));
+    kept_start_[t + 1] = (hi - lo) - mine.size();
+#pragma omp barrier
+#pragma omp single
+    {
+      team = int(T);
+      for (std::size_t u = 0; u < T; ++u) {
+        broken_total += broken_parts_[u].size();
+        kept_start_[u + 1] += kept_start_[u];
+      }
+      if (broken_total > 0) bridges2_.resize(kept_start_[T]);
+    }
+    if (broken_total > 0) {
+      std::size_t w = kept_start_[t];
+      for (std::size_t q = lo; q < hi; ++q) {
+        if (bridges[q].broken) {
+          if (incremental) to_[q] = -1;
+          continue;
+        }
+        if (incremental) to_[q] = int(w);
+        bridges2_[w++] = bridges[q];
+      }
+    }
+  }
+  if (broken_total == 0) return false;
+  for (int u = 0; u < team; ++u)
+    for (const int q : broken_parts_[std::size_t(u)]) give_back(bridges[std::size_t(q)]);
+  std::swap(bridges, bridges2_);
+  return true;
+}
+
 namespace {
 /// The contacts the transfer acts on, by their members' kinds: droplet on API (absorption), API on API
 /// (a bridge), binder on API or on a droplet (dissolution). Anything on a solid, and two binders or two
@@ -297,36 +372,17 @@ bool exchanges(Kind x, Kind y) {
 }  // namespace
 
 const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, const WallHistory& walls,
-                                            const std::vector<ContactEvent>& began, double time, double dt) {
+                                            const std::vector<ContactEvent>& began, double time, double dt,
+                                            const TouchingPairs* touching) {
   const double t0 = omp_get_wtime();
   const std::size_t n = p.size();
   std::vector<char>& changed = changed_;  // mass / radius to update
   changed.assign(n, 0);
-  bool bridges_changed = false;
   // ---- 1. ruptured bridges return their liquid to each side ------------------------------------------
   // The incidence is kept in step with the compaction (incidence_drop, with the map old -> new index)
   // unless it is to be rebuilt anyway.
   const bool incremental = !incidence_stale && inc_offset.size() == n + 1 && inc_bridges_ == bridges.size();
-  {
-    if (incremental) to_.resize(bridges.size());
-    std::size_t k = 0;
-    for (std::size_t q = 0; q < bridges.size(); ++q) {
-      Bridge& b = bridges[q];
-      if (!b.broken) {
-        if (incremental) to_[q] = int(k);
-        if (k != q) bridges[k] = b;  // (most steps nothing ruptures: no copy of the intact ones)
-        ++k;
-        continue;
-      }
-      if (incremental) to_[q] = -1;
-      L.take_back(b);
-      changed[b.i] = 1;
-      if (b.j >= 0) changed[b.j] = 1;
-      ++bridges_ruptured;
-      bridges_changed = true;
-    }
-    bridges.resize(k);
-  }
+  const bool bridges_changed = rupture_broken(changed, incremental);
   // ---- 2. contacts: absorption, dissolution, bridge formation ----------------------------------------
   // Existing bridges, to find whether a contact (c >= 0) or a wall (c = -1 - wall) already has one: the
   // bridge incidence of a (few per particle).
@@ -391,7 +447,32 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
   // exchange nothing (exchanges(), the pairs the serial pass handles). What acts depends on
   // the liquid the earlier contacts of this step moved, so that is decided in the serial pass below, in
   // the same (i, j) order as before: per-thread runs of ascending i, concatenated in thread order.
-  {
+  auto acts = [&](std::size_t i, Kind ki, int q) {
+    const std::size_t k = std::size_t(list.j[q]);
+    const Kind kk = kind(p.mat[k]);
+    return exchanges(ki, kk) && !(ki == Kind::Api && kk == Kind::Api && has_bridge(int(i), int(k)));
+  };
+  if (touching && touching->n_parts > 0) {
+    // The contact pass' touching pairs, part by part (each part's pairs ascending, the parts in order of
+    // their particles): half the listed pairs or fewer, and no test of list.active.
+    const std::size_t np_ = touching->n_parts;
+    if (todo_parts_.size() < np_) todo_parts_.resize(np_);
+#pragma omp parallel for schedule(static) if (n >= kMinParallel)
+    for (std::size_t u = 0; u < np_; ++u) {
+      auto& mine = todo_parts_[u];
+      mine.clear();
+      const int* tq = (*touching->parts)[u].data();
+      const int cnt = (*touching->count)[u];
+      std::size_t i = (*touching->first)[u];
+      for (int e = 0; e < cnt; ++e) {
+        const int q = tq[e];
+        while (list.offset[i + 1] <= q) ++i;
+        if (acts(i, kind(p.mat[i]), q)) mine.push_back({int(i), q});
+      }
+    }
+    todo_.clear();
+    for (std::size_t u = 0; u < np_; ++u) todo_.insert(todo_.end(), todo_parts_[u].begin(), todo_parts_[u].end());
+  } else {
     const int nt = n >= kMinParallel ? omp_get_max_threads() : 1;
     if (int(todo_parts_.size()) < nt) todo_parts_.resize(std::size_t(nt));
     int team = 1;  // (the team the runtime gives, which may be smaller than asked for)
@@ -404,13 +485,8 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
 #pragma omp for schedule(static)
       for (std::size_t i = 0; i < n; ++i) {
         const Kind ki = kind(p.mat[i]);
-        for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) {
-          if (!list.active[q]) continue;
-          const std::size_t k = std::size_t(list.j[q]);
-          const Kind kk = kind(p.mat[k]);
-          if (!exchanges(ki, kk) || (ki == Kind::Api && kk == Kind::Api && has_bridge(int(i), int(k)))) continue;
-          mine.push_back({int(i), q});
-        }
+        for (int q = list.offset[i]; q < list.offset[i + 1]; ++q)
+          if (list.active[q] && acts(i, ki, q)) mine.push_back({int(i), q});
       }
     }
     todo_.clear();

@@ -724,3 +724,46 @@ TEST(WetDem, ATeamSmallerThanAskedForGivesTheSameBits) {
   EXPECT_GT(a.wet.bridges_formed, 0);
   expect_identical(a, b);
 }
+
+TEST(WetDem, AFilmBedWithHundredsOfBridgesGivesTheSameBitsOnOneAndTwoThreads) {
+  // With 512 bridges or more the rupture compaction runs in parallel blocks (survivors copied into a spare
+  // array, the liquid given back serially in bridge order afterwards) and the transfer scans the contact
+  // pass' touching pairs instead of every listed pair: 1 and 2 threads must still give the same bits,
+  // with bridges rupturing and forming at most steps. A 12 x 12 x 6 lattice of 2 mm APIs, 1 % overlap,
+  // each with a water film of 1 % of its volume, random velocities up to 0.5 m/s, no gravity, 20 ms.
+  SceneConfig c = wet_scene(0);
+  const double r = 2e-3, film = 1000 * 0.01 * 4.0 / 3.0 * M_PI * r * r * r;
+  std::uint64_t seed = 12345;
+  auto uniform = [&] {  // deterministic, in [-1, 1)
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    return double(seed >> 11) / double(1ULL << 52) - 1.0;
+  };
+  for (int i = 0; i < 12; ++i)
+    for (int j = 0; j < 12; ++j)
+      for (int k = 0; k < 6; ++k)
+        add(c, "api", Vec3{double(i), double(j), double(k)} * (1.98 * r), Vec3{uniform(), uniform(), uniform()} * 0.5, film);
+  auto run = [&](int threads, long long& most) {
+    omp_set_num_threads(threads);
+    System s = make(c);
+    most = 0;
+    for (int k = 1; k <= 10; ++k) {
+      s.advance_to(0.002 * k);
+      most = std::max(most, (long long)s.wet.bridges.size());
+    }
+    return s;
+  };
+  const int saved = omp_get_max_threads();
+  long long most1 = 0, most2 = 0;
+  const System a = run(1, most1);
+  const System b = run(2, most2);
+  omp_set_num_threads(saved);
+  std::printf("measured: film lattice at 20 ms: %lld bridges at most, %lld formed, %lld ruptured, %zu now, %zu steps\n", most1,
+              a.wet.bridges_formed, a.wet.bridges_ruptured, a.wet.bridges.size(), std::size_t(a.step_count));
+  EXPECT_GE(most1, 512);  // the parallel paths were taken
+  EXPECT_GT(a.wet.bridges_ruptured, 100);
+  EXPECT_EQ(most1, most2);
+  EXPECT_EQ(a.wet.bridges_ruptured, b.wet.bridges_ruptured);
+  expect_identical(a, b);
+  EXPECT_TRUE(same_bits(a.p.w, b.p.w));
+  EXPECT_TRUE(same_bits(a.wet.L.bridged, b.wet.L.bridged));
+}

@@ -292,6 +292,9 @@ class System {
   long long fast_pw_ = 0;
   std::vector<std::vector<ContactEvent>> event_buffers_;  // one per thread, concatenated in thread order
   std::vector<std::vector<int>> touching_;                // one per thread: the pair pass' contacts (list index)
+  std::vector<int> touching_n_;                           // valid entries of each touching_ part
+  std::vector<std::size_t> touching_first_;               // each part's first particle
+  std::size_t touching_parts_ = 0;                        // parts of the last single-rate contact pass; 0: none
   /// Per particle and mesh (index k * meshes.size() + w), the mesh triangles near it (contacts_cached).
   /// A cache: results never depend on it, so it is neither checkpointed nor kept in order on compaction
   /// (each entry names its particle's id and is refreshed when that does not match).

@@ -27,6 +27,17 @@ class PairList;
 struct WallHistory;
 struct ContactEvent;
 
+/// The contact pass' touching pairs (System::compute_forces, single-rate steps): per part, the list indices
+/// of the pairs in contact, in ascending (i, j) within the part, the parts' first particles ascending.
+/// Exactly the pairs with list.active set at that point, so the liquid transfer can scan them instead of
+/// every listed pair.
+struct TouchingPairs {
+  const std::vector<std::vector<int>>* parts = nullptr;
+  const std::vector<int>* count = nullptr;          // valid entries of each part
+  const std::vector<std::size_t>* first = nullptr;  // each part's first particle slot
+  std::size_t n_parts = 0;
+};
+
 enum class Kind : std::uint8_t { Solid = 0, Api = 1, Binder = 2, Droplet = 3 };
 
 struct WetMaterial {
@@ -213,8 +224,11 @@ struct WetModel {
   /// contacts that began in this step (bounces are counted from them). A particle that disappears (droplet
   /// absorbed whole, binder dissolved) takes its contact forces out of its partners' forces. Returns the
   /// particles to keep (keep[i] = 0: remove them with remove_particles) or an empty vector when all stay.
+  /// `touching`, where given, names the contacts of `list` (the pairs with list.active set) so that they
+  /// need not be searched among all listed pairs.
   const std::vector<char>& transfer(Particles& p, const PairList& list, const WallHistory& walls,
-                                    const std::vector<ContactEvent>& began, double time, double dt);
+                                    const std::vector<ContactEvent>& began, double time, double dt,
+                                    const TouchingPairs* touching = nullptr);
   /// Before particles with keep[i] == 0 are compacted away: their bridges rupture (the partner gets its
   /// liquid back, what they gave goes with them) and the liquid they carry is counted as lost.
   void release_removed(Particles& p, const std::vector<char>& keep);
@@ -267,6 +281,11 @@ struct WetModel {
   std::vector<int> inc_fill_;               // scratch of build_incidence
   std::size_t inc_bridges_ = 0;             // bridges the incidence holds (bridges beyond: appended since)
   std::vector<int> to_;                     // scratch of the rupture compaction: old -> new bridge index
+  std::vector<Bridge> bridges2_;            // scratch of the rupture compaction: the survivors (swapped in)
+  std::vector<std::vector<int>> broken_parts_;  // scratch of the rupture compaction: ruptured, per block
+  std::vector<std::size_t> kept_start_;         // scratch of the rupture compaction: the blocks' starts
+  /// Ruptured bridges return their liquid to each side; the survivors keep their order.
+  bool rupture_broken(std::vector<char>& changed, bool incremental);
   std::vector<int> inc_offset2_, incidence2_, inc_partner2_;  // scratch of the incidence updates (swapped in)
   std::vector<int> inc_block_;                                // scratch of incidence_drop: the blocks' starts
   struct IncEntry {
