@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include "granulate/config.hpp"
 #include "granulate/errors.hpp"
 #include "granulate/log.hpp"
@@ -412,7 +414,24 @@ int real_main(int argc, char** argv) {
 
 // One error path for every command: whatever escapes a command is reported with its exit code, never a
 // crash (README, "Exit codes").
+namespace {
+/// libgomp reads its spin-wait setting once, when it loads (before main). With its default (a thread that
+/// reaches a barrier first spins up to 300000 times before it sleeps) a 2-thread run on a 2-core machine
+/// that also runs other work went ~30x slower than 1 thread (1.2e5 against 4.0e6 particle-steps/s): the
+/// spinning thread holds a core while its partner waits for one, at each of the step's barriers. With a
+/// spin of 1000 the same run kept 3.4e6, and on a quiet machine it is as fast as the default
+/// (docs/performance.md "Threads on a shared machine"). Unless the user chose (OMP_WAIT_POLICY or
+/// GOMP_SPINCOUNT set), set GOMP_SPINCOUNT=1000 and start this program again with it, once (the variable
+/// is set then); if that fails, go on with the default.
+void limit_openmp_spin(char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") || std::getenv("GOMP_SPINCOUNT")) return;
+  if (setenv("GOMP_SPINCOUNT", "1000", 0) != 0) return;
+  execv("/proc/self/exe", argv);  // returns only if it failed
+}
+}  // namespace
+
 int main(int argc, char** argv) {
+  limit_openmp_spin(argv);
   int code = 0;
   try {
     code = real_main(argc, argv);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <sstream>
@@ -72,6 +73,15 @@ std::vector<std::string> pair_coefficient_lines(const System& s, const SceneConf
 }
 
 namespace {
+/// How OpenMP threads wait at barriers, as the environment set it (the `granulate` program sets
+/// GOMP_SPINCOUNT=1000 unless the user chose: app/main.cpp, docs/performance.md "Threads on a shared
+/// machine"): " (OpenMP wait: ...)", or "" where nothing is set.
+std::string openmp_wait_note() {
+  std::string out;
+  for (const char* name : {"OMP_WAIT_POLICY", "GOMP_SPINCOUNT"})
+    if (const char* v = std::getenv(name)) out += std::string(out.empty() ? "" : ", ") + name + "=" + v;
+  return out.empty() ? out : " (OpenMP wait: " + out + ")";
+}
 
 // ---- the observers `granulate run` is made of (window.hpp) -------------------------------------------------
 
@@ -248,7 +258,8 @@ int run_scene(const RunOptions& opt) {
   }
   log.info(std::string("granulate ") + (resume ? "resuming " : "running ") + opt.config_path + " -> " + dir);
   log.info(std::to_string(s.p.size()) + " particles, " + std::to_string(s.wall_count()) + " walls, " +
-           std::to_string(std::min(omp_get_max_threads(), omp_get_thread_limit())) + " threads");  // (OMP_THREAD_LIMIT caps the teams)
+           std::to_string(std::min(omp_get_max_threads(), omp_get_thread_limit())) + " threads" +  // (OMP_THREAD_LIMIT caps the teams)
+           openmp_wait_note());
   for (const auto& n : rep.notes) log.info(n);
   for (const auto& w : rep.warnings) log.warn(w);
 

@@ -43,13 +43,18 @@ inline std::string slurp(const std::string& path) {
 }
 
 /// Starts the program with `args`; stdout and stderr go to `log`. `env` entries ("NAME=value") are added
-/// to the environment; `file_size_limit` > 0 caps every file the child writes (RLIMIT_FSIZE, SIGXFSZ
+/// to the environment (replacing NAME if set), and an entry "-NAME" removes NAME from it; `file_size_limit` > 0 caps every file the child writes (RLIMIT_FSIZE, SIGXFSZ
 /// ignored): a full disk as the program sees it (writes fail with EFBIG).
 inline pid_t spawn_program(const std::vector<std::string>& args, const std::string& log, const std::vector<std::string>& env = {},
                            long file_size_limit = 0) {
   std::vector<std::string> envs;
   for (char** e = environ; *e; ++e) envs.emplace_back(*e);
-  envs.insert(envs.end(), env.begin(), env.end());
+  for (const auto& e : env) {  // (an entry replaces the variable of that name)
+    const bool unset = !e.empty() && e[0] == '-';
+    const std::string name = unset ? e.substr(1) + "=" : e.substr(0, e.find('=') + 1);
+    std::erase_if(envs, [&](const std::string& x) { return x.compare(0, name.size(), name) == 0; });
+    if (!unset) envs.push_back(e);
+  }
   const pid_t pid = fork();
   if (pid == 0) {
     const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);

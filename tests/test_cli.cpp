@@ -245,3 +245,21 @@ TEST(Cli, InterruptedWetRunResumesToTheSameState) {
     EXPECT_EQ(read(a), read(b)) << col;
   }
 }
+
+TEST(Cli, TheProgramLimitsOpenMpsSpinUnlessTheUserChose) {
+  // libgomp's default spin made a 2-thread run on a shared 2-core machine ~30x slower than 1 thread: the
+  // program starts itself again with GOMP_SPINCOUNT=1000 where neither OMP_WAIT_POLICY nor GOMP_SPINCOUNT
+  // is set (app/main.cpp), and the run log says how the threads wait. A user's setting is kept as given.
+  const std::string d = cli_dir("spin");
+  const std::string cfg = write_file(d + "/box.yaml", box_scene("0.002", 20, "0.001"));
+  ASSERT_EQ(run_program({"run", cfg, "--out", d + "/a", "--quiet"}, d + "/a.txt", {"-OMP_WAIT_POLICY", "-GOMP_SPINCOUNT"}), 0) << slurp(d + "/a.txt");
+  const std::string a = slurp(d + "/a/run.log");
+  EXPECT_NE(a.find("threads (OpenMP wait: GOMP_SPINCOUNT=1000)"), std::string::npos) << a;
+  EXPECT_EQ(a.find("OMP_WAIT_POLICY"), std::string::npos) << a;
+  ASSERT_EQ(run_program({"run", cfg, "--out", d + "/b", "--quiet"}, d + "/b.txt", {"-OMP_WAIT_POLICY", "GOMP_SPINCOUNT=77"}), 0);
+  EXPECT_NE(slurp(d + "/b/run.log").find("threads (OpenMP wait: GOMP_SPINCOUNT=77)"), std::string::npos);
+  ASSERT_EQ(run_program({"run", cfg, "--out", d + "/c", "--quiet"}, d + "/c.txt", {"-GOMP_SPINCOUNT", "OMP_WAIT_POLICY=passive"}), 0);
+  const std::string c = slurp(d + "/c/run.log");
+  EXPECT_NE(c.find("threads (OpenMP wait: OMP_WAIT_POLICY=passive)"), std::string::npos) << c;
+  EXPECT_EQ(c.find("GOMP_SPINCOUNT"), std::string::npos) << c;
+}
