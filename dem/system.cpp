@@ -1,6 +1,8 @@
 #include "granulate/dem/system.hpp"
+#include "granulate/dem/pair_batch.hpp"
 
 #include <algorithm>
+#include <type_traits>
 #include <cstdio>
 #include <cmath>
 #include <iterator>
@@ -28,31 +30,6 @@ std::size_t pair_block(const std::vector<int>& offset, std::size_t n, std::size_
   return std::size_t(it - offset.begin());
 }
 
-/// One particle pair in contact (overlap delta > 0, unit normal nrm from k towards i): the contact force on
-/// i (k receives its opposite), the torques on i and k and the relative velocity of the contact points,
-/// with the pair's tangential spring advanced over dt (the pair pass and the droplets' sub-cycle).
-template <class Law>
-inline void pair_contact(const PairParams& pp, const Vec3& nrm, double delta, double ri, double rk, double mi, double mk,
-                         const Vec3& vi, const Vec3& wi, const Vec3& vk, const Vec3& wk, double inv_Ii, double inv_Ik, double dt,
-                         Vec3& spring, Vec3& fi, Vec3& ti, Vec3& tk, Vec3& vrel) {
-  const double rs = ri + rk;
-  const Vec3 arm_i = nrm * -(ri - 0.5 * delta), arm_k = nrm * (rk - 0.5 * delta);
-  vrel = vi + cross(wi, arm_i) - vk - cross(wk, arm_k);
-  const ContactForce cf = contact_force<Law>(pp, nrm, delta, vrel, ri * rk / rs, mi * mk / (mi + mk), dt, spring);
-  ti = cross(arm_i, cf.force);
-  tk = cross(arm_k, -cf.force);
-  if (pp.mu_r > 0) {
-    const Vec3 wrel = wi - wk;
-    const double wn = norm(wrel);
-    if (wn > 0) {
-      const double M = rolling_moment(pp.mu_r, cf.fn_elastic, wn, dt, ri * inv_Ii, rk * inv_Ik);
-      const Vec3 what = wrel / wn;
-      ti -= what * (M * ri);
-      tk += what * (M * rk);
-    }
-  }
-  fi = cf.force;
-}
 }  // namespace
 
 double System::min_rayleigh_time() const {
@@ -445,9 +422,51 @@ void System::compute_forces() {
   touching_first_[th] = i_lo;
 #pragma omp single nowait
   parts = nt;
-  // (b) The contacts, in list order (ascending i, then j).
+  // (b) The contacts, in list order (ascending i, then j). Hertz-Mindlin with the pair table (every scene
+  // up to 256 materials) in batches of PairBatch::kB: gathered, evaluated by the vectorised kernel
+  // (pair_batch.hpp: the same bits as pair_contact), scattered in order; otherwise one by one.
   std::size_t i = i_lo;
-  for (int u = 0; u < nc; ++u) {
+  int scalar_from = 0;
+  if constexpr (std::is_same_v<Law, HertzMindlin>) {
+    if (pairs.row(0) != nullptr) {
+      thread_local PairBatch bt;  // (~11 KB a thread)
+      int ii[PairBatch::kB], kk[PairBatch::kB], qq[PairBatch::kB];
+      for (int u0 = 0; u0 < nc; u0 += PairBatch::kB) {
+        const int nb = std::min(PairBatch::kB, nc - u0);
+        for (int l = 0; l < nb; ++l) {
+          const int q = tq[u0 + l];
+          while (list.offset[i + 1] <= q) ++i;
+          const int k = list.j[q];
+          ii[l] = int(i); kk[l] = k; qq[l] = q;
+          const Vec3 d = p.x[i] - p.x[k];
+          bt.dx[l] = d.x; bt.dy[l] = d.y; bt.dz[l] = d.z;
+          bt.ri[l] = p.r[i]; bt.rk[l] = p.r[k]; bt.mi[l] = p.m[i]; bt.mk[l] = p.m[k];
+          bt.iIi[l] = p.inv_I[i]; bt.iIk[l] = p.inv_I[k];
+          bt.vix[l] = p.v[i].x; bt.viy[l] = p.v[i].y; bt.viz[l] = p.v[i].z;
+          bt.wix[l] = p.w[i].x; bt.wiy[l] = p.w[i].y; bt.wiz[l] = p.w[i].z;
+          bt.vkx[l] = p.v[k].x; bt.vky[l] = p.v[k].y; bt.vkz[l] = p.v[k].z;
+          bt.wkx[l] = p.w[k].x; bt.wky[l] = p.w[k].y; bt.wkz[l] = p.w[k].z;
+          const Vec3& sp = list.xi[q];
+          bt.sx[l] = sp.x; bt.sy[l] = sp.y; bt.sz[l] = sp.z;
+          const PairParams& pp = pairs.row(p.mat[i])[p.mat[k]];
+          bt.E[l] = pp.E_star; bt.G[l] = pp.G_star; bt.beta[l] = pp.beta; bt.mus[l] = pp.mu_s; bt.mur[l] = pp.mu_r;
+        }
+        hertz_batch(bt, nb, dt);
+        for (int l = 0; l < nb; ++l) {
+          const int q = qq[l];
+          max_ov = std::max(max_ov, bt.ov[l]);
+          list.xi[q] = Vec3{bt.sx[l], bt.sy[l], bt.sz[l]};
+          list.res[q] = PairList::PairResult{Vec3{bt.fx[l], bt.fy[l], bt.fz[l]}, Vec3{bt.tix[l], bt.tiy[l], bt.tiz[l]}, Vec3{bt.tkx[l], bt.tky[l], bt.tkz[l]}};
+          if (!list.active[q]) {
+            list.active[q] = 1;
+            if (record) event_buffers_[th].push_back(ContactEvent{ii[l], kk[l], p.id[ii[l]], p.id[kk[l]], bt.approach[l]});
+          }
+        }
+      }
+      scalar_from = nc;
+    }
+  }
+  for (int u = scalar_from; u < nc; ++u) {
     const int q = tq[u];
     while (list.offset[i + 1] <= q) ++i;
     const int k = list.j[q];
