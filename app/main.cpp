@@ -412,8 +412,6 @@ int real_main(int argc, char** argv) {
   return usage_error("unknown command '" + cmd + "'", kMainHelp);
 }
 
-// One error path for every command: whatever escapes a command is reported with its exit code, never a
-// crash (README, "Exit codes").
 namespace {
 /// libgomp reads its spin-wait setting once, when it loads (before main). With its default (a thread that
 /// reaches a barrier first spins up to 300000 times before it sleeps) a 2-thread run on a 2-core machine
@@ -430,6 +428,8 @@ void limit_openmp_spin(char** argv) {
 }
 }  // namespace
 
+// One error path for every command: whatever escapes a command is reported with its exit code, never a
+// crash (README, "Exit codes").
 int main(int argc, char** argv) {
   limit_openmp_spin(argv);
   int code = 0;

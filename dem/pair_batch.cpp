@@ -30,7 +30,6 @@ __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) 
     const double c1x = b.wiy[l] * aiz - b.wiz[l] * aiy, c1y = b.wiz[l] * aix - b.wix[l] * aiz, c1z = b.wix[l] * aiy - b.wiy[l] * aix;
     const double c2x = b.wky[l] * akz - b.wkz[l] * aky, c2y = b.wkz[l] * akx - b.wkx[l] * akz, c2z = b.wkx[l] * aky - b.wky[l] * akx;
     const double vrx = b.vix[l] + c1x - b.vkx[l] - c2x, vry = b.viy[l] + c1y - b.vky[l] - c2y, vrz = b.viz[l] + c1z - b.vkz[l] - c2z;
-    b.approach[l] = -(vrx * nx + vry * ny + vrz * nz);
     const double R = ri * rk / rs, m = b.mi[l] * b.mk[l] / (b.mi[l] + b.mk[l]);
     // contact_force<HertzMindlin>
     const double a = std::sqrt(R * delta);
@@ -41,6 +40,7 @@ __attribute__((target_clones("avx2", "default"), optimize("no-trapping-math"))) 
     const double kt = St;
     const double ct = -2.0 * kSqrt5_6 * b.beta[l] * std::sqrt(St * m);
     const double vn = vrx * nx + vry * ny + vrz * nz;
+    b.approach[l] = -vn;  // (the contact event's approach speed, -(v_rel . n))
     const double fn = fn_el - cn * vn;
     const double vtx = vrx - nx * vn, vty = vry - ny * vn, vtz = vrz - nz * vn;
     double xx = b.sx[l], xy = b.sy[l], xz = b.sz[l];

@@ -2,12 +2,12 @@
 #include "granulate/dem/pair_batch.hpp"
 
 #include <algorithm>
-#include <type_traits>
 #include <cstdio>
 #include <cmath>
 #include <iterator>
 #include <limits>
 #include <sstream>
+#include <type_traits>
 
 #include <omp.h>
 

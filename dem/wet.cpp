@@ -292,8 +292,8 @@ bool WetModel::rupture_broken(std::vector<char>& changed, bool incremental) {
   // then (if anything ruptured) copies its survivors into the spare array at its start. Serial and
   // compacting in place, this moved most of the 176-byte bridges each step on the core that had not
   // written them: 1.0 s of a 9.5 s film-scene run at 2 threads with the second core shared (on a quiet
-  // machine both ways cost the same; docs/performance.md). The liquid goes back afterwards, serially in ascending
-  // bridge order as before, so every sum is the same.
+  // machine both ways cost the same; docs/performance.md). The liquid goes back afterwards, serially in
+  // ascending bridge order as before, so every sum is the same.
   const std::size_t nb = bridges.size();
   const int nt = nb >= kMinParallel ? omp_get_max_threads() : 1;
   auto give_back = [&](const Bridge& b) {

@@ -43,8 +43,9 @@ inline std::string slurp(const std::string& path) {
 }
 
 /// Starts the program with `args`; stdout and stderr go to `log`. `env` entries ("NAME=value") are added
-/// to the environment (replacing NAME if set), and an entry "-NAME" removes NAME from it; `file_size_limit` > 0 caps every file the child writes (RLIMIT_FSIZE, SIGXFSZ
-/// ignored): a full disk as the program sees it (writes fail with EFBIG).
+/// to the environment (replacing NAME if set), and an entry "-NAME" removes NAME from it;
+/// `file_size_limit` > 0 caps every file the child writes (RLIMIT_FSIZE, SIGXFSZ ignored): a full disk as
+/// the program sees it (writes fail with EFBIG).
 inline pid_t spawn_program(const std::vector<std::string>& args, const std::string& log, const std::vector<std::string>& env = {},
                            long file_size_limit = 0) {
   std::vector<std::string> envs;
