@@ -63,7 +63,8 @@ options:
   --resume DIR    continue the run in DIR from its checkpoint (same CONFIG); bit-identical to an
                   uninterrupted run
   --end-time T    end at T seconds instead of simulation.end_time: with --resume, extends a finished or
-                  interrupted run
+                  interrupted run; with --resume, +W ends W seconds after the checkpoint (a window of a
+                  long run, e.g. to time it)
   --threads N     OpenMP threads (overrides simulation.threads; results do not depend on it)
   --quiet         no progress lines
 
@@ -227,9 +228,16 @@ int real_main(int argc, char** argv) {
         else if (a == "--overwrite") o.overwrite = true;
         else if (a == "--end-time") {
           const std::string v = value("--end-time");
+          o.end_time_after_checkpoint = !v.empty() && v[0] == '+';
+          const std::string num = o.end_time_after_checkpoint ? v.substr(1) : v;
           std::size_t used = 0;
-          const double t = std::stod(v, &used);
-          if (used != v.size() || !(t > 0) || !std::isfinite(t)) throw std::runtime_error("--end-time needs a time > 0 in seconds, got '" + v + "'");
+          double t = 0;
+          try {
+            if (!num.empty() && num[0] != '+' && num[0] != '-') t = std::stod(num, &used);
+          } catch (const std::exception&) {  // (not a number: the message below says what is wanted)
+          }
+          if (used != num.size() || !(t > 0) || !std::isfinite(t))
+            throw std::runtime_error("--end-time needs a time > 0 in seconds (or +W, W > 0 seconds after the checkpoint), got '" + v + "'");
           o.end_time = t;
         }
         else if (!a.empty() && a[0] == '-') return usage_error("unknown option " + a, kRunHelp);
@@ -242,6 +250,8 @@ int real_main(int argc, char** argv) {
     if (o.config_path.empty()) return usage_error("run needs a CONFIG file", kRunHelp);
     if (!o.out_dir.empty() && !o.resume_dir.empty()) return usage_error("give either --out or --resume", kRunHelp);
     if (o.overwrite && !o.resume_dir.empty()) return usage_error("--overwrite starts a new run: it cannot go with --resume", kRunHelp);
+    if (o.end_time_after_checkpoint && o.resume_dir.empty())
+      return usage_error("--end-time +W counts from a checkpoint: it needs --resume", kRunHelp);
     // A scene with a `coupling` section gathers the DEM statistics of a population balance (kernels.h5).
     o.observers = [](const granulate::dem::SceneConfig& c, const granulate::dem::System& s, const std::string& dir, bool resume,
                      std::uint64_t hash) {

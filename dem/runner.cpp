@@ -243,6 +243,7 @@ int run_scene(const RunOptions& opt) {
         throw InputError(dir + "/run.h5 is missing: a resumed run would hold only the rows after the checkpoint. Start a new run "
                                "(--out), or restore run.h5");
       load_checkpoint(ckpt, s, rc, hash);
+      if (opt.end_time_after_checkpoint) c.simulation.end_time = s.time + *opt.end_time;
       if (s.time > c.simulation.end_time + 0.5 * s.dt)
         throw InputError("the checkpoint in " + dir + " is at t = " + cfg::format_number(s.time) + " s, after end_time = " +
                          cfg::format_number(c.simulation.end_time) + " s; give a later --end-time");
@@ -257,6 +258,12 @@ int run_scene(const RunOptions& opt) {
     return report_exception(opt.config_path);  // a damaged or foreign checkpoint is InputError: exit 2
   }
   log.info(std::string("granulate ") + (resume ? "resuming " : "running ") + opt.config_path + " -> " + dir);
+  // (Where a resumed segment starts, for anyone timing or auditing the run's pieces from its log.)
+  if (resume) {
+    std::ostringstream from;
+    from << "from the checkpoint at t = " << s.time << " s (step " << s.step_count << ")";
+    log.info(from.str());
+  }
   log.info(std::to_string(s.p.size()) + " particles, " + std::to_string(s.wall_count()) + " walls, " +
            std::to_string(std::min(omp_get_max_threads(), omp_get_thread_limit())) + " threads" +  // (OMP_THREAD_LIMIT caps the teams)
            openmp_wait_note());

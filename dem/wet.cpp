@@ -14,6 +14,7 @@
 
 #include "granulate/dem/binder_solution.hpp"
 #include "granulate/dem/bridge.hpp"
+#include "granulate/dem/bridge_batch.hpp"
 #include "granulate/dem/random.hpp"
 #include "granulate/dem/system.hpp"
 #include "granulate/dem/wet_terms.hpp"
@@ -184,49 +185,82 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   };
   eval_.resize(nb);
   const double cos_theta = std::cos(liq.theta);
-  // 1. Per bridge: geometry, capillary force and the viscous dampers.
-#pragma omp parallel for schedule(static) if (nb >= kMinParallel)
-  for (std::size_t q = 0; q < nb; ++q) {
-    Bridge& b = bridges[q];
-    BridgeEval& e = eval_[q];
-    e.live = 0;
-    const std::size_t i = std::size_t(b.i);
-    const double V = b.volume(liq.density);
-    if (b.j >= 0) {
-      const std::size_t j = std::size_t(b.j);
-      const Vec3 d = p.x[i] - p.x[j];
-      const double dist = norm(d);
-      e.nrm = d / dist;
-      e.S = dist - p.r[i] - p.r[j];
-      e.Rs = bridge::reduced_radius(p.r[i], p.r[j]);
-      e.ms = p.m[i] * p.m[j] / (p.m[i] + p.m[j]);
-      // Relative velocity of the surface points at the middle of the gap (or of the overlap).
-      const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S), arm_j = e.nrm * (p.r[j] + 0.5 * e.S);
-      e.vrel = p.v[i] + cross(p.w[i], arm_i) - p.v[j] - cross(p.w[j], arm_j);
-    } else {
-      WallFooting ft;
-      if (!footing(i, -1 - b.j, b.rupture, ft)) {  // no wall feature within reach
-        b.gap = b.rupture;
-        release(b);
-        continue;
+  // 1. Per bridge: geometry, capillary force and the viscous dampers. Each bridge reads the particles and
+  // writes only itself, so the order is free: in batches of BridgeBatch::kB, the particle pairs gathered
+  // into lanes that bridge_batch evaluates vectorised (the same bits as the scalar forms, bridge_batch.hpp),
+  // the wall bridges (a footing query each) one by one as they come.
+  const int nbatch = int((nb + BridgeBatch::kB - 1) / BridgeBatch::kB);
+#pragma omp parallel if (nb >= kMinParallel)
+  {
+    BridgeBatch bb;  // (per thread, 8 KB; left uninitialised: only lanes [0, lanes) are read)
+    int lane_q[BridgeBatch::kB];
+#pragma omp for schedule(static)
+    for (int u = 0; u < nbatch; ++u) {
+      const std::size_t q0 = std::size_t(u) * BridgeBatch::kB, q1 = std::min(nb, q0 + BridgeBatch::kB);
+      int lanes = 0;
+      for (std::size_t q = q0; q < q1; ++q) {
+        Bridge& b = bridges[q];
+        BridgeEval& e = eval_[q];
+        e.live = 0;
+        const std::size_t i = std::size_t(b.i);
+        if (b.j >= 0) {
+          const std::size_t j = std::size_t(b.j);
+          const int l = lanes++;
+          lane_q[l] = int(q);
+          const Vec3 d = p.x[i] - p.x[j];
+          bb.dx[l] = d.x; bb.dy[l] = d.y; bb.dz[l] = d.z;
+          bb.ri[l] = p.r[i]; bb.rj[l] = p.r[j];
+          bb.mi[l] = p.m[i]; bb.mj[l] = p.m[j];
+          bb.vix[l] = p.v[i].x; bb.viy[l] = p.v[i].y; bb.viz[l] = p.v[i].z;
+          bb.wix[l] = p.w[i].x; bb.wiy[l] = p.w[i].y; bb.wiz[l] = p.w[i].z;
+          bb.vjx[l] = p.v[j].x; bb.vjy[l] = p.v[j].y; bb.vjz[l] = p.v[j].z;
+          bb.wjx[l] = p.w[j].x; bb.wjy[l] = p.w[j].y; bb.wjz[l] = p.w[j].z;
+          bb.V[l] = b.volume(liq.density);
+          bb.gamma[l] = b.gamma;
+          continue;
+        }
+        WallFooting ft;
+        if (!footing(i, -1 - b.j, b.rupture, ft)) {  // no wall feature within reach
+          b.gap = b.rupture;
+          release(b);
+          continue;
+        }
+        e.S = ft.gap;
+        e.nrm = ft.normal;
+        e.Rs = p.r[i];
+        e.ms = p.m[i];
+        const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S);
+        e.vrel = p.v[i] + cross(p.w[i], arm_i) - ft.velocity;
+        b.gap = e.S;
+        if (e.S > b.rupture) {
+          release(b);
+          continue;
+        }
+        const double V = b.volume(liq.density);
+        e.fcap = liq.wall_rabinovich ? bridge::capillary_pw_rabinovich_cos(e.Rs, b.gamma, cos_theta, V, e.S)
+                                     : bridge::capillary_pw_cos(e.Rs, b.gamma, cos_theta, V, e.S);
+        e.d = wet::bridge_dampers(e.vrel, e.S, b.mu, b.gamma, e.Rs, liq.viscous, liq.ca_switch);
+        e.live = 1;
       }
-      e.S = ft.gap;
-      e.nrm = ft.normal;
-      e.Rs = p.r[i];
-      e.ms = p.m[i];
-      const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S);
-      e.vrel = p.v[i] + cross(p.w[i], arm_i) - ft.velocity;
+      bridge_batch(bb, lanes, cos_theta);
+      for (int l = 0; l < lanes; ++l) {
+        Bridge& b = bridges[std::size_t(lane_q[l])];
+        BridgeEval& e = eval_[std::size_t(lane_q[l])];
+        e.nrm = {bb.nx[l], bb.ny[l], bb.nz[l]};
+        e.S = bb.S[l];
+        e.Rs = bb.Rs[l];
+        e.ms = bb.ms[l];
+        e.vrel = {bb.vrx[l], bb.vry[l], bb.vrz[l]};
+        b.gap = e.S;
+        if (e.S > b.rupture) {
+          release(b);
+          continue;
+        }
+        e.fcap = bb.fcap[l];
+        e.d = wet::bridge_dampers(e.vrel, e.S, b.mu, b.gamma, e.Rs, liq.viscous, liq.ca_switch);
+        e.live = 1;
+      }
     }
-    b.gap = e.S;
-    if (e.S > b.rupture) {
-      release(b);
-      continue;
-    }
-    e.fcap = b.j >= 0 ? bridge::capillary_pp_cos(p.r[i], p.r[b.j], b.gamma, cos_theta, V, e.S)
-                      : (liq.wall_rabinovich ? bridge::capillary_pw_rabinovich_cos(e.Rs, b.gamma, cos_theta, V, e.S)
-                                             : bridge::capillary_pw_cos(e.Rs, b.gamma, cos_theta, V, e.S));
-    e.d = wet::bridge_dampers(e.vrel, e.S, b.mu, b.gamma, e.Rs, liq.viscous, liq.ca_switch);
-    e.live = 1;
   }
   // 2. Per particle: its bridges' summed dampers (kg/s), in ascending bridge order (the incidence's order:
   // thread-count independent sums, and in parallel over the particles).

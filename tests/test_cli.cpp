@@ -54,6 +54,10 @@ TEST(Cli, InterruptedRunResumesToTheSameState) {
   ASSERT_EQ(run_program({"run", cfg, "--resume", d + "/part", "--quiet"}, d + "/resume.txt"), 0) << slurp(d + "/resume.txt");
   EXPECT_EQ(h5_rows(d + "/part/run.h5"), 13u);
   EXPECT_TRUE(slurp(d + "/part/checkpoint.bin") == slurp(d + "/full/checkpoint.bin")) << "final states differ";
+  // The log holds both segments, the second saying where it started (the step the signal stopped at).
+  const std::string log = slurp(d + "/part/run.log");
+  EXPECT_NE(log.find("granulate resuming"), std::string::npos) << log;
+  EXPECT_NE(log.find("from the checkpoint at t = 0.05 s (step 2500)"), std::string::npos) << log;
 }
 
 TEST(Cli, PbmRunWritesItsFileAndRejectsBadInput) {

@@ -9,6 +9,8 @@
 #include "granulate/dem/contact_law.hpp"
 #include "granulate/dem/pair_batch.hpp"
 
+#include "lcg.hpp"
+
 using namespace granulate;
 using namespace granulate::dem;
 
@@ -82,12 +84,8 @@ TEST(PairBatch, TheBatchedKernelGivesPairContactsBitsInEveryBranch) {
   // and not, turning and sliding or sticking, rolling friction off, spin difference zero, rolling capped.
   using namespace granulate::dem;
   using granulate::Vec3;
-  std::uint64_t seed = 99;
-  auto u = [&] {  // deterministic, in [0, 1)
-    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
-    return double(seed >> 11) / double(1ULL << 53);
-  };
-  auto vec = [&](double s) { return Vec3{(2 * u() - 1) * s, (2 * u() - 1) * s, (2 * u() - 1) * s}; };
+  granulate::test::Lcg u{99};
+  auto vec = [&](double s) { return u.vec(s); };
   const PairParams a = make_pair_params(1e6, 0.3, 1e6, 0.3, 0.575, 0.176, 0.01);
   const PairParams b = make_pair_params(1e8, 0.25, 1e6, 0.3, 0.3, 0.5, 0.0);
   const double dt = 1e-5;

@@ -215,6 +215,30 @@ TEST(Hardening, AFinishedRunIsExtendedWithEndTimeToTheSameState) {
   EXPECT_EQ(xmf, slurp(d + "/full/run.xmf"));
 }
 
+TEST(Hardening, EndTimePlusWEndsWSecondsAfterTheCheckpoint) {
+  // `--end-time +W` (a window of a long run, bench/thesis-late.sh): the same state as the uninterrupted
+  // run, whatever time the checkpoint is at; refused without --resume and for anything but W > 0.
+  const std::string d = cli_dir("hard_window");
+  const std::string cfg = write_file(d + "/box.yaml", kBox);
+  ASSERT_EQ(run_program({"run", cfg, "--out", d + "/full", "--quiet"}, d + "/full.txt"), 0);
+  ASSERT_EQ(run_program({"run", cfg, "--out", d + "/part", "--quiet", "--end-time", "0.01"}, d + "/part.txt"), 0);
+  ASSERT_EQ(run_program({"run", cfg, "--resume", d + "/part", "--quiet", "--end-time", "+0.005"}, d + "/w1.txt"), 0) << slurp(d + "/w1.txt");
+  EXPECT_EQ(h5_rows(d + "/part/run.h5"), 4u);
+  ASSERT_EQ(run_program({"run", cfg, "--resume", d + "/part", "--quiet", "--end-time", "+0.005"}, d + "/w2.txt"), 0) << slurp(d + "/w2.txt");
+  EXPECT_EQ(h5_rows(d + "/part/run.h5"), 5u);
+  EXPECT_TRUE(slurp(d + "/part/checkpoint.bin") == slurp(d + "/full/checkpoint.bin")) << "windowed run differs";
+  const std::string log = slurp(d + "/part/run.log");
+  EXPECT_NE(log.find("from the checkpoint at t = 0.015 s"), std::string::npos) << log;
+  for (const char* bad : {"+0", "+-0.01", "+", "++1", "+abc", "0.01x"}) {
+    EXPECT_EQ(run_program({"run", cfg, "--resume", d + "/part", "--quiet", "--end-time", bad}, d + "/bad.txt"), 2) << bad;
+    EXPECT_NE(slurp(d + "/bad.txt").find("--end-time needs a time > 0"), std::string::npos) << bad << ": " << slurp(d + "/bad.txt");
+  }
+  EXPECT_EQ(run_program({"run", cfg, "--out", d + "/new", "--quiet", "--end-time", "+0.01"}, d + "/nores.txt"), 2);
+  EXPECT_NE(slurp(d + "/nores.txt").find("needs --resume"), std::string::npos) << slurp(d + "/nores.txt");
+  EXPECT_FALSE(fs::exists(d + "/new"));
+  EXPECT_TRUE(slurp(d + "/part/checkpoint.bin") == slurp(d + "/full/checkpoint.bin")) << "a refused call changed the run";
+}
+
 // ---- silently wrong results ------------------------------------------------------------------------------
 
 TEST(Hardening, VolumeBalanceStaysWithinTenTimesRtolInTheHardCases) {

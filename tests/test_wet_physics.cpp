@@ -5,11 +5,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 
 #include "granulate/dem/binder_solution.hpp"
 #include "granulate/dem/bridge.hpp"
+#include "granulate/dem/bridge_batch.hpp"
 #include "granulate/dem/wet_terms.hpp"
+
+#include "lcg.hpp"
 
 namespace b = granulate::dem::binder;
 namespace br = granulate::dem::bridge;
@@ -317,4 +322,73 @@ TEST(WetTerms, SetLiquidChangesTheSurfaceLiquidAndKeepsThePores) {
   EXPECT_NEAR(full.eb, 0.03 + 0.005, 1e-15);
   const wt::LiquidSet none = wt::set_liquid(now, -1.0, 0.0, 1.0);
   EXPECT_EQ(none.ew + none.eb + none.iw + none.ib, 0.0);
+}
+
+TEST(BridgeBatch, TheBatchedBridgesGiveTheScalarGeometryAndCapillaryForceBits) {
+  // bridge_batch (vectorised, AVX2 where the CPU has it) must give the bits of the scalar forms that
+  // WetModel::bridge_forces used before it, over bridges in overlap, below the minimum gap (the clamp),
+  // in the open gap and beyond any rupture distance, of unequal sizes and masses.
+  using namespace granulate::dem;
+  using granulate::Vec3;
+  granulate::test::Lcg u{7};
+  auto vec = [&](double s) { return u.vec(s); };
+  const double cos_theta = std::cos(1.04877);
+  auto same = [](double x, double y) { return std::memcmp(&x, &y, sizeof x) == 0; };
+  int overlap = 0, clamped = 0, open = 0, cases = 0;
+  for (int round = 0; round < 300; ++round) {
+    BridgeBatch bt;
+    struct In {
+      Vec3 d, vi, wi, vj, wj;
+      double ri, rj, mi, mj, V, gamma;
+    } in[BridgeBatch::kB];
+    const int n = 1 + round % BridgeBatch::kB;
+    for (int l = 0; l < n; ++l) {
+      In& c = in[l];
+      c.ri = 1e-3 + 2e-3 * u();
+      c.rj = 1e-3 + 2e-3 * u();
+      c.mi = 1557 * 4.0 / 3.0 * M_PI * c.ri * c.ri * c.ri;
+      c.mj = 1000 * 4.0 / 3.0 * M_PI * c.rj * c.rj * c.rj;
+      const Vec3 dir = granulate::normalized(vec(1.0));
+      // gap: overlap up to 5 % of the radii, below S_min (1e-6 m), or open up to 1 mm
+      const int kind = l % 3;
+      const double S = kind == 0 ? -0.05 * (c.ri + c.rj) * u() : kind == 1 ? bridge::kMinGap * u() : 1e-3 * u();
+      c.d = dir * (c.ri + c.rj + S);
+      c.vi = vec(2.0);
+      c.vj = vec(2.0);
+      c.wi = vec(300.0);
+      c.wj = vec(300.0);
+      c.V = 1e-10 * (0.01 + u());
+      c.gamma = 0.03 + 0.05 * u();
+      bt.dx[l] = c.d.x; bt.dy[l] = c.d.y; bt.dz[l] = c.d.z;
+      bt.ri[l] = c.ri; bt.rj[l] = c.rj; bt.mi[l] = c.mi; bt.mj[l] = c.mj;
+      bt.vix[l] = c.vi.x; bt.viy[l] = c.vi.y; bt.viz[l] = c.vi.z; bt.wix[l] = c.wi.x; bt.wiy[l] = c.wi.y; bt.wiz[l] = c.wi.z;
+      bt.vjx[l] = c.vj.x; bt.vjy[l] = c.vj.y; bt.vjz[l] = c.vj.z; bt.wjx[l] = c.wj.x; bt.wjy[l] = c.wj.y; bt.wjz[l] = c.wj.z;
+      bt.V[l] = c.V;
+      bt.gamma[l] = c.gamma;
+    }
+    bridge_batch(bt, n, cos_theta);
+    for (int l = 0; l < n; ++l) {
+      const In& c = in[l];
+      // The scalar forms, as bridge_forces wrote them.
+      const double dist = granulate::norm(c.d);
+      const Vec3 nrm = c.d / dist;
+      const double S = dist - c.ri - c.rj;
+      const double Rs = bridge::reduced_radius(c.ri, c.rj), ms = c.mi * c.mj / (c.mi + c.mj);
+      const Vec3 arm_i = nrm * -(c.ri + 0.5 * S), arm_j = nrm * (c.rj + 0.5 * S);
+      const Vec3 vrel = c.vi + cross(c.wi, arm_i) - c.vj - cross(c.wj, arm_j);
+      const double fcap = bridge::capillary_pp_cos(c.ri, c.rj, c.gamma, cos_theta, c.V, S);
+      const double want[] = {nrm.x, nrm.y, nrm.z, S, Rs, ms, vrel.x, vrel.y, vrel.z, fcap};
+      const double got[] = {bt.nx[l], bt.ny[l], bt.nz[l], bt.S[l], bt.Rs[l], bt.ms[l], bt.vrx[l], bt.vry[l], bt.vrz[l], bt.fcap[l]};
+      for (int e = 0; e < 10; ++e)
+        ASSERT_TRUE(same(want[e], got[e])) << "lane " << l << " of round " << round << ", output " << e << ": " << want[e] << " against " << got[e];
+      ++cases;
+      if (S < 0) ++overlap;
+      else if (S < bridge::kMinGap) ++clamped;
+      else ++open;
+    }
+  }
+  std::printf("measured: %d bridges bit-identical: %d in overlap, %d below the minimum gap, %d open\n", cases, overlap, clamped, open);
+  EXPECT_GT(overlap, 500);
+  EXPECT_GT(clamped, 500);
+  EXPECT_GT(open, 500);
 }

@@ -29,6 +29,7 @@ struct RunOptions {
   bool quiet = false;
   bool overwrite = false;  // replace an earlier run in out_dir (otherwise refused)
   std::optional<double> end_time;  // overrides simulation.end_time (extends a resumed run)
+  bool end_time_after_checkpoint = false;  // end_time counts from the resumed checkpoint's time (--end-time +W)
 };
 
 /// Exit codes: 0 done, 1 internal error, 2 bad configuration or input, 3 unstable run, 4 I/O failure, 130 interrupted.
