@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -266,4 +267,34 @@ TEST(Cli, TheProgramLimitsOpenMpsSpinUnlessTheUserChose) {
   const std::string c = slurp(d + "/c/run.log");
   EXPECT_NE(c.find("threads (OpenMP wait: OMP_WAIT_POLICY=passive)"), std::string::npos) << c;
   EXPECT_EQ(c.find("GOMP_SPINCOUNT"), std::string::npos) << c;
+}
+
+TEST(Cli, RunLogRateReadsTheSegmentsOfARunAndLeavesPausesOut) {
+  // scripts/run_log_rate.py on a run.log of two segments (1 thread with a 280 s pause, then 2 threads
+  // resumed): 30 s of wall for 0.3 s simulated (the paused interval's 0.05 s left out with it) is 1.67
+  // min per simulated second; 12 s for 0.2 s is 1.00; 99.5 s more at 1.00 is 1.7 h.
+  const std::string d = cli_dir("lograte");
+  write_file(d + "/run.log",
+             "2026-12-18 10:00:00 granulate running box.yaml -> out\n"
+             "2026-12-18 10:00:00 600 particles, 5 walls, 1 threads\n"
+             "2026-12-18 10:00:00 t = 0.0000 / 100.0000 s (  0.0 %)  1 steps/s\n"
+             "2026-12-18 10:00:10 t = 0.1000 / 100.0000 s (  0.1 %)  1 steps/s\n"
+             "2026-12-18 10:00:20 t = 0.2000 / 100.0000 s (  0.2 %)  1 steps/s\n"
+             "2026-12-18 10:05:00 t = 0.2500 / 100.0000 s (  0.2 %)  1 steps/s\n"
+             "2026-12-18 10:05:10 t = 0.3500 / 100.0000 s (  0.3 %)  1 steps/s\n"
+             "2026-12-18 11:00:00 granulate resuming box.yaml -> out\n"
+             "2026-12-18 11:00:00 from the checkpoint at t = 0.3 s (step 15000)\n"
+             "2026-12-18 11:00:00 600 particles, 5 walls, 2 threads (OpenMP wait: GOMP_SPINCOUNT=1000)\n"
+             "2026-12-18 11:00:00 t = 0.3000 / 100.0000 s (  0.3 %)  1 steps/s\n"
+             "2026-12-18 11:00:06 t = 0.4000 / 100.0000 s (  0.4 %)  1 steps/s\n"
+             "2026-12-18 11:00:12 t = 0.5000 / 100.0000 s (  0.5 %)  1 steps/s\n");
+  const std::string cmd = std::string("/usr/bin/python3 ") + GRANULATE_SOURCE_DIR + "/scripts/run_log_rate.py " + d + " > " + d + "/out.txt 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(d + "/out.txt");
+  const std::string out = slurp(d + "/out.txt");
+  EXPECT_NE(out.find("      1       1    0.000    0.350        0.5          4.7     1.67"), std::string::npos) << out;
+  EXPECT_NE(out.find("      2       2    0.300    0.500        0.2          0.0     1.00"), std::string::npos) << out;
+  EXPECT_NE(out.find("1.7 h more to t = 100 s"), std::string::npos) << out;
+  const std::string bad = std::string("/usr/bin/python3 ") + GRANULATE_SOURCE_DIR + "/scripts/run_log_rate.py " + d + "/none > " + d + "/bad.txt 2>&1";
+  EXPECT_NE(std::system(bad.c_str()), 0);
+  EXPECT_NE(slurp(d + "/bad.txt").find("does not exist"), std::string::npos) << slurp(d + "/bad.txt");
 }
