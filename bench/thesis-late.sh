@@ -7,7 +7,8 @@
 # Where the checkpoint comes from: --wba RUN / --dba RUN name run folders of those configurations (a full
 # run under way, e.g. `granulate run configs/wba.yaml --out runs/wba`); the folder is copied, never
 # touched. Without them the script first runs the configuration from t = 0 to START into OUT/SYS-approach
-# (hours: ~1.5 h to 8 s on two cores) and reuses that folder on the next call.
+# (about an hour to 8 s on two cores) and reuses that folder on the next call. The window runs in
+# OUT/SYS-window, a copy replaced at each call (the bench's scratch, never the run given).
 #
 # Prints per system the window (start, end, steps, wall time, particle-steps/s, bridges at both ends, the
 # time split), the projection of the whole 44 s at the window's rate, and on its last line

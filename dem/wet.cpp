@@ -321,8 +321,9 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
 }
 
 bool WetModel::rupture_broken(std::vector<char>& changed, bool incremental) {
-  // In parallel over the same static blocks of bridges as bridge_forces' per-bridge passes, so that each
-  // thread reads the bridges it wrote: every block lists its ruptured bridges and counts its survivors,
+  // In parallel over static blocks of bridges, about those in which bridge_forces' per-bridge passes wrote
+  // them (its first pass in batches of 32, its third per bridge), so that each thread mostly reads the
+  // bridges it wrote: every block lists its ruptured bridges and counts its survivors,
   // then (if anything ruptured) copies its survivors into the spare array at its start. Serial and
   // compacting in place, this moved most of the 176-byte bridges each step on the core that had not
   // written them: 1.0 s of a 9.5 s film-scene run at 2 threads with the second core shared (on a quiet
