@@ -178,10 +178,12 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   else if (inc_bridges_ < bridges.size()) incidence_append();  // formed in the last transfer
   const std::size_t nb = bridges.size(), np = p.size();
   long long limited = 0;
-  auto release = [](Bridge& b) {  // beyond its rupture distance: no force, ruptured by transfer
+  long long released = 0;  // (bridges marked broken in this call: rupture_broken skips its scan at 0)
+  auto release = [](Bridge& b, long long& count) {  // beyond its rupture distance: no force, ruptured by transfer
     b.broken = 1;
     b.fi = b.ti = b.tj = Vec3{};
     b.fcap = b.ca = 0;
+    ++count;
   };
   eval_.resize(nb);
   const double cos_theta = std::cos(liq.theta);
@@ -194,7 +196,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   {
     BridgeBatch bb;  // (per thread, 8 KB; left uninitialised: only lanes [0, lanes) are read)
     int lane_q[BridgeBatch::kB];
-#pragma omp for schedule(static)
+#pragma omp for schedule(static) reduction(+ : released)
     for (int u = 0; u < nbatch; ++u) {
       const std::size_t q0 = std::size_t(u) * BridgeBatch::kB, q1 = std::min(nb, q0 + BridgeBatch::kB);
       int lanes = 0;
@@ -222,7 +224,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         WallFooting ft;
         if (!footing(i, -1 - b.j, b.rupture, ft)) {  // no wall feature within reach
           b.gap = b.rupture;
-          release(b);
+          release(b, released);
           continue;
         }
         e.S = ft.gap;
@@ -233,7 +235,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         e.vrel = p.v[i] + cross(p.w[i], arm_i) - ft.velocity;
         b.gap = e.S;
         if (e.S > b.rupture) {
-          release(b);
+          release(b, released);
           continue;
         }
         const double V = b.volume(liq.density);
@@ -253,7 +255,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         e.vrel = {bb.vrx[l], bb.vry[l], bb.vrz[l]};
         b.gap = e.S;
         if (e.S > b.rupture) {
-          release(b);
+          release(b, released);
           continue;
         }
         e.fcap = bb.fcap[l];
@@ -262,6 +264,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       }
     }
   }
+  released_ = released;
   // 2. Per particle: its bridges' summed dampers (kg/s), in ascending bridge order (the incidence's order:
   // thread-count independent sums, and in parallel over the particles).
   load_n_.resize(np);
@@ -337,6 +340,8 @@ bool WetModel::rupture_broken(std::vector<char>& changed, bool incremental) {
     if (b.j >= 0) changed[b.j] = 1;
     ++bridges_ruptured;
   };
+  if (released_ == 0) return false;  // (counted by bridge_forces: none broke since the last call)
+  released_ = 0;                       // (after this call none is broken, whatever path it takes)
   if (incremental) to_.resize(nb);
   if (nt == 1) {  // one thread: in place, as before (only what follows the first ruptured one moves)
     std::size_t k = 0;
@@ -570,8 +575,10 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
   }
   // Wall bridges: a wet API touching a wall without a bridge to it forms one with half its external liquid.
   for (std::size_t i = 0; i < n && liq.wall_bridges; ++i) {
-    if (dead[i] || kind(p.mat[i]) != Kind::Api || L.ew[i] + L.eb[i] <= 0) continue;
     const int* hw = &walls.wall[i * WallHistory::kSlots];
+    // (no wall contact first: most particles have none, and the slots lie in order in memory where the
+    // kind takes two loads; this scan was a fifth of the transfer late in the spray at 2 threads)
+    if (hw[0] < 0 || dead[i] || kind(p.mat[i]) != Kind::Api || L.ew[i] + L.eb[i] <= 0) continue;
     for (int s = 0; s < WallHistory::kSlots && hw[s] >= 0; ++s) {
       const int w = hw[s];
       // A mesh may touch the particle with several features (slots): one bridge per wall.

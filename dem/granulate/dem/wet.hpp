@@ -281,6 +281,10 @@ struct WetModel {
   std::vector<int> inc_fill_;               // scratch of build_incidence
   std::size_t inc_bridges_ = 0;             // bridges the incidence holds (bridges beyond: appended since)
   std::vector<int> to_;                     // scratch of the rupture compaction: old -> new bridge index
+  // Bridges that bridge_forces marked broken since the last rupture_broken (-1: not counted, e.g. after a
+  // checkpoint load: then rupture_broken scans). Late in the spray a step ruptures ~0.2 of ~9000 bridges:
+  // with the count, most steps skip the scan (docs/performance.md "The liquid transfer late in the spray").
+  long long released_ = -1;
   std::vector<Bridge> bridges2_;            // scratch of the rupture compaction: the survivors (swapped in)
   std::vector<std::vector<int>> broken_parts_;  // scratch of the rupture compaction: ruptured, per block
   std::vector<std::size_t> kept_start_;         // scratch of the rupture compaction: the blocks' starts
