@@ -79,8 +79,7 @@ for sys in wba dba; do
 import sys, re, h5py, numpy as np
 sysname, h5, w0, w1, frm, done, split, wet, threads = sys.argv[1:]
 wall = float(w1) - float(w0)
-t_a, step_a = frm.split()
-t_a = float(t_a)
+t_a = float(frm.split()[0])  # (the checkpoint's time; its step follows it in the log line)
 m = re.search(r"done: t = ([0-9.e+-]+) s, (\d+) steps in .*\(([0-9.e+-]+) particle-steps/s\)", done)
 t_b, steps, rate = float(m.group(1)), int(m.group(2)), float(m.group(3))
 with h5py.File(h5, "r") as f:

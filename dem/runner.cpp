@@ -214,7 +214,7 @@ int run_scene(const RunOptions& opt) {
   try {
     c = load_scene(opt.config_path);
     if (opt.threads >= 0) c.simulation.threads = opt.threads;
-    if (opt.end_time) c.simulation.end_time = *opt.end_time;
+    if (opt.end_time && !opt.end_time_after_checkpoint) c.simulation.end_time = *opt.end_time;  // (+W: at the checkpoint)
     if (c.simulation.threads > 0) omp_set_num_threads(c.simulation.threads);
     s = build_system(c, rep);
   } catch (...) {
@@ -243,7 +243,10 @@ int run_scene(const RunOptions& opt) {
         throw InputError(dir + "/run.h5 is missing: a resumed run would hold only the rows after the checkpoint. Start a new run "
                                "(--out), or restore run.h5");
       load_checkpoint(ckpt, s, rc, hash);
-      if (opt.end_time_after_checkpoint) c.simulation.end_time = s.time + *opt.end_time;
+      if (opt.end_time_after_checkpoint) {
+        c.simulation.end_time = s.time + *opt.end_time;
+        check_step_budget(c, s.dt);  // (build_system checked the configuration's end time, not this one)
+      }
       if (s.time > c.simulation.end_time + 0.5 * s.dt)
         throw InputError("the checkpoint in " + dir + " is at t = " + cfg::format_number(s.time) + " s, after end_time = " +
                          cfg::format_number(c.simulation.end_time) + " s; give a later --end-time");

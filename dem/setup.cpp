@@ -78,6 +78,17 @@ std::vector<NamedMesh> granulator_meshes(const GranulatorConfig& g) {
   return {{"bowl", make_bowl_mesh(g)}, {"impeller", make_impeller_mesh(g.impeller)}};
 }
 
+void check_step_budget(const SceneConfig& c, double dt) {
+  // A step that cannot advance the clock at end_time (t + dt == t), or one that needs more steps than
+  // simulation.max_steps, would run for ever: refused before any work.
+  const double T = c.simulation.end_time, steps = T / dt;
+  if (!(T + dt > T) || !(steps <= double(c.simulation.max_steps)))
+    throw cfg::ConfigError({cfg::Issue{c.source_file, c.line_of("simulation.timestep"), "simulation.timestep", cfg::format_number(dt),
+                                       "a step that reaches end_time = " + cfg::format_number(T) + " s in at most simulation.max_steps = " +
+                                           std::to_string(c.simulation.max_steps) + " steps (this one needs " + cfg::format_number(steps) +
+                                           "; raise simulation.max_steps to allow more)"}});
+}
+
 System build_system(const SceneConfig& c, SetupReport& rep) {
   System s;
   // ---- materials and pair table ----------------------------------------------------------------------
@@ -342,16 +353,7 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
   s.substeps = int(c.simulation.bulk_steps);
   s.dt = fine_dt * double(s.substeps);
   rep.dt = s.dt;
-  {
-    // A step that cannot advance the clock at end_time (t + dt == t), or one that needs more steps than
-    // simulation.max_steps, would run for ever: refused before any work.
-    const double T = c.simulation.end_time, steps = T / s.dt;
-    if (!(T + s.dt > T) || !(steps <= double(c.simulation.max_steps)))
-      throw cfg::ConfigError({cfg::Issue{c.source_file, c.line_of("simulation.timestep"), "simulation.timestep", cfg::format_number(s.dt),
-                                         "a step that reaches end_time = " + cfg::format_number(T) + " s in at most simulation.max_steps = " +
-                                             std::to_string(c.simulation.max_steps) + " steps (this one needs " + cfg::format_number(steps) +
-                                             "; raise simulation.max_steps to allow more)"}});
-  }
+  check_step_budget(c, s.dt);
   // Shrinking elements (binder, droplets): the Rayleigh time is proportional to the radius, so the step
   // stays stable down to r_min = dt / (stable_fraction x T_R(1 m)).
   for (std::size_t m = 0; m < s.wet.mat.size() && s.wet.enabled; ++m) {

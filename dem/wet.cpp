@@ -185,6 +185,19 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
     b.fcap = b.ca = 0;
     ++count;
   };
+  // A bridge whose geometry e holds (gap, normal, radius, mass, relative velocity): beyond its rupture
+  // distance it is released, otherwise it takes its capillary force (fcap(), evaluated only then) and its
+  // dampers and acts.
+  auto conclude = [&](Bridge& b, BridgeEval& e, long long& count, auto&& fcap) {
+    b.gap = e.S;
+    if (e.S > b.rupture) {
+      release(b, count);
+      return;
+    }
+    e.fcap = fcap();
+    e.d = wet::bridge_dampers(e.vrel, e.S, b.mu, b.gamma, e.Rs, liq.viscous, liq.ca_switch);
+    e.live = 1;
+  };
   eval_.resize(nb);
   const double cos_theta = std::cos(liq.theta);
   // 1. Per bridge: geometry, capillary force and the viscous dampers. Each bridge reads the particles and
@@ -233,16 +246,11 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         e.ms = p.m[i];
         const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S);
         e.vrel = p.v[i] + cross(p.w[i], arm_i) - ft.velocity;
-        b.gap = e.S;
-        if (e.S > b.rupture) {
-          release(b, released);
-          continue;
-        }
-        const double V = b.volume(liq.density);
-        e.fcap = liq.wall_rabinovich ? bridge::capillary_pw_rabinovich_cos(e.Rs, b.gamma, cos_theta, V, e.S)
+        conclude(b, e, released, [&] {
+          const double V = b.volume(liq.density);
+          return liq.wall_rabinovich ? bridge::capillary_pw_rabinovich_cos(e.Rs, b.gamma, cos_theta, V, e.S)
                                      : bridge::capillary_pw_cos(e.Rs, b.gamma, cos_theta, V, e.S);
-        e.d = wet::bridge_dampers(e.vrel, e.S, b.mu, b.gamma, e.Rs, liq.viscous, liq.ca_switch);
-        e.live = 1;
+        });
       }
       bridge_batch(bb, lanes, cos_theta);
       for (int l = 0; l < lanes; ++l) {
@@ -253,14 +261,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         e.Rs = bb.Rs[l];
         e.ms = bb.ms[l];
         e.vrel = {bb.vrx[l], bb.vry[l], bb.vrz[l]};
-        b.gap = e.S;
-        if (e.S > b.rupture) {
-          release(b, released);
-          continue;
-        }
-        e.fcap = bb.fcap[l];
-        e.d = wet::bridge_dampers(e.vrel, e.S, b.mu, b.gamma, e.Rs, liq.viscous, liq.ca_switch);
-        e.live = 1;
+        conclude(b, e, released, [&] { return bb.fcap[l]; });
       }
     }
   }

@@ -236,6 +236,11 @@ TEST(Hardening, EndTimePlusWEndsWSecondsAfterTheCheckpoint) {
   EXPECT_EQ(run_program({"run", cfg, "--out", d + "/new", "--quiet", "--end-time", "+0.01"}, d + "/nores.txt"), 2);
   EXPECT_NE(slurp(d + "/nores.txt").find("needs --resume"), std::string::npos) << slurp(d + "/nores.txt");
   EXPECT_FALSE(fs::exists(d + "/new"));
+  // The step budget is checked against the end the window reaches, not against W: at t = 0.02 s, +0.005
+  // ends at 0.025 s, 1250 steps of 2e-5 s, beyond max_steps = 1000 (W alone would be 250).
+  const std::string capped = write_file(d + "/capped.yaml", replaced(kBox, "end_time: 0.02", "end_time: 0.02\n  max_steps: 1000"));
+  EXPECT_EQ(run_program({"run", capped, "--resume", d + "/part", "--quiet", "--end-time", "+0.005"}, d + "/cap.txt"), 2);
+  EXPECT_NE(slurp(d + "/cap.txt").find("simulation.max_steps = 1000 steps (this one needs 1249.9"), std::string::npos) << slurp(d + "/cap.txt");
   EXPECT_TRUE(slurp(d + "/part/checkpoint.bin") == slurp(d + "/full/checkpoint.bin")) << "a refused call changed the run";
 }
 

@@ -21,6 +21,11 @@ struct SetupReport {
 /// timestep_policy = refuse, an insertion region too full), std::runtime_error for unreadable meshes.
 System build_system(const SceneConfig& c, SetupReport& report);
 
+/// Refuses (cfg::ConfigError) a step dt that cannot reach c.simulation.end_time: one that no longer
+/// advances the clock there, or more steps than simulation.max_steps. build_system checks it; a resumed
+/// run whose end time is known only from its checkpoint (--end-time +W) checks it again.
+void check_step_budget(const SceneConfig& c, double dt);
+
 /// The impeller and bowl meshes of the built-in granulator, for export.
 struct NamedMesh {
   std::string name;
