@@ -581,9 +581,16 @@ void System::remove_particles(const std::vector<char>& keep) {
   if (wet.enabled) wet.release_removed(p, keep);
   const std::vector<int> map = p.compact(keep);
   if (wet.enabled) wet.compact(keep, map);
-  for (ContactEvent& e : contact_events) {  // observers read the events after the step
-    e.i = map[std::size_t(e.i)];
-    e.j = map[std::size_t(e.j)];
+  // Observers read the events after the step: the events of particles that are gone leave with them (an
+  // index of -1 would be read as a slot by the next removal in the same step or bed update: map[-1], out of
+  // bounds, was read before, and the statistics then counted a collision with whatever slot it gave).
+  {
+    std::size_t k = 0;
+    for (const ContactEvent& e : contact_events) {
+      const int a = map[std::size_t(e.i)], b = map[std::size_t(e.j)];
+      if (a >= 0 && b >= 0) contact_events[k++] = ContactEvent{a, b, e.id_i, e.id_j, e.approach_speed};
+    }
+    contact_events.resize(k);
   }
   if (!fast_events_.empty()) {  // (multi-rate: this step's droplet events, merged after the bulk's forces)
     std::size_t k = 0;

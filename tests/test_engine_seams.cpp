@@ -73,6 +73,36 @@ TEST(EngineSeams, AContactBeginsOnceWithItsApproachSpeedAlsoThroughACheckpoint) 
   std::printf("measured: 1 event, approach speed %.6f m/s (relative speed 1 m/s before contact)\n", log.events[0].approach_speed);
 }
 
+TEST(EngineSeams, RemovedParticlesTakeTheirContactEventsWithThemAlsoOverTwoRemovals) {
+  // Two head-on pairs, (0, 1) and (2, 3), touching first in the same step. Removing particle 1 drops its
+  // event and renumbers the other; removing another particle before any step (as a bed update does:
+  // merged granules, then the probe's droplets) keeps every event's slots holding its ids. Before, a gone
+  // member was left as slot -1, which the second removal looked up as map[-1] (out of bounds: the
+  // statistics then counted a collision with whatever slot that gave).
+  SceneConfig c = basic_scene(0.9, 0.0, 0.0);
+  add_particle(c, {-1.2e-3, 0, 0}, {0.5, 0, 0});
+  add_particle(c, {1.2e-3, 0, 0}, {-0.5, 0, 0});
+  add_particle(c, {-1.2e-3, 0, 0.01}, {0.5, 0, 0});
+  add_particle(c, {1.2e-3, 0, 0.01}, {-0.5, 0, 0});
+  System s = build(c);
+  EventLog log;
+  while (s.p.contacts[0] == 0) run_window(s, s.dt, {&log});
+  ASSERT_EQ(s.contact_events.size(), 2u) << "both pairs begin in the same step";
+  s.remove_particles({1, 0, 1, 1});
+  ASSERT_EQ(s.contact_events.size(), 1u);
+  EXPECT_EQ(s.contact_events[0].i, 1);
+  EXPECT_EQ(s.contact_events[0].j, 2);
+  s.remove_particles({0, 1, 1});
+  ASSERT_EQ(s.contact_events.size(), 1u);
+  for (const ContactEvent& e : s.contact_events) {
+    ASSERT_TRUE(e.i >= 0 && e.j >= 0 && std::size_t(e.j) < s.p.size());
+    EXPECT_EQ(s.p.id[std::size_t(e.i)], e.id_i);
+    EXPECT_EQ(s.p.id[std::size_t(e.j)], e.id_j);
+  }
+  EXPECT_EQ(s.contact_events[0].id_i, 2);
+  EXPECT_EQ(s.contact_events[0].id_j, 3);
+}
+
 TEST(EngineSeams, ContactEventsAreTheSameForOneAndTwoThreads) {
   const SceneConfig c = poured_bed(0.001);
   const int saved = omp_get_max_threads();
