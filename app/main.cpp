@@ -94,7 +94,7 @@ lost_volume_warning of the volume left the grid), 1 internal error, 2 bad config
 failure, 4 I/O error, 130 interrupted
 )";
 
-const char* kCoupleHelp = R"(usage: granulate couple CONFIG [--out DIR | --resume DIR] [--overwrite] [--stop-after-windows N] [--quiet]
+const char* kCoupleHelp = R"(usage: granulate couple CONFIG [--out DIR | --resume DIR] [--start-from RUN | --start-only] [--overwrite] [--stop-after-windows N] [--quiet]
        granulate couple CONFIG --replay RUN [--out DIR] [--kernel-noise SEED]
                         [--replay-every K | --replay-at T1,T2,...] [--replay-interpolate]
                         [--overwrite] [--quiet]
@@ -108,11 +108,20 @@ triggers.interval for fixed-interval coupling), its bed first brought to the PBM
                 when and why it ran, DEM steps and wall time, the kernels, exchange and bed update)
   couple.log    the log, one line per window
   couple.chk, couple.dem.chk   the checkpoint (at the start and after every window) that --resume reads
+  couple.start.chk   the DEM at coupling.window.start (after settling and the impeller's start), that
+                other runs of the same scene can start from (--start-from)
 
 options:
   --out DIR     output folder (default runs/<config name>); an earlier run there is refused unless --overwrite
   --resume DIR  continue the interrupted (or stopped) run in DIR from its last window, with the same CONFIG:
                 bit-identical to a run never interrupted where the DEM is deterministic
+  --start-from RUN   take the DEM's state at coupling.window.start from RUN/couple.start.chk (or that file)
+                instead of running the DEM there again: for the runs of one study or benchmark on the same
+                scene, seed, safety limits and window.start (checked; anything else is refused, exit 2).
+                Bit-identical to a run that prepares its own start; the PBM, the coupling's classes,
+                compartments and schedule may differ
+  --start-only  write couple.start.chk (the DEM at coupling.window.start) and couple.log, then stop: the
+                shared start that a study's runs then take with --start-from
   --overwrite   replace the earlier run's files
   --stop-after-windows N   stop (status "stopped", exit 130) once N windows are done in this invocation:
                 a long study split into sessions, each continued with --resume
@@ -301,8 +310,8 @@ int real_main(int argc, char** argv) {
   }
   if (cmd == "couple") {
     if (has_help(rest)) { std::cout << kCoupleHelp; return 0; }
-    std::string config, out, resume, replay;
-    bool overwrite = false;
+    std::string config, out, resume, replay, start_from;
+    bool overwrite = false, start_only = false;
     long long stop_after = 0, noise = -1, every = 1;
     bool interpolate = false;
     std::vector<double> at;
@@ -330,6 +339,9 @@ int real_main(int argc, char** argv) {
       else if (rest[i] == "--replay-interpolate") interpolate = true;
       else if (rest[i] == "--resume" && i + 1 < rest.size()) resume = rest[++i];
       else if (rest[i] == "--resume") return usage_error("--resume needs a folder", kCoupleHelp);
+      else if (rest[i] == "--start-from" && i + 1 < rest.size()) start_from = rest[++i];
+      else if (rest[i] == "--start-from") return usage_error("--start-from needs a run folder or a couple.start.chk file", kCoupleHelp);
+      else if (rest[i] == "--start-only") start_only = true;
       else if (rest[i] == "--replay" && i + 1 < rest.size()) replay = rest[++i];
       else if (rest[i] == "--replay") return usage_error("--replay needs a run folder", kCoupleHelp);
       else if (rest[i] == "--kernel-noise" && i + 1 < rest.size()) {
@@ -355,7 +367,8 @@ int real_main(int argc, char** argv) {
     if (every > 1 && !at.empty()) return usage_error("give either --replay-every or --replay-at", kCoupleHelp);
     if (interpolate && every <= 1 && at.empty()) return usage_error("--replay-interpolate goes with --replay-every K (K >= 2) or --replay-at", kCoupleHelp);
     if (!replay.empty()) {
-      if (!resume.empty() || stop_after > 0) return usage_error("--replay cannot go with --resume or --stop-after-windows", kCoupleHelp);
+      if (!resume.empty() || stop_after > 0 || !start_from.empty() || start_only)
+        return usage_error("--replay cannot go with --resume, --stop-after-windows, --start-from or --start-only", kCoupleHelp);
       granulate::coupling::ReplayOptions ro;
       ro.noise_seed = noise;
       ro.every = std::size_t(every);
@@ -364,7 +377,11 @@ int real_main(int argc, char** argv) {
       return granulate::coupling::run_replay(config, replay, out, overwrite, ro);
     }
     if (overwrite && !resume.empty()) return usage_error("--overwrite starts a new run: it cannot go with --resume", kCoupleHelp);
-    return granulate::coupling::run_couple(config, resume.empty() ? out : resume, overwrite, !resume.empty(), stop_after);
+    if ((!start_from.empty() || start_only) && !resume.empty())
+      return usage_error("--start-from and --start-only go with a new run: a resumed run continues from its own checkpoint", kCoupleHelp);
+    if (start_only && (!start_from.empty() || stop_after > 0))
+      return usage_error("--start-only writes a start: it cannot go with --start-from or --stop-after-windows", kCoupleHelp);
+    return granulate::coupling::run_couple(config, resume.empty() ? out : resume, overwrite, !resume.empty(), stop_after, start_from, start_only);
   }
   if (cmd == "export-kernel") {
     if (has_help(rest)) { std::cout << kExportHelp; return 0; }

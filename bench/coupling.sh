@@ -9,6 +9,10 @@
 #   (b) fixed-interval coupling at 2, 5 and 10 x REF,
 #   (c) triggered coupling at 10 %, 25 % and 50 % mean-size change (and the spray's stop, a process event),
 # two runs at a time on one thread each, from a copy of the binary (a rebuild meanwhile changes nothing).
+# Every run starts from a shared DEM start (`granulate couple --start-only`, then `--start-from`): the DEM's
+# approach to coupling.window.start (settling, the impeller's start) is run once per DEM seed, first, and
+# its wall time is printed apart and in no run's wall time (each run from it is bit-identical to one that
+# runs the approach itself: docs/coupling.md "A shared DEM start").
 # The scene is configs/wba-quick.yaml with safety.max_overlap_ratio 1.0 instead of 0.5: in this case 2 mm
 # spheres squeezed by the impeller against granules of 16-32 particles' volume (the soft API, G = 1 MPa)
 # pass half their radius at 0.2-0.3 m/s of approach, which stopped both references of a first attempt
@@ -21,7 +25,7 @@
 # usage: bench/coupling.sh [--end END] [--spray-stop S] [--ref REF] [--seeds SEEDS] [--noise NOISE] [--kernel K]
 #                          [--classes N] [--liquid-classes M] [OUT]
 #        (defaults 2.2, 0.75, 0.05, 3, 8, wet-stokes, 12, 27, bench/out/coupling; the size classes are the coupling's
-#        and the PBM's grid, ratio 2 from the 2 mm sphere's class. 55 min here for the 9 runs, two at a time.
+#        and the PBM's grid, ratio 2 from the 2 mm sphere's class. 20 min here (2026-12-20) for the 3 starts and the 9 runs, two at a time.
 #        Beyond ~2.4 s the DEM stops at its 1.0 r overlap guard: 2 mm spheres squeezed against granules of
 #        10-13 mm radius; the earlier cases: --spray-stop 1 --end 1.4 --ref 0.025 --classes 8 --liquid-classes 22)
 set -euo pipefail
@@ -63,23 +67,34 @@ couple() {  # NAME PBM SEED
   echo "dem_seed: $3" >> "$out/configs/$1.yaml"
 }
 runs=()
+declare -A start_of  # run -> the shared DEM start of its seed (start-sK: seed 2023 + K)
 pbm ref "{interval: $ref}"
-for s in $(seq 1 "$seeds"); do couple "reference-s$s" ref $((2023 + s)); runs+=("reference-s$s"); done
-for m in 2 5 10; do i=$(x "$m * $ref"); pbm "fixed-$i" "{interval: $i}"; couple "fixed-$i" "fixed-$i" 2024; runs+=("fixed-$i"); done
-for m in 0.1 0.25 0.5; do pbm "triggered-$m" "{mean_size_change: $m}"; couple "triggered-$m" "triggered-$m" 2024; runs+=("triggered-$m"); done
+for s in $(seq 1 "$seeds"); do couple "reference-s$s" ref $((2023 + s)); runs+=("reference-s$s"); start_of[reference-s$s]=start-s$s; done
+for m in 2 5 10; do i=$(x "$m * $ref"); pbm "fixed-$i" "{interval: $i}"; couple "fixed-$i" "fixed-$i" 2024; runs+=("fixed-$i"); start_of[fixed-$i]=start-s1; done
+for m in 0.1 0.25 0.5; do pbm "triggered-$m" "{mean_size_change: $m}"; couple "triggered-$m" "triggered-$m" 2024; runs+=("triggered-$m"); start_of[triggered-$m]=start-s1; done
+two_at_a_time() {  # FUNCTION ITEM...: FUNCTION on each ITEM, two at a time, the next starting when either finishes
+  local f=$1 running=0
+  shift
+  for r in "$@"; do
+    if [ "$running" -ge 2 ]; then wait -n || true; running=$((running - 1)); fi
+    "$f" "$r" &
+    running=$((running + 1))
+  done
+  wait
+}
+start() {  # K: the DEM's approach for seed 2023 + K, once (its wall time in the log's "DEM start written" line)
+  OMP_NUM_THREADS=1 "$bin" couple "$out/configs/reference-s$1.yaml" --out "$out/start-s$1" --start-only --quiet > "$out/start-s$1.out" 2>&1 ||
+    echo "start-s$1 failed (exit $?): $out/start-s$1.out" >&2
+}
 one() {
   local t0=$SECONDS
-  OMP_NUM_THREADS=1 "$bin" couple "$out/configs/$1.yaml" --out "$out/$1" --quiet > "$out/$1.out" 2>&1 || echo "$1 failed (exit $?): $out/$1.out" >&2
+  OMP_NUM_THREADS=1 "$bin" couple "$out/configs/$1.yaml" --out "$out/$1" --start-from "$out/${start_of[$1]}" --quiet > "$out/$1.out" 2>&1 ||
+    echo "$1 failed (exit $?): $out/$1.out" >&2
   echo "$1: $((SECONDS - t0)) s" >&2
 }
-# Two at a time, the next starting when either finishes (the references, the longest, first).
-running=0
-for r in "${runs[@]}"; do
-  if [ "$running" -ge 2 ]; then wait -n; running=$((running - 1)); fi
-  one "$r" &
-  running=$((running + 1))
-done
-wait
+two_at_a_time start $(seq 1 "$seeds")
+# The references, the longest, first.
+two_at_a_time one "${runs[@]}"
 # The kernels' error bar: the first reference replayed on its own kernels, then with their noise.
 replays=()
 if [ -f "$out/reference-s1/couple.h5" ]; then

@@ -15,6 +15,8 @@ the same growth). Writes OUT/coupling.csv and OUT/coupling.png; prints a table a
     coupling triggered: d50 error E at W s (reference R s)
 for the triggered run whose error is smallest among those at <= 1/5 of the reference's wall time (or the
 cheapest triggered run when none is), E in % of the growth, W and R wall seconds (R: the mean over seeds).
+Runs that started from a shared DEM start (OUT/start-s*, `granulate couple --start-only`) have its cost in
+none of their wall times; it is printed apart, with the reference's wall time including it.
 The line before it says whether the issue's target holds: |E| within 2 % of the growth, or within the
 reference's seed spread where that is larger ("not below the seed spread"), at W <= R / 5, on a reference
 whose d50 at least doubled.
@@ -56,6 +58,19 @@ def load(path):
             # initial solid volume): the d50 of what stays is then not the bed's.
             "lost": float(f["mass_balance/lost_volume"][-1] / max(f["mass_balance/solid_volume"][0], 1e-300)),
         }
+
+
+def shared_starts(out):
+    """The wall seconds of each shared DEM start OUT/start-s* (`granulate couple --start-only`), from its log."""
+    import re
+    found = {}
+    for d in sorted(os.listdir(out)):
+        log = os.path.join(out, d, "couple.log")
+        if d.startswith("start-") and os.path.isfile(log):
+            m = re.search(r"DEM start written: .*, ([0-9.]+) s of wall time\)", open(log).read())
+            if m:
+                found[d] = float(m.group(1))
+    return found
 
 
 def main():
@@ -107,6 +122,11 @@ def main():
     print(f"reference: {len(refs)} seeds, d50 {np.mean([r['d50_0'] for r in refs]) * 1e3:.3f} -> {d50_ref * 1e3:.3f} mm "
           f"(growth {growth * 1e3:.3f} mm, x{d50_ref / max(np.mean([r['d50_0'] for r in refs]), 1e-300):.2f}), seed spread {100 * spread:.1f} % of "
           f"the growth, wall {wall_ref:.0f} s")
+    starts = shared_starts(out)
+    if starts:
+        print("shared DEM starts (the approach to coupling.window.start, once per seed, in no run's wall time): " +
+              ", ".join(f"{k} {w:.1f} s" for k, w in starts.items()) +
+              f"; the reference with its start: {wall_ref + np.mean(list(starts.values())):.0f} s")
     print(f"reference mean volume {np.mean([r['mean_0'] for r in refs]):.4g} -> {mean_ref:.4g} m^3 (x{mean_ref / max(np.mean([r['mean_0'] for r in refs]), 1e-300):.3f})")
     if replay is not None and "reference-s1" in runs:
         r1 = runs["reference-s1"]

@@ -147,7 +147,8 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
 
 }  // namespace
 
-int run_couple(const std::string& config_path, const std::string& out_dir, bool overwrite, bool resume, long long stop_after_windows) {
+int run_couple(const std::string& config_path, const std::string& out_dir, bool overwrite, bool resume, long long stop_after_windows,
+               const std::string& start_from, bool start_only) {
   Log& log = Log::get();
   std::optional<CoupleInputs> loaded = load_couple_inputs_or_report(config_path);
   if (!loaded) return 2;
@@ -246,16 +247,55 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
       if (two_d) model.net2->apply(ck.update);
       else model.net1->apply(ck.update);
     } else {
-      prepare_output_dir(dir, {"couple.h5", "couple.log", "couple.chk", "couple.dem.0.chk", "couple.dem.1.chk"}, overwrite);
+      // The DEM's start (its state at coupling.window.start) from an earlier run: loaded and checked before
+      // the output folder is touched, so that a start made for another scene writes nothing.
+      const std::uint64_t skey = start_hash(in);
+      std::string start_file;
+      if (!start_from.empty()) {
+        start_file = fs::is_directory(start_from) ? start_from + "/couple.start.chk" : start_from;
+        try {
+          if (!fs::is_regular_file(start_file)) throw InputError("--start-from " + start_from + ": no DEM start there (couple.start.chk, written by every coupled run)");
+          dem::RunCounters rc;
+          dem::load_checkpoint(start_file, *sys, rc, skey);
+        } catch (const InputError& e) {
+          const std::string what = e.what();
+          log.error(what.find("different configuration") != std::string::npos
+                        ? "--start-from " + start_file + ": made from another scene, seed, safety section or coupling.window.start than " +
+                              config_path + " uses (" + what + ")"
+                        : what);
+          return 2;
+        }
+      }
+      prepare_output_dir(dir, {"couple.h5", "couple.log", "couple.chk", "couple.dem.0.chk", "couple.dem.1.chk", "couple.start.chk"}, overwrite);
       log.open_file(dir + "/couple.log", false);
       log.info("granulate couple " + config_path + " -> " + dir + ": DEM " + scene_path + " (" + std::to_string(sys->p.size()) + " particles), PBM " +
                pbm_path + " (" + std::to_string(nc) + " compartments x " + std::to_string(n) + " classes), " + cc.mode + ", kernel " + cc.kernel);
       // The bed as the scene prepares it (settling, impeller start, spray start) up to coupling.window.start,
-      // then the PBM starts from it: the first window's class populations per compartment.
-      if (sys->time < scene.coupling->window.start - 0.5 * sys->dt) {
-        log.info("DEM from t = " + cfg::format_number(sys->time) + " s to coupling.window.start = " + cfg::format_number(scene.coupling->window.start) +
-                 " s before the first window");
-        dem::run_until(*sys, scene.coupling->window.start, {});
+      // then the PBM starts from it: the first window's class populations per compartment. That state is
+      // written (couple.start.chk) for other runs of the same scene to start from (--start-from): the runs of
+      // a study or a benchmark then share the approach instead of repeating it.
+      double approach_wall = 0;
+      if (!start_file.empty()) {
+        char t_s[32];
+        std::snprintf(t_s, sizeof t_s, "%.4g", sys->time);
+        log.info("DEM start from " + start_file + ": t = " + t_s + " s, step " + std::to_string(sys->step_count) +
+                 " (the approach to coupling.window.start is not run again)");
+      } else {
+        const auto a0 = std::chrono::steady_clock::now();
+        if (sys->time < scene.coupling->window.start - 0.5 * sys->dt) {
+          log.info("DEM from t = " + cfg::format_number(sys->time) + " s to coupling.window.start = " + cfg::format_number(scene.coupling->window.start) +
+                   " s before the first window");
+          dem::run_until(*sys, scene.coupling->window.start, {});
+        }
+        approach_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - a0).count();
+        dem::save_checkpoint(dir + "/couple.start.chk", *sys, dem::RunCounters{}, skey);
+        if (start_only) {
+          char buf[200];
+          std::snprintf(buf, sizeof buf, "DEM start written: %s/couple.start.chk (t = %.4g s, step %lld, %.1f s of wall time); --start-only: no windows, no PBM",
+                        dir.c_str(), sys->time, sys->step_count, approach_wall);
+          log.info(buf);
+          return 0;
+        }
       }
       log.info("start window: DEM from t = " + cfg::format_number(sys->time) + " s");
       start = src->window(0.0, {}, "start");
@@ -297,6 +337,10 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
       h5::attr(root, "coupled_mode", cc.mode);
       h5::attr(root, "config_fingerprint", config_fingerprint(hash));
       h5::attr(root, "initial_bed_volume", src->bed_volume());
+      // The approach to window.start: its wall time in this run (0 when the start was loaded) and where it
+      // came from; wall_seconds includes the former only.
+      h5::attr(root, "dem_start_from", start_file.empty() ? std::string("this run") : start_file);
+      h5::attr(root, "approach_wall_seconds", approach_wall);
       h5::attr(root, "process_spray_start", sched.start);
       h5::attr(root, "process_spray_stop", sched.stop);
       h5::attr(root, "process_spray_rate", sched.rate);

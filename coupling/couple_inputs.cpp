@@ -43,6 +43,19 @@ std::string config_fingerprint(std::uint64_t hash) {
   return os.str();
 }
 
+std::uint64_t start_hash(const CoupleInputs& in) {
+  const dem::SafetyConfig& sf = in.scene.safety;
+  std::ostringstream os;
+  os.precision(17);
+  os << read_text(in.scene_path) << "\n--\nseed " << in.scene.simulation.seed << "\nmax_speed " << sf.max_speed << "\nmax_overlap_ratio "
+     << sf.max_overlap_ratio;
+  if (sf.domain)
+    os << "\ndomain " << sf.domain->min.x << ' ' << sf.domain->min.y << ' ' << sf.domain->min.z << ' ' << sf.domain->max.x << ' ' << sf.domain->max.y
+       << ' ' << sf.domain->max.z;
+  os << "\nwindow.start " << (in.scene.coupling ? in.scene.coupling->window.start : 0.0);
+  return dem::fnv1a(os.str());
+}
+
 CoupleInputs load_couple_inputs(const std::string& config_path) {
   CoupleInputs in;
   CoupleConfig& cc = in.cc;

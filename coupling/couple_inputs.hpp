@@ -107,4 +107,11 @@ std::string read_text(const std::string& path);
 std::uint64_t config_hash(const std::string& config_path, const std::string& scene_path, const std::string& pbm_path);
 std::string config_fingerprint(std::uint64_t hash);
 
+/// The key of a coupled run's DEM start (couple.start.chk, `granulate couple --start-from`): what decides the
+/// DEM's state at coupling.window.start, before any window: the scene's text, the DEM seed in force, the
+/// safety limits in force (they stop the run or remove particles) and window.start. Not the PBM, the
+/// coupling's classes, compartments or schedule, which act from the start window on. Files the scene names
+/// (a bed file, STL meshes) enter by their path only, as in the resume checkpoint's key.
+std::uint64_t start_hash(const CoupleInputs& in);
+
 }  // namespace granulate::coupling

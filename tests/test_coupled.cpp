@@ -741,24 +741,12 @@ TEST(CoupledRun, AReplayOnTheRecordedKernelsReproducesTheRunAndItsNoiseFollowsTh
   EXPECT_EQ(t::run_program({"couple", cfg2, "--kernel-noise", "1", "--out", c.dir + "/y", "--quiet"}, c.dir + "/y.txt"), 2);
 }
 
-TEST(CoupledRun, AStoppedRunResumedFromItsCheckpointIsBitIdenticalToAnUninterruptedOne) {
-  // The wet cup's coupled run (as above) once straight through and once stopped after 2 windows
-  // (--stop-after-windows, exit 130, status "stopped ...") and continued with --resume: every floating-point
-  // dataset of couple.h5 (the PBM's state at every output, balances, trigger times, each window's kernels,
-  // exchange, split) and every window attribute but its wall time are bit-identical. A changed
-  // configuration is refused at resume (exit 2), and so is a folder without a checkpoint.
-  namespace t = granulate::test;
-  WetCoupledCase c("couple_resume");
-  const std::string cfg = t::write_file(c.dir + "/couple.yaml",
-                                        "scene: scene.yaml\npbm: pbm.yaml\nkernel: wet\nsettle_max: 0.01\nprocess: {spray_start: 0, spray_stop: 0.5}\n");
-  const std::string a = c.dir + "/a", b = c.dir + "/b";
-  ASSERT_EQ(t::run_program({"couple", cfg, "--out", a, "--quiet"}, c.dir + "/a.txt"), 0) << t::slurp(c.dir + "/a.txt");
-  ASSERT_EQ(t::run_program({"couple", cfg, "--out", b, "--quiet", "--stop-after-windows", "2"}, c.dir + "/b1.txt"), 130) << t::slurp(c.dir + "/b1.txt");
-  EXPECT_NE(t::h5_status(b + "/couple.h5").find("stopped after 2 windows"), std::string::npos) << t::h5_status(b + "/couple.h5");
-  ASSERT_EQ(t::run_program({"couple", cfg, "--resume", b, "--quiet"}, c.dir + "/b2.txt"), 0) << t::slurp(c.dir + "/b2.txt");
-  EXPECT_EQ(t::h5_status(b + "/couple.h5"), "complete");
+namespace {
+/// Every floating-point dataset of two coupled runs' couple.h5 (the PBM's state at every output, balances,
+/// trigger times, each window's kernels, exchange, split) and every window attribute but its wall time
+/// bit-identical; `compared` counts the values, `windows` the windows.
+void expect_same_coupled_run(const std::string& a, const std::string& b, std::size_t& compared, std::size_t& windows) {
   H5::H5File fa(a + "/couple.h5", H5F_ACC_RDONLY), fb(b + "/couple.h5", H5F_ACC_RDONLY);
-  std::size_t compared = 0;
   for (const char* name : {"/times", "/number", "/number_solid_liquid", "/liquid_volume", "/d50", "/moments", "/trigger_times",
                            "/mass_balance/relative_error", "/mass_balance/liquid_relative_error", "/mass_balance/liquid_sprayed"}) {
     const std::vector<double> x = h5_read(fa, name), y = h5_read(fb, name);
@@ -780,7 +768,29 @@ TEST(CoupledRun, AStoppedRunResumedFromItsCheckpointIsBitIdenticalToAnUninterrup
     if (k == 0) continue;
     for (const char* at : {"bed_volume", "residual_volume", "liquid_after", "merged"}) EXPECT_EQ(h5_attr(ga, at), h5_attr(gb, at)) << w << " " << at;
   }
-  std::printf("measured: %zu windows, %zu values compared, all bit-identical after the resume\n", std::size_t(wa.getNumObjs()), compared);
+  windows = std::size_t(wa.getNumObjs());
+}
+}  // namespace
+
+TEST(CoupledRun, AStoppedRunResumedFromItsCheckpointIsBitIdenticalToAnUninterruptedOne) {
+  // The wet cup's coupled run (as above) once straight through and once stopped after 2 windows
+  // (--stop-after-windows, exit 130, status "stopped ...") and continued with --resume: every floating-point
+  // dataset of couple.h5 (the PBM's state at every output, balances, trigger times, each window's kernels,
+  // exchange, split) and every window attribute but its wall time are bit-identical. A changed
+  // configuration is refused at resume (exit 2), and so is a folder without a checkpoint.
+  namespace t = granulate::test;
+  WetCoupledCase c("couple_resume");
+  const std::string cfg = t::write_file(c.dir + "/couple.yaml",
+                                        "scene: scene.yaml\npbm: pbm.yaml\nkernel: wet\nsettle_max: 0.01\nprocess: {spray_start: 0, spray_stop: 0.5}\n");
+  const std::string a = c.dir + "/a", b = c.dir + "/b";
+  ASSERT_EQ(t::run_program({"couple", cfg, "--out", a, "--quiet"}, c.dir + "/a.txt"), 0) << t::slurp(c.dir + "/a.txt");
+  ASSERT_EQ(t::run_program({"couple", cfg, "--out", b, "--quiet", "--stop-after-windows", "2"}, c.dir + "/b1.txt"), 130) << t::slurp(c.dir + "/b1.txt");
+  EXPECT_NE(t::h5_status(b + "/couple.h5").find("stopped after 2 windows"), std::string::npos) << t::h5_status(b + "/couple.h5");
+  ASSERT_EQ(t::run_program({"couple", cfg, "--resume", b, "--quiet"}, c.dir + "/b2.txt"), 0) << t::slurp(c.dir + "/b2.txt");
+  EXPECT_EQ(t::h5_status(b + "/couple.h5"), "complete");
+  std::size_t compared = 0, windows = 0;
+  expect_same_coupled_run(a, b, compared, windows);
+  std::printf("measured: %zu windows, %zu values compared, all bit-identical after the resume\n", windows, compared);
   // A configuration changed since: refused, the run untouched.
   t::write_file(c.dir + "/couple2.yaml", t::slurp(cfg) + "growth_stage: 0.05\n");
   std::filesystem::copy_file(b + "/couple.h5", c.dir + "/b_copy.h5");
@@ -790,6 +800,55 @@ TEST(CoupledRun, AStoppedRunResumedFromItsCheckpointIsBitIdenticalToAnUninterrup
   std::filesystem::create_directories(c.dir + "/empty");
   EXPECT_EQ(t::run_program({"couple", cfg, "--resume", c.dir + "/empty", "--quiet"}, c.dir + "/b4.txt"), 2);
   EXPECT_NE(t::slurp(c.dir + "/b4.txt").find("to resume from"), std::string::npos) << t::slurp(c.dir + "/b4.txt");
+}
+
+TEST(CoupledRun, ARunStartedFromAnotherRunsDemStartIsBitIdenticalAndAnotherSceneIsRefused) {
+  // The wet cup's coupled run (window.start 0.02 s: the DEM settles 0.02 s first) once preparing its own
+  // start and once from the first run's couple.start.chk (--start-from): every floating-point dataset and
+  // window attribute bit-identical, and the second run skipped the approach (approach_wall_seconds 0, its
+  // log names the start). --start-only writes the same start file, byte for byte, and no couple.h5. A PBM
+  // of its own (another trigger interval) may start there too. A start made for another seed is refused
+  // with exit 2 before any output, and so is a folder without a start.
+  namespace t = granulate::test;
+  WetCoupledCase c("couple_start_from");
+  const std::string body = "scene: scene.yaml\nkernel: wet\nsettle_max: 0.01\nprocess: {spray_start: 0, spray_stop: 0.5}\n";
+  const std::string cfg = t::write_file(c.dir + "/couple.yaml", body + "pbm: pbm.yaml\n");
+  const std::string a = c.dir + "/a", b = c.dir + "/b";
+  ASSERT_EQ(t::run_program({"couple", cfg, "--out", a, "--quiet"}, c.dir + "/a.txt"), 0) << t::slurp(c.dir + "/a.txt");
+  ASSERT_TRUE(std::filesystem::is_regular_file(a + "/couple.start.chk"));
+  ASSERT_EQ(t::run_program({"couple", cfg, "--out", b, "--start-from", a, "--quiet"}, c.dir + "/b.txt"), 0) << t::slurp(c.dir + "/b.txt");
+  std::size_t compared = 0, windows = 0;
+  expect_same_coupled_run(a, b, compared, windows);
+  {
+    H5::H5File fa(a + "/couple.h5", H5F_ACC_RDONLY), fb(b + "/couple.h5", H5F_ACC_RDONLY);
+    EXPECT_GT(h5_attr(fa.openGroup("/"), "approach_wall_seconds"), 0.0);
+    EXPECT_EQ(h5_attr(fb.openGroup("/"), "approach_wall_seconds"), 0.0);
+  }
+  EXPECT_NE(t::slurp(b + "/couple.log").find("DEM start from " + a + "/couple.start.chk: t = 0.02 s"), std::string::npos) << t::slurp(b + "/couple.log");
+  EXPECT_EQ(t::slurp(b + "/couple.log").find("before the first window"), std::string::npos) << t::slurp(b + "/couple.log");
+  std::printf("measured: %zu windows, %zu values compared, all bit-identical from the shared start\n", windows, compared);
+  // --start-only writes the same start and nothing of a coupled run.
+  ASSERT_EQ(t::run_program({"couple", cfg, "--out", c.dir + "/s0", "--start-only", "--quiet"}, c.dir + "/s0.txt"), 0) << t::slurp(c.dir + "/s0.txt");
+  EXPECT_EQ(t::slurp(c.dir + "/s0/couple.start.chk"), t::slurp(a + "/couple.start.chk"));
+  EXPECT_FALSE(std::filesystem::exists(c.dir + "/s0/couple.h5"));
+  EXPECT_NE(t::slurp(c.dir + "/s0/couple.log").find("DEM start written"), std::string::npos) << t::slurp(c.dir + "/s0/couple.log");
+  // Another PBM on the same start: runs (its own trigger interval, so its own windows).
+  std::string pbm2 = t::slurp(c.dir + "/pbm.yaml");
+  pbm2.replace(pbm2.find("triggers: {interval: 0.3}"), 25, "triggers: {interval: 0.4}");
+  t::write_file(c.dir + "/pbm2.yaml", pbm2);
+  const std::string cfg2 = t::write_file(c.dir + "/couple2.yaml", body + "pbm: pbm2.yaml\n");
+  EXPECT_EQ(t::run_program({"couple", cfg2, "--out", c.dir + "/p2", "--start-from", a + "/couple.start.chk", "--quiet"}, c.dir + "/p2.txt"), 0)
+      << t::slurp(c.dir + "/p2.txt");
+  // Another seed: its start is another state; refused before the folder is touched.
+  const std::string seeded = t::write_file(c.dir + "/seeded.yaml", body + "pbm: pbm.yaml\ndem_seed: 7\n");
+  EXPECT_EQ(t::run_program({"couple", seeded, "--out", c.dir + "/s", "--start-from", a, "--quiet"}, c.dir + "/s.txt"), 2) << t::slurp(c.dir + "/s.txt");
+  EXPECT_NE(t::slurp(c.dir + "/s.txt").find("made from another scene, seed"), std::string::npos) << t::slurp(c.dir + "/s.txt");
+  EXPECT_FALSE(std::filesystem::exists(c.dir + "/s"));
+  std::filesystem::create_directories(c.dir + "/empty");
+  EXPECT_EQ(t::run_program({"couple", cfg, "--out", c.dir + "/e", "--start-from", c.dir + "/empty", "--quiet"}, c.dir + "/e.txt"), 2);
+  EXPECT_NE(t::slurp(c.dir + "/e.txt").find("no DEM start there"), std::string::npos) << t::slurp(c.dir + "/e.txt");
+  EXPECT_FALSE(std::filesystem::exists(c.dir + "/e"));
+  EXPECT_EQ(t::run_program({"couple", cfg, "--resume", b, "--start-from", a, "--quiet"}, c.dir + "/r.txt"), 2);
 }
 
 TEST(CoupledRun, ContradictorySchedulesAndALiquidGridTooSmallAreRefusedBeforeAnyOutput) {

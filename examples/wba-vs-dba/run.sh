@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # The WBA / DBA study (README.md): four coupled runs, WBA and DBA each with static and dynamic compartments,
 # two at a time on one thread each (a 2-core machine), then the side-by-side plots and the summary table.
+# Each system's two runs start from one DEM start (`granulate couple --start-only`, 2 threads, then
+# `--start-from`: the approach to coupling.window.start once, not twice; OUT/SYSTEM-start).
 #   examples/wba-vs-dba/run.sh [--full] [OUT]
 # Quick (default): the quick scenes' 0.3 s of spray, then 60 s of wet massing; OUT defaults to
 # runs/wba-vs-dba. --full: the reference scenes (configs/wba.yaml, configs/dba.yaml: 42 s of spray at
@@ -30,17 +32,30 @@ if [ $full = 1 ]; then
 else
   cfgdir=examples/wba-vs-dba
 fi
-run() {  # NAME: one coupled run, its wall time in OUT/NAME.time
+start() {  # SYSTEM: the DEM start its static and dynamic runs share (same scene, seed and window.start), 2 threads
   local t0=$SECONDS
-  OMP_NUM_THREADS=1 "$bin" couple "$cfgdir/$1.yaml" --out "$out/$1" --quiet > "$out/$1.out" 2>&1 || { echo "$1 failed: $out/$1.out"; tail -3 "$out/$1.out"; return 1; }
+  OMP_NUM_THREADS=2 "$bin" couple "$cfgdir/$1-static.yaml" --out "$out/$1-start" --start-only --quiet > "$out/$1-start.out" 2>&1 ||
+    { echo "$1-start failed: $out/$1-start.out"; tail -3 "$out/$1-start.out"; return 1; }
+  echo $((SECONDS - t0)) > "$out/$1-start.time"
+  echo "$1 start: $((SECONDS - t0)) s"
+}
+run() {  # NAME: one coupled run from its system's start, its wall time in OUT/NAME.time
+  local t0=$SECONDS
+  OMP_NUM_THREADS=1 "$bin" couple "$cfgdir/$1.yaml" --out "$out/$1" --start-from "$out/${1%-*}-start" --quiet > "$out/$1.out" 2>&1 ||
+    { echo "$1 failed: $out/$1.out"; tail -3 "$out/$1.out"; return 1; }
   echo $((SECONDS - t0)) > "$out/$1.time"
   echo "$1: $((SECONDS - t0)) s"
 }
 t0=$SECONDS
 status=0
-run wba-static & a=$!; run wba-dynamic & b=$!; wait $a || status=1; wait $b || status=1
-run dba-static & a=$!; run dba-dynamic & b=$!; wait $a || status=1; wait $b || status=1
-echo "four runs: $((SECONDS - t0)) s"
+for sys in wba dba; do
+  if start $sys; then
+    run $sys-static & a=$!; run $sys-dynamic & b=$!; wait $a || status=1; wait $b || status=1
+  else
+    status=1
+  fi
+done
+echo "four runs: $((SECONDS - t0)) s (the two shared starts included)"
 /usr/bin/python3 scripts/plot_coupled.py "$out"/wba-static "$out"/wba-dynamic "$out"/dba-static "$out"/dba-dynamic \
   --labels "WBA static,WBA dynamic,DBA static,DBA dynamic" --out "$out"
 exit $status

@@ -104,8 +104,13 @@ struct CoupleConfig {
 /// Exit codes: 0 done, 2 bad configuration or input, 3 unstable DEM or solver failure (what was reached is
 /// written), 4 I/O error, 130 interrupted.
 /// `resume`: continue the run in out_dir from its checkpoint. `stop_after_windows` > 0: stop (resumable) once
-/// that many windows ran in this invocation.
-int run_couple(const std::string& config_path, const std::string& out_dir, bool overwrite, bool resume = false, long long stop_after_windows = 0);
+/// that many windows ran in this invocation. `start_from` (a run folder holding couple.start.chk, or that
+/// file): the DEM's state at coupling.window.start from an earlier run of the same scene, seed, safety limits
+/// and window.start (start_hash) instead of running the DEM there again; every new run writes its own
+/// couple.start.chk. Bit-identical to a run that prepares its own start. `start_only`: write
+/// couple.start.chk (and couple.log) and stop, exit 0: the shared start of a study's runs.
+int run_couple(const std::string& config_path, const std::string& out_dir, bool overwrite, bool resume = false, long long stop_after_windows = 0,
+               const std::string& start_from = "", bool start_only = false);
 
 /// `granulate couple CONFIG --replay RUN --out DIR [--kernel-noise SEED]` (coupling/replay.cpp): the PBM of
 /// the complete run in RUN (made from CONFIG: its fingerprint is checked) again without the DEM, on the
