@@ -78,7 +78,9 @@ struct Particles {
     fields([&](const FieldInfo&, const auto& a) { ok = ok && a.size() == size(); });
     return ok;
   }
-  void add(std::int64_t pid, int material, double radius, double density, const Vec3& pos, const Vec3& vel, const Vec3& omega) {
+  /// pos, vel and omega by value: a caller may pass another particle's own entries (a split-off granule
+  /// beside its parent takes the parent's velocity), which the resize below may free.
+  void add(std::int64_t pid, int material, double radius, double density, Vec3 pos, Vec3 vel, Vec3 omega) {
     const std::size_t k = size();
     fields([&](const FieldInfo&, auto& a) { a.resize(k + 1); });  // value-initialised: forces, contacts 0
     const double vol = 4.0 / 3.0 * M_PI * radius * radius * radius;
