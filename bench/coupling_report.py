@@ -26,6 +26,7 @@ particles) has no relative d50 error (E: n/a); the mean volume's error relative 
 and the choice.
 """
 import os
+import re
 import sys
 
 import h5py
@@ -62,7 +63,6 @@ def load(path):
 
 def shared_starts(out):
     """The wall seconds of each shared DEM start OUT/start-s* (`granulate couple --start-only`), from its log."""
-    import re
     found = {}
     for d in sorted(os.listdir(out)):
         log = os.path.join(out, d, "couple.log")

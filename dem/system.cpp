@@ -581,25 +581,20 @@ void System::remove_particles(const std::vector<char>& keep) {
   if (wet.enabled) wet.release_removed(p, keep);
   const std::vector<int> map = p.compact(keep);
   if (wet.enabled) wet.compact(keep, map);
-  // Observers read the events after the step: the events of particles that are gone leave with them (an
-  // index of -1 would be read as a slot by the next removal in the same step or bed update: map[-1], out of
-  // bounds, was read before, and the statistics then counted a collision with whatever slot it gave).
-  {
+  // Events of particles that are gone leave with them; the others take their new slots (the map is
+  // monotone, so the (i, j) order holds). Observers read contact_events after the step; fast_events_ are
+  // multi-rate's droplet events of this step, merged after the bulk's forces. (A gone member left as slot
+  // -1 was looked up as map[-1], out of bounds, by a second removal before the next step.)
+  auto remap_events = [&map](std::vector<ContactEvent>& events) {
     std::size_t k = 0;
-    for (const ContactEvent& e : contact_events) {
+    for (const ContactEvent& e : events) {
       const int a = map[std::size_t(e.i)], b = map[std::size_t(e.j)];
-      if (a >= 0 && b >= 0) contact_events[k++] = ContactEvent{a, b, e.id_i, e.id_j, e.approach_speed};
+      if (a >= 0 && b >= 0) events[k++] = ContactEvent{a, b, e.id_i, e.id_j, e.approach_speed};
     }
-    contact_events.resize(k);
-  }
-  if (!fast_events_.empty()) {  // (multi-rate: this step's droplet events, merged after the bulk's forces)
-    std::size_t k = 0;
-    for (const ContactEvent& e : fast_events_) {
-      const int a = map[std::size_t(e.i)], b = map[std::size_t(e.j)];
-      if (a >= 0 && b >= 0) fast_events_[k++] = ContactEvent{a, b, e.id_i, e.id_j, e.approach_speed};
-    }
-    fast_events_.resize(k);
-  }
+    events.resize(k);
+  };
+  remap_events(contact_events);
+  remap_events(fast_events_);
   touching_parts_ = 0;
   list.remap(map);
   wall_hist.compact(map, p.size());

@@ -10,7 +10,7 @@ namespace granulate::dem {
 void System::tally_api_collisions(CollisionTally& t) const {
   if (!wet.enabled) return;
   for (const ContactEvent& e : contact_events) {
-    if (e.i < 0 || e.j < 0) continue;  // a member removed in the step (a droplet) was no API
+    if (e.i < 0 || e.j < 0) continue;  // (none since remove_particles drops the events of removed particles)
     if (wet.kind(p.mat[std::size_t(e.i)]) != Kind::Api || wet.kind(p.mat[std::size_t(e.j)]) != Kind::Api) continue;
     ++t.api[wet.viscosity_class(std::size_t(e.i))];
     ++t.api[wet.viscosity_class(std::size_t(e.j))];
