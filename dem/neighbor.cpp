@@ -1,5 +1,7 @@
 #include "granulate/dem/neighbor.hpp"
 
+#include "granulate/dem/thread_parts.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -20,13 +22,14 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
   const std::vector<Vec3>& old_xi = old_xi_;
   const std::vector<std::uint8_t>& old_active = old_active_;
   offset.assign(n + 1, 0);
-  j.clear();
-  xi.clear();
   x_ref = x;
   r_ref = r;
   max_growth = 0;
   ++builds;
   if (n == 0) {
+    j.clear();
+    xi.clear();
+    active.clear();
     build_incidence(0);
     return;
   }
@@ -80,8 +83,10 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
 #pragma omp single nowait
     team = T;
     const std::size_t block_lo[2] = {n * std::size_t(t) / std::size_t(T), n * std::size_t(t + 1) / std::size_t(T)};
-    auto& pj = part_j_[t];
-    auto& pc = part_count_[t];
+    // (borrowed: no two threads push to vector objects that share a cache line; thread_parts.hpp)
+    Borrowed<std::vector<int>> bj(part_j_[t]), bc(part_count_[t]);
+    std::vector<int>& pj = bj.get();
+    std::vector<int>& pc = bc.get();
     pj.clear();
     pc.clear();
     std::vector<int> cand;  // (one per thread and build: its capacity is kept from particle to particle)
@@ -128,33 +133,43 @@ void PairList::build(const std::vector<Vec3>& x, const std::vector<double>& r, d
       pj.insert(pj.end(), out, out + cnt);
     }
   }
-  std::size_t total = 0;
-  for (int t = 0; t < team; ++t) total += part_j_[t].size();
-  j.reserve(total);
-  std::size_t i = 0;
+  // The blocks' offsets (O(n)), then each block copied into j and its pairs' springs and flags cleared by
+  // one thread each: these were serial passes over every pair, a tenth of a build at two threads. resize,
+  // not assign: the storage of the list before is reused, and only what it grew by is zero-filled.
+  if (part_base_.size() < std::size_t(team) + 1) part_base_.resize(std::size_t(team) + 1);
+  std::size_t total = 0, i = 0;
   for (int t = 0; t < team; ++t) {
+    part_base_[t] = total;
+    total += part_j_[t].size();
     for (int cnt : part_count_[t]) {
       offset[i + 1] = offset[i] + cnt;
       ++i;
     }
-    j.insert(j.end(), part_j_[t].begin(), part_j_[t].end());
   }
-  xi.assign(j.size(), Vec3{});
-  active.assign(j.size(), 0);
+  j.resize(total);
+  xi.resize(total);
+  active.resize(total);
+#pragma omp parallel for schedule(static, 1) num_threads(team) if (team > 1)
+  for (int t = 0; t < team; ++t) {
+    const std::size_t b = part_base_[t], e = b + part_j_[t].size();
+    std::copy(part_j_[t].begin(), part_j_[t].end(), j.begin() + std::ptrdiff_t(b));
+    std::fill(xi.begin() + std::ptrdiff_t(b), xi.begin() + std::ptrdiff_t(e), Vec3{});
+    std::fill(active.begin() + std::ptrdiff_t(b), active.begin() + std::ptrdiff_t(e), std::uint8_t(0));
+  }
+  // A pair with a stored spring was in contact: it is flagged too, so that the force pass clears the spring
+  // if the contact has just ended (the pass only clears flagged pairs). carry_history flags as it carries.
   if (has_pending_) {
     set_history(pending_);
     pending_.clear();
     has_pending_ = false;
+    for (std::size_t q = 0; q < j.size(); ++q)
+      if (norm2(xi[q]) > 0) active[q] = 1;
   } else if (old_offset.size() >= 2 && old_offset.size() <= n + 1) {  // same particles, maybe some appended
     carry_history(old_offset, old_j, old_xi, old_active);
   }
   // Per-pair results are written by the force pass before they are read (only for pairs in contact), so
   // they need no clearing here; resize keeps the old storage.
   res.resize(j.size());
-  // A pair with a stored spring was in contact: flag it too, so the force pass clears the spring if the
-  // contact has just ended (the pass only clears flagged pairs).
-  for (std::size_t q = 0; q < j.size(); ++q)
-    if (norm2(xi[q]) > 0) active[q] = 1;
   build_incidence(n);
 }
 
@@ -169,7 +184,7 @@ void PairList::carry_history(const std::vector<int>& old_offset, const std::vect
     while (a < ae && b < be) {  // both sorted by partner
       if (old_j[a] == j[b]) {
         xi[b] = old_xi[a];
-        if (flags) active[b] = old_active[a] ? 1 : 0;
+        active[b] = (flags && old_active[a]) || norm2(old_xi[a]) > 0 ? 1 : 0;
         ++a;
         ++b;
       }
@@ -180,22 +195,49 @@ void PairList::carry_history(const std::vector<int>& old_offset, const std::vect
 }
 
 void PairList::build_incidence(std::size_t n) {
+  // Particle k's entries: the pairs (i, k), i < k, in ascending i, then its own block (k, j) in ascending j
+  // (ascending partner index). Each thread takes a contiguous block of i and counts, per particle, the pairs
+  // of its block in which the particle is the second member; the blocks' counts, in block order, place
+  // every entry where the serial fill in ascending i put it, so the incidence does not depend on the team.
   inc_offset.assign(n + 1, 0);
-  for (std::size_t i = 0; i < n; ++i)
-    for (int p = offset[i]; p < offset[i + 1]; ++p) {
-      ++inc_offset[i + 1];
-      ++inc_offset[j[p] + 1];
+  incidence.resize(2 * j.size());
+  const int nthreads = n >= kMinParallel ? omp_get_max_threads() : 1;
+  if (int(inc_count_.size()) < nthreads) inc_count_.resize(std::size_t(nthreads));
+#pragma omp parallel num_threads(nthreads)
+  {
+    const int t = omp_get_thread_num(), T = omp_get_num_threads();
+    const std::size_t lo = n * std::size_t(t) / std::size_t(T), hi = n * std::size_t(t + 1) / std::size_t(T);
+    std::vector<int>& cnt = inc_count_[std::size_t(t)];
+    cnt.assign(n, 0);
+    for (std::size_t i = lo; i < hi; ++i)
+      for (int p = offset[i]; p < offset[i + 1]; ++p) ++cnt[std::size_t(j[p])];
+#pragma omp barrier
+#pragma omp for schedule(static)
+    for (std::size_t k = 0; k < n; ++k) {
+      int c = offset[k + 1] - offset[k];
+      for (int u = 0; u < T; ++u) c += inc_count_[std::size_t(u)][k];
+      inc_offset[k + 1] = c;
     }
-  for (std::size_t k = 0; k < n; ++k) inc_offset[k + 1] += inc_offset[k];
-  incidence.assign(inc_offset[n], 0);
-  std::vector<int> fill(inc_offset.begin(), inc_offset.end() - 1);
-  // Pairs in list order: particle k first meets the pairs (i, k) with i < k in ascending i, then its own
-  // block (k, j) in ascending j — i.e. ascending partner index.
-  for (std::size_t i = 0; i < n; ++i)
-    for (int p = offset[i]; p < offset[i + 1]; ++p) {
-      incidence[fill[i]++] = p << 1;
-      incidence[fill[j[p]]++] = (p << 1) | 1;
+#pragma omp single
+    for (std::size_t k = 0; k < n; ++k) inc_offset[k + 1] += inc_offset[k];
+    // (the single's barrier) Each block's first slot in every particle's second-member run.
+#pragma omp for schedule(static)
+    for (std::size_t k = 0; k < n; ++k) {
+      int at = inc_offset[k];
+      for (int u = 0; u < T; ++u) {
+        const int c = inc_count_[std::size_t(u)][k];
+        inc_count_[std::size_t(u)][k] = at;
+        at += c;
+      }
     }
+    for (std::size_t i = lo; i < hi; ++i) {
+      int own = inc_offset[i + 1] - (offset[i + 1] - offset[i]);
+      for (int p = offset[i]; p < offset[i + 1]; ++p) {
+        incidence[std::size_t(own++)] = p << 1;
+        incidence[std::size_t(cnt[std::size_t(j[p])]++)] = (p << 1) | 1;
+      }
+    }
+  }
 }
 
 bool PairList::needs_rebuild(const std::vector<Vec3>& x) const {

@@ -1,5 +1,7 @@
 #include "granulate/dem/system.hpp"
+
 #include "granulate/dem/pair_batch.hpp"
+#include "granulate/dem/thread_parts.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -379,11 +381,9 @@ void System::compute_forces() {
     touching_first_.resize(touching_.size());
   }
   std::size_t parts = 1;
-  if (record) {
-    const std::size_t nt = std::size_t(omp_get_max_threads());
-    if (event_buffers_.size() < nt) event_buffers_.resize(nt);
+  if (event_buffers_.size() < std::size_t(omp_get_max_threads())) event_buffers_.resize(std::size_t(omp_get_max_threads()));
+  if (record)
     for (auto& b : event_buffers_) b.clear();
-  }
   // ---- pass 1: every listed pair once (half list), results stored per pair -----------------------------
   // Each thread takes one contiguous, ascending block of i holding an equal share of the listed pairs: the
   // half list stores a pair under its lower index, so equal blocks of i would give the first thread ~3/4
@@ -393,6 +393,10 @@ void System::compute_forces() {
   const std::size_t nt = std::size_t(omp_get_num_threads()), th = std::size_t(omp_get_thread_num());
   const std::size_t i_lo = pair_block(list.offset, n, th, nt), i_hi = pair_block(list.offset, n, th + 1, nt);
   PairParams derived;
+  // The thread's contact events, borrowed (thread_parts.hpp: no two threads push to vector objects that
+  // share a cache line).
+  Borrowed<std::vector<ContactEvent>> borrowed_events(event_buffers_[th]);
+  std::vector<ContactEvent>& events = borrowed_events.get();
   // (a) Which listed pairs touch: every pair is tested and its index written, the count advanced only
   // for a contact, so the outcome (about half the listed pairs touch) costs no branch; a pair that has
   // just separated (flagged, rare) gets its spring cleared.
@@ -459,7 +463,7 @@ void System::compute_forces() {
           list.res[q] = PairList::PairResult{Vec3{bt.fx[l], bt.fy[l], bt.fz[l]}, Vec3{bt.tix[l], bt.tiy[l], bt.tiz[l]}, Vec3{bt.tkx[l], bt.tky[l], bt.tkz[l]}};
           if (!list.active[q]) {
             list.active[q] = 1;
-            if (record) event_buffers_[th].push_back(ContactEvent{ii[l], kk[l], p.id[ii[l]], p.id[kk[l]], bt.approach[l]});
+            if (record) events.push_back(ContactEvent{ii[l], kk[l], p.id[ii[l]], p.id[kk[l]], bt.approach[l]});
           }
         }
       }
@@ -485,7 +489,7 @@ void System::compute_forces() {
     if (!list.active[q]) {  // the contact began at this evaluation
       list.active[q] = 1;
       if (record)
-        event_buffers_[th].push_back(ContactEvent{int(i), k, p.id[i], p.id[k], -dot(vrel, nrm)});
+        events.push_back(ContactEvent{int(i), k, p.id[i], p.id[k], -dot(vrel, nrm)});
     }
   }
   }

@@ -17,6 +17,7 @@
 #include "granulate/dem/bridge_batch.hpp"
 #include "granulate/dem/random.hpp"
 #include "granulate/dem/system.hpp"
+#include "granulate/dem/thread_parts.hpp"
 #include "granulate/dem/wet_terms.hpp"
 
 namespace granulate::dem {
@@ -369,11 +370,14 @@ bool WetModel::rupture_broken(std::vector<char>& changed, bool incremental) {
   {
     const std::size_t t = std::size_t(omp_get_thread_num()), T = std::size_t(omp_get_num_threads());
     const std::size_t lo = nb * t / T, hi = nb * (t + 1) / T;
-    std::vector<int>& mine = broken_parts_[t];
-    mine.clear();
-    for (std::size_t q = lo; q < hi; ++q)
-      if (bridges[q].broken) mine.push_back(int(q));
-    kept_start_[t + 1] = (hi - lo) - mine.size();
+    {  // (borrowed while this thread fills it, given back before the others read it; thread_parts.hpp)
+      Borrowed<std::vector<int>> borrowed(broken_parts_[t]);
+      std::vector<int>& mine = borrowed.get();
+      mine.clear();
+      for (std::size_t q = lo; q < hi; ++q)
+        if (bridges[q].broken) mine.push_back(int(q));
+      kept_start_[t + 1] = (hi - lo) - mine.size();
+    }
 #pragma omp barrier
 #pragma omp single
     {
@@ -501,7 +505,8 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
     if (todo_parts_.size() < np_) todo_parts_.resize(np_);
 #pragma omp parallel for schedule(static) if (n >= kMinParallel)
     for (std::size_t u = 0; u < np_; ++u) {
-      auto& mine = todo_parts_[u];
+      Borrowed<std::vector<std::pair<int, int>>> borrowed(todo_parts_[u]);  // (thread_parts.hpp)
+      auto& mine = borrowed.get();
       mine.clear();
       const int* tq = (*touching->parts)[u].data();
       const int cnt = (*touching->count)[u];
@@ -520,7 +525,9 @@ const std::vector<char>& WetModel::transfer(Particles& p, const PairList& list, 
     int team = 1;  // (the team the runtime gives, which may be smaller than asked for)
 #pragma omp parallel num_threads(nt)
     {
-      auto& mine = todo_parts_[std::size_t(omp_get_thread_num())];
+      // (borrowed: the threads' work lists are pushed to at every touching pair; thread_parts.hpp)
+      Borrowed<std::vector<std::pair<int, int>>> borrowed(todo_parts_[std::size_t(omp_get_thread_num())]);
+      auto& mine = borrowed.get();
       mine.clear();
 #pragma omp single nowait
       team = omp_get_num_threads();

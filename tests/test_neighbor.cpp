@@ -1,6 +1,8 @@
 // Neighbour list against brute-force pair search on random polydisperse configurations.
 #include <gtest/gtest.h>
 
+#include <omp.h>
+
 #include <random>
 #include <set>
 
@@ -108,4 +110,65 @@ TEST(NeighborList, HistorySurvivesRebuild) {
   ASSERT_EQ(l.pairs(), 3u);  // (0,1), (0,2), (1,2)
   EXPECT_EQ(l.xi[0].y, 1e-6);
   EXPECT_EQ(l.xi[1].y, 0.0);
+}
+
+TEST(NeighborList, TheListItsIncidenceAndItsCarriedHistoryDoNotDependOnTheThreadCount) {
+  // The build's passes over the pairs (the blocks' copy into j, the springs' and flags' reset, the carried
+  // history, the incidence) run in parallel: each must give one thread's arrays element for element, also
+  // on a rebuild that carries springs and contact flags over, and with three threads (blocks of unequal
+  // length). An incidence built in the serial order (ascending i, own entry then the partner's) is the
+  // reference for its order.
+  std::mt19937_64 g(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  const int n = 3000;
+  std::vector<Vec3> x(n), x2(n);
+  std::vector<double> r(n);
+  for (int i = 0; i < n; ++i) {
+    x[i] = {0.03 * u(g), 0.03 * u(g), 0.02 * u(g)};
+    r[i] = 5e-4 + 1e-3 * u(g);
+    x2[i] = x[i] + Vec3{2e-4 * (u(g) - 0.5), 2e-4 * (u(g) - 0.5), 2e-4 * (u(g) - 0.5)};
+  }
+  auto make = [&](int threads) {
+    const int before = omp_get_max_threads();
+    omp_set_num_threads(threads);
+    PairList l;
+    l.build(x, r, 3e-4);
+    for (std::size_t q = 0; q < l.pairs(); q += 3) {  // springs on some pairs, flags on others
+      l.xi[q] = {1e-7 * double(q % 17 + 1), 0, 0};
+      if (q % 2 == 0) l.active[q] = 1;
+    }
+    for (std::size_t q = 1; q < l.pairs(); q += 7) l.active[q] = 2;
+    l.build(x2, r, 3e-4);
+    omp_set_num_threads(before);
+    return l;
+  };
+  const PairList one = make(1);
+  ASSERT_GT(one.pairs(), std::size_t(2 * n));
+  std::vector<int> serial(2 * one.pairs()), fill(one.inc_offset.begin(), one.inc_offset.end() - 1);
+  for (int i = 0; i < n; ++i)
+    for (int p = one.offset[i]; p < one.offset[i + 1]; ++p) {
+      serial[std::size_t(fill[i]++)] = p << 1;
+      serial[std::size_t(fill[one.j[p]]++)] = (p << 1) | 1;
+    }
+  EXPECT_EQ(one.incidence, serial);
+  std::size_t carried = 0, flagged = 0;
+  for (std::size_t q = 0; q < one.pairs(); ++q) {
+    carried += norm2(one.xi[q]) > 0;
+    flagged += one.active[q] != 0;
+    if (norm2(one.xi[q]) > 0) {
+      EXPECT_NE(one.active[q], 0) << "a pair with a spring must be flagged, pair " << q;
+    }
+  }
+  EXPECT_GT(carried, one.pairs() / 5);  // the rebuild kept most of the pairs and their springs
+  EXPECT_GT(flagged, carried);          // flags without a spring survive too
+  for (int threads : {2, 3}) {
+    const PairList many = make(threads);
+    EXPECT_EQ(many.offset, one.offset) << threads;
+    EXPECT_EQ(many.j, one.j) << threads;
+    EXPECT_EQ(many.inc_offset, one.inc_offset) << threads;
+    EXPECT_EQ(many.incidence, one.incidence) << threads;
+    EXPECT_EQ(many.active, one.active) << threads;
+    ASSERT_EQ(many.xi.size(), one.xi.size());
+    for (std::size_t q = 0; q < one.xi.size(); ++q) ASSERT_EQ(many.xi[q].x, one.xi[q].x) << threads << ", pair " << q;
+  }
 }

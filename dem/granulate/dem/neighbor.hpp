@@ -80,6 +80,8 @@ class PairList {
   std::vector<Vec3> xs_;
   std::vector<double> rs_;
   std::vector<std::vector<int>> part_j_, part_count_;
+  std::vector<std::size_t> part_base_;      // first pair of each thread's block in j
+  std::vector<std::vector<int>> inc_count_;  // per thread: second-member counts, then fill positions
   std::vector<HistoryEntry> pending_;  // history waiting for the next build (after remap / restore)
   bool has_pending_ = false;
 };
