@@ -564,6 +564,12 @@ struct WetCoupledCase {
     t::write_file(dir + "/scene.yaml", scene);
     t::write_file(dir + "/pbm.yaml", pbm());
   }
+  /// A couple file of these runs in dir/NAME: the scene and a PBM file of dir, `kernel: wet`, liquid added
+  /// from 0 to 0.5 s of process time; `extra` adds keys (a dem_seed).
+  std::string couple_file(const std::string& name = "couple.yaml", const std::string& pbm_file = "pbm.yaml", const std::string& extra = "") const {
+    return granulate::test::write_file(dir + "/" + name, "scene: scene.yaml\npbm: " + pbm_file +
+                                                             "\nkernel: wet\nsettle_max: 0.01\nprocess: {spray_start: 0, spray_stop: 0.5}\n" + extra);
+  }
   static std::string pbm(const std::string& liquid = "{l_min: 1.0e-11, ratio: 2.0, classes: 20}", const std::string& extra = "") {
     return "grid: {v_min: 2.3695e-8, ratio: 2, classes: 6}\nliquid_grid: " + liquid +
            "\ncompartments:\n"
@@ -600,8 +606,7 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
   // - each trigger one window at its time (1e-6), the spray's stop among them, no spray after it.
   namespace t = granulate::test;
   WetCoupledCase c("couple_wet");
-  const std::string cfg = t::write_file(c.dir + "/couple.yaml",
-                                        "scene: scene.yaml\npbm: pbm.yaml\nkernel: wet\nsettle_max: 0.01\nprocess: {spray_start: 0, spray_stop: 0.5}\n");
+  const std::string cfg = c.couple_file();
   ASSERT_EQ(t::run_program({"couple", cfg, "--out", c.dir + "/r", "--quiet"}, c.dir + "/out.txt"), 0) << t::slurp(c.dir + "/out.txt");
   EXPECT_EQ(t::h5_status(c.dir + "/r/couple.h5"), "complete");
   H5::H5File f(c.dir + "/r/couple.h5", H5F_ACC_RDONLY);
@@ -670,8 +675,7 @@ TEST(CoupledRun, AReplayOnTheRecordedKernelsReproducesTheRunAndItsNoiseFollowsTh
   // bit-identically, another seed differs. A changed configuration and an incomplete run are refused.
   namespace t = granulate::test;
   WetCoupledCase c("couple_replay");
-  const std::string cfg = t::write_file(c.dir + "/couple.yaml",
-                                        "scene: scene.yaml\npbm: pbm.yaml\nkernel: wet\nsettle_max: 0.01\nprocess: {spray_start: 0, spray_stop: 0.5}\n");
+  const std::string cfg = c.couple_file();
   const std::string r = c.dir + "/r";
   ASSERT_EQ(t::run_program({"couple", cfg, "--out", r, "--quiet"}, c.dir + "/r.txt"), 0) << t::slurp(c.dir + "/r.txt");
   // Its PBM sprays as a drift while the scene sprays droplets: said (docs/pbm.md, spray in whole droplets).
@@ -780,8 +784,7 @@ TEST(CoupledRun, AStoppedRunResumedFromItsCheckpointIsBitIdenticalToAnUninterrup
   // configuration is refused at resume (exit 2), and so is a folder without a checkpoint.
   namespace t = granulate::test;
   WetCoupledCase c("couple_resume");
-  const std::string cfg = t::write_file(c.dir + "/couple.yaml",
-                                        "scene: scene.yaml\npbm: pbm.yaml\nkernel: wet\nsettle_max: 0.01\nprocess: {spray_start: 0, spray_stop: 0.5}\n");
+  const std::string cfg = c.couple_file();
   const std::string a = c.dir + "/a", b = c.dir + "/b";
   ASSERT_EQ(t::run_program({"couple", cfg, "--out", a, "--quiet"}, c.dir + "/a.txt"), 0) << t::slurp(c.dir + "/a.txt");
   ASSERT_EQ(t::run_program({"couple", cfg, "--out", b, "--quiet", "--stop-after-windows", "2"}, c.dir + "/b1.txt"), 130) << t::slurp(c.dir + "/b1.txt");
@@ -811,8 +814,7 @@ TEST(CoupledRun, ARunStartedFromAnotherRunsDemStartIsBitIdenticalAndAnotherScene
   // with exit 2 before any output, and so is a folder without a start.
   namespace t = granulate::test;
   WetCoupledCase c("couple_start_from");
-  const std::string body = "scene: scene.yaml\nkernel: wet\nsettle_max: 0.01\nprocess: {spray_start: 0, spray_stop: 0.5}\n";
-  const std::string cfg = t::write_file(c.dir + "/couple.yaml", body + "pbm: pbm.yaml\n");
+  const std::string cfg = c.couple_file();
   const std::string a = c.dir + "/a", b = c.dir + "/b";
   ASSERT_EQ(t::run_program({"couple", cfg, "--out", a, "--quiet"}, c.dir + "/a.txt"), 0) << t::slurp(c.dir + "/a.txt");
   ASSERT_TRUE(std::filesystem::is_regular_file(a + "/couple.start.chk"));
@@ -836,11 +838,11 @@ TEST(CoupledRun, ARunStartedFromAnotherRunsDemStartIsBitIdenticalAndAnotherScene
   std::string pbm2 = t::slurp(c.dir + "/pbm.yaml");
   pbm2.replace(pbm2.find("triggers: {interval: 0.3}"), 25, "triggers: {interval: 0.4}");
   t::write_file(c.dir + "/pbm2.yaml", pbm2);
-  const std::string cfg2 = t::write_file(c.dir + "/couple2.yaml", body + "pbm: pbm2.yaml\n");
+  const std::string cfg2 = c.couple_file("couple2.yaml", "pbm2.yaml");
   EXPECT_EQ(t::run_program({"couple", cfg2, "--out", c.dir + "/p2", "--start-from", a + "/couple.start.chk", "--quiet"}, c.dir + "/p2.txt"), 0)
       << t::slurp(c.dir + "/p2.txt");
   // Another seed: its start is another state; refused before the folder is touched.
-  const std::string seeded = t::write_file(c.dir + "/seeded.yaml", body + "pbm: pbm.yaml\ndem_seed: 7\n");
+  const std::string seeded = c.couple_file("seeded.yaml", "pbm.yaml", "dem_seed: 7\n");
   EXPECT_EQ(t::run_program({"couple", seeded, "--out", c.dir + "/s", "--start-from", a, "--quiet"}, c.dir + "/s.txt"), 2) << t::slurp(c.dir + "/s.txt");
   EXPECT_NE(t::slurp(c.dir + "/s.txt").find("made from another scene, seed"), std::string::npos) << t::slurp(c.dir + "/s.txt");
   EXPECT_FALSE(std::filesystem::exists(c.dir + "/s"));
