@@ -212,6 +212,7 @@ void System::build_list() {
     list.build(p.x, p.r, skin);
   }
   force_rebuild_ = false;
+  wall_skip_fresh_ = true;
 }
 
 namespace {
@@ -285,7 +286,7 @@ void System::size_wall_cache() {
 }
 
 template <class Law>
-void System::particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& contacts, WallTally& wt) {
+void System::particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& contacts, WallTally& wt, WallsSkip skip) {
   const int np = int(planes.size()), nc = int(cylinders.size());
   const Vec3 xk = p.x[k];
   const double rk = p.r[k];
@@ -293,7 +294,28 @@ void System::particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& cont
   for (int w = 0; w < np; ++w) planes[w].contacts(w, xk, rk, wl);
   for (int w = 0; w < nc; ++w) cylinders[w].contacts(np + w, xk, rk, wl);
   MeshCandidates* cand = wall_cand_.data() + k * meshes.size();
-  for (std::size_t w = 0; w < meshes.size(); ++w) meshes[w].contacts_cached(np + nc + int(w), xk, rk, p.id[k], cand[w], wl);
+  WallSkip* ws = skip == kWallsQuery ? nullptr : wall_skip_.data() + k * meshes.size();
+  for (std::size_t w = 0; w < meshes.size(); ++w) {
+    const MeshWall& mw = meshes[w];
+    if (skip == kWallsSkip && rk <= ws[w].r && std::fabs(mw.angle() - wall_skip_angle_[w]) <= ws[w].turn) {
+      ++wt.skipped;
+      continue;
+    }
+    const bool refreshed = mw.contacts_cached(np + nc + int(w), xk, rk, p.id[k], cand[w], wl);
+    // The record is made at the first pass after a build and renewed when the candidates were refreshed
+    // (without a refresh the room only shrinks as the particle moves, so a query stays a query).
+    if (ws && (skip == kWallsFresh || refreshed)) {
+      double turn = -1;
+      if (cand[w].n == 0) {
+        // What the lab move may still add before the next list build: the rebuild rule keeps
+        // |x - x_ref| <= skin/2, so from here at most skin/2 + |x - x_ref|.
+        const double lab_room = 0.5 * list.skin + std::sqrt(norm2(xk - list.x_ref[k]));
+        turn = mw.skip_allowance(cand[w], xk, rk, lab_room);
+        if (turn >= 0) turn -= std::fabs(mw.angle() - wall_skip_angle_[w]);
+      }
+      ws[w] = {turn, rk};
+    }
+  }
   if (wl.overflow) wt.overflow = true;
   int* hw = &wall_hist.wall[k * WallHistory::kSlots];
   std::int64_t* hf = &wall_hist.feature[k * WallHistory::kSlots];
@@ -382,6 +404,39 @@ void System::compute_forces() {
   }
   std::size_t parts = 1;
   if (event_buffers_.size() < std::size_t(omp_get_max_threads())) event_buffers_.resize(std::size_t(omp_get_max_threads()));
+  // Single rate: each thread adds its block's pair results straight into its particles' sums after the
+  // pair pass (below), in the order the per-particle gather used; multi-rate keeps the gather.
+  const bool direct = !fast && verify.direct_sums;
+  size_wall_cache();
+  if (cross_out_.size() < std::size_t(omp_get_max_threads())) {
+    cross_out_.resize(std::size_t(omp_get_max_threads()));
+    cross_in_.resize(cross_out_.size());
+  }
+  // The cross lists follow the list's blocks: made again after a build, or (in the region) when the
+  // thread count moved.
+  const bool cross_stale = direct && (cross_builds_ != list.builds || cross_n_ != n);
+  if (direct) {
+    cross_builds_ = list.builds;
+    cross_n_ = n;
+  }
+  // The skip records (wall_skip_) are made afresh after a list build, or when a mesh was re-gridded or the
+  // particles changed in number; x_ref is the list's, so they need one.
+  bool fresh = wall_skip_fresh_ || wall_skip_.size() != n * meshes.size() || list.x_ref.size() != n ||
+               wall_skip_gen_.size() != meshes.size();
+  for (std::size_t w = 0; !fresh && w < meshes.size(); ++w) fresh = wall_skip_gen_[w] != meshes[w].generation();
+  if (fresh) {
+    if (wall_skip_.size() != n * meshes.size()) wall_skip_.assign(n * meshes.size(), WallSkip{});
+    wall_skip_angle_.resize(meshes.size());
+    wall_skip_gen_.resize(meshes.size());
+    for (std::size_t w = 0; w < meshes.size(); ++w) {
+      wall_skip_angle_[w] = meshes[w].angle();
+      wall_skip_gen_[w] = meshes[w].generation();
+    }
+    wall_skip_fresh_ = false;
+  }
+  const WallsSkip skip_mode = !verify.wall_skip || list.x_ref.size() != n ? kWallsQuery : fresh ? kWallsFresh : kWallsSkip;
+  WallTally wsum;
+  double t1 = 0;
   if (record)
     for (auto& b : event_buffers_) b.clear();
   // ---- pass 1: every listed pair once (half list), results stored per pair -----------------------------
@@ -397,6 +452,20 @@ void System::compute_forces() {
   // share a cache line).
   Borrowed<std::vector<ContactEvent>> borrowed_events(event_buffers_[th]);
   std::vector<ContactEvent>& events = borrowed_events.get();
+  const bool cross_fresh = cross_stale || (direct && int(nt) != cross_nt_);
+  if (cross_fresh) {
+    // This block's listed pairs whose second member lies in a later block (its rows are ascending, so
+    // the pairs of a row that cross are its last ones), ascending.
+    std::vector<int> out;
+    out.swap(cross_out_[th]);
+    out.clear();
+    for (std::size_t i = i_lo; i < i_hi; ++i) {
+      int q = list.offset[i + 1];
+      while (q > list.offset[i] && std::size_t(list.j[q - 1]) >= i_hi) --q;
+      for (; q < list.offset[i + 1]; ++q) out.push_back(q);
+    }
+    out.swap(cross_out_[th]);
+  }
   // (a) Which listed pairs touch: every pair is tested and its index written, the count advanced only
   // for a contact, so the outcome (about half the listed pairs touch) costs no branch; a pair that has
   // just separated (flagged, rare) gets its spring cleared.
@@ -492,6 +561,76 @@ void System::compute_forces() {
         events.push_back(ContactEvent{int(i), k, p.id[i], p.id[k], -dot(vrel, nrm)});
     }
   }
+  if (direct) {
+    // ---- pass 2 (single rate): the block's particle sums, then its walls ------------------------------
+    // A particle's sum is gravity, then its pairs' results in ascending partner order, then its walls:
+    // the order of the per-particle gather (incidence, multi-rate below), so the bits are the same. The
+    // partners below the block come first: the pairs of earlier blocks that reach into this one (their
+    // threads wrote them before the barrier), ascending, hence in ascending partner for each particle.
+    // Then the block's own contacts in list order (ascending i, then j): a particle k receives from its
+    // partners i < k before its own pairs (k, j > k) are reached. Pairs reaching into a later block are
+    // left to that block's thread.
+#pragma omp barrier
+#pragma omp master
+    {
+      t1 = omp_get_wtime();
+      cross_nt_ = int(nt);  // (every thread read it before the barrier)
+    }
+    if (cross_fresh) {
+      std::vector<int> in;
+      in.swap(cross_in_[th]);
+      in.clear();
+      for (std::size_t s = 0; s < th; ++s)
+        for (const int q : cross_out_[s])
+          if (std::size_t(list.j[q]) >= i_lo && std::size_t(list.j[q]) < i_hi) in.push_back(q);
+      in.swap(cross_in_[th]);
+    }
+    for (std::size_t k = i_lo; k < i_hi; ++k) {
+      p.f[k] = gravity * p.m[k];
+      p.t[k] = Vec3{};
+      p.contacts[k] = 0;
+    }
+    for (const int q : cross_in_[th]) {
+      if (!list.active[q]) continue;
+      const int k = list.j[q];
+      const PairList::PairResult& r = list.res[q];
+      p.f[k] -= r.f_i;
+      p.t[k] += r.t_j;
+      ++p.contacts[k];
+    }
+    std::size_t a = i_lo;
+    for (int u = 0; u < nc; ++u) {
+      const int q = tq[u];
+      while (list.offset[a + 1] <= q) ++a;
+      const std::size_t k = std::size_t(list.j[q]);
+      const PairList::PairResult& r = list.res[q];
+      p.f[a] += r.f_i;
+      p.t[a] += r.t_i;
+      ++p.contacts[a];
+      if (k < i_hi) {
+        p.f[k] -= r.f_i;
+        p.t[k] += r.t_j;
+        ++p.contacts[k];
+      }
+    }
+    WallTally wt;
+    for (std::size_t k = i_lo; k < i_hi; ++k) {
+      Vec3 F = p.f[k], T = p.t[k];
+      int contacts = p.contacts[k];
+      particle_walls<Law>(k, dt, F, T, contacts, wt, skip_mode);
+      p.f[k] = F;
+      p.t[k] = T;
+      p.contacts[k] = contacts;
+    }
+#pragma omp critical
+    {
+      wsum.pw += wt.pw;
+      wsum.slot_over += wt.slot_over;
+      wsum.max_ov = std::max(wsum.max_ov, wt.max_ov);
+      wsum.overflow = wsum.overflow || wt.overflow;
+      wsum.skipped += wt.skipped;
+    }
+  }
   }
   if (record) {
     // Each thread had one contiguous, ascending block of i, in thread order: the concatenation is ordered
@@ -504,10 +643,9 @@ void System::compute_forces() {
   // The liquid transfer of this step scans these contacts (wet_transfer); with multi-rate the droplets'
   // contacts are not among them.
   touching_parts_ = fast ? 0 : parts;
-  const double t1 = omp_get_wtime();
-  // ---- pass 2: per particle, gather pair results in fixed order, then walls -----------------------------
-  size_wall_cache();
-  WallTally wsum;
+  if (!direct) t1 = omp_get_wtime();
+  // ---- pass 2 (multi-rate): per particle, gather pair results in fixed order, then walls ---------------
+  if (!direct) {
   // Static, as the kicks: each thread gathers the forces of the slots it kicks, so p.f, p.t stay in its
   // cache; with the slots in Morton order (reorder_particles) a thread's slots are one region of the bed
   // and most pair results it reads it wrote itself in pass 1. (Dynamic chunks of 64, chosen when the slots
@@ -519,7 +657,11 @@ void System::compute_forces() {
   WallTally wt;
 #pragma omp for schedule(static)
   for (std::size_t k = 0; k < n; ++k) {
-    if (fast && fast[k]) continue;  // a droplet: its forces come from the sub-cycle
+    if (fast && fast[k]) {  // a droplet: its forces come from the sub-cycle
+      if (skip_mode == kWallsFresh)  // (queried at every step, should it stop being one before the next build)
+        for (std::size_t w = 0; w < meshes.size(); ++w) wall_skip_[k * meshes.size() + w] = WallSkip{};
+      continue;
+    }
     Vec3 F = gravity * p.m[k], T{};
     int contacts = 0;
     for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) {
@@ -531,7 +673,7 @@ void System::compute_forces() {
       if (code & 1) { F -= r.f_i; T += r.t_j; }
       else { F += r.f_i; T += r.t_i; }
     }
-    particle_walls<Law>(k, dt, F, T, contacts, wt);
+    particle_walls<Law>(k, dt, F, T, contacts, wt, skip_mode);
     p.f[k] = F;
     p.t[k] = T;
     p.contacts[k] = contacts;
@@ -542,6 +684,8 @@ void System::compute_forces() {
     wsum.slot_over += wt.slot_over;
     wsum.max_ov = std::max(wsum.max_ov, wt.max_ov);
     wsum.overflow = wsum.overflow || wt.overflow;
+    wsum.skipped += wt.skipped;
+  }
   }
   }
   max_ov = std::max(max_ov, wsum.max_ov);
@@ -551,6 +695,7 @@ void System::compute_forces() {
   timers.walls_gather += omp_get_wtime() - t1;
   last_max_overlap_ = max_ov;
   last_pw_ = pw;
+  wall_queries_skipped_ += wsum.skipped;
   slot_overflows_ += slot_over;
   if (overflow)
     throw InstabilityError("a particle touches more than " + std::to_string(WallContactList::kCapacity) +
@@ -867,7 +1012,7 @@ void System::droplet_pass(double h, bool commit) {
         imp_t_[o] += to * h;
       }
     }
-    particle_walls<Law>(k, h, F, T, contacts, wt);
+    particle_walls<Law>(k, h, F, T, contacts, wt, kWallsQuery);
     p.f[k] = F;
     p.t[k] = T;
     p.contacts[k] = contacts;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace granulate::dem {
@@ -23,7 +24,8 @@ void MeshWall::prepare(double r_max) {
   // The grid lists, in each cell, every triangle within pad of some point of it: pad covers the
   // particles' reach and the candidates' skin (contacts_cached), with 1 % to spare for round-off.
   const double skin = std::isfinite(candidate_skin) && candidate_skin > 0 ? candidate_skin : 0.0;
-  const double pad = (r_max + skin) * 1.01;
+  const double margin = skin > 0 && std::isfinite(candidate_margin) && candidate_margin > 0 ? candidate_margin : 0.0;
+  const double pad = (r_max + skin + margin) * 1.01;
   pad_ = pad;
   ++gen_;
   lo_ = lo - Vec3{pad, pad, pad};
@@ -124,49 +126,74 @@ void MeshWall::scan_cell(int wall, const Vec3& p, double r, WallContactList& out
 
 void MeshWall::contacts(int wall, const Vec3& x, double r, WallContactList& out) const { scan_cell(wall, to_body(x), r, out); }
 
-void MeshWall::contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& e,
+bool MeshWall::contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& e,
                                WallContactList& out) const {
   const double skin = candidate_skin;
   // The refresh radius r + skin must stay inside what the grid lists (pad_); otherwise, or with the cache
   // off, scan the cell.
   if (!(skin > 0) || !(r + skin < pad_ * (1 - 1e-9))) {
     contacts(wall, x, r, out);
-    return;
+    return false;
   }
   const Vec3 p = to_body(x);
   bool valid = e.id == id && e.gen == gen_;
   if (valid) {
-    // |p - ref| + max(0, r - r_ref) <= skin, with a margin for the round-off of the distances.
-    const double room = skin * (1 - 1e-9) - std::max(0.0, r - e.r_ref);
+    // Every triangle the sphere can touch is held while |p - ref| + r <= clear (the distance from ref of
+    // the nearest triangle not held), with a margin for the round-off of the distances.
+    const double room = e.clear * (1 - 1e-9) - r;
     valid = room > 0 && norm2(p - e.ref) <= room * room;
   }
   if (!valid) {
     e.id = id;
     e.gen = gen_;
     e.ref = p;
-    e.r_ref = r;
     e.n = 0;
+    // Held: every triangle within R = r + skin of p, in ascending index. clear: the distance of the
+    // nearest triangle not held. A triangle the cell does not list is farther than pad_ from every point
+    // of the cell (prepare), so clear starts there (less a margin for round-off); one it lists but does
+    // not hold lowers it to its own distance (>= R). Far from the mesh clear stays near pad_, and the
+    // entry lasts until the particle has moved pad_ - r (candidate_margin more than the skin).
+    const double R = (r + skin) * (1 + 1e-9), R2 = R * R;
+    const double pad_in = pad_ * (1 - 1e-9);
+    double clear2 = pad_in * pad_in;
     const long c = cell_of(p);
     if (c >= 0) {
-      const double R = (r + skin) * (1 + 1e-9), R2 = R * R;
       for (int q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
         const int t = cell_tris_[q];
         const double dn = dot(tri_n_[t], p) - tri_off_[t];
-        if (dn * dn >= R2) continue;
+        if (dn * dn >= clear2) continue;  // its plane, hence the triangle, is beyond clear >= R: not held
         const auto& tri = mesh.triangles[t];
         const ClosestPoint cp = closest_point_on_triangle(p, mesh.vertices[tri[0]], mesh.vertices[tri[1]], mesh.vertices[tri[2]]);
-        if (norm2(p - cp.point) >= R2) continue;
+        const double d2 = norm2(p - cp.point);
+        if (d2 >= R2) {
+          clear2 = std::min(clear2, d2);
+          continue;
+        }
         if (e.n == MeshCandidates::kMax) {
+          // Too many near: the cell is scanned at every step until the particle has moved a skin away
+          // (the triangles not yet seen are not in clear).
           e.n = MeshCandidates::kOverflow;
+          clear2 = R2;
           break;
         }
         e.tri[e.n++] = t;
       }
     }
+    e.clear = std::sqrt(clear2);
   }
-  if (e.n == 0) return;
   if (e.n == MeshCandidates::kOverflow) scan_cell(wall, p, r, out);
-  else narrow_phase(wall, p, r, e.tri, e.n, out);
+  else if (e.n > 0) narrow_phase(wall, p, r, e.tri, e.n, out);
+  return !valid;
+}
+
+double MeshWall::skip_allowance(const MeshCandidates& e, const Vec3& x, double r, double lab_room) const {
+  if (e.n != 0 || e.gen != gen_ || !(candidate_skin > 0)) return -1;
+  const double slack = e.clear * (1 - 1e-9) - r - std::sqrt(norm2(to_body(x) - e.ref)) - lab_room;
+  if (!(slack > 0)) return -1;
+  if (!rotating) return std::numeric_limits<double>::infinity();
+  const Vec3 d = x - axis_point;
+  const double rho = std::sqrt(norm2(d - axis * dot(axis, d)));
+  return rho > 0 ? slack / rho : std::numeric_limits<double>::infinity();
 }
 
 void MeshWall::narrow_phase(int wall, const Vec3& p, double r, const int* tris, int count, WallContactList& out) const {

@@ -100,3 +100,34 @@ TEST(Checkpoint, ResumedRunIsBitIdentical) {
   System other = build_system(cc, rep);
   EXPECT_THROW(load_checkpoint(path, other, rc2, 43), std::runtime_error);  // another configuration
 }
+
+TEST(Determinism, ThePairSumsAndTheMeshQueriesLeftOutChangeNoBit) {
+  // The single-rate pass adds pair results into the particles' sums per thread block (pairs reaching
+  // into a later block are left to its thread), and leaves out the mesh queries of particles that cannot
+  // reach a mesh before the next list build (a fixed bowl) or before the impeller has turned so far.
+  // Both must give the bits of the per-particle gather with every query made, at 1, 2 and 3 threads.
+  SceneConfig c = mini_granulator();
+  c.granulator->bowl_contact = "mesh";  // a fixed mesh beside the turning impeller
+  c.neighbor.skin = 1.5e-3;             // builds far apart: the impeller turns farther between them
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  System ref = build(c, 2e-5);
+  ref.verify.wall_skip = false;
+  ref.verify.direct_sums = false;
+  ref.advance_to(0.05);
+  EXPECT_EQ(ref.wall_queries_skipped(), 0);
+  EXPECT_GT(ref.diagnostics().pp_contacts, 100);
+  EXPECT_GT(ref.diagnostics().pw_contacts, 50);
+  for (const int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    System s = build(c, 2e-5);
+    s.advance_to(0.05);
+    // Most of the bed is away from both meshes: most queries are left out.
+    EXPECT_GT(s.wall_queries_skipped(), (long long)(s.p.size()) * s.step_count / 2) << threads << " threads";
+    expect_identical(ref, s);
+    EXPECT_TRUE(same_bits(ref.p.t, s.p.t)) << threads << " threads";
+    EXPECT_EQ(ref.p.contacts, s.p.contacts) << threads << " threads";
+    EXPECT_EQ(ref.list.builds, s.list.builds);
+  }
+  omp_set_num_threads(saved);
+}

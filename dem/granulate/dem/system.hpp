@@ -201,6 +201,17 @@ class System {
   Diagnostics diagnostics() const;
   /// Reorderings of the slots so far (neighbor.sort_interval; reorder_particles).
   long long reorders() const { return reorders_; }
+  /// Mesh queries (particle and mesh, per step) left out so far because the particle could not reach the
+  /// mesh (WallSkip).
+  long long wall_queries_skipped() const { return wall_queries_skipped_; }
+  /// Switches for verification only: each takes a shortcut that must not change a bit (tests compare runs
+  /// with it on and off). wall_skip: leave out the mesh queries of particles that cannot reach the mesh;
+  /// direct_sums: add the pair results into the particles' sums in the pair pass (single rate), instead
+  /// of gathering them per particle afterwards.
+  struct Verify {
+    bool wall_skip = true;
+    bool direct_sums = true;
+  } verify;
   /// Total contact force exerted by the particles on each wall (global wall order: planes, cylinders, meshes).
   std::vector<Vec3> wall_forces() const;
   /// Particles whose wall contacts exceeded the history slots (their extra contacts restart their spring).
@@ -273,12 +284,16 @@ class System {
   /// Walls of particle k over a step h: adds their forces to F, T, updates its wall slots (shared by the
   /// gather and the droplets' sub-cycle).
   struct WallTally {
-    long long pw = 0, slot_over = 0;
+    long long pw = 0, slot_over = 0, skipped = 0;
     double max_ov = 0;
     bool overflow = false;
   };
+  /// skip: how the mesh queries use the skip records below: kWallsQuery (every mesh queried, records
+  /// untouched: the droplets' sub-cycle), kWallsFresh (queried, records made: the first pass after a list
+  /// build), kWallsSkip (a mesh the particle's record says it cannot reach is not queried).
+  enum WallsSkip { kWallsQuery, kWallsFresh, kWallsSkip };
   template <class Law>
-  void particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& contacts, WallTally& wt);
+  void particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& contacts, WallTally& wt, WallsSkip skip);
   std::vector<std::size_t> fast_;           // droplet slots, ascending (sub-cycled)
   std::vector<std::uint8_t> frozen_;        // per slot: a droplet that met an API that absorbs it, this bulk step
   std::vector<Vec3> imp_f_, imp_t_;         // a sub-step's reaction impulses of the droplets' contacts on bulk partners, N s, N m s
@@ -295,11 +310,33 @@ class System {
   std::vector<int> touching_n_;                           // valid entries of each touching_ part
   std::vector<std::size_t> touching_first_;               // each part's first particle
   std::size_t touching_parts_ = 0;                        // parts of the last single-rate contact pass; 0: none
+  // The single-rate pass' pairs that cross from one thread's block of particles into a later one: per
+  // thread, its own such pairs (out) and those of earlier blocks that reach into it (in), ascending; made
+  // again after each list build (compute_forces, pass 2).
+  std::vector<std::vector<int>> cross_out_, cross_in_;
+  long long cross_builds_ = -1;
+  int cross_nt_ = 0;
+  std::size_t cross_n_ = 0;
   /// Per particle and mesh (index k * meshes.size() + w), the mesh triangles near it (contacts_cached).
   /// A cache: results never depend on it, so it is neither checkpointed nor kept in order on compaction
   /// (each entry names its particle's id and is refreshed when that does not match).
   std::vector<MeshCandidates> wall_cand_;
   void size_wall_cache();
+  /// Per particle and mesh (k * meshes.size() + w), made at the first force pass after each list build and
+  /// renewed at each query: the mesh cannot touch particle k while its radius stays <= r and the mesh
+  /// has turned by at most `turn` (rad) from wall_skip_angle_[w]. The list's rebuild rule bounds the lab
+  /// move (|x - x_ref| <= skin/2), so a particle with no triangle near needs no query at all until the
+  /// next build (a fixed mesh) or until the mesh has turned so far; results never depend on it (the
+  /// queries it saves find nothing). docs/performance.md "Walls: particles away from the meshes".
+  struct WallSkip {
+    double turn = -1;  // < 0: query at every step
+    double r = 0;
+  };
+  std::vector<WallSkip> wall_skip_;
+  std::vector<double> wall_skip_angle_;        // per mesh: its angle at the last records' pass
+  std::vector<std::uint32_t> wall_skip_gen_;   // per mesh: its generation() then
+  bool wall_skip_fresh_ = true;                // set by build_list: the next force pass makes the records
+  long long wall_queries_skipped_ = 0;
   /// At a step number divisible by sort_interval (and 512 particles or more): the slots in Morton order
   /// of cells one diameter wide, every per-particle array, the pair and wall histories, the bridges and the
   /// candidate cache with them. Depends only on the state and the step number: the same for any thread

@@ -76,15 +76,16 @@ struct CylinderWall {
 };
 
 /// One particle's nearby triangles of one mesh, kept between steps (System keeps one per particle and
-/// mesh; MeshWall::contacts_cached). They are every triangle within r_ref + skin of the body-frame
-/// position `ref`, in ascending index: while the particle stays within skin - max(0, r - r_ref) of ref
-/// (in the mesh's body frame, so a turning mesh counts), every triangle it can touch is among them, and
-/// the contacts found from them are the ones, in the same order, that a scan of the whole cell finds.
+/// mesh; MeshWall::contacts_cached). They are every triangle within r + skin of the body-frame position
+/// `ref`, in ascending index, r the radius at the refresh; `clear` is the distance from ref of the
+/// nearest triangle not held (>= r + skin). While |p - ref| + r <= clear (in the mesh's body frame, so a
+/// turning mesh counts), every triangle the particle can touch is among them, and the contacts found from
+/// them are the ones, in the same order, that a scan of the whole cell finds.
 struct MeshCandidates {
   static constexpr int kMax = 12;
   static constexpr int kOverflow = kMax + 1;  // more than kMax near: scan the cell at every step
   Vec3 ref;                 // body frame, m
-  double r_ref = 0;         // radius at the refresh, m
+  double clear = 0;         // distance from ref of the nearest triangle not held, m
   std::int64_t id = -1;     // the particle the entry was made for; -1: none
   std::uint32_t gen = 0;    // MeshWall::generation() it was made under
   std::int32_t n = 0;       // triangles held, or kOverflow
@@ -112,6 +113,11 @@ class MeshWall {
   /// Skin of the per-particle candidate triangles (contacts_cached), m; 0 turns the cache off. Set before
   /// prepare(), which sizes the grid to hold r_max + candidate_skin.
   double candidate_skin = 0;
+  /// How much farther than r_max + candidate_skin the grid lists triangles, m. It costs nothing in the
+  /// step's narrow phase (a particle holds only the triangles within r + skin) and lets a particle away
+  /// from the mesh keep its (empty or short) candidate list until it has moved up to this much farther
+  /// (contacts_cached). Set before prepare().
+  double candidate_margin = 0;
   /// Builds topology and the broad-phase grid for particles of radius up to r_max.
   void prepare(double r_max);
   /// Counts prepare() calls: a candidate entry made under another grid is stale.
@@ -128,7 +134,15 @@ class MeshWall {
   /// triangles `c`, which are refreshed from the cell grid when the particle (id) has moved (or grown)
   /// beyond candidate_skin since they were found. Most particles touch no wall and have no candidates: a
   /// step then costs one rotation and one distance test, not a scan of the cell (docs/performance.md).
-  void contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& c, WallContactList& out) const;
+  /// Returns whether `c` was refreshed.
+  bool contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& c, WallContactList& out) const;
+  /// How far (|angle change|, rad) this mesh may turn from now before particle (x, r), whose candidates
+  /// `c` were just checked or refreshed by contacts_cached, can reach a triangle: +inf for a mesh that does
+  /// not turn, < 0 if it holds triangles or may reach one already. `lab_room` bounds how far (m) the
+  /// particle may still move in the lab frame before it is looked at again. Over a body-frame move d the
+  /// entry stays valid while |p - ref| + d + r <= clear; a lab move u and a turn by a move the particle's
+  /// body-frame position by at most u + rho |a|, rho its distance from the axis (System::compute_forces).
+  double skip_allowance(const MeshCandidates& c, const Vec3& x, double r, double lab_room) const;
   /// Current lab-frame vertex positions (for output).
   std::vector<Vec3> lab_vertices() const;
   Vec3 to_lab(const Vec3& pb) const { return rotating ? axis_point + rot(pb - axis_point, c_, s_) : pb; }
