@@ -614,22 +614,9 @@ void System::compute_forces() {
       }
     }
     WallTally wt;
-    for (std::size_t k = i_lo; k < i_hi; ++k) {
-      Vec3 F = p.f[k], T = p.t[k];
-      int contacts = p.contacts[k];
-      particle_walls<Law>(k, dt, F, T, contacts, wt, skip_mode);
-      p.f[k] = F;
-      p.t[k] = T;
-      p.contacts[k] = contacts;
-    }
+    for (std::size_t k = i_lo; k < i_hi; ++k) particle_walls<Law>(k, dt, p.f[k], p.t[k], p.contacts[k], wt, skip_mode);
 #pragma omp critical
-    {
-      wsum.pw += wt.pw;
-      wsum.slot_over += wt.slot_over;
-      wsum.max_ov = std::max(wsum.max_ov, wt.max_ov);
-      wsum.overflow = wsum.overflow || wt.overflow;
-      wsum.skipped += wt.skipped;
-    }
+    wsum.merge(wt);
   }
   }
   if (record) {
@@ -679,13 +666,7 @@ void System::compute_forces() {
     p.contacts[k] = contacts;
   }
 #pragma omp critical
-  {
-    wsum.pw += wt.pw;
-    wsum.slot_over += wt.slot_over;
-    wsum.max_ov = std::max(wsum.max_ov, wt.max_ov);
-    wsum.overflow = wsum.overflow || wt.overflow;
-    wsum.skipped += wt.skipped;
-  }
+  wsum.merge(wt);
   }
   }
   max_ov = std::max(max_ov, wsum.max_ov);

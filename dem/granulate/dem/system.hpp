@@ -287,6 +287,13 @@ class System {
     long long pw = 0, slot_over = 0, skipped = 0;
     double max_ov = 0;
     bool overflow = false;
+    void merge(const WallTally& o) {
+      pw += o.pw;
+      slot_over += o.slot_over;
+      skipped += o.skipped;
+      max_ov = std::max(max_ov, o.max_ov);
+      overflow = overflow || o.overflow;
+    }
   };
   /// skip: how the mesh queries use the skip records below: kWallsQuery (every mesh queried, records
   /// untouched: the droplets' sub-cycle), kWallsFresh (queried, records made: the first pass after a list
