@@ -294,7 +294,7 @@ void System::particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& cont
   for (int w = 0; w < np; ++w) planes[w].contacts(w, xk, rk, wl);
   for (int w = 0; w < nc; ++w) cylinders[w].contacts(np + w, xk, rk, wl);
   MeshCandidates* cand = wall_cand_.data() + k * meshes.size();
-  WallSkip* ws = skip == kWallsQuery ? nullptr : wall_skip_.data() + k * meshes.size();
+  WallSkip* ws = skip == kWallsQuery || meshes.empty() ? nullptr : wall_skip_.data() + k * meshes.size();
   for (std::size_t w = 0; w < meshes.size(); ++w) {
     const MeshWall& mw = meshes[w];
     if (skip == kWallsSkip && rk <= ws[w].r && std::fabs(mw.angle() - wall_skip_angle_[w]) <= ws[w].turn) {

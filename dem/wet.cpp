@@ -200,6 +200,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
     e.live = 1;
   };
   eval_.resize(nb);
+  dload_.resize(nb);
   const double cos_theta = std::cos(liq.theta);
   // 1. Per bridge: geometry, capillary force and the viscous dampers. Each bridge reads the particles and
   // writes only itself, so the order is free: in batches of BridgeBatch::kB, the particle pairs gathered
@@ -264,31 +265,41 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         e.vrel = {bb.vrx[l], bb.vry[l], bb.vrz[l]};
         conclude(b, e, released, [&] { return bb.fcap[l]; });
       }
+      // Each acting bridge's dampers (kg/s), 0 for the rest, in a dense array that pass 2 gathers from
+      // (16 B a bridge instead of its evaluation's ~120: with thousands of bridges it stays in cache).
+      for (std::size_t q = q0; q < q1; ++q) {
+        const BridgeEval& ev = eval_[q];
+        dload_[q] = ev.live && ev.d.active ? DamperLoad{ev.d.cn, ev.d.ct} : DamperLoad{0, 0};
+      }
     }
   }
   released_ = released;
   // 2. Per particle: its bridges' summed dampers (kg/s), in ascending bridge order (the incidence's order:
-  // thread-count independent sums, and in parallel over the particles).
+  // thread-count independent sums, and in parallel over the particles). A bridge that does not act adds
+  // +0 to a sum of non-negative terms: the sum is the one that skips it.
   load_n_.resize(np);
   load_t_.resize(np);
 #pragma omp parallel for schedule(static) if (np >= kMinParallel)
   for (std::size_t k = 0; k < np; ++k) {
     double cn = 0, ct = 0;
     for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) {
-      const BridgeEval& ev = eval_[std::size_t(incidence[e] >> 1)];
-      if (!ev.live || !ev.d.active) continue;
-      cn += ev.d.cn;
-      ct += ev.d.ct;
+      const DamperLoad& d = dload_[std::size_t(incidence[e] >> 1)];
+      cn += d.cn;
+      ct += d.ct;
     }
     load_n_[k] = cn;
     load_t_[k] = ct;
   }
   // 3. Per bridge: the force, each damper over 1 + its members' summed loads (wet_terms.hpp bridge_force).
+  bres_.resize(nb);
 #pragma omp parallel for schedule(static) if (nb >= kMinParallel) reduction(+ : limited)
   for (std::size_t q = 0; q < nb; ++q) {
     Bridge& b = bridges[q];
     const BridgeEval& e = eval_[q];
-    if (!e.live) continue;
+    if (!e.live) {
+      bres_[q] = BridgeResult{b.fi, b.ti, b.tj};  // (released: zero)
+      continue;
+    }
     const std::size_t i = std::size_t(b.i);
     // Loads dt C / m, tangentially over 2/7 of the masses (the rolling spheres' reduced mass).
     double ln = dt * load_n_[i] / p.m[i], lt = dt * load_t_[i] / (2.0 / 7.0 * p.m[i]);
@@ -306,6 +317,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
     b.ti = cross(arm_i, F.tangential);
     b.tj = cross(arm_j, -F.tangential);
     b.broken = 0;
+    bres_[q] = BridgeResult{b.fi, b.ti, b.tj};
   }
   implicit_limited += limited;
   // Gather per particle in ascending bridge order (thread-count independent sums).
@@ -315,7 +327,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
     Vec3 F{}, T{};
     for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) {
       const int code = incidence[e];
-      const Bridge& b = bridges[std::size_t(code >> 1)];
+      const BridgeResult& b = bres_[std::size_t(code >> 1)];  // (the bridge's fi, ti, tj, dense)
       if (code & 1) { F -= b.fi; T += b.tj; }
       else { F += b.fi; T += b.ti; }
     }

@@ -308,6 +308,16 @@ struct WetModel {
   };
   std::vector<BridgeEval> eval_;
   std::vector<double> load_n_, load_t_;
+  // Dense copies, per bridge, of what bridge_forces gathers per particle: the acting dampers (0 for a
+  // bridge that does not act) and the force and torques (fi, ti, tj of Bridge).
+  struct DamperLoad {
+    double cn, ct;
+  };
+  struct BridgeResult {
+    Vec3 fi, ti, tj;
+  };
+  std::vector<DamperLoad> dload_;
+  std::vector<BridgeResult> bres_;
   std::vector<Bridge> formed_;
   bool has_bridge(int a, int c) const;
 };
