@@ -311,15 +311,36 @@ void KernelStatistics::track(const System& s) {
   // when droplets are sprayed: the compartments follow the ids.
   const std::size_t np = s.p.size();
   if (ids_.size() == np && std::equal(ids_.begin(), ids_.end(), s.p.id.begin())) return;
-  std::unordered_map<std::int64_t, std::size_t> old;
-  old.reserve(ids_.size());
-  for (std::size_t i = 0; i < ids_.size(); ++i) old.emplace(ids_[i], i);
+  // Where each slot's particle was before (or none: a new particle). Usually the survivors kept their
+  // order (a removal compacts in order, an insertion appends a new, larger id): one walk over both id
+  // lists finds them, in O(n) and without hashing (a spray step changes the slots every ~70 steps).
+  // After a reordering of the slots the walk fails and a hash of the old ids does it.
+  std::vector<std::size_t>& from = from_;
+  from.assign(np, std::size_t(-1));
+  std::int64_t max_old = std::numeric_limits<std::int64_t>::min();
+  for (const std::int64_t id : ids_) max_old = std::max(max_old, id);
+  bool walked = true;
+  for (std::size_t i = 0, o = 0; i < np && walked; ++i) {
+    const std::int64_t id = s.p.id[i];
+    if (id > max_old) continue;  // newer than every old particle
+    while (o < ids_.size() && ids_[o] != id) ++o;
+    if (o == ids_.size()) walked = false;
+    else from[i] = o++;
+  }
+  if (!walked) {
+    std::unordered_map<std::int64_t, std::size_t> old;
+    old.reserve(ids_.size());
+    for (std::size_t i = 0; i < ids_.size(); ++i) old.emplace(ids_[i], i);
+    for (std::size_t i = 0; i < np; ++i) {
+      const auto it = old.find(s.p.id[i]);
+      from[i] = it == old.end() ? std::size_t(-1) : it->second;
+    }
+  }
   std::vector<int> comp(np, -1), cls(np, -1);
   std::vector<double> water(np, -1.0), vol(np, -1.0);  // -1: not known yet (a new particle)
   for (std::size_t i = 0; i < np; ++i) {
-    const auto it = old.find(s.p.id[i]);
-    if (it == old.end()) continue;
-    const std::size_t o = it->second;
+    const std::size_t o = from[i];
+    if (o == std::size_t(-1)) continue;
     comp[i] = comp_[o];
     if (o < water_.size()) water[i] = water_[o];
     if (o < vol_.size()) vol[i] = vol_[o];

@@ -157,6 +157,7 @@ class KernelStatistics : public dem::StepObserver {
   std::vector<double> Nk_, vol_;       // scratch: numbers per (compartment, class); cached solid volume per slot
   long long samples_ = 0;             // population samples in the window
   bool new_slots_ = false;            // track() renumbered the slots in this step
+  std::vector<std::size_t> from_;     // (track: each slot's previous slot, or -1; kept for its storage)
   void sample(const dem::System& s);
 };
 
