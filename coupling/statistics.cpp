@@ -319,7 +319,7 @@ void KernelStatistics::track(const System& s) {
   from.assign(np, std::size_t(-1));
   std::int64_t max_old = std::numeric_limits<std::int64_t>::min();
   for (const std::int64_t id : ids_) max_old = std::max(max_old, id);
-  bool walked = true;
+  bool walked = !verify_slots_by_hash;
   for (std::size_t i = 0, o = 0; i < np && walked; ++i) {
     const std::int64_t id = s.p.id[i];
     if (id > max_old) continue;  // newer than every old particle

@@ -18,6 +18,7 @@
 #include "granulate/coupling/rates.hpp"
 #include "granulate/coupling/replay.hpp"
 #include "granulate/coupling/statistics.hpp"
+#include "granulate/dem/setup.hpp"
 #include "granulate/dem/window.hpp"
 #include "helpers.hpp"
 
@@ -1012,4 +1013,46 @@ TEST(Replay, ASparserReplayHoldsOrInterpolatesTheKeptWindowsKernels) {
   const auto all = thin_windows(rec, windows_every(rec.size(), 1), true);
   for (std::size_t w = 0; w < 5; ++w) EXPECT_EQ(all[w].k.beta[0][0], rec[w].k.beta[0][0]);
   EXPECT_THROW(thin_windows(rec, {1, 2}, false), std::invalid_argument);
+}
+
+TEST(CouplingStatistics, FollowingTheSlotsByTheWalkOrByTheHashGivesTheSameBits) {
+  // examples/wet-cup.yaml with its spray: droplets are inserted (appended) and absorbed (removed, the
+  // slots compacted) throughout the window, so the statistics follow the slots at many steps. The walk
+  // over the old and new ids (track) must find what a hash of the old ids finds: the same windows to the bit.
+  SceneConfig c = load_scene(std::string(GRANULATE_SOURCE_DIR) + "/examples/wet-cup.yaml");
+  CouplingConfig cc;
+  cc.compartments.mode = "dynamic";
+  cc.classes = ClassesConfig{1e-8, 2, 4};
+  cc.window.start = 0.04;
+  cc.window.length = 0.03;
+  cc.window.batches = 3;
+  std::vector<WindowStats> w[2];
+  long long absorbed[2] = {0, 0};
+  for (int h = 0; h < 2; ++h) {
+    SetupReport rep;
+    System s = build_system(c, rep);
+    s.initialize();
+    KernelStatistics st(cc, s, "", false, 0);
+    st.verify_slots_by_hash = h == 1;
+    run_until(s, 0.07, {&st});
+    w[h] = st.windows();
+    absorbed[h] = s.wet.absorbed;
+  }
+  ASSERT_EQ(w[0].size(), 1u);
+  ASSERT_EQ(w[1].size(), 1u);
+  EXPECT_GT(absorbed[0], 10) << "droplets must come and go during the window";
+  EXPECT_EQ(absorbed[0], absorbed[1]);
+  EXPECT_TRUE(same_bits(w[0][0].transitions, w[1][0].transitions));
+  double collisions = 0;
+  for (std::size_t q = 0; q < 2; ++q) {
+    const auto &a = w[0][0].comp[q], &b = w[1][0].comp[q];
+    for (const auto& [x, y] : {std::pair{&a.collisions, &b.collisions}, std::pair{&a.beta, &b.beta}, std::pair{&a.N_mean, &b.N_mean},
+                               std::pair{&a.NN_mean, &b.NN_mean}, std::pair{&a.speed_hist, &b.speed_hist},
+                               std::pair{&a.bridge_force_mean, &b.bridge_force_mean}})
+      EXPECT_TRUE(same_bits(*x, *y));
+    EXPECT_EQ(a.spray_received, b.spray_received);
+    for (double v : a.collisions) collisions += v;
+  }
+  EXPECT_GT(collisions, 0);
+  std::printf("measured: %lld droplets absorbed, %.0f collisions in the window, the same bits both ways\n", absorbed[0], collisions);
 }

@@ -98,6 +98,9 @@ class KernelStatistics : public dem::StepObserver {
   /// `file` (null: none), under /partitions/NAME (the first definition: at the root).
   KernelStatistics(const CouplingConfig& c, const dem::System& s, std::shared_ptr<KernelFile> file, const std::string& partition);
   ~KernelStatistics() override;
+  /// For verification only: follow the slots through a hash of the old ids at every change, never by the
+  /// walk over both id lists (track); the statistics must be the same bits either way.
+  bool verify_slots_by_hash = false;
   const std::string& partition() const { return name_; }
   std::size_t compartments() const { return nc_; }
   bool wants_contact_events() const override { return true; }
