@@ -313,7 +313,7 @@ void KernelStatistics::track(const System& s) {
   if (ids_.size() == np && std::equal(ids_.begin(), ids_.end(), s.p.id.begin())) return;
   // Where each slot's particle was before (or none: a new particle). Usually the survivors kept their
   // order (a removal compacts in order, an insertion appends a new, larger id): one walk over both id
-  // lists finds them, in O(n) and without hashing (a spray step changes the slots every ~70 steps).
+  // lists finds them, in O(n) and without hashing (during a spray the slots change every ~10-20 steps).
   // After a reordering of the slots the walk fails and a hash of the old ids does it.
   std::vector<std::size_t>& from = from_;
   from.assign(np, std::size_t(-1));

@@ -237,7 +237,8 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     // Each particle keeps the triangles within its radius + one neighbour skin (MeshWall::contacts_cached).
     m.candidate_skin = c.neighbor.skin;
     // The grid lists one particle diameter farther, so that a particle that far from the mesh needs no
-    // query for a while (System::compute_forces, WallSkip; docs/performance.md "Walls and sums").
+    // query for a while (System::compute_forces, WallSkip;
+    // docs/performance.md "Pair sums in the pair pass; mesh queries left out").
     m.candidate_margin = 2 * rmax;
     m.prepare(std::max(rmax + reach, 1e-6));
   }

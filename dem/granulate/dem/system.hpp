@@ -330,11 +330,11 @@ class System {
   std::vector<MeshCandidates> wall_cand_;
   void size_wall_cache();
   /// Per particle and mesh (k * meshes.size() + w), made at the first force pass after each list build and
-  /// renewed at each query: the mesh cannot touch particle k while its radius stays <= r and the mesh
+  /// renewed when the particle's candidates are refreshed (particle_walls): the mesh cannot touch particle k while its radius stays <= r and the mesh
   /// has turned by at most `turn` (rad) from wall_skip_angle_[w]. The list's rebuild rule bounds the lab
   /// move (|x - x_ref| <= skin/2), so a particle with no triangle near needs no query at all until the
   /// next build (a fixed mesh) or until the mesh has turned so far; results never depend on it (the
-  /// queries it saves find nothing). docs/performance.md "Walls: particles away from the meshes".
+  /// queries it saves find nothing). docs/performance.md "Pair sums in the pair pass; mesh queries left out".
   struct WallSkip {
     double turn = -1;  // < 0: query at every step
     double r = 0;

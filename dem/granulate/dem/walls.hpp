@@ -132,7 +132,7 @@ class MeshWall {
   void contacts(int wall, const Vec3& x, double r, WallContactList& out) const;
   /// The same contacts, in the same order, as contacts(): tested only against the particle's candidate
   /// triangles `c`, which are refreshed from the cell grid when the particle (id) has moved (or grown)
-  /// beyond candidate_skin since they were found. Most particles touch no wall and have no candidates: a
+  /// so far that a triangle not held could be in reach (|p - ref| + r > c.clear). Most particles touch no wall and have no candidates: a
   /// step then costs one rotation and one distance test, not a scan of the cell (docs/performance.md).
   /// Returns whether `c` was refreshed.
   bool contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& c, WallContactList& out) const;
