@@ -201,6 +201,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   };
   eval_.resize(nb);
   dload_.resize(nb);
+  dcap_.resize(nb);
   const double cos_theta = std::cos(liq.theta);
   // 1. Per bridge: geometry, capillary force and the viscous dampers. Each bridge reads the particles and
   // writes only itself, so the order is free: in batches of BridgeBatch::kB, the particle pairs gathered
@@ -270,6 +271,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       for (std::size_t q = q0; q < q1; ++q) {
         const BridgeEval& ev = eval_[q];
         dload_[q] = ev.live && ev.d.active ? DamperLoad{ev.d.cn, ev.d.ct} : DamperLoad{0, 0};
+        dcap_[q] = ev.live ? ev.nrm * -ev.fcap : Vec3{};
       }
     }
   }
@@ -279,16 +281,34 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   // +0 to a sum of non-negative terms: the sum is the one that skips it.
   load_n_.resize(np);
   load_t_.resize(np);
+  const bool predict = liq.viscous_predicted;
+  if (predict) {
+    kick_v_.resize(np);
+    kick_w_.resize(np);
+  }
 #pragma omp parallel for schedule(static) if (np >= kMinParallel)
   for (std::size_t k = 0; k < np; ++k) {
     double cn = 0, ct = 0;
+    Vec3 cap{};
     for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) {
-      const DamperLoad& d = dload_[std::size_t(incidence[e] >> 1)];
+      const int code = incidence[e];
+      const DamperLoad& d = dload_[std::size_t(code >> 1)];
       cn += d.cn;
       ct += d.ct;
+      if (code & 1) cap -= dcap_[std::size_t(code >> 1)];
+      else cap += dcap_[std::size_t(code >> 1)];
     }
     load_n_[k] = cn;
     load_t_[k] = ct;
+    if (predict && inc_offset[k + 1] > inc_offset[k]) {
+      // The velocity change the step's other forces (contacts, walls, gravity, the capillary forces) give
+      // from this half-step velocity to the next one (the kick the viscous force acts in, dt). Backward Euler
+      // for the dampers is v' = (v + dt F_other / m) / (1 + a): the damper acts on the velocity predicted
+      // with that kick. On v alone (the form before) a particle pushed steadily through its bridges' liquid
+      // ran (1 + a) times too fast, at any a (docs/wet.md, WetDem.AViscousBridgeStretched...).
+      kick_v_[k] = (p.f[k] + cap) * (dt * p.inv_m[k]);
+      kick_w_[k] = p.t[k] * (dt * p.inv_I[k]);
+    }
   }
   // 3. Per bridge: the force, each damper over 1 + its members' summed loads (wet_terms.hpp bridge_force).
   bres_.resize(nb);
@@ -308,9 +328,14 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       ln += dt * load_n_[j] / p.m[j];
       lt += dt * load_t_[j] / (2.0 / 7.0 * p.m[j]);
     }
-    const wet::BridgeForce F = wet::bridge_force(e.nrm, e.vrel, e.fcap, e.d, ln, lt);
-    if (wet::dampers_stiff(e.d, e.ms, dt)) ++limited;
     const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S), arm_j = b.j >= 0 ? e.nrm * (p.r[std::size_t(b.j)] + 0.5 * e.S) : Vec3{};
+    Vec3 vrel = e.vrel;
+    if (predict && e.d.active) {
+      vrel += kick_v_[i] + cross(kick_w_[i], arm_i);
+      if (b.j >= 0) vrel -= kick_v_[std::size_t(b.j)] + cross(kick_w_[std::size_t(b.j)], arm_j);
+    }
+    const wet::BridgeForce F = wet::bridge_force(e.nrm, vrel, e.fcap, e.d, ln, lt);
+    if (wet::dampers_stiff(e.d, e.ms, dt)) ++limited;
     b.ca = F.ca;
     b.fcap = e.fcap;
     b.fi = F.normal + F.tangential;

@@ -461,6 +461,83 @@ TEST(WetDem, AFilmOnAFileBedAndWallBridgesOff) {
   EXPECT_NE(what.find("particles.from_file[0].liquid"), std::string::npos) << what;
 }
 
+TEST(WetDem, AViscousBridgeStretchedByAConstantPullFollowsTheExactMotionAtALargeStep) {
+  // A wet API hangs from a ceiling by a wall bridge of the 5.547 wt % solution and is pulled off it by
+  // 3 g. Past contact its gap S obeys m S'' = m g - F_cap(S) - c_n(S) S' (SPEC §4: the wall capillary
+  // force, Reynolds' lubrication 6 pi mu R^2 / S): over most of the way overdamped, S' ~ (m g - F_cap) /
+  // c_n. Integrated here by RK4 at 1/200 of the DEM step from the DEM's state at release (an independent
+  // calculation), the times at which S passes 10, 30 and 100 um are compared with the DEM's at a step of
+  // 0.05 Rayleigh times, where c_n dt / m reaches 0.9 near contact. The dampers act on the velocity
+  // predicted with the step's other forces (backward Euler: exact in steady sliding at any step); on the
+  // half-step velocity alone (the form before, measured: below) the motion ran ahead by up to ~(1 + c dt / m).
+  auto run = [](bool predicted) {
+    SceneConfig c = wet_scene(0);
+    c.simulation.gravity = {0, 0, -3 * 9.81};
+    c.liquid->viscous_capillary_number = 0;  // the dampers at every speed (this one creeps at ~0.3 mm/s)
+    WallConfig w;
+    w.name = "ceiling";
+    w.plane = PlaneWallConfig{{0, 0, 0}, {0, 0, -1}};
+    c.walls.push_back(w);
+    add(c, "api", {0, 0, -(2e-3 - 1e-7)}, {}, 5e-6, 0.05547);
+    System s = make(c);
+    s.wet.liq.viscous_predicted = predicted;
+    std::vector<double> t_dem;
+    const double marks[3] = {1e-5, 3e-5, 1e-4};
+    double S0 = -1, v0 = 0, t0 = 0, m = 0, mu = 0, gamma = 0, V = 0;
+    for (long long k = 0; k < 200000 && t_dem.size() < 3; ++k) {
+      s.step();
+      const double S = -s.p.x[0].z - s.p.r[0];
+      if (S0 < 0) {
+        if (s.wet.bridges.size() == 1 && S > 0 && s.p.contacts[0] == 0) {  // released: the bridge alone
+          S0 = S, v0 = -s.p.v[0].z, t0 = s.time, m = s.p.m[0];
+          mu = s.wet.bridges[0].mu, gamma = s.wet.bridges[0].gamma, V = s.wet.bridges[0].volume(s.wet.liq.density);
+        }
+        continue;
+      }
+      EXPECT_EQ(s.wet.bridges.size(), 1u);
+      if (S >= marks[t_dem.size()]) t_dem.push_back(s.time - t0);
+    }
+    EXPECT_EQ(t_dem.size(), 3u);
+    // The same forces in the exact equation of motion.
+    const double R = s.p.r[0], g = 3 * 9.81, ct = std::cos(s.wet.liq.theta), h = s.dt / 200;
+    auto acc = [&](double S, double v) {
+      const double fc = s.wet.liq.wall_rabinovich ? bridge::capillary_pw_rabinovich_cos(R, gamma, ct, V, S)
+                                                   : bridge::capillary_pw_cos(R, gamma, ct, V, S);
+      return g - fc / m - bridge::normal_damping(mu, R, S) * v / m;
+    };
+    std::vector<double> t_ode;
+    double S = S0, v = v0, t = 0;
+    while (t_ode.size() < 3 && t < 1) {
+      const double k1s = v, k1v = acc(S, v);
+      const double k2s = v + 0.5 * h * k1v, k2v = acc(S + 0.5 * h * k1s, k2s);
+      const double k3s = v + 0.5 * h * k2v, k3v = acc(S + 0.5 * h * k2s, k3s);
+      const double k4s = v + h * k3v, k4v = acc(S + h * k3s, k4s);
+      const double Sn = S + h / 6 * (k1s + 2 * k2s + 2 * k3s + k4s);
+      v += h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+      t += h;
+      if (Sn >= marks[t_ode.size()]) t_ode.push_back(t - h * (Sn - marks[t_ode.size()]) / (Sn - S));
+      S = Sn;
+    }
+    std::vector<double> err;
+    for (std::size_t q = 0; q < 3 && q < t_dem.size() && q < t_ode.size(); ++q) err.push_back(t_dem[q] / t_ode[q] - 1);
+    std::printf("measured: %s: released at S %.3e m, dt %.3e s, c_n dt / m there %.2f; S = 10 / 30 / 100 um at %.4e / %.4e / %.4e s "
+                "(exact %.4e / %.4e / %.4e s)\n",
+                predicted ? "dampers on the predicted velocity" : "dampers on the half-step velocity", S0, s.dt,
+                bridge::normal_damping(mu, R, S0) * s.dt / m, t_dem.size() > 0 ? t_dem[0] : -1, t_dem.size() > 1 ? t_dem[1] : -1,
+                t_dem.size() > 2 ? t_dem[2] : -1, t_ode.size() > 0 ? t_ode[0] : -1, t_ode.size() > 1 ? t_ode[1] : -1,
+                t_ode.size() > 2 ? t_ode[2] : -1);
+    return err;
+  };
+  const std::vector<double> now = run(true), before = run(false);
+  ASSERT_EQ(now.size(), 3u);
+  ASSERT_EQ(before.size(), 3u);
+  for (std::size_t q = 0; q < 3; ++q) {
+    std::printf("measured: mark %zu: time error %+.2f %% (predicted), %+.2f %% (half-step)\n", q, 100 * now[q], 100 * before[q]);
+    EXPECT_LT(std::fabs(now[q]), 0.02);
+  }
+  EXPECT_LT(before[0], -0.1);  // the old form ran ahead: the test tells the two apart
+}
+
 // ---- multi-rate stepping (simulation.bulk_steps; docs/performance.md "Multi-rate stepping") ------------
 namespace {
 /// The wet scene at the droplets' reference step 2.70734e-6 s, the bulk at bulk_steps times it.

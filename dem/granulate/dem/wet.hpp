@@ -56,6 +56,10 @@ struct LiquidParams {
   double k_diss = 3.2667;        // dissolution rate constant, 1/s (binder::dissolution_rate_constant)
   double ca_switch = 1e-3;       // capillary number above which viscous forces act
   bool viscous = true;
+  // The dampers act on the relative velocity predicted with the step's other forces (backward Euler,
+  // exact in steady motion at any step: docs/wet.md); false gives the form before, on the half-step
+  // velocity alone (kept for the test that tells the two apart, not a configuration key).
+  bool viscous_predicted = true;
   bool wall_rabinovich = false;  // particle-wall capillary: thesis eq. 11 (false) or Rabinovich
   bool wall_bridges = true;      // particle-wall bridges form (off: pairs only)
   double high_viscosity = 0.02;  // Pa s, diagnostics threshold
@@ -317,6 +321,7 @@ struct WetModel {
     Vec3 fi, ti, tj;
   };
   std::vector<DamperLoad> dload_;
+  std::vector<Vec3> dcap_, kick_v_, kick_w_;
   std::vector<BridgeResult> bres_;
   std::vector<Bridge> formed_;
   bool has_bridge(int a, int c) const;
