@@ -302,10 +302,10 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
     load_t_[k] = ct;
     if (predict && inc_offset[k + 1] > inc_offset[k]) {
       // The velocity change the step's other forces (contacts, walls, gravity, the capillary forces) give
-      // from this half-step velocity to the next one (the kick the viscous force acts in, dt). Backward Euler
-      // for the dampers is v' = (v + dt F_other / m) / (1 + a): the damper acts on the velocity predicted
-      // with that kick. On v alone (the form before) a particle pushed steadily through its bridges' liquid
-      // ran (1 + a) times too fast, at any a (docs/wet.md, WetDem.AViscousBridgeStretched...).
+      // from this half-step velocity to the next one (the kick the viscous force acts in, dt): the dampers'
+      // exact step takes back its share psi(D) of it (wet_terms.hpp bridge_force). Without it (the form
+      // before) a particle pushed steadily through its bridges' liquid ran (1 + D) times too fast, at any D
+      // (docs/wet.md, WetDem.AViscousBridgeStretched...).
       kick_v_[k] = (p.f[k] + cap) * (dt * p.inv_m[k]);
       kick_w_[k] = p.t[k] * (dt * p.inv_I[k]);
     }
@@ -329,12 +329,13 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       lt += dt * load_t_[j] / (2.0 / 7.0 * p.m[j]);
     }
     const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S), arm_j = b.j >= 0 ? e.nrm * (p.r[std::size_t(b.j)] + 0.5 * e.S) : Vec3{};
-    Vec3 vrel = e.vrel;
+    Vec3 kick{};
     if (predict && e.d.active) {
-      vrel += kick_v_[i] + cross(kick_w_[i], arm_i);
-      if (b.j >= 0) vrel -= kick_v_[std::size_t(b.j)] + cross(kick_w_[std::size_t(b.j)], arm_j);
+      kick = kick_v_[i] + cross(kick_w_[i], arm_i);
+      if (b.j >= 0) kick -= kick_v_[std::size_t(b.j)] + cross(kick_w_[std::size_t(b.j)], arm_j);
     }
-    const wet::BridgeForce F = wet::bridge_force(e.nrm, vrel, e.fcap, e.d, ln, lt);
+    const wet::BridgeForce F = predict ? wet::bridge_force(e.nrm, e.vrel, kick, e.fcap, e.d, ln, lt)
+                                       : wet::bridge_force_half_step(e.nrm, e.vrel, e.fcap, e.d, ln, lt);
     if (wet::dampers_stiff(e.d, e.ms, dt)) ++limited;
     b.ca = F.ca;
     b.fcap = e.fcap;

@@ -467,9 +467,10 @@ TEST(WetDem, AViscousBridgeStretchedByAConstantPullFollowsTheExactMotionAtALarge
   // force, Reynolds' lubrication 6 pi mu R^2 / S): over most of the way overdamped, S' ~ (m g - F_cap) /
   // c_n. Integrated here by RK4 at 1/200 of the DEM step from the DEM's state at release (an independent
   // calculation), the times at which S passes 10, 30 and 100 um are compared with the DEM's at a step of
-  // 0.05 Rayleigh times, where c_n dt / m reaches 0.9 near contact. The dampers act on the velocity
-  // predicted with the step's other forces (backward Euler: exact in steady sliding at any step); on the
-  // half-step velocity alone (the form before, measured: below) the motion ran ahead by up to ~(1 + c dt / m).
+  // 0.05 Rayleigh times, where c_n dt / m reaches 0.9 near contact. The dampers take their exact step
+  // under the step's other forces (wet_terms.hpp bridge_force: exact in steady motion at any step); with
+  // backward Euler on the half-step velocity alone (the form before, measured: below) the motion ran ahead
+  // by up to ~(1 + c dt / m).
   auto run = [](bool predicted) {
     SceneConfig c = wet_scene(0);
     c.simulation.gravity = {0, 0, -3 * 9.81};
@@ -522,7 +523,7 @@ TEST(WetDem, AViscousBridgeStretchedByAConstantPullFollowsTheExactMotionAtALarge
     for (std::size_t q = 0; q < 3 && q < t_dem.size() && q < t_ode.size(); ++q) err.push_back(t_dem[q] / t_ode[q] - 1);
     std::printf("measured: %s: released at S %.3e m, dt %.3e s, c_n dt / m there %.2f; S = 10 / 30 / 100 um at %.4e / %.4e / %.4e s "
                 "(exact %.4e / %.4e / %.4e s)\n",
-                predicted ? "dampers on the predicted velocity" : "dampers on the half-step velocity", S0, s.dt,
+                predicted ? "dampers' exact step" : "backward Euler on the half-step velocity", S0, s.dt,
                 bridge::normal_damping(mu, R, S0) * s.dt / m, t_dem.size() > 0 ? t_dem[0] : -1, t_dem.size() > 1 ? t_dem[1] : -1,
                 t_dem.size() > 2 ? t_dem[2] : -1, t_ode.size() > 0 ? t_ode[0] : -1, t_ode.size() > 1 ? t_ode[1] : -1,
                 t_ode.size() > 2 ? t_ode[2] : -1);
@@ -532,10 +533,47 @@ TEST(WetDem, AViscousBridgeStretchedByAConstantPullFollowsTheExactMotionAtALarge
   ASSERT_EQ(now.size(), 3u);
   ASSERT_EQ(before.size(), 3u);
   for (std::size_t q = 0; q < 3; ++q) {
-    std::printf("measured: mark %zu: time error %+.2f %% (predicted), %+.2f %% (half-step)\n", q, 100 * now[q], 100 * before[q]);
+    std::printf("measured: mark %zu: time error %+.2f %% (exact step), %+.2f %% (half-step backward Euler)\n", q, 100 * now[q], 100 * before[q]);
     EXPECT_LT(std::fabs(now[q]), 0.02);
   }
   EXPECT_LT(before[0], -0.1);  // the old form ran ahead: the test tells the two apart
+}
+
+TEST(WetDem, AViscousImpactConvergesFasterWithTheDampersExactStep) {
+  // Two APIs with a film of the 5.547 wt % solution (bench/compare-liggghts.sh's wet film) meet head-on at
+  // 1 m/s. At contact the bridge forms and its lubrication (c_n at S_min = 0.94 kg/s on m* = 2.6e-5 kg)
+  // stops them within ~m*/c = 28 us, ten steps at the reference step: the deepest overlap depends on how
+  // the step resolves that stop. Against its limit (Richardson from steps of 1/32 and 1/16 of the
+  // reference, where the overlap converges at first order: measured 2.6325e-5 and 2.6363e-5 m), the
+  // dampers' exact step has under 0.7 x the error of backward Euler on the half-step velocity at 4, 2 and 1
+  // times the reference step; what remains is mostly the bridge's start, a step after the contact's.
+  auto deepest = [](double fraction, bool exact) {
+    SceneConfig c = wet_scene(0);
+    c.liquid->viscous_capillary_number = 0;
+    add(c, "api", {0, 0, 0}, {0.5, 0, 0}, 3.351032164e-07, 0.05547);
+    add(c, "api", {4.01e-3, 0, 0}, {-0.5, 0, 0}, 3.351032164e-07, 0.05547);
+    System s = make(c, fraction);
+    s.wet.liq.viscous_predicted = exact;
+    double worst = 0;
+    while (s.time < 1e-3) {
+      s.step();
+      worst = std::max(worst, 4e-3 - (s.p.x[1].x - s.p.x[0].x));
+    }
+    EXPECT_EQ(s.wet.bridges.size(), 1u);
+    return worst;
+  };
+  const double limit = 2 * deepest(0.0003125, true) - deepest(0.000625, true);
+  double previous = 1e300;
+  for (double f : {0.04, 0.02, 0.01}) {  // 4, 2 and 1 x the reference step (2.7e-6 s at 0.01)
+    const double e_exact = deepest(f, true) / limit - 1, e_half = deepest(f, false) / limit - 1;
+    std::printf("measured: step %.2f Rayleigh times: deepest overlap %+.2f %% (exact step), %+.2f %% (half-step backward Euler) "
+                "of the limit %.5e m\n", f, 100 * e_exact, 100 * e_half, limit);
+    EXPECT_GT(e_exact, 0) << f;  // (both overshoot: the bridge acts from the step after contact)
+    EXPECT_LT(e_exact, 0.7 * e_half) << f;
+    EXPECT_LT(e_exact, previous) << f;
+    previous = e_exact;
+  }
+  EXPECT_LT(previous, 0.08);
 }
 
 // ---- multi-rate stepping (simulation.bulk_steps; docs/performance.md "Multi-rate stepping") ------------

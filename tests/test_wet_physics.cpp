@@ -127,18 +127,37 @@ TEST(Bridge, VolumeRuptureAndForcesMatchHandValues) {
   EXPECT_NEAR(c, 6 * M_PI * 0.59 * 1e-6 / 1e-6, 1e-12 * c);
 }
 
-TEST(WetTerms, ImplicitDamperIsBackwardEulerAndTheBridgeForceSplitsAsStated) {
-  // Backward Euler on m dv/dt = -c v: v' = v / (1 + c dt / m). An explicit step with the effective
-  // coefficient gives exactly that, for soft and for stiff dampers (c dt / m = 1e-6 ... 1e3).
+TEST(WetTerms, TheDampersStepIsExactUnderConstantForcesAndTheBridgeForceSplitsAsStated) {
+  // m dv/dt = F - c v over a step dt: v' = v e^{-a} + (F / c)(1 - e^{-a}), a = c dt / m. An explicit kick
+  // with the damper's force -c (phi(a) v + psi(a) dt F / m) gives exactly that, for soft and for stiff
+  // dampers (a = 1e-6 ... 1e3), with and without the other force; the factors against their series.
   const double m = 2.6e-5, dt = 2.7e-6, v = 0.3;
-  for (double ratio : {1e-6, 1e-2, 1.0, 1e3}) {
+  for (double ratio : {1e-6, 1e-2, 0.3, 1.0, 1e3}) {
     const double c = ratio * m / dt, ce = wt::implicit_damping(c, m, dt);
-    EXPECT_NEAR(v - ce * v * dt / m, v / (1 + ratio), 1e-15);
+    EXPECT_NEAR(v - ce * v * dt / m, v * std::exp(-ratio), 1e-15);
     EXPECT_LE(ce, c);
-    EXPECT_LT(ce * dt / m, 1.0);  // never reverses the relative velocity, whatever c
+    EXPECT_LE(ce * dt / m, 1.0 + 1e-15);  // never reverses the relative velocity, whatever c (1 - e^-a)
+    for (double F : {-2e-3, 5e-4}) {
+      const double Fd = -c * (wt::damper_decay(ratio) * v + wt::damper_kick(ratio) * dt * F / m);
+      const double exact = v * std::exp(-ratio) + F / c * -std::expm1(-ratio);
+      EXPECT_NEAR(v + dt * (F + Fd) / m, exact, 1e-14 * (std::fabs(exact) + std::fabs(v))) << ratio << " " << F;
+    }
   }
-  EXPECT_NEAR(wt::implicit_damping(1e-6 * m / dt, m, dt) / (1e-6 * m / dt), 1 - 1e-6 + 1e-12, 1e-15);  // soft: c (1 - x + x^2)
-  EXPECT_NEAR(wt::implicit_damping(1e9, m, dt), m / dt, 1e-6 * m / dt);                          // stiff: m / dt
+  // The factors against their full series, phi = sum (-D)^k / (k + 1)!, psi = sum (-D)^k / (k + 2)! (20
+  // terms: converged to round-off for D <= 1), on both sides of the switches to the short forms.
+  for (double D : {0.0, 1e-9, 1e-4, 9.99e-3, 1.001e-2, 0.0999, 0.1001, 0.5, 1.0}) {
+    double phi = 0, psi = 0, term = 1;  // term = (-D)^k / (k + 1)!
+    for (int k = 0; k < 20; ++k) {
+      phi += term;
+      psi += term / (k + 2);
+      term *= -D / (k + 2);
+    }
+    EXPECT_NEAR(wt::damper_decay(D), phi, 1e-15) << D;
+    EXPECT_NEAR(wt::damper_kick(D), psi, 3e-15) << D;
+  }
+  EXPECT_NEAR(wt::damper_decay(1e3), 1e-3, 1e-18);  // stiff: 1 / D
+  EXPECT_NEAR(wt::damper_kick(1e3), 1e-3 - 1e-6, 1e-18);
+  EXPECT_NEAR(wt::implicit_damping(1e9, m, dt), m / dt, 1e-6 * m / dt);  // stiff: m / dt
   // Bridge force: capillary only below the switch; above it the normal part adds -c_n' v_n and the
   // tangential part is -c_t' v_t (on 2/7 m*), perpendicular to the normal.
   const Vec3 n{0, 0, 1}, vrel{0.05, 0.0, -0.2};
@@ -165,11 +184,11 @@ TEST(WetTerms, ImplicitDamperIsBackwardEulerAndTheBridgeForceSplitsAsStated) {
 TEST(WetTerms, ManyBridgesAtALargeStepDecayWithTheSummedDamping) {
   // A particle held by k bridges (partners fixed: walls), and a free cluster of equal particles all bridged
   // to each other, at a step where each damper alone has a = c dt / m = 23 (the worst case at a
-  // 20x step). With each bridge's implicit denominator from its own pair (1 + a) the dampers act together
-  // like one Jacobi step: v' = v (1 - k a / (1 + a)), unstable once k a / (1 + a) > 2 (k = 3 here). With
-  // the members' summed loads (WetModel::bridge_forces) every velocity update is a contraction: the star's
-  // v' = v / (1 + k a) exactly (backward Euler of its summed damper), and a bridged cluster's kinetic
-  // energy never grows.
+  // 20x step). With each bridge's factor from its own pair's load the dampers act together like one
+  // Jacobi step: v' = v (1 - k a phi(a)) = v (1 - k (1 - e^{-a})), unstable once that passes -1 (k = 3
+  // here). With the members' summed loads (WetModel::bridge_forces) every velocity update is a
+  // contraction: the star's v' = v e^{-k a} exactly (its summed damper's exact decay), and a bridged
+  // cluster's kinetic energy never grows.
   const double m = 2.6e-5, dt = 5.4e-5, a = 23, c = a * m / dt;
   const Vec3 n{0, 0, 1};
   wt::BridgeDampers d;
@@ -180,22 +199,22 @@ TEST(WetTerms, ManyBridgesAtALargeStepDecayWithTheSummedDamping) {
     for (int s = 0; s < steps; ++s) {
       const double load = summed ? k * c * dt / m : c * dt / m;
       double F = 0;
-      for (int b = 0; b < k; ++b) F += wt::bridge_force(n, Vec3{0, 0, v}, 0.0, d, load, 0.0).normal.z;
+      for (int b = 0; b < k; ++b) F += wt::bridge_force(n, Vec3{0, 0, v}, Vec3{}, 0.0, d, load, 0.0).normal.z;
       v += dt * F / m;
     }
     return v;
   };
   for (int k : {1, 2, 3, 6, 12}) {
     const double v1 = star(k, true, 1);
-    EXPECT_NEAR(v1, 0.1 / (1 + k * a), 1e-15) << k;
+    EXPECT_NEAR(v1, 0.1 * std::exp(-k * a), 1e-15) << k;
     EXPECT_LT(std::fabs(star(k, true, 50)), 1e-12) << k;
   }
-  EXPECT_NEAR(star(1, false, 1), 0.1 / (1 + a), 1e-15);   // one bridge: the pair's form is exact
-  EXPECT_GT(std::fabs(star(3, false, 50)), 1.0);          // pair loads, 3 bridges: 1 - 3 a/(1 + a) = -1.875
-  EXPECT_GT(std::fabs(star(6, false, 20)), 1e6);          // 6 bridges: -4.75 per step
+  EXPECT_NEAR(star(1, false, 1), 0.1 * std::exp(-a), 1e-15);  // one bridge: the pair's form is exact
+  EXPECT_GT(std::fabs(star(3, false, 50)), 1.0);          // pair loads, 3 bridges: 1 - 3 (1 - e^-a) = -2
+  EXPECT_GT(std::fabs(star(6, false, 20)), 1e6);          // 6 bridges: -5 per step
   // A cluster of 7 particles each bridged to the other 6 (velocities along the common normal, zero mean):
-  // with pair loads a velocity mode changes by 1 - 7 a / (1 + 2a) = -2.4 per step; with summed loads by at
-  // least 1 - 7 / 12 > 0.
+  // with pair loads a velocity mode changes by 1 - 7 a phi(2a) = -2.5 per step; with summed loads by
+  // 1 - 7 a phi(12 a) > 1 - 7 / 12 > 0.
   auto cluster = [&](bool summed) {
     const int N = 7;
     std::vector<double> v{0.1, -0.05, 0.02, -0.08, 0.06, -0.03, -0.02};
@@ -207,7 +226,7 @@ TEST(WetTerms, ManyBridgesAtALargeStepDecayWithTheSummedDamping) {
       for (int i = 0; i < N; ++i)
         for (int j = i + 1; j < N; ++j) {
           const double l = summed ? 2 * load_one : c * dt / (m / 2);
-          const double f = wt::bridge_force(n, Vec3{0, 0, v[i] - v[j]}, 0.0, d, l, 0.0).normal.z;
+          const double f = wt::bridge_force(n, Vec3{0, 0, v[i] - v[j]}, Vec3{}, 0.0, d, l, 0.0).normal.z;
           F[i] += f;
           F[j] -= f;
         }
@@ -221,7 +240,7 @@ TEST(WetTerms, ManyBridgesAtALargeStepDecayWithTheSummedDamping) {
     return worst;
   };
   const double grow_summed = cluster(true), grow_pair = cluster(false);
-  std::printf("measured: a = 23: star of 6 bridges, summed loads: v x %.3e per step (1/(1 + 6a)); pair loads: x %.2f; cluster of 7, "
+  std::printf("measured: a = 23: star of 6 bridges, summed loads: v x %.3e per step (e^-6a); pair loads: x %.2f; cluster of 7, "
               "largest kinetic energy over 60 steps: %.3g (summed) against %.3g (pair) of the start\n",
               star(6, true, 1) / 0.1, star(6, false, 1) / 0.1, grow_summed, grow_pair);
   EXPECT_LE(grow_summed, 1.0);

@@ -56,9 +56,9 @@ struct LiquidParams {
   double k_diss = 3.2667;        // dissolution rate constant, 1/s (binder::dissolution_rate_constant)
   double ca_switch = 1e-3;       // capillary number above which viscous forces act
   bool viscous = true;
-  // The dampers act on the relative velocity predicted with the step's other forces (backward Euler,
-  // exact in steady motion at any step: docs/wet.md); false gives the form before, on the half-step
-  // velocity alone (kept for the test that tells the two apart, not a configuration key).
+  // The dampers' exact step under the step's other forces (wet_terms.hpp bridge_force: docs/wet.md); false
+  // gives the form before, backward Euler on the half-step velocity alone (kept for the test that tells
+  // the two apart, not a configuration key).
   bool viscous_predicted = true;
   bool wall_rabinovich = false;  // particle-wall capillary: thesis eq. 11 (false) or Rabinovich
   bool wall_bridges = true;      // particle-wall bridges form (off: pairs only)

@@ -22,11 +22,33 @@ inline double concentration(double w, double b) { return w + b > 0 ? b / (w + b)
 /// Radius of a sphere of this mass and density (shrinking droplets and binder), m.
 inline double sphere_radius(double mass, double density) { return std::cbrt(3 * mass / (4 * M_PI * density)); }
 
-/// Effective coefficient of a linear damper c (kg/s) acting on the reduced mass m* (kg) over a step dt,
-/// treated implicitly in the relative velocity: backward Euler on m* dv/dt = -c v gives v' = v / (1 + c dt /
-/// m*), the same as an explicit step with c / (1 + c dt / m*). Stable for any c, equal to c where the
-/// explicit step is accurate (c dt << m*), and bounded by m* / dt where the damper is stiff.
-inline double implicit_damping(double c, double reduced_mass, double dt) { return c / (1 + c * dt / reduced_mass); }
+/// The damper's step factors (docs/wet.md "The damper's step"). Over a step dt, a linear damper c on a
+/// mass m moving under other forces F that hold during the step obeys m dv/dt = F - c v, exactly:
+/// v' = v e^{-D} + (F / c)(1 - e^{-D}), D = c dt / m (the load). As the force of an explicit kick, v' = v + dt
+/// (F + F_d) / m, that is F_d = -c (phi(D) v + psi(D) dt F / m) with
+///   phi(D) = (1 - e^{-D}) / D      (the decay of the velocity the particle has),
+///   psi(D) = (1 - phi(D)) / D      (the share of the step's kick the damper takes back).
+/// Both fall from 1 and 1/2 at D = 0 to 1/D and 1/D at D >> 1, so the damper never reverses a velocity and
+/// stays stable for any c and dt (with the summed loads of several bridges too: WetModel::bridge_forces).
+/// Backward Euler (1 / (1 + D) for both, the form before 2026-12-21) is first order: a viscous bridged
+/// impact overlapped 9 % too far at the reference step, against 4 % with these (docs/wet.md).
+inline double damper_decay(double D) { return D < 1e-8 ? 1 - 0.5 * D : -std::expm1(-D) / D; }
+inline double damper_kick(double D) {
+  // (1 - phi) / D loses its digits for small D: there the series sum_k (-D)^k / (k + 2)!, 10 terms (for
+  // D < 0.1 the rest is below D^10 / 12! < 3e-19).
+  if (D < 0.1) {
+    double sum = 0;
+    for (int k = 9; k >= 0; --k) sum = 1.0 / double(k + 2) * (1 - D * sum);  // Horner: 1/2! (1 - D/3 (1 - D/4 (...)))
+    return sum;
+  }
+  return (1 - damper_decay(D)) / D;
+}
+
+/// Effective coefficient of a linear damper c (kg/s) on the reduced mass m* (kg) over a step dt, for a
+/// velocity v that no other force changes: c phi(c dt / m*), so that the explicit step gives the exact
+/// decay v' = v e^{-c dt / m*}. Stable for any c, equal to c where the explicit step is accurate
+/// (c dt << m*), and bounded by m* / dt where the damper is stiff.
+inline double implicit_damping(double c, double reduced_mass, double dt) { return c * damper_decay(c * dt / reduced_mass); }
 
 /// Force of one bridge on its first member, from the geometry of the last evaluation (SPEC §4).
 struct BridgeForce {
@@ -64,14 +86,36 @@ inline BridgeDampers bridge_dampers(const Vec3& vrel, double S, double mu, doubl
 /// or c_t dt > 2/7 m*): where the implicit form matters (counted as viscous_implicit_limited).
 inline bool dampers_stiff(const BridgeDampers& d, double ms, double dt) { return d.cn * dt > ms || d.ct * dt > 2.0 / 7.0 * ms; }
 
-/// The bridge force with the dampers' implicit denominators given: c_n / (1 + load_n), c_t / (1 + load_t).
-/// For an isolated pair load = c dt / m* (tangentially on 2/7 m*), implicit_damping's form. A particle
-/// with k bridges needs the sum of its bridges' dampers there (load_n = dt (C_i / m_i + C_j / m_j), C_i
-/// the summed c_n of i's bridges, and so tangentially with 2/7 of the masses): evaluated per bridge with
-/// the pair's load only, the dampers act together like one Jacobi step and overshoot (unstable for
-/// k a / (1 + a) > 2, a = c dt / m*); with the summed loads each particle's velocity update is bounded
-/// by a backward-Euler step of its own summed damper (WetTerms.ManyBridgesAtALargeStepDecayWithTheSummedDamping).
-inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, double fcap, const BridgeDampers& d, double load_n, double load_t) {
+/// The bridge force with the dampers' loads given: D_n = load_n, D_t = load_t. vrel: the relative velocity
+/// of the surface points now; kick: the change the step's other forces (contacts, walls, gravity, capillary
+/// forces; WetModel::bridge_forces) give it over the kick dt. Each damper acts as
+/// -c (phi(D) v + psi(D) kick) (damper_decay, damper_kick): for an isolated pair D = c dt / m*
+/// (tangentially on 2/7 m*), the exact step of the damper under constant other forces. A particle with k
+/// bridges needs the sum of its bridges' dampers there (load_n = dt (C_i / m_i + C_j / m_j), C_i the summed
+/// c_n of i's bridges, and so tangentially with 2/7 of the masses): evaluated per bridge with the pair's
+/// load only, the dampers act together like one Jacobi step and overshoot (unstable for k a phi(a) > 2,
+/// a = c dt / m*); with the summed loads a particle held by k fixed partners gets its summed damper's exact
+/// step, and every velocity update is a contraction (WetTerms.ManyBridgesAtALargeStepDecayWithTheSummedDamping).
+inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, const Vec3& kick, double fcap, const BridgeDampers& d,
+                                double load_n, double load_t) {
+  BridgeForce out;
+  out.normal = n * -fcap;
+  out.ca = d.ca;
+  if (d.active) {
+    const double vn = dot(vrel, n), kn = dot(kick, n);
+    const Vec3 vt = vrel - n * vn, kt = kick - n * kn;
+    out.normal -= n * (d.cn * (damper_decay(load_n) * vn + damper_kick(load_n) * kn));
+    out.tangential = (vt * damper_decay(load_t) + kt * damper_kick(load_t)) * -d.ct;
+    out.viscous = true;
+  }
+  return out;
+}
+
+/// The form before 2026-12-21 (kept for the test that compares the two, WetDem.AViscousBridgeStretched...):
+/// backward Euler's 1 / (1 + load) on the velocity now, without the step's kick. Stable, but a particle
+/// pushed steadily through its bridges' liquid moved (1 + load) times too fast.
+inline BridgeForce bridge_force_half_step(const Vec3& n, const Vec3& vrel, double fcap, const BridgeDampers& d, double load_n,
+                                          double load_t) {
   BridgeForce out;
   out.normal = n * -fcap;
   out.ca = d.ca;
@@ -85,12 +129,12 @@ inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, double fcap, co
   return out;
 }
 
-/// One isolated bridge (its partner carries no other bridge): the loads of that pair alone.
+/// One isolated bridge (its partner carries no other bridge), no other force on the pair in the step.
 inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, double S, double fcap, double mu, double gamma, double Rs,
                                 double ms, double dt, bool viscous, double ca_switch) {
   const BridgeDampers d = bridge_dampers(vrel, S, mu, gamma, Rs, viscous, ca_switch);
   const double mt = 2.0 / 7.0 * ms;
-  BridgeForce out = bridge_force(n, vrel, fcap, d, d.cn * dt / ms, d.ct * dt / mt);
+  BridgeForce out = bridge_force(n, vrel, Vec3{}, fcap, d, d.cn * dt / ms, d.ct * dt / mt);
   out.stiff = dampers_stiff(d, ms, dt);
   return out;
 }
