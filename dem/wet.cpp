@@ -201,7 +201,6 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   };
   eval_.resize(nb);
   dload_.resize(nb);
-  dcap_.resize(nb);
   const double cos_theta = std::cos(liq.theta);
   // 1. Per bridge: geometry, capillary force and the viscous dampers. Each bridge reads the particles and
   // writes only itself, so the order is free: in batches of BridgeBatch::kB, the particle pairs gathered
@@ -270,8 +269,8 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       // (16 B a bridge instead of its evaluation's ~120: with thousands of bridges it stays in cache).
       for (std::size_t q = q0; q < q1; ++q) {
         const BridgeEval& ev = eval_[q];
-        dload_[q] = ev.live && ev.d.active ? DamperLoad{ev.d.cn, ev.d.ct} : DamperLoad{0, 0};
-        dcap_[q] = ev.live ? ev.nrm * -ev.fcap : Vec3{};
+        dload_[q] = DamperLoad{ev.live && ev.d.active ? ev.d.cn : 0.0, ev.live && ev.d.active ? ev.d.ct : 0.0,
+                               ev.live ? ev.nrm * -ev.fcap : Vec3{}};
       }
     }
   }
@@ -283,8 +282,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   load_t_.resize(np);
   const bool predict = liq.viscous_predicted;
   if (predict) {
-    kick_v_.resize(np);
-    kick_w_.resize(np);
+    kick_.resize(np);
   }
 #pragma omp parallel for schedule(static) if (np >= kMinParallel)
   for (std::size_t k = 0; k < np; ++k) {
@@ -295,8 +293,8 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       const DamperLoad& d = dload_[std::size_t(code >> 1)];
       cn += d.cn;
       ct += d.ct;
-      if (code & 1) cap -= dcap_[std::size_t(code >> 1)];
-      else cap += dcap_[std::size_t(code >> 1)];
+      if (code & 1) cap -= d.cap;
+      else cap += d.cap;
     }
     load_n_[k] = cn;
     load_t_[k] = ct;
@@ -306,8 +304,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       // exact step takes back its share psi(D) of it (wet_terms.hpp bridge_force). Without it (the form
       // before) a particle pushed steadily through its bridges' liquid ran (1 + D) times too fast, at any D
       // (docs/wet.md, WetDem.AViscousBridgeStretched...).
-      kick_v_[k] = (p.f[k] + cap) * (dt * p.inv_m[k]);
-      kick_w_[k] = p.t[k] * (dt * p.inv_I[k]);
+      kick_[k] = Kick{(p.f[k] + cap) * (dt * p.inv_m[k]), p.t[k] * (dt * p.inv_I[k])};
     }
   }
   // 3. Per bridge: the force, each damper over 1 + its members' summed loads (wet_terms.hpp bridge_force).
@@ -331,8 +328,12 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
     const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S), arm_j = b.j >= 0 ? e.nrm * (p.r[std::size_t(b.j)] + 0.5 * e.S) : Vec3{};
     Vec3 kick{};
     if (predict && e.d.active) {
-      kick = kick_v_[i] + cross(kick_w_[i], arm_i);
-      if (b.j >= 0) kick -= kick_v_[std::size_t(b.j)] + cross(kick_w_[std::size_t(b.j)], arm_j);
+      const Kick& ki = kick_[i];
+      kick = ki.v + cross(ki.w, arm_i);
+      if (b.j >= 0) {
+        const Kick& kj = kick_[std::size_t(b.j)];
+        kick -= kj.v + cross(kj.w, arm_j);
+      }
     }
     const wet::BridgeForce F = predict ? wet::bridge_force(e.nrm, e.vrel, kick, e.fcap, e.d, ln, lt)
                                        : wet::bridge_force_half_step(e.nrm, e.vrel, e.fcap, e.d, ln, lt);

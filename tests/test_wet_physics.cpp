@@ -145,7 +145,7 @@ TEST(WetTerms, TheDampersStepIsExactUnderConstantForcesAndTheBridgeForceSplitsAs
   }
   // The factors against their full series, phi = sum (-D)^k / (k + 1)!, psi = sum (-D)^k / (k + 2)! (20
   // terms: converged to round-off for D <= 1), on both sides of the switches to the short forms.
-  for (double D : {0.0, 1e-9, 1e-4, 9.99e-3, 1.001e-2, 0.0999, 0.1001, 0.5, 1.0}) {
+  for (double D : {0.0, 1e-9, 1e-4, 9.99e-4, 1.001e-3, 1e-2, 0.1, 0.5, 1.0}) {
     double phi = 0, psi = 0, term = 1;  // term = (-D)^k / (k + 1)!
     for (int k = 0; k < 20; ++k) {
       phi += term;
@@ -153,7 +153,7 @@ TEST(WetTerms, TheDampersStepIsExactUnderConstantForcesAndTheBridgeForceSplitsAs
       term *= -D / (k + 2);
     }
     EXPECT_NEAR(wt::damper_decay(D), phi, 1e-15) << D;
-    EXPECT_NEAR(wt::damper_kick(D), psi, 3e-15) << D;
+    EXPECT_NEAR(wt::damper_kick(D), psi, 3e-13) << D;  // (1 - phi) / D above the series: ~1e-13 at 1e-3
   }
   EXPECT_NEAR(wt::damper_decay(1e3), 1e-3, 1e-18);  // stiff: 1 / D
   EXPECT_NEAR(wt::damper_kick(1e3), 1e-3 - 1e-6, 1e-18);

@@ -313,15 +313,21 @@ struct WetModel {
   std::vector<BridgeEval> eval_;
   std::vector<double> load_n_, load_t_;
   // Dense copies, per bridge, of what bridge_forces gathers per particle: the acting dampers (0 for a
-  // bridge that does not act) and the force and torques (fi, ti, tj of Bridge).
+  // bridge that does not act) with the capillary force on the first member (0 likewise), and the force and
+  // torques (fi, ti, tj of Bridge); per particle, the step's kick from its other forces (velocity and spin
+  // change, side by side: pass 3 reads both of a member at once).
   struct DamperLoad {
     double cn, ct;
+    Vec3 cap;
   };
   struct BridgeResult {
     Vec3 fi, ti, tj;
   };
+  struct Kick {
+    Vec3 v, w;
+  };
   std::vector<DamperLoad> dload_;
-  std::vector<Vec3> dcap_, kick_v_, kick_w_;
+  std::vector<Kick> kick_;
   std::vector<BridgeResult> bres_;
   std::vector<Bridge> formed_;
   bool has_bridge(int a, int c) const;

@@ -30,19 +30,43 @@ inline double sphere_radius(double mass, double density) { return std::cbrt(3 * 
 ///   psi(D) = (1 - phi(D)) / D      (the share of the step's kick the damper takes back).
 /// Both fall from 1 and 1/2 at D = 0 to 1/D and 1/D at D >> 1, so the damper never reverses a velocity and
 /// stays stable for any c and dt (with the summed loads of several bridges too: WetModel::bridge_forces).
-/// Backward Euler (1 / (1 + D) for both, the form before 2026-12-21) is first order: a viscous bridged
-/// impact overlapped 9 % too far at the reference step, against 4 % with these (docs/wet.md).
-inline double damper_decay(double D) { return D < 1e-8 ? 1 - 0.5 * D : -std::expm1(-D) / D; }
-inline double damper_kick(double D) {
-  // (1 - phi) / D loses its digits for small D: there the series sum_k (-D)^k / (k + 2)!, 10 terms (for
-  // D < 0.1 the rest is below D^10 / 12! < 3e-19).
+/// Backward Euler on the velocity now (1 / (1 + D), no kick: the form before 2026-12-21) let a particle
+/// pushed steadily through bridge liquid move (1 + D) times too fast, and a viscous bridged impact overlapped
+/// 10.9 % too deep at the reference step, against 6.95 % with these (docs/wet.md "The damper's step").
+/// Below D = 0.1 (the tangential dampers, and the normal ones of thin liquids, wide gaps or small steps)
+/// both come from their series phi = sum_k (-D)^k / (k + 1)!, psi = sum_k (-D)^k / (k + 2)!: 5 terms below
+/// D = 1e-3 (the rest below D^5 / 6! < 2e-18), 12 below 0.1 (D^12 / 13! < 2e-22); above, from exp (psi's
+/// 1 - phi >= 0.048 there: no digits lost). This runs for both dampers of every viscous bridge at every step.
+struct DamperFactors {
+  double decay, kick;  // phi(D), psi(D)
+};
+inline DamperFactors damper_factors(double D) {
+  if (D < 1e-3)
+    return {1 - D * (1.0 / 2 - D * (1.0 / 6 - D * (1.0 / 24 - D * (1.0 / 120)))),
+            1.0 / 2 - D * (1.0 / 6 - D * (1.0 / 24 - D * (1.0 / 120 - D * (1.0 / 720))))};
   if (D < 0.1) {
-    double sum = 0;
-    for (int k = 9; k >= 0; --k) sum = 1.0 / double(k + 2) * (1 - D * sum);  // Horner: 1/2! (1 - D/3 (1 - D/4 (...)))
-    return sum;
+    // sum_{k<12} c_k x^k, x = -D, by Estrin's scheme (pairs, then x^2, x^4, x^8): a dependency chain of ~6
+    // operations instead of Horner's 12 (the chain, not the operation count, set the cost measured here).
+    // c_k = 1 / (k + 1)! for phi, 1 / (k + 2)! for psi.
+    const double x = -D, x2 = x * x, x4 = x2 * x2, x8 = x4 * x4;
+    auto estrin = [&](const double (&c)[12]) {
+      const double q0 = (c[0] + c[1] * x) + (c[2] + c[3] * x) * x2, q1 = (c[4] + c[5] * x) + (c[6] + c[7] * x) * x2,
+                   q2 = (c[8] + c[9] * x) + (c[10] + c[11] * x) * x2;
+      return q0 + q1 * x4 + q2 * x8;
+    };
+    static constexpr double c_phi[12] = {1.0, 0.5, 0.16666666666666666, 0.041666666666666664,
+                                        0.008333333333333333, 0.001388888888888889, 0.0001984126984126984, 2.48015873015873e-05,
+                                        2.7557319223985893e-06, 2.755731922398589e-07, 2.505210838544172e-08, 2.08767569878681e-09};
+    static constexpr double c_psi[12] = {0.5, 0.16666666666666666, 0.041666666666666664, 0.008333333333333333,
+                                        0.001388888888888889, 0.0001984126984126984, 2.48015873015873e-05, 2.7557319223985893e-06,
+                                        2.755731922398589e-07, 2.505210838544172e-08, 2.08767569878681e-09, 1.6059043836821613e-10};
+    return {estrin(c_phi), estrin(c_psi)};
   }
-  return (1 - damper_decay(D)) / D;
+  const double inv = 1 / D, phi = (1 - std::exp(-D)) * inv;
+  return {phi, (1 - phi) * inv};
 }
+inline double damper_decay(double D) { return damper_factors(D).decay; }
+inline double damper_kick(double D) { return damper_factors(D).kick; }
 
 /// Effective coefficient of a linear damper c (kg/s) on the reduced mass m* (kg) over a step dt, for a
 /// velocity v that no other force changes: c phi(c dt / m*), so that the explicit step gives the exact
@@ -104,8 +128,9 @@ inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, const Vec3& kic
   if (d.active) {
     const double vn = dot(vrel, n), kn = dot(kick, n);
     const Vec3 vt = vrel - n * vn, kt = kick - n * kn;
-    out.normal -= n * (d.cn * (damper_decay(load_n) * vn + damper_kick(load_n) * kn));
-    out.tangential = (vt * damper_decay(load_t) + kt * damper_kick(load_t)) * -d.ct;
+    const DamperFactors fn = damper_factors(load_n), ft = damper_factors(load_t);
+    out.normal -= n * (d.cn * (fn.decay * vn + fn.kick * kn));
+    out.tangential = (vt * ft.decay + kt * ft.kick) * -d.ct;
     out.viscous = true;
   }
   return out;
