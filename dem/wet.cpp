@@ -265,8 +265,9 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         e.vrel = {bb.vrx[l], bb.vry[l], bb.vrz[l]};
         conclude(b, e, released, [&] { return bb.fcap[l]; });
       }
-      // Each acting bridge's dampers (kg/s), 0 for the rest, in a dense array that pass 2 gathers from
-      // (16 B a bridge instead of its evaluation's ~120: with thousands of bridges it stays in cache).
+      // Each acting bridge's dampers (kg/s) and each live bridge's capillary force on its first member, 0
+      // for the rest, in a dense array that pass 2 gathers from (40 B a bridge instead of its evaluation's
+      // ~120: with thousands of bridges it stays in cache).
       for (std::size_t q = q0; q < q1; ++q) {
         const BridgeEval& ev = eval_[q];
         dload_[q] = DamperLoad{ev.live && ev.d.active ? ev.d.cn : 0.0, ev.live && ev.d.active ? ev.d.ct : 0.0,
@@ -307,7 +308,8 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       kick_[k] = Kick{(p.f[k] + cap) * (dt * p.inv_m[k]), p.t[k] * (dt * p.inv_I[k])};
     }
   }
-  // 3. Per bridge: the force, each damper over 1 + its members' summed loads (wet_terms.hpp bridge_force).
+  // 3. Per bridge: the force, each damper's exact step with its members' summed loads and kicks
+  // (wet_terms.hpp bridge_force).
   bres_.resize(nb);
 #pragma omp parallel for schedule(static) if (nb >= kMinParallel) reduction(+ : limited)
   for (std::size_t q = 0; q < nb; ++q) {

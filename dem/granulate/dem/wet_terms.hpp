@@ -45,22 +45,21 @@ inline DamperFactors damper_factors(double D) {
     return {1 - D * (1.0 / 2 - D * (1.0 / 6 - D * (1.0 / 24 - D * (1.0 / 120)))),
             1.0 / 2 - D * (1.0 / 6 - D * (1.0 / 24 - D * (1.0 / 120 - D * (1.0 / 720))))};
   if (D < 0.1) {
-    // sum_{k<12} c_k x^k, x = -D, by Estrin's scheme (pairs, then x^2, x^4, x^8): a dependency chain of ~6
-    // operations instead of Horner's 12 (the chain, not the operation count, set the cost measured here).
-    // c_k = 1 / (k + 1)! for phi, 1 / (k + 2)! for psi.
+    // sum_{k<12} c_k x^k, x = -D, by Estrin's scheme (pairs, then x^2, x^4, x^8: a dependency chain of ~6
+    // operations instead of Horner's 12; on the wet film the two, and expm1, measured alike:
+    // docs/performance.md "The damper's step: cost").
     const double x = -D, x2 = x * x, x4 = x2 * x2, x8 = x4 * x4;
-    auto estrin = [&](const double (&c)[12]) {
-      const double q0 = (c[0] + c[1] * x) + (c[2] + c[3] * x) * x2, q1 = (c[4] + c[5] * x) + (c[6] + c[7] * x) * x2,
-                   q2 = (c[8] + c[9] * x) + (c[10] + c[11] * x) * x2;
+    auto estrin = [&](const double* a) {
+      const double q0 = (a[0] + a[1] * x) + (a[2] + a[3] * x) * x2, q1 = (a[4] + a[5] * x) + (a[6] + a[7] * x) * x2,
+                   q2 = (a[8] + a[9] * x) + (a[10] + a[11] * x) * x2;
       return q0 + q1 * x4 + q2 * x8;
     };
-    static constexpr double c_phi[12] = {1.0, 0.5, 0.16666666666666666, 0.041666666666666664,
-                                        0.008333333333333333, 0.001388888888888889, 0.0001984126984126984, 2.48015873015873e-05,
-                                        2.7557319223985893e-06, 2.755731922398589e-07, 2.505210838544172e-08, 2.08767569878681e-09};
-    static constexpr double c_psi[12] = {0.5, 0.16666666666666666, 0.041666666666666664, 0.008333333333333333,
-                                        0.001388888888888889, 0.0001984126984126984, 2.48015873015873e-05, 2.7557319223985893e-06,
-                                        2.755731922398589e-07, 2.505210838544172e-08, 2.08767569878681e-09, 1.6059043836821613e-10};
-    return {estrin(c_phi), estrin(c_psi)};
+    // 1 / (k + 1)!, k = 0..12: phi takes c[0..11], psi c[1..12].
+    static constexpr double c[13] = {1.0, 0.5, 0.16666666666666666, 0.041666666666666664,
+                                     0.008333333333333333, 0.001388888888888889, 0.0001984126984126984, 2.48015873015873e-05,
+                                     2.7557319223985893e-06, 2.755731922398589e-07, 2.505210838544172e-08, 2.08767569878681e-09,
+                                     1.6059043836821613e-10};
+    return {estrin(c), estrin(c + 1)};
   }
   const double inv = 1 / D, phi = (1 - std::exp(-D)) * inv;
   return {phi, (1 - phi) * inv};
