@@ -246,7 +246,9 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         e.nrm = ft.normal;
         e.Rs = p.r[i];
         e.ms = p.m[i];
-        const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S);
+        e.arm_i = p.r[i] + 0.5 * e.S;
+        e.arm_j = 0;
+        const Vec3 arm_i = e.nrm * -e.arm_i;
         e.vrel = p.v[i] + cross(p.w[i], arm_i) - ft.velocity;
         conclude(b, e, released, [&] {
           const double V = b.volume(liq.density);
@@ -260,6 +262,8 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         BridgeEval& e = eval_[std::size_t(lane_q[l])];
         e.nrm = {bb.nx[l], bb.ny[l], bb.nz[l]};
         e.S = bb.S[l];
+        e.arm_i = bb.ri[l] + 0.5 * e.S;
+        e.arm_j = bb.rj[l] + 0.5 * e.S;
         e.Rs = bb.Rs[l];
         e.ms = bb.ms[l];
         e.vrel = {bb.vrx[l], bb.vry[l], bb.vrz[l]};
@@ -277,16 +281,14 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   }
   released_ = released;
   // 2. Per particle: its bridges' summed dampers (kg/s), in ascending bridge order (the incidence's order:
-  // thread-count independent sums, and in parallel over the particles). A bridge that does not act adds
-  // +0 to a sum of non-negative terms: the sum is the one that skips it.
-  load_n_.resize(np);
-  load_t_.resize(np);
+  // thread-count independent sums, and in parallel over the particles), as loads dt C / m, with the step's
+  // kick. A bridge that does not act adds +0 to a sum of non-negative terms: the sum is the one that skips
+  // it. A particle without bridges gets no record (pass 3 reads only bridge members').
   const bool predict = liq.viscous_predicted;
-  if (predict) {
-    kick_.resize(np);
-  }
+  mload_.resize(np);
 #pragma omp parallel for schedule(static) if (np >= kMinParallel)
   for (std::size_t k = 0; k < np; ++k) {
+    if (inc_offset[k + 1] == inc_offset[k]) continue;
     double cn = 0, ct = 0;
     Vec3 cap{};
     for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) {
@@ -297,19 +299,24 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       if (code & 1) cap -= d.cap;
       else cap += d.cap;
     }
-    load_n_[k] = cn;
-    load_t_[k] = ct;
-    if (predict && inc_offset[k + 1] > inc_offset[k]) {
+    MemberLoad& L = mload_[k];
+    // Loads dt C / m, tangentially over 2/7 of the mass (the rolling spheres' reduced mass).
+    L.ln = dt * cn / p.m[k];
+    L.lt = dt * ct / (2.0 / 7.0 * p.m[k]);
+    if (predict) {
       // The velocity change the step's other forces (contacts, walls, gravity, the capillary forces) give
       // from this half-step velocity to the next one (the kick the viscous force acts in, dt): the dampers'
       // exact step takes back its share psi(D) of it (wet_terms.hpp bridge_force). Without it (the form
       // before) a particle pushed steadily through its bridges' liquid ran (1 + D) times too fast, at any D
       // (docs/wet.md, WetDem.AViscousBridgeStretched...).
-      kick_[k] = Kick{(p.f[k] + cap) * (dt * p.inv_m[k]), p.t[k] * (dt * p.inv_I[k])};
+      L.v = (p.f[k] + cap) * (dt * p.inv_m[k]);
+      L.w = p.t[k] * (dt * p.inv_I[k]);
+    } else {
+      L.v = L.w = Vec3{};
     }
   }
   // 3. Per bridge: the force, each damper's exact step with its members' summed loads and kicks
-  // (wet_terms.hpp bridge_force).
+  // (wet_terms.hpp bridge_force). Each member is one record (MemberLoad), the arms come with the bridge.
   bres_.resize(nb);
 #pragma omp parallel for schedule(static) if (nb >= kMinParallel) reduction(+ : limited)
   for (std::size_t q = 0; q < nb; ++q) {
@@ -319,23 +326,16 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       bres_[q] = BridgeResult{b.fi, b.ti, b.tj};  // (released: zero)
       continue;
     }
-    const std::size_t i = std::size_t(b.i);
-    // Loads dt C / m, tangentially over 2/7 of the masses (the rolling spheres' reduced mass).
-    double ln = dt * load_n_[i] / p.m[i], lt = dt * load_t_[i] / (2.0 / 7.0 * p.m[i]);
-    if (b.j >= 0) {
-      const std::size_t j = std::size_t(b.j);
-      ln += dt * load_n_[j] / p.m[j];
-      lt += dt * load_t_[j] / (2.0 / 7.0 * p.m[j]);
-    }
-    const Vec3 arm_i = e.nrm * -(p.r[i] + 0.5 * e.S), arm_j = b.j >= 0 ? e.nrm * (p.r[std::size_t(b.j)] + 0.5 * e.S) : Vec3{};
+    const MemberLoad& Li = mload_[std::size_t(b.i)];
+    double ln = Li.ln, lt = Li.lt;
+    const Vec3 arm_i = e.nrm * -e.arm_i, arm_j = b.j >= 0 ? e.nrm * e.arm_j : Vec3{};
     Vec3 kick{};
-    if (predict && e.d.active) {
-      const Kick& ki = kick_[i];
-      kick = ki.v + cross(ki.w, arm_i);
-      if (b.j >= 0) {
-        const Kick& kj = kick_[std::size_t(b.j)];
-        kick -= kj.v + cross(kj.w, arm_j);
-      }
+    if (predict && e.d.active) kick = Li.v + cross(Li.w, arm_i);
+    if (b.j >= 0) {
+      const MemberLoad& Lj = mload_[std::size_t(b.j)];
+      ln += Lj.ln;
+      lt += Lj.lt;
+      if (predict && e.d.active) kick -= Lj.v + cross(Lj.w, arm_j);
     }
     const wet::BridgeForce F = predict ? wet::bridge_force(e.nrm, e.vrel, kick, e.fcap, e.d, ln, lt)
                                        : wet::bridge_force_half_step(e.nrm, e.vrel, e.fcap, e.d, ln, lt);

@@ -307,15 +307,16 @@ struct WetModel {
   struct BridgeEval {
     Vec3 nrm, vrel;
     double S = 0, Rs = 0, ms = 0, fcap = 0;
+    double arm_i = 0, arm_j = 0;  // the lever arms' lengths r + S/2 of the first and second member (m)
     wet::BridgeDampers d;
     std::uint8_t live = 0;  // within reach and rupture distance: it acts
   };
   std::vector<BridgeEval> eval_;
-  std::vector<double> load_n_, load_t_;
   // Dense copies, per bridge, of what bridge_forces gathers per particle: the acting dampers (0 for a
   // bridge that does not act) with the capillary force on the first member (0 likewise), and the force and
-  // torques (fi, ti, tj of Bridge); per particle, the step's kick from its other forces (velocity and spin
-  // change, side by side: pass 3 reads both of a member at once).
+  // torques (fi, ti, tj of Bridge); per particle, what pass 3 reads of a member, in one cache line: its
+  // bridges' summed loads dt C / m (normal; tangential over 2/7 of the mass) and the step's kick from its
+  // other forces (velocity and spin change).
   struct DamperLoad {
     double cn, ct;
     Vec3 cap;
@@ -323,11 +324,12 @@ struct WetModel {
   struct BridgeResult {
     Vec3 fi, ti, tj;
   };
-  struct Kick {
+  struct alignas(64) MemberLoad {
+    double ln, lt;
     Vec3 v, w;
   };
   std::vector<DamperLoad> dload_;
-  std::vector<Kick> kick_;
+  std::vector<MemberLoad> mload_;
   std::vector<BridgeResult> bres_;
   std::vector<Bridge> formed_;
   bool has_bridge(int a, int c) const;
