@@ -13,7 +13,7 @@ namespace granulate::dem {
 
 namespace {
 constexpr char kMagic[8] = {'G', 'R', 'N', 'L', 'C', 'K', 'P', 'T'};
-constexpr std::uint32_t kVersion = 7;  // 4: wet model state; 5: payload length and CRC-32C; 6: snapshot counter, pair contact flags, collision tally of the run; 7: liquid set by a coupled PBM, nozzle schedule, impeller speed changes
+constexpr std::uint32_t kVersion = 8;  // 4: wet model state; 5: payload length and CRC-32C; 6: snapshot counter, pair contact flags, collision tally of the run; 7: liquid set by a coupled PBM, nozzle schedule, impeller speed changes; 8: the dampers' scale count
 
 // CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), table-driven: every bit flip in the payload and
 // every burst up to 32 bits is detected.
@@ -114,7 +114,7 @@ void state_fields(IO& io, Sys& s, Counters& rc, History& history) {
   io.vec(w.bridges);
   io.pod(w.water_lost); io.pod(w.binder_lost); io.pod(w.binder_initial); io.pod(w.water_initial);
   io.pod(w.powder_initial); io.pod(w.water_coupled); io.pod(w.binder_coupled); io.pod(rc.collisions.api[0]); io.pod(rc.collisions.api[1]); io.pod(rc.collisions.api[2]); io.pod(rc.collisions.since);
-  io.pod(w.absorbed); io.pod(w.bounced); io.pod(w.dissolved_particles); io.pod(w.bridges_formed); io.pod(w.bridges_ruptured); io.pod(w.implicit_limited);
+  io.pod(w.absorbed); io.pod(w.bounced); io.pod(w.dissolved_particles); io.pod(w.bridges_formed); io.pod(w.bridges_ruptured); io.pod(w.implicit_limited); io.pod(w.damper_scaled);
   for (auto& m : s.meshes) { io.pod(m.omega); io.pod(m.speed_since); io.pod(m.speed_angle0); }
   for (auto& nz : w.nozzles) {
     io.pod(nz.inserted_mass); io.pod(nz.inserted); io.pod(nz.deferred); io.pod(nz.next_insert); io.pod(nz.start); io.pod(nz.stop);

@@ -345,6 +345,9 @@ int run_scene(const RunOptions& opt) {
     if (s.wet.implicit_limited > 0)
       log.warn("the viscous bridge forces were stiffer than the time step allows explicitly in " + std::to_string(s.wet.implicit_limited) +
                " bridge evaluations (c dt > m*); their implicit treatment kept the run stable (docs/wet.md)");
+    if (s.wet.damper_scaled > 0)
+      log.info("the viscous dampers of a particle's bridges together would have taken more than its velocity in " +
+               std::to_string(s.wet.damper_scaled) + " particle-steps; they were scaled to take at most all of it (docs/wet.md \"The dampers' loads\")");
   }
   log.info("output: " + writer->path() + " (open " + dir + "/run.xmf in ParaView)");
   return code;

@@ -269,24 +269,35 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         e.vrel = {bb.vrx[l], bb.vry[l], bb.vrz[l]};
         conclude(b, e, released, [&] { return bb.fcap[l]; });
       }
-      // Each acting bridge's dampers (kg/s) and each live bridge's capillary force on its first member, 0
-      // for the rest, in a dense array that pass 2 gathers from (40 B a bridge instead of its evaluation's
-      // ~120: with thousands of bridges it stays in cache).
+      // Each acting bridge's dampers' decay terms c phi(L) (kg/s) and each live bridge's capillary force on
+      // its first member, 0 for the rest, in a dense array that pass 2 gathers from (40 B a bridge instead of
+      // its evaluation's ~180: with thousands of bridges it stays in cache).
+      // Each acting damper's pair load c dt / m* and its factors here, once (pass 3 reads them).
       for (std::size_t q = q0; q < q1; ++q) {
-        const BridgeEval& ev = eval_[q];
-        dload_[q] = DamperLoad{ev.live && ev.d.active ? ev.d.cn : 0.0, ev.live && ev.d.active ? ev.d.ct : 0.0,
+        BridgeEval& ev = eval_[q];
+        const bool acts = ev.live && ev.d.active;
+        if (acts) {
+          ev.ln = dt * ev.d.cn / ev.ms;
+          ev.lt = dt * ev.d.ct / (2.0 / 7.0 * ev.ms);
+          ev.fn = wet::damper_factors(ev.ln);
+          ev.ft = wet::damper_factors(ev.lt);
+        }
+        dload_[q] = DamperLoad{acts ? ev.d.cn * ev.fn.decay : 0.0, acts ? ev.d.ct * ev.ft.decay : 0.0,
                                ev.live ? ev.nrm * -ev.fcap : Vec3{}};
       }
     }
   }
   released_ = released;
-  // 2. Per particle: its bridges' summed dampers (kg/s), in ascending bridge order (the incidence's order:
-  // thread-count independent sums, and in parallel over the particles), as loads dt C / m, with the step's
-  // kick. A bridge that does not act adds +0 to a sum of non-negative terms: the sum is the one that skips
-  // it. A particle without bridges gets no record (pass 3 reads only bridge members').
+  // 2. Per particle: the share of its velocity its bridges' decay terms would take in the step with every
+  // partner held, sum_b c_b phi(L_b) dt / m (tangentially over 2/7 m), in ascending bridge order (the
+  // incidence's order: thread-count independent sums, and in parallel over the particles), its dampers'
+  // scale from it (wet::damper_limit: 1 unless that share exceeds 1), and the step's kick. A bridge that
+  // does not act adds +0 to a sum of non-negative terms: the sum is the one that skips it. A particle
+  // without bridges gets no record (pass 3 reads only bridge members').
   const bool predict = liq.viscous_predicted;
   mload_.resize(np);
-#pragma omp parallel for schedule(static) if (np >= kMinParallel)
+  long long scaled = 0;
+#pragma omp parallel for schedule(static) if (np >= kMinParallel) reduction(+ : scaled)
   for (std::size_t k = 0; k < np; ++k) {
     if (inc_offset[k + 1] == inc_offset[k]) continue;
     double cn = 0, ct = 0;
@@ -300,14 +311,14 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       else cap += d.cap;
     }
     MemberLoad& L = mload_[k];
-    // Loads dt C / m, tangentially over 2/7 of the mass (the rolling spheres' reduced mass).
-    L.ln = dt * cn / p.m[k];
-    L.lt = dt * ct / (2.0 / 7.0 * p.m[k]);
+    L.sn = wet::damper_limit(dt * cn / p.m[k]);
+    L.st = wet::damper_limit(dt * ct / (2.0 / 7.0 * p.m[k]));
+    scaled += (L.sn < 1 || L.st < 1);
     if (predict) {
       // The velocity change the step's other forces (contacts, walls, gravity, the capillary forces) give
       // from this half-step velocity to the next one (the kick the viscous force acts in, dt): the dampers'
-      // exact step takes back its share psi(D) of it (wet_terms.hpp bridge_force). Without it (the form
-      // before) a particle pushed steadily through its bridges' liquid ran (1 + D) times too fast, at any D
+      // exact step takes back its share psi(L) of it (wet_terms.hpp bridge_force). Without it (the form
+      // before) a particle pushed steadily through its bridges' liquid ran (1 + L) times too fast, at any L
       // (docs/wet.md, WetDem.AViscousBridgeStretched...).
       L.v = (p.f[k] + cap) * (dt * p.inv_m[k]);
       L.w = p.t[k] * (dt * p.inv_I[k]);
@@ -315,8 +326,10 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       L.v = L.w = Vec3{};
     }
   }
-  // 3. Per bridge: the force, each damper's exact step with its members' summed loads and kicks
-  // (wet_terms.hpp bridge_force). Each member is one record (MemberLoad), the arms come with the bridge.
+  damper_scaled += scaled;
+  // 3. Per bridge: the force, each damper's exact step on its pair's load with its members' kicks, scaled by
+  // the smaller of its members' scales (each member's sum stays within its share). Each member is one
+  // record (MemberLoad), the arms and the factors come with the bridge's evaluation.
   bres_.resize(nb);
 #pragma omp parallel for schedule(static) if (nb >= kMinParallel) reduction(+ : limited)
   for (std::size_t q = 0; q < nb; ++q) {
@@ -327,18 +340,18 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       continue;
     }
     const MemberLoad& Li = mload_[std::size_t(b.i)];
-    double ln = Li.ln, lt = Li.lt;
+    double sn = Li.sn, st = Li.st;
     const Vec3 arm_i = e.nrm * -e.arm_i, arm_j = b.j >= 0 ? e.nrm * e.arm_j : Vec3{};
     Vec3 kick{};
     if (predict && e.d.active) kick = Li.v + cross(Li.w, arm_i);
     if (b.j >= 0) {
       const MemberLoad& Lj = mload_[std::size_t(b.j)];
-      ln += Lj.ln;
-      lt += Lj.lt;
+      sn = std::min(sn, Lj.sn);
+      st = std::min(st, Lj.st);
       if (predict && e.d.active) kick -= Lj.v + cross(Lj.w, arm_j);
     }
-    const wet::BridgeForce F = predict ? wet::bridge_force(e.nrm, e.vrel, kick, e.fcap, e.d, ln, lt)
-                                       : wet::bridge_force_half_step(e.nrm, e.vrel, e.fcap, e.d, ln, lt);
+    const wet::BridgeForce F = predict ? wet::bridge_force_factors(e.nrm, e.vrel, kick, e.fcap, e.d, e.fn, e.ft, sn, st)
+                                       : wet::bridge_force_half_step(e.nrm, e.vrel, e.fcap, e.d, e.ln, e.lt);
     if (wet::dampers_stiff(e.d, e.ms, dt)) ++limited;
     b.ca = F.ca;
     b.fcap = e.fcap;

@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <utility>
+#include <vector>
 
 #include "granulate/dem/binder_solution.hpp"
 #include "granulate/dem/bridge.hpp"
@@ -181,70 +183,144 @@ TEST(WetTerms, TheDampersStepIsExactUnderConstantForcesAndTheBridgeForceSplitsAs
               wt::implicit_damping(1e3 * m / dt, m, dt) * dt / m, f.normal.z, -fcap);
 }
 
-TEST(WetTerms, ManyBridgesAtALargeStepDecayWithTheSummedDamping) {
+namespace {
+// One step of linear normal dampers on a network of particles moving along one common normal (1-D), with
+// the functions WetModel::bridge_forces applies (wet_terms.hpp): each bridge (i, j; j < 0 a fixed partner,
+// a wall) with coefficient c, the masses m. Loads: "pair" c dt / m* of each bridge alone, "summed" the
+// members' summed loads dt (C_i / m_i + C_j / m_j) (the form before 2026-12-21), "limited" the pair loads
+// with each particle's dampers scaled by wet::damper_limit of the share sum_b c_b phi(L_b) dt / m its
+// bridges take (the form now).
+enum class Loads { pair, summed, limited };
+struct Net {
+  std::vector<double> m;
+  std::vector<std::pair<int, int>> b;
+  double c = 0;
+};
+void damper_step(const Net& net, std::vector<double>& v, double dt, Loads mode) {
+  const std::size_t n = v.size();
+  const Vec3 nz{0, 0, 1};
+  wt::BridgeDampers d;
+  d.cn = net.c;
+  d.active = true;
+  std::vector<double> C(n, 0.0), share(n, 0.0), F(n, 0.0);
+  auto pair_load = [&](int i, int j) { return net.c * dt * (1 / net.m[std::size_t(i)] + (j >= 0 ? 1 / net.m[std::size_t(j)] : 0.0)); };
+  for (auto [i, j] : net.b) {
+    C[std::size_t(i)] += net.c;
+    if (j >= 0) C[std::size_t(j)] += net.c;
+    const double phi = wt::damper_factors(pair_load(i, j)).decay;
+    share[std::size_t(i)] += net.c * phi * dt / net.m[std::size_t(i)];
+    if (j >= 0) share[std::size_t(j)] += net.c * phi * dt / net.m[std::size_t(j)];
+  }
+  for (auto [i, j] : net.b) {
+    const double u = v[std::size_t(i)] - (j >= 0 ? v[std::size_t(j)] : 0.0);
+    double L = pair_load(i, j), s = 1;
+    if (mode == Loads::summed) L = dt * (C[std::size_t(i)] / net.m[std::size_t(i)] + (j >= 0 ? C[std::size_t(j)] / net.m[std::size_t(j)] : 0.0));
+    if (mode == Loads::limited) s = std::min(wt::damper_limit(share[std::size_t(i)]), j >= 0 ? wt::damper_limit(share[std::size_t(j)]) : 1.0);
+    const wt::DamperFactors f = wt::damper_factors(L);
+    const double fz = wt::bridge_force_factors(nz, Vec3{0, 0, u}, Vec3{}, 0.0, d, f, wt::DamperFactors{}, s, 1.0).normal.z;
+    F[std::size_t(i)] += fz;
+    if (j >= 0) F[std::size_t(j)] -= fz;
+  }
+  for (std::size_t k = 0; k < n; ++k) v[k] += dt * F[k] / net.m[k];
+}
+}  // namespace
+
+TEST(WetTerms, ManyBridgesAtALargeStepStayStableWithTheLimitedPairLoads) {
   // A particle held by k bridges (partners fixed: walls), and a free cluster of equal particles all bridged
   // to each other, at a step where each damper alone has a = c dt / m = 23 (the issue's worst case at a
-  // 20x step). With each bridge's factor from its own pair's load the dampers act together like one
+  // 20x step). With each bridge's factor from its own pair's load alone the dampers act together like one
   // Jacobi step: v' = v (1 - k a phi(a)) = v (1 - k (1 - e^{-a})), unstable once that passes -1 (k = 3
-  // here). With the members' summed loads (WetModel::bridge_forces) every velocity update is a
-  // contraction: the star's v' = v e^{-k a} exactly (its summed damper's exact decay), and a bridged
-  // cluster's kinetic energy never grows.
+  // here). With the limit (wet::damper_limit) each particle's dampers take at most its whole velocity with
+  // its partners held: the star stops and never reverses, a bridged cluster's kinetic energy never grows.
+  // (The summed loads, the form before, were stable too: the star's v e^{-k a} exactly.)
   const double m = 2.6e-5, dt = 5.4e-5, a = 23, c = a * m / dt;
-  const Vec3 n{0, 0, 1};
-  wt::BridgeDampers d;
-  d.cn = c;
-  d.active = true;
-  auto star = [&](int k, bool summed, int steps) {
-    double v = 0.1;
+  auto star = [&](int k, Loads mode, int steps, bool* reversed = nullptr) {
+    Net net{{m}, {}, c};
+    for (int b = 0; b < k; ++b) net.b.push_back({0, -1});
+    std::vector<double> v{0.1};
     for (int s = 0; s < steps; ++s) {
-      const double load = summed ? k * c * dt / m : c * dt / m;
-      double F = 0;
-      for (int b = 0; b < k; ++b) F += wt::bridge_force(n, Vec3{0, 0, v}, Vec3{}, 0.0, d, load, 0.0).normal.z;
-      v += dt * F / m;
+      damper_step(net, v, dt, mode);
+      if (reversed && v[0] < -1e-15) *reversed = true;  // (stopped: 0 to round-off)
     }
-    return v;
+    return v[0];
   };
   for (int k : {1, 2, 3, 6, 12}) {
-    const double v1 = star(k, true, 1);
-    EXPECT_NEAR(v1, 0.1 * std::exp(-k * a), 1e-15) << k;
-    EXPECT_LT(std::fabs(star(k, true, 50)), 1e-12) << k;
+    bool reversed = false;
+    EXPECT_LT(std::fabs(star(k, Loads::limited, 50, &reversed)), 1e-9) << k;
+    EXPECT_FALSE(reversed) << k;
+    EXPECT_NEAR(star(k, Loads::summed, 1), 0.1 * std::exp(-k * a), 1e-15) << k;
   }
-  EXPECT_NEAR(star(1, false, 1), 0.1 * std::exp(-a), 1e-15);  // one bridge: the pair's form is exact
-  EXPECT_GT(std::fabs(star(3, false, 50)), 1.0);          // pair loads, 3 bridges: 1 - 3 (1 - e^-a) = -2
-  EXPECT_GT(std::fabs(star(6, false, 20)), 1e6);          // 6 bridges: -5 per step
-  // A cluster of 7 particles each bridged to the other 6 (velocities along the common normal, zero mean):
-  // with pair loads a velocity mode changes by 1 - 7 a phi(2a) = -2.5 per step; with summed loads by
-  // 1 - 7 a phi(12 a) > 1 - 7 / 12 > 0.
-  auto cluster = [&](bool summed) {
-    const int N = 7;
+  EXPECT_NEAR(star(1, Loads::limited, 1), 0.1 * std::exp(-a), 1e-15);  // one bridge: the pair's exact decay
+  EXPECT_GT(std::fabs(star(3, Loads::pair, 50)), 1.0);                    // unlimited, 3 bridges: 1 - 3 (1 - e^-a) = -2
+  EXPECT_GT(std::fabs(star(6, Loads::pair, 20)), 1e6);                    // 6 bridges: -5 per step
+  // A cluster of 7 particles each bridged to the other 6: unlimited, a velocity mode changes by
+  // 1 - 7 a phi(2a) = -2.5 per step.
+  auto cluster = [&](Loads mode) {
+    Net net{std::vector<double>(7, m), {}, c};
+    for (int i = 0; i < 7; ++i)
+      for (int j = i + 1; j < 7; ++j) net.b.push_back({i, j});
     std::vector<double> v{0.1, -0.05, 0.02, -0.08, 0.06, -0.03, -0.02};
     double ke0 = 0, worst = 0;
     for (double x : v) ke0 += x * x;
     for (int s = 0; s < 60; ++s) {
-      std::vector<double> F(N, 0.0);
-      const double load_one = dt * c * (N - 1) / m;  // each member's summed load
-      for (int i = 0; i < N; ++i)
-        for (int j = i + 1; j < N; ++j) {
-          const double l = summed ? 2 * load_one : c * dt / (m / 2);
-          const double f = wt::bridge_force(n, Vec3{0, 0, v[i] - v[j]}, Vec3{}, 0.0, d, l, 0.0).normal.z;
-          F[i] += f;
-          F[j] -= f;
-        }
+      damper_step(net, v, dt, mode);
       double ke = 0;
-      for (int i = 0; i < N; ++i) {
-        v[i] += dt * F[i] / m;
-        ke += v[i] * v[i];
-      }
+      for (double x : v) ke += x * x;
       worst = std::max(worst, ke / ke0);
     }
     return worst;
   };
-  const double grow_summed = cluster(true), grow_pair = cluster(false);
-  std::printf("measured: a = 23: star of 6 bridges, summed loads: v x %.3e per step (e^-6a); pair loads: x %.2f; cluster of 7, "
-              "largest kinetic energy over 60 steps: %.3g (summed) against %.3g (pair) of the start\n",
-              star(6, true, 1) / 0.1, star(6, false, 1) / 0.1, grow_summed, grow_pair);
+  const double grow_limited = cluster(Loads::limited), grow_summed = cluster(Loads::summed), grow_pair = cluster(Loads::pair);
+  std::printf("measured: a = 23: star of 6 bridges, limited pair loads: v x %.3e per step; unlimited x %.2f; cluster of 7, largest "
+              "kinetic energy over 60 steps: %.3g (limited), %.3g (summed) against %.3g (unlimited) of the start\n",
+              star(6, Loads::limited, 1) / 0.1, star(6, Loads::pair, 1) / 0.1, grow_limited, grow_summed, grow_pair);
+  EXPECT_LE(grow_limited, 1.0);
   EXPECT_LE(grow_summed, 1.0);
   EXPECT_GT(grow_pair, 1e6);
+}
+
+TEST(WetTerms, ABridgedChainMovingTogetherKeepsItsVelocitiesWithThePairLoads) {
+  // Why the pair loads: bridged neighbours in a flowing bed move nearly together, and the summed loads damp
+  // each pair as if its members' other partners were held. A chain of 8 equal particles, each bridged to
+  // the next, at a = c dt / m = 0.1 (the WBA solution's pair bridge at S_min at the reference step), starts
+  // in its smoothest relative mode on top of a common velocity; exact: each mode k of the chain's graph
+  // Laplacian (eigenvalues 2 - 2 cos(k pi / 8), vectors cos((i + 1/2) k pi / 8)) decays by
+  // e^{-a lambda_k} per step. Both forms are first order: the pair loads damp at phi(2a) = 0.91 of the rate,
+  // the summed loads of the interior bridges at phi(4a) = 0.82, so after 20 steps the smooth mode's
+  // amplitude is off by ~3 % with the pair loads (limited: none is scaled here, the shares are
+  // 2 a phi(2a) < 1) and ~5 % with the summed ones. The chain's most alternating mode, each particle moving
+  // against both neighbours, goes the other way (there the summed load is the interior bridges' exact one
+  // and the pair loads over-damp it by 5 % a step); the film scene's mean viscous force, docs/wet.md "The
+  // dampers' loads", says which kind a bed has: 15 % low at the reference step with the summed loads, 1 %
+  // with the pair loads.
+  const int N = 8;
+  const double m = 2.6e-5, dt = 2.70734e-6, a = 0.1, c = a * m / dt;
+  Net net{std::vector<double>(N, m), {}, c};
+  for (int i = 0; i + 1 < N; ++i) net.b.push_back({i, i + 1});
+  auto mode = [&](int k, int i) { return std::cos((i + 0.5) * k * M_PI / N); };
+  auto run = [&](int k, Loads loads) {
+    std::vector<double> v(N);
+    for (int i = 0; i < N; ++i) v[std::size_t(i)] = 0.5 + 0.01 * mode(k, i);
+    for (int s = 0; s < 20; ++s) damper_step(net, v, dt, loads);
+    // The mode's amplitude now (the common velocity is mode 0 and stays).
+    double amp = 0, norm2 = 0;
+    for (int i = 0; i < N; ++i) {
+      amp += v[std::size_t(i)] * mode(k, i);
+      norm2 += mode(k, i) * mode(k, i);
+    }
+    return amp / norm2 / 0.01;
+  };
+  auto exact = [&](int k) { return std::exp(-20 * a * (2 - 2 * std::cos(k * M_PI / N))); };
+  const double e1p = run(1, Loads::limited) / exact(1) - 1, e1s = run(1, Loads::summed) / exact(1) - 1;
+  const double e7p = run(7, Loads::limited) / exact(7) - 1, e7s = run(7, Loads::summed) / exact(7) - 1;
+  EXPECT_DOUBLE_EQ(run(1, Loads::limited), run(1, Loads::pair));  // no share above 1: nothing scaled
+  std::printf("measured: chain of 8 at a = 0.1, 20 steps: smoothest mode's amplitude off by %+.3e (pair loads), %+.3e (summed); "
+              "most alternating mode %+.3e (pair), %+.3e (summed)\n", e1p, e1s, e7p, e7s);
+  EXPECT_LT(std::fabs(e1p), 0.6 * std::fabs(e1s));
+  // The first-order estimate of the pair loads' error, (1 - phi(2a)) x the mode's decay exponent, within 15 %.
+  const double first_order = (1 - wt::damper_factors(2 * a).decay) * 20 * a * (2 - 2 * std::cos(M_PI / N));
+  EXPECT_NEAR(e1p, first_order, 0.15 * first_order);
+  EXPECT_LT(std::fabs(e7s), std::fabs(e7p));  // the trade-off, stated above
 }
 
 TEST(WetTerms, AbsorptionTakesWhatTheApiHasRoomForInTheDropletsProportions) {

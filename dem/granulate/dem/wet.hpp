@@ -211,7 +211,8 @@ struct WetModel {
   double water_lost = 0, binder_lost = 0, binder_initial = 0, water_initial = 0, powder_initial = 0;
   // Net water and binder a coupled population balance set into the bed (PBM -> DEM updates, kg; may be < 0).
   double water_coupled = 0, binder_coupled = 0;
-  long long absorbed = 0, bounced = 0, dissolved_particles = 0, bridges_formed = 0, bridges_ruptured = 0, implicit_limited = 0;
+  long long absorbed = 0, bounced = 0, dissolved_particles = 0, bridges_formed = 0, bridges_ruptured = 0, implicit_limited = 0,
+            damper_scaled = 0;  // particle-steps whose bridges' dampers were scaled (wet::damper_limit)
   WetTimers timers;
   Kind kind(int material) const { return mat[std::size_t(material)].kind; }
   /// Viscosity class of particle i (SPEC §7): 0 high (external liquid at or above liq.high_viscosity),
@@ -308,6 +309,8 @@ struct WetModel {
     Vec3 nrm, vrel;
     double S = 0, Rs = 0, ms = 0, fcap = 0;
     double arm_i = 0, arm_j = 0;  // the lever arms' lengths r + S/2 of the first and second member (m)
+    double ln = 0, lt = 0;        // the pair's loads c dt / m* (tangentially on 2/7 m*)
+    wet::DamperFactors fn{}, ft{};  // their factors phi, psi
     wet::BridgeDampers d;
     std::uint8_t live = 0;  // within reach and rupture distance: it acts
   };
@@ -318,14 +321,14 @@ struct WetModel {
   // bridges' summed loads dt C / m (normal; tangential over 2/7 of the mass) and the step's kick from its
   // other forces (velocity and spin change).
   struct DamperLoad {
-    double cn, ct;
+    double cn, ct;  // c phi(L) of the acting dampers, normal and tangential (kg/s)
     Vec3 cap;
   };
   struct BridgeResult {
     Vec3 fi, ti, tj;
   };
   struct alignas(64) MemberLoad {
-    double ln, lt;
+    double sn, st;  // the scales of its bridges' dampers (wet::damper_limit), normal and tangential
     Vec3 v, w;
   };
   std::vector<DamperLoad> dload_;

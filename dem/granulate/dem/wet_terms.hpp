@@ -119,21 +119,38 @@ inline bool dampers_stiff(const BridgeDampers& d, double ms, double dt) { return
 /// load only, the dampers act together like one Jacobi step and overshoot (unstable for k a phi(a) > 2,
 /// a = c dt / m*); with the summed loads a particle held by k fixed partners gets its summed damper's exact
 /// step, and every velocity update is a contraction (WetTerms.ManyBridgesAtALargeStepDecayWithTheSummedDamping).
-inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, const Vec3& kick, double fcap, const BridgeDampers& d,
-                                double load_n, double load_t) {
+/// The same with the factors given (fn, ft: of the normal and tangential loads) and each damper's force
+/// scaled by sn, st in (0, 1] (damper_limit: WetModel::bridge_forces' limited pair loads).
+inline BridgeForce bridge_force_factors(const Vec3& n, const Vec3& vrel, const Vec3& kick, double fcap, const BridgeDampers& d,
+                                        const DamperFactors& fn, const DamperFactors& ft, double sn, double st) {
   BridgeForce out;
   out.normal = n * -fcap;
   out.ca = d.ca;
   if (d.active) {
     const double vn = dot(vrel, n), kn = dot(kick, n);
     const Vec3 vt = vrel - n * vn, kt = kick - n * kn;
-    const DamperFactors fn = damper_factors(load_n), ft = damper_factors(load_t);
-    out.normal -= n * (d.cn * (fn.decay * vn + fn.kick * kn));
-    out.tangential = (vt * ft.decay + kt * ft.kick) * -d.ct;
+    out.normal -= n * (sn * d.cn * (fn.decay * vn + fn.kick * kn));
+    out.tangential = (vt * ft.decay + kt * ft.kick) * -(st * d.ct);
     out.viscous = true;
   }
   return out;
 }
+inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, const Vec3& kick, double fcap, const BridgeDampers& d,
+                                double load_n, double load_t) {
+  return bridge_force_factors(n, vrel, kick, fcap, d, damper_factors(load_n), damper_factors(load_t), 1.0, 1.0);
+}
+
+/// The scale of a particle's dampers where its bridges, each on its own pair's load, would take more than
+/// its whole velocity in one step. fraction: the share of the particle's velocity its bridges' decay terms
+/// remove when every partner is held and every relative velocity is its own, sum_b c_b phi(L_b) dt / m (the
+/// tangential ones over 2/7 m); above 1 the dampers act together like an over-relaxed Jacobi step (the
+/// Jacobi instability, k a phi(a) > 2), so each is scaled by 1 / fraction: the particle stops at worst,
+/// never reverses. The kick terms stay below the decay terms (psi <= phi), so they are bounded too. At or
+/// below 1 (every bridge of the reference systems at the reference step) the pair loads act unscaled: the
+/// summed loads before 2026-12-21 took c_b phi(L_i + L_j), which damped a bridged pair moving with its
+/// neighbours as if they were held, and left the mean viscous bridge force of a wet bed 15 % low at the
+/// reference step (docs/wet.md "The dampers' loads").
+inline double damper_limit(double fraction) { return fraction > 1 ? 1 / fraction : 1.0; }
 
 /// The form before 2026-12-21 (kept for the test that compares the two, WetDem.AViscousBridgeStretched...):
 /// backward Euler's 1 / (1 + load) on the velocity now, without the step's kick. Stable, but a particle
