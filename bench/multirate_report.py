@@ -57,12 +57,20 @@ def run_quantities(path):
     with h5py.File(os.path.join(path, "run.h5"), "r") as f:
         ts = f["timeseries"]
         t = ts["time"][()]
+        # Each sample at its nominal output time: a run writes at the first step at or after k x interval, so
+        # its times lie up to a step late (and a summed clock drifts by round-off), and which samples fall
+        # inside a phase's bounds then depends on the step: at bulk_steps 2 the spray's start sample (t =
+        # 0.2000020) entered the early phase and at 4 the one at 0.3500 left it, which moved the early means of
+        # everything the spray changes by 2-60 sigma (2026-12-21). On nominal times every setting averages the
+        # same samples.
+        interval = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+        t = np.round(t / interval) * interval
         for name, _ in DIAGNOSTICS:
             if name not in ts:
                 continue
             y = ts[name][()]
             for ph, (a, b) in PHASES.items():
-                m = (t > a + 1e-9) & (t <= b)
+                m = (t > a + 1e-9) & (t <= b + 1e-9)
                 if m.any():
                     q[f"{name} ({ph})"] = float(np.mean(y[m]))
         for name in BALANCES:
