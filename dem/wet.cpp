@@ -269,10 +269,10 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         e.vrel = {bb.vrx[l], bb.vry[l], bb.vrz[l]};
         conclude(b, e, released, [&] { return bb.fcap[l]; });
       }
-      // Each acting bridge's dampers' decay terms c phi(L) (kg/s) and each live bridge's capillary force on
-      // its first member, 0 for the rest, in a dense array that pass 2 gathers from (40 B a bridge instead of
+      // Each acting bridge's pair loads c dt / m* and their factors, once (pass 3 reads them from the
+      // evaluation); its dampers' decay terms c phi(L) (kg/s) and each live bridge's capillary force on its
+      // first member, 0 for the rest, in a dense array that pass 2 gathers from (40 B a bridge instead of
       // its evaluation's ~180: with thousands of bridges it stays in cache).
-      // Each acting damper's pair load c dt / m* and its factors here, once (pass 3 reads them).
       for (std::size_t q = q0; q < q1; ++q) {
         BridgeEval& ev = eval_[q];
         const bool acts = ev.live && ev.d.active;

@@ -304,7 +304,7 @@ struct WetModel {
   // Scratch of transfer: the contacts (i, pair index) that can act this step, per thread and joined.
   std::vector<std::pair<int, int>> todo_;
   std::vector<std::vector<std::pair<int, int>>> todo_parts_;
-  // Scratch of bridge_forces: each bridge's evaluation, each bridge member's summed dampers (kg/s).
+  // Scratch of bridge_forces: each bridge's evaluation (with its pair loads and their factors).
   struct BridgeEval {
     Vec3 nrm, vrel;
     double S = 0, Rs = 0, ms = 0, fcap = 0;
@@ -318,8 +318,8 @@ struct WetModel {
   // Dense copies, per bridge, of what bridge_forces gathers per particle: the acting dampers (0 for a
   // bridge that does not act) with the capillary force on the first member (0 likewise), and the force and
   // torques (fi, ti, tj of Bridge); per particle, what pass 3 reads of a member, in one cache line: its
-  // bridges' summed loads dt C / m (normal; tangential over 2/7 of the mass) and the step's kick from its
-  // other forces (velocity and spin change).
+  // dampers' scales (wet::damper_limit of sum_b c_b phi(L_b) dt / m, tangentially over 2/7 of the mass) and
+  // the step's kick from its other forces (velocity and spin change).
   struct DamperLoad {
     double cn, ct;  // c phi(L) of the acting dampers, normal and tangential (kg/s)
     Vec3 cap;

@@ -29,7 +29,7 @@ inline double sphere_radius(double mass, double density) { return std::cbrt(3 * 
 ///   phi(D) = (1 - e^{-D}) / D      (the decay of the velocity the particle has),
 ///   psi(D) = (1 - phi(D)) / D      (the share of the step's kick the damper takes back).
 /// Both fall from 1 and 1/2 at D = 0 to 1/D and 1/D at D >> 1, so the damper never reverses a velocity and
-/// stays stable for any c and dt (with the summed loads of several bridges too: WetModel::bridge_forces).
+/// stays stable for any c and dt (several bridges on one particle: damper_limit, WetModel::bridge_forces).
 /// Backward Euler on the velocity now (1 / (1 + D), no kick: the form before 2026-12-21) let a particle
 /// pushed steadily through bridge liquid move (1 + D) times too fast, and a viscous bridged impact overlapped
 /// 10.9 % too deep at the reference step, against 6.95 % with these (docs/wet.md "The damper's step").
@@ -109,18 +109,14 @@ inline BridgeDampers bridge_dampers(const Vec3& vrel, double S, double mu, doubl
 /// or c_t dt > 2/7 m*): where the implicit form matters (counted as viscous_implicit_limited).
 inline bool dampers_stiff(const BridgeDampers& d, double ms, double dt) { return d.cn * dt > ms || d.ct * dt > 2.0 / 7.0 * ms; }
 
-/// The bridge force with the dampers' loads given: D_n = load_n, D_t = load_t. vrel: the relative velocity
-/// of the surface points now; kick: the change the step's other forces (contacts, walls, gravity, capillary
-/// forces; WetModel::bridge_forces) give it over the kick dt. Each damper acts as
-/// -c (phi(D) v + psi(D) kick) (damper_decay, damper_kick): for an isolated pair D = c dt / m*
-/// (tangentially on 2/7 m*), the exact step of the damper under constant other forces. A particle with k
-/// bridges needs the sum of its bridges' dampers there (load_n = dt (C_i / m_i + C_j / m_j), C_i the summed
-/// c_n of i's bridges, and so tangentially with 2/7 of the masses): evaluated per bridge with the pair's
-/// load only, the dampers act together like one Jacobi step and overshoot (unstable for k a phi(a) > 2,
-/// a = c dt / m*); with the summed loads a particle held by k fixed partners gets its summed damper's exact
-/// step, and every velocity update is a contraction (WetTerms.ManyBridgesAtALargeStepDecayWithTheSummedDamping).
-/// The same with the factors given (fn, ft: of the normal and tangential loads) and each damper's force
-/// scaled by sn, st in (0, 1] (damper_limit: WetModel::bridge_forces' limited pair loads).
+/// The bridge force with the dampers' factors given: fn, ft of the normal and tangential loads D (for a pair
+/// D = c dt / m*, tangentially on 2/7 m*), each damper's force scaled by sn, st in (0, 1]. vrel: the
+/// relative velocity of the surface points now; kick: the change the step's other forces (contacts, walls,
+/// gravity, capillary forces; WetModel::bridge_forces) give it over the kick dt. Each damper acts as
+/// -s c (phi(D) v + psi(D) kick) (damper_factors): unscaled, the exact step of the pair's damper under
+/// constant other forces. A particle with k bridges feels k such dampers at once; on their pair loads alone
+/// they act like one Jacobi step and overshoot (unstable for k a phi(a) > 2, a = c dt / m*), which the
+/// scales of WetModel::bridge_forces prevent (damper_limit; WetTerms.ManyBridgesAtALargeStepStayStableWithTheLimitedPairLoads).
 inline BridgeForce bridge_force_factors(const Vec3& n, const Vec3& vrel, const Vec3& kick, double fcap, const BridgeDampers& d,
                                         const DamperFactors& fn, const DamperFactors& ft, double sn, double st) {
   BridgeForce out;
@@ -135,6 +131,7 @@ inline BridgeForce bridge_force_factors(const Vec3& n, const Vec3& vrel, const V
   }
   return out;
 }
+/// The same from the loads themselves, unscaled.
 inline BridgeForce bridge_force(const Vec3& n, const Vec3& vrel, const Vec3& kick, double fcap, const BridgeDampers& d,
                                 double load_n, double load_t) {
   return bridge_force_factors(n, vrel, kick, fcap, d, damper_factors(load_n), damper_factors(load_t), 1.0, 1.0);
