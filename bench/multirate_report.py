@@ -63,8 +63,9 @@ def run_quantities(path):
         # 0.2000020) entered the early phase and at 4 the one at 0.3500 left it, which moved the early means of
         # everything the spray changes by 2-60 sigma (2026-12-21). On nominal times every setting averages the
         # same samples.
-        interval = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
-        t = np.round(t / interval) * interval
+        interval = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+        if interval > 0:
+            t = np.round(t / interval) * interval
         for name, _ in DIAGNOSTICS:
             if name not in ts:
                 continue
