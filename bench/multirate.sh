@@ -28,8 +28,10 @@ for scene in $scenes; do
   for n in $settings; do
     for seed in $seeds; do
       name="$scene-n$n-s$seed"
-      # seed, bulk_steps and threads set in the simulation section; everything else is the scene's.
-      sed -e "s/^  seed: .*/  seed: $seed\n  bulk_steps: $n\n  threads: 1/" "configs/$scene.yaml" > "$out/cfg/$name.yaml"
+      # seed, bulk_steps and threads set in the simulation section (replacing the scene's own); everything
+      # else is the scene's.
+      sed -e '/^  bulk_steps: /d' -e '/^  threads: /d' -e "s/^  seed: .*/  seed: $seed\n  bulk_steps: $n\n  threads: 1/" \
+        "configs/$scene.yaml" > "$out/cfg/$name.yaml"
       echo "$name"
     done
   done

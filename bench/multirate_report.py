@@ -16,7 +16,8 @@ passes. Wall times are the runs' own (bench/multirate.sh runs them two at a time
 
 Writes OUT/multirate.md and OUT/multirate.csv; last line
   "multirate: fastest passing setting bulk_steps N (speed-up S x)"  or  "multirate: no setting passes".
-Usage: multirate_report.py OUT
+Usage: multirate_report.py OUT [MORE ...]   (the runs of every folder, e.g. batches with other seeds made
+       with the same binary; the report goes into OUT)
 """
 import csv
 import os
@@ -25,6 +26,7 @@ import sys
 from collections import defaultdict
 
 import h5py
+import yaml  # python3-yaml (scripts/install-deps.sh): the run's configured output interval
 import numpy as np
 
 DIAGNOSTICS = [  # (run.h5 timeseries name, label); SPEC §7 and the issue's list
@@ -51,21 +53,32 @@ PHASES = {"early": (0.2, 0.35), "late": (0.35, 0.5 + 1e-9)}
 BALANCES = ["water_balance_error", "binder_balance_error"]
 
 
+def configured_interval(f):
+    """output.interval of the run's own resolved configuration (run.h5 /config), in s."""
+    cfg = f["config"][()]
+    cfg = yaml.safe_load(cfg.decode() if isinstance(cfg, bytes) else cfg)
+    interval = float(cfg["output"]["interval"])
+    if not interval > 0:
+        raise SystemExit(f"error: {f.filename}: output.interval = {interval} in /config; expected > 0")
+    return interval
+
+
 def run_quantities(path):
     """Every compared quantity of one run: {name: value}."""
     q = {}
     with h5py.File(os.path.join(path, "run.h5"), "r") as f:
         ts = f["timeseries"]
         t = ts["time"][()]
-        # Each sample at its nominal output time: a run writes at the first step at or after k x interval, so
-        # its times lie up to a step late (and a summed clock drifts by round-off), and which samples fall
-        # inside a phase's bounds then depends on the step: at bulk_steps 2 the spray's start sample (t =
-        # 0.2000020) entered the early phase and at 4 the one at 0.3500 left it, which moved the early means of
-        # everything the spray changes by 2-60 sigma (2026-12-21). On nominal times every setting averages the
-        # same samples.
-        interval = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
-        if interval > 0:
-            t = np.round(t / interval) * interval
+        # Each sample at its nominal output time k x output.interval: a run writes at the first step at or
+        # after k x interval, so its times lie up to a step late, and which samples fall inside a phase's
+        # bounds would then depend on the step (at bulk_steps 2 the spray's start sample, t = 0.2000020,
+        # entered the early phase). The interval is the run's own configured one (run.h5 /config): an
+        # interval estimated from the samples (their median spacing, 2026-12-21) is off by up to a step /
+        # interval, which multiplied by k moved the phase bounds by a sample at some steps and not at others
+        # (0.35003 at bulk_steps 1, 2, 8 fell out of the early phase, 0.34984 at 4 stayed in): a false bias
+        # of 2-9 sigma at bulk_steps 3-4 only (docs/performance.md "The report's sample sets").
+        interval = configured_interval(f)
+        t = np.round(t / interval) * interval
         for name, _ in DIAGNOSTICS:
             if name not in ts:
                 continue
@@ -92,29 +105,36 @@ def run_quantities(path):
     return q
 
 
-def main(out):
-    walls = {}
-    with open(os.path.join(out, "walltimes.txt")) as f:
-        for line in f:
-            name, sec = line.split()
-            walls[name] = float(sec)
+def main(folders):
+    # The runs of every folder given (e.g. two batches with other seeds, made with the same binary), the
+    # report written into the first.
+    out = folders[0]
+    walls, where = {}, {}
+    for folder in folders:
+        with open(os.path.join(folder, "walltimes.txt")) as f:
+            for line in f:
+                name, sec = line.split()
+                if name in where:
+                    sys.exit(f"error: run {name} is in both {where[name]} and {folder}; give each seed once")
+                walls[name], where[name] = float(sec), folder
     runs = defaultdict(dict)  # (scene, N) -> seed -> quantities
     for name in sorted(walls):
         m = re.fullmatch(r"(.+)-n(\d+)-s(\d+)", name)
         scene, n, seed = m.group(1), int(m.group(2)), int(m.group(3))
-        runs[(scene, n)][seed] = run_quantities(os.path.join(out, "runs", name))
+        runs[(scene, n)][seed] = run_quantities(os.path.join(where[name], "runs", name))
     scenes = sorted({s for s, _ in runs})
     settings = sorted({n for _, n in runs})
     rows = []
     verdict = {}  # N -> passes (all scenes)
     speed = {}
     md = ["# Multi-rate stepping: accuracy against cost", "",
-          f"Produced by `bench/multirate.sh {out}`. Reference: bulk_steps 1 (every particle at 2.70734e-6 s). A quantity "
+          f"Produced by `bench/multirate.sh` into {', '.join(f'`{x}`' for x in folders)}. Reference: bulk_steps 1 (every particle at 2.70734e-6 s). A quantity "
           "passes when the setting's seed mean is within 2 sigma of the reference's seed mean (sigma: the "
           "reference's seed-to-seed standard deviation); z = (setting - reference) / sigma. Balances: largest |error| "
           "over the run, passing below 1e-12. Wall time: median over the seeds, one thread, two runs at a time. "
-          "(The difference of two 5-seed means scatters by sqrt(2/5) sigma = 0.63 sigma, so |z| <= 2 is 3.2 of its "
-          "standard errors: a difference of 2 sigma is a bias, not noise.)", ""]
+          "(The difference of two n-seed means scatters by sqrt(2/n) sigma, 0.63 sigma at 5 seeds and 0.45 at 10, so "
+          "|z| > 2 is more than 3.2 of its standard errors: a bias, not noise. A quantity that is zero in every "
+          "reference seed and not in the setting's shows as inf.)", ""]
     for scene in scenes:
         ref = runs.get((scene, 1))
         if not ref:
@@ -183,6 +203,6 @@ def main(out):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
+    if len(sys.argv) < 2:
         sys.exit(__doc__)
-    main(sys.argv[1])
+    main(sys.argv[1:])
