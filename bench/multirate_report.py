@@ -11,8 +11,10 @@ For each scene and setting (simulation.bulk_steps N, several seeds each) it comp
     window.
 A quantity passes when the setting's seed mean differs from the reference's seed mean by at most 2 sigma,
 sigma being the reference's seed-to-seed standard deviation (the issue's criterion); z = difference / sigma
-is printed beside it. A balance passes below 1e-12. A setting passes when every quantity of both scenes
-passes. Wall times are the runs' own (bench/multirate.sh runs them two at a time, one thread each).
+is printed beside it. A quantity that is zero in every reference seed (a rare event, no spread to compare
+with) passes when the number of the setting's seeds in which it is not zero is consistent with none of the
+reference's (two-sided Fisher exact test, p > 0.05). A balance passes below 1e-12. A setting passes when
+every quantity of both scenes passes. Wall times are the runs' own (bench/multirate.sh runs them two at a time, one thread each).
 
 Writes OUT/multirate.md and OUT/multirate.csv; last line
   "multirate: fastest passing setting bulk_steps N (speed-up S x)"  or  "multirate: no setting passes".
@@ -20,6 +22,7 @@ Usage: multirate_report.py OUT [MORE ...]   (the runs of every folder, e.g. batc
        with the same binary; the report goes into OUT)
 """
 import csv
+import math
 import os
 import re
 import sys
@@ -51,6 +54,16 @@ DIAGNOSTICS = [  # (run.h5 timeseries name, label); SPEC §7 and the issue's lis
 ]
 PHASES = {"early": (0.2, 0.35), "late": (0.35, 0.5 + 1e-9)}
 BALANCES = ["water_balance_error", "binder_balance_error"]
+
+
+def fisher_two_sided(k1, n1, k2, n2):
+    """Two-sided Fisher exact test of equal rates, k1 of n1 against k2 of n2: the probability, given the
+    margins, of a table at most as likely as the one seen."""
+    K, N = k1 + k2, n1 + n2
+    def prob(a):  # a of the K events in the first group
+        return math.comb(n1, a) * math.comb(n2, K - a) / math.comb(N, K)
+    p0 = prob(k1)
+    return min(1.0, sum(prob(a) for a in range(max(0, K - n2), min(K, n1) + 1) if prob(a) <= p0 * (1 + 1e-9)))
 
 
 def configured_interval(f):
@@ -134,7 +147,8 @@ def main(folders):
           "over the run, passing below 1e-12. Wall time: median over the seeds, one thread, two runs at a time. "
           "(The difference of two n-seed means scatters by sqrt(2/n) sigma, 0.63 sigma at 5 seeds and 0.45 at 10, so "
           "|z| > 2 is more than 3.2 of its standard errors: a bias, not noise. A quantity that is zero in every "
-          "reference seed and not in the setting's shows as inf.)", ""]
+          "reference seed is compared by the seeds in which it is not: k/n seeds and the two-sided Fisher exact "
+          "test's p of equal rates, passing above 0.05.)", ""]
     for scene in scenes:
         ref = runs.get((scene, 1))
         if not ref:
@@ -165,6 +179,14 @@ def main(folders):
                 if qn in BALANCES:
                     ok = m < 1e-12
                     cell = f"{m:.1e}"
+                elif mu == 0 and not np.any(r):
+                    # Zero in every reference seed (a rare event: e.g. one API past 0.02 Pa s in the last
+                    # samples of one DBA seed): no spread to compare with, so the seeds in which it happens
+                    # are compared, by a two-sided Fisher exact test of equal rates at 5 %.
+                    k = int(np.count_nonzero(v))
+                    pv = fisher_two_sided(k, len(v), 0, len(r))
+                    ok = pv > 0.05
+                    cell = "0" if k == 0 else f"{k}/{len(v)} seeds (p {pv:.2f})"
                 else:
                     d = m - mu
                     ok = abs(d) <= 2 * sig if sig > 0 else abs(d) <= 1e-12 * max(1.0, abs(mu))

@@ -348,6 +348,15 @@ int run_scene(const RunOptions& opt) {
     if (s.wet.damper_scaled > 0)
       log.info("the viscous dampers of a particle's bridges together would have taken more than its velocity in " +
                std::to_string(s.wet.damper_scaled) + " particle-steps; they were scaled to take at most all of it (docs/wet.md \"The dampers' loads\")");
+    if (s.wet.network_solves > 0) {
+      std::ostringstream nw;
+      nw << "viscous dampers' network solve (liquid.viscous_solve: network) in this process: " << s.wet.network_solves << " solves, "
+         << s.wet.network_iterations << " conjugate-gradient iterations (" << double(s.wet.network_iterations) / double(s.wet.network_solves)
+         << " a solve, at most " << s.wet.network_max_iterations << ")";
+      if (s.wet.network_unconverged > 0) nw << "; " << s.wet.network_unconverged << " solves stopped at the iteration limit before the tolerance";
+      if (s.wet.network_unconverged > 0) log.warn(nw.str());
+      else log.info(nw.str());
+    }
   }
   log.info("output: " + writer->path() + " (open " + dir + "/run.xmf in ParaView)");
   return code;

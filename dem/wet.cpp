@@ -294,7 +294,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   // scale from it (wet::damper_limit: 1 unless that share exceeds 1), and the step's kick. A bridge that
   // does not act adds +0 to a sum of non-negative terms: the sum is the one that skips it. A particle
   // without bridges gets no record (pass 3 reads only bridge members').
-  const bool predict = liq.viscous_predicted;
+  const bool predict = liq.viscous_predicted, network = liq.network_dampers;
   mload_.resize(np);
   long long scaled = 0;
 #pragma omp parallel for schedule(static) if (np >= kMinParallel) reduction(+ : scaled)
@@ -311,10 +311,14 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       else cap += d.cap;
     }
     MemberLoad& L = mload_[k];
-    L.sn = wet::damper_limit(dt * cn / p.m[k]);
-    L.st = wet::damper_limit(dt * ct / (2.0 / 7.0 * p.m[k]));
+    if (network) {
+      L.sn = L.st = 1;  // (the network solve needs no limit)
+    } else {
+      L.sn = wet::damper_limit(dt * cn / p.m[k]);
+      L.st = wet::damper_limit(dt * ct / (2.0 / 7.0 * p.m[k]));
+    }
     scaled += (L.sn < 1 || L.st < 1);
-    if (predict) {
+    if (predict || network) {
       // The velocity change the step's other forces (contacts, walls, gravity, the capillary forces) give
       // from this half-step velocity to the next one (the kick the viscous force acts in, dt): the dampers'
       // exact step takes back its share psi(L) of it (wet_terms.hpp bridge_force). Without it (the form
@@ -327,12 +331,35 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
     }
   }
   damper_scaled += scaled;
-  // 3. Per bridge: the force, each damper's exact step on its pair's load with its members' kicks, scaled by
-  // the smaller of its members' scales (each member's sum stays within its share). Each member is one
-  // record (MemberLoad), the arms and the factors come with the bridge's evaluation.
   bres_.resize(nb);
+  if (network) {
+    // 3'. The dampers of the whole network together (dem/damper_network.cpp: their forces in bres_), each
+    // bridge's capillary force added.
+    damper_network(p, dt);
 #pragma omp parallel for schedule(static) if (nb >= kMinParallel) reduction(+ : limited)
-  for (std::size_t q = 0; q < nb; ++q) {
+    for (std::size_t q = 0; q < nb; ++q) {
+      Bridge& b = bridges[q];
+      const BridgeEval& e = eval_[q];
+      if (!e.live) {
+        bres_[q] = BridgeResult{b.fi, b.ti, b.tj};  // (released: zero)
+        continue;
+      }
+      if (wet::dampers_stiff(e.d, e.ms, dt)) ++limited;
+      b.ca = e.d.ca;
+      b.fcap = e.fcap;
+      b.fi = e.nrm * -e.fcap + bres_[q].fi;
+      b.ti = bres_[q].ti;
+      b.tj = bres_[q].tj;
+      b.broken = 0;
+      bres_[q].fi = b.fi;
+    }
+  }
+  // 3. Per bridge (the pair loads' form; the network's is above): the force, each damper's exact step on
+  // its pair's load with its members' kicks, scaled by the smaller of its members' scales (each member's
+  // sum stays within its share). Each member is one record (MemberLoad), the arms and the factors come
+  // with the bridge's evaluation.
+#pragma omp parallel for schedule(static) if (nb >= kMinParallel && !network) reduction(+ : limited)
+  for (std::size_t q = 0; q < (network ? std::size_t(0) : nb); ++q) {
     Bridge& b = bridges[q];
     const BridgeEval& e = eval_[q];
     if (!e.live) {

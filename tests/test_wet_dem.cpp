@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <random>
 
 #include "granulate/dem/binder_solution.hpp"
 #include "granulate/dem/bridge.hpp"
@@ -699,6 +700,163 @@ TEST(Multirate, BitIdenticalAcrossThreadsAndThroughACheckpoint) {
   EXPECT_LT(std::fabs(a.wet_balance().water_error), 1e-12);
   expect_identical(a, b);
   expect_identical(a, r);
+}
+
+TEST(Multirate, TheDampersNetworkSolveIsBitIdenticalAcrossThreadsAndThroughACheckpoint) {
+  // liquid.viscous_solve: network: its passes write their own slots and its dot products sum per-particle
+  // terms serially, so 1 and 2 threads give the same bits, and a resumed run continues bit-identically.
+  SceneConfig c = mini_wet_granulator();
+  c.simulation.bulk_steps = 4;
+  c.liquid->viscous_solve = "network";
+  System a, b, r;
+  run_threads_and_resume(c, "wet-network.ck", a, b, r);
+  std::printf("measured: mini wet granulator, bulk_steps 4, network dampers, at 0.02 s: %lld bridges formed, %lld solves, %lld iterations\n",
+              a.wet.bridges_formed, a.wet.network_solves, a.wet.network_iterations);
+  EXPECT_GT(a.wet.bridges_formed, 5);
+  EXPECT_GT(a.wet.network_iterations, 0);
+  EXPECT_EQ(a.wet.network_unconverged, 0);
+  EXPECT_LT(std::fabs(a.wet_balance().water_error), 1e-12);
+  expect_identical(a, b);
+  expect_identical(a, r);
+}
+
+namespace {
+/// x = A^-1 y by Gaussian elimination with partial pivoting (dense, small: the test's independent solve).
+std::vector<double> dense_solve(std::vector<std::vector<double>> A, std::vector<double> y) {
+  const std::size_t n = y.size();
+  for (std::size_t c = 0; c < n; ++c) {
+    std::size_t piv = c;
+    for (std::size_t r = c + 1; r < n; ++r)
+      if (std::fabs(A[r][c]) > std::fabs(A[piv][c])) piv = r;
+    std::swap(A[c], A[piv]);
+    std::swap(y[c], y[piv]);
+    for (std::size_t r = c + 1; r < n; ++r) {
+      const double f = A[r][c] / A[c][c];
+      for (std::size_t k = c; k < n; ++k) A[r][k] -= f * A[c][k];
+      y[r] -= f * y[c];
+    }
+  }
+  std::vector<double> x(n);
+  for (std::size_t c = n; c-- > 0;) {
+    double s = y[c];
+    for (std::size_t k = c + 1; k < n; ++k) s -= A[c][k] * x[k];
+    x[c] = s / A[c][c];
+  }
+  return x;
+}
+}  // namespace
+
+TEST(WetDem, TheDampersNetworkSolveEqualsADenseBackwardEulerSolve) {
+  // A hexagonal cluster of seven wet APIs (5.547 wt % film) in contact, one more on top, so that the
+  // middle one holds 7 bridges; random velocities, spins and other forces; one bridge-force evaluation at
+  // a bulk step of 4.3e-5 s (16 x the reference), where c_n dt / m* reaches ~1.6 at the minimum gap.
+  // Independently, the same dampers (bridge.hpp's c_n, c_t at each bridge's gap, the lever arms r + S/2)
+  // go into the dense backward-Euler system M u + dt sum_b B_b^T C_b B_b u = M v*, v* = v + dt (F + F_cap)
+  // / m, solved by Gaussian elimination: each bridge's viscous force -C_b B_b u must equal the network
+  // solve's to its tolerance (1e-6 of the residual). The pair loads' form is printed beside it: it is not
+  // this solve (its per-particle limit and its loads differ) and the test tells the two apart.
+  SceneConfig c = wet_scene(0);
+  c.liquid->viscous_capillary_number = 0;  // dampers at every speed
+  const double R = 2e-3, d = 2 * R - 5e-7;   // touching, 0.5 um overlap
+  add(c, "api", {0, 0, 0}, {}, 3.351032164e-07, 0.05547);
+  for (int k = 0; k < 6; ++k) add(c, "api", {d * std::cos(k * M_PI / 3), d * std::sin(k * M_PI / 3), 0}, {}, 3.351032164e-07, 0.05547);
+  add(c, "api", {0, 0, d}, {}, 3.351032164e-07, 0.05547);
+  auto evaluate = [&](const std::string& solve, System& s) {
+    c.liquid->viscous_solve = solve;
+    s = make(c);
+    s.step();  // the transfer forms the bridges of the contacts
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (std::size_t i = 0; i < s.p.size(); ++i) {
+      s.p.v[i] = Vec3{u(rng), u(rng), u(rng)} * 0.3;
+      s.p.w[i] = Vec3{u(rng), u(rng), u(rng)} * 100.0;
+      s.p.f[i] = Vec3{u(rng), u(rng), u(rng)} * 1e-3;
+      s.p.t[i] = Vec3{u(rng), u(rng), u(rng)} * 1e-6;
+    }
+    const std::vector<Vec3> f0 = s.p.f, t0 = s.p.t;
+    s.wet.bridge_forces(s.p, 4.3e-5, [](std::size_t, int, double, granulate::dem::WallFooting&) { return false; });
+    return std::make_pair(f0, t0);
+  };
+  System s, pair;
+  const auto [f0, t0] = evaluate("network", s);
+  evaluate("pair", pair);
+  const double dt = 4.3e-5;
+  const std::size_t n = s.p.size(), nb = s.wet.bridges.size();
+  ASSERT_EQ(nb, 13u);  // 6 spokes, 6 rim, 1 on top
+  // The dense system.
+  std::vector<std::vector<double>> A(6 * n, std::vector<double>(6 * n, 0.0));
+  std::vector<double> y(6 * n, 0.0);
+  struct Geo { Vec3 nrm, ai, aj; double cn, ct; };
+  std::vector<Geo> geo;
+  std::vector<Vec3> fcap(n);
+  for (const auto& b : s.wet.bridges) {
+    const std::size_t i = std::size_t(b.i), j = std::size_t(b.j);
+    const Vec3 dx = s.p.x[i] - s.p.x[j];
+    const double dist = norm(dx), S = dist - s.p.r[i] - s.p.r[j], Rs = s.p.r[i] * s.p.r[j] / (s.p.r[i] + s.p.r[j]);
+    const Vec3 nrm = dx / dist;
+    geo.push_back({nrm, nrm * -(s.p.r[i] + 0.5 * S), nrm * (s.p.r[j] + 0.5 * S), bridge::normal_damping(b.mu, Rs, S),
+                   bridge::tangential_damping(b.mu, Rs, S)});
+    fcap[i] -= nrm * b.fcap;
+    fcap[j] += nrm * b.fcap;
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a) {
+      const double I = 1.0 / s.p.inv_I[i];
+      A[6 * i + a][6 * i + a] += s.p.m[i];
+      A[6 * i + 3 + a][6 * i + 3 + a] += I;
+      y[6 * i + a] = s.p.m[i] * s.p.v[i][a] + dt * (f0[i][a] + fcap[i][a]);
+      y[6 * i + 3 + a] = I * s.p.w[i][a] + dt * t0[i][a];
+    }
+  // B_b: r = v_i + w_i x a_i - v_j - w_j x a_j as 3 x 12 (w x a = -[a]x w).
+  auto skew = [](const Vec3& a) { return std::array<std::array<double, 3>, 3>{{{0, -a.z, a.y}, {a.z, 0, -a.x}, {-a.y, a.x, 0}}}; };
+  for (std::size_t q = 0; q < nb; ++q) {
+    const Geo& g = geo[q];
+    const std::size_t col[2] = {std::size_t(s.wet.bridges[q].i), std::size_t(s.wet.bridges[q].j)};
+    double B[3][12] = {};
+    const auto si = skew(g.ai), sj = skew(g.aj);
+    for (int r = 0; r < 3; ++r) {
+      B[r][r] = 1;
+      B[r][6 + r] = -1;
+      for (int k = 0; k < 3; ++k) {
+        B[r][3 + k] = -si[r][k];
+        B[r][9 + k] = sj[r][k];
+      }
+    }
+    double C[3][3];
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 3; ++k) C[r][k] = (r == k ? g.ct : 0.0) + (g.cn - g.ct) * g.nrm[r] * g.nrm[k];
+    for (int a = 0; a < 12; ++a)
+      for (int b2 = 0; b2 < 12; ++b2) {
+        double v = 0;
+        for (int r = 0; r < 3; ++r)
+          for (int k = 0; k < 3; ++k) v += B[r][a] * C[r][k] * B[k][b2];
+        A[6 * col[a / 6] + a % 6][6 * col[b2 / 6] + b2 % 6] += dt * v;
+      }
+  }
+  const std::vector<double> x = dense_solve(A, y);
+  double worst = 0, scale = 0, pair_worst = 0;
+  for (std::size_t q = 0; q < nb; ++q) {
+    const Geo& g = geo[q];
+    const std::size_t i = std::size_t(s.wet.bridges[q].i), j = std::size_t(s.wet.bridges[q].j);
+    const Vec3 ui{x[6 * i], x[6 * i + 1], x[6 * i + 2]}, wi{x[6 * i + 3], x[6 * i + 4], x[6 * i + 5]};
+    const Vec3 uj{x[6 * j], x[6 * j + 1], x[6 * j + 2]}, wj{x[6 * j + 3], x[6 * j + 4], x[6 * j + 5]};
+    const Vec3 r = ui + cross(wi, g.ai) - uj - cross(wj, g.aj);
+    const double rn = dot(r, g.nrm);
+    const Vec3 visc = g.nrm * (-g.cn * rn) + (r - g.nrm * rn) * -g.ct;
+    const Vec3 got = s.wet.bridges[q].fi + g.nrm * s.wet.bridges[q].fcap;  // less the capillary force
+    const Vec3 got_pair = pair.wet.bridges[q].fi + g.nrm * pair.wet.bridges[q].fcap;
+    worst = std::max(worst, norm(got - visc));
+    pair_worst = std::max(pair_worst, norm(got_pair - visc));
+    scale = std::max(scale, norm(visc));
+  }
+  double L = 0;
+  for (const Geo& g : geo) L = std::max(L, g.cn * dt / (0.5 * s.p.m[0]));
+  std::printf("measured: 13 bridges, largest c_n dt / m* %.2f, largest viscous force %.3e N; network solve off the dense solve by %.2e of it "
+              "(%lld iterations), the pair loads' form by %.2e\n",
+              L, scale, worst / scale, s.wet.network_iterations, pair_worst / scale);
+  EXPECT_GT(L, 1.0);
+  EXPECT_LT(worst, 1e-4 * scale);
+  EXPECT_GT(pair_worst, 0.05 * scale);
 }
 
 TEST(Multirate, ABulkStepBeyondTheBulksStableStepIsRefusedByName) {

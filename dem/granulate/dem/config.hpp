@@ -369,6 +369,7 @@ struct LiquidConfig {
   bool viscous_forces = true;
   bool wall_bridges = true;
   std::string wall_capillary = "thesis";
+  std::string viscous_solve = "auto";
   double high_viscosity = 0.02;      // Pa s, class threshold of the diagnostics (SPEC §7)
   template <class V>
   void describe(V& v) {
@@ -381,6 +382,7 @@ struct LiquidConfig {
     v.flag("viscous_forces", viscous_forces, Spec("Include the viscous bridge forces above the capillary-number switch"));
     v.flag("wall_bridges", wall_bridges, Spec("Wet particles form liquid bridges with the walls (off: particle pairs only, as LIGGGHTS' capillary models)"));
     v.choice("wall_capillary", wall_capillary, {"thesis", "rabinovich"}, Spec("Particle-wall capillary force: thesis eq. 11, or the Rabinovich sphere-plane form"));
+    v.choice("viscous_solve", viscous_solve, {"auto", "pair", "network"}, Spec("The viscous dampers' step: each on its own pair's load, limited per particle (pair), or all bridges' dampers solved together by backward Euler (network; docs/wet.md \"The dampers' network solve\"); auto: network where simulation.bulk_steps > 1, pair at the reference step"));
     v.num("high_viscosity", high_viscosity, Spec("Viscosity separating the high and low viscosity classes of the diagnostics").unit("Pa s").gt(0));
   }
 };

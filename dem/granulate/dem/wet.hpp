@@ -9,6 +9,7 @@
 //
 // Masses, all in kg. Liquid is tracked as water and dissolved binder separately, so the concentration of
 // any liquid is c = binder / (water + binder) (the convention of binder_solution.hpp).
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -60,6 +61,10 @@ struct LiquidParams {
   // gives the form before, backward Euler on the half-step velocity alone (kept for the test that tells
   // the two apart, not a configuration key).
   bool viscous_predicted = true;
+  // liquid.viscous_solve: the dampers of the whole bridged network solved together by backward Euler
+  // (WetModel::damper_network, docs/wet.md "The dampers' network solve") instead of each on its own pair's
+  // load with the per-particle limit (false, the default).
+  bool network_dampers = false;
   bool wall_rabinovich = false;  // particle-wall capillary: thesis eq. 11 (false) or Rabinovich
   bool wall_bridges = true;      // particle-wall bridges form (off: pairs only)
   double high_viscosity = 0.02;  // Pa s, diagnostics threshold
@@ -213,6 +218,9 @@ struct WetModel {
   double water_coupled = 0, binder_coupled = 0;
   long long absorbed = 0, bounced = 0, dissolved_particles = 0, bridges_formed = 0, bridges_ruptured = 0, implicit_limited = 0,
             damper_scaled = 0;  // particle-steps whose bridges' dampers were scaled (wet::damper_limit)
+  // The network solve's work in this process (liq.network_dampers; not checkpointed: a log figure):
+  // solves, conjugate-gradient iterations in all, the most in one solve, solves stopped unconverged.
+  long long network_solves = 0, network_iterations = 0, network_max_iterations = 0, network_unconverged = 0;
   WetTimers timers;
   Kind kind(int material) const { return mat[std::size_t(material)].kind; }
   /// Viscosity class of particle i (SPEC §7): 0 high (external liquid at or above liq.high_viscosity),
@@ -334,6 +342,35 @@ struct WetModel {
   std::vector<DamperLoad> dload_;
   std::vector<MemberLoad> mload_;
   std::vector<BridgeResult> bres_;
+  // Scratch of the network solve (damper_network, dem/damper_network.cpp). Its unknowns live on the
+  // "nodes", the particles with an acting damper (net_node_: their particle slots, net_slot_: a particle's
+  // node or -1); per node the search direction d (read by every iteration for the partners: its own
+  // array), and the rest of the conjugate-gradient state; per node a row of 64-byte records of its acting
+  // bridges (each bridge in both members' rows), which an iteration streams.
+  struct Vel6 {
+    Vec3 v, w;  // velocity (m/s) and spin (1/s)
+  };
+  struct NetNode {
+    Vel6 u, r, z, q;                     // solution, residual, preconditioned residual, A d
+    std::array<double, 6> pv{}, pw{};    // inverse diagonal blocks, translation and rotation (xx yy zz xy xz yz)
+    double m = 0, I = 0, dot = 0;        // mass, moment of inertia, its term of the step's dot product
+  };
+  struct NetEdge {          // one acting bridge as one of its members sees it (in each node's row)
+    int other;              // the partner's node, -1 for a wall
+    int wall;               // a wall bridge's index into net_wall_, else -1
+    Vec3 n;                 // unit normal, towards this member
+    double self, partner;   // lever arms r + S/2 of this member and of the partner (m)
+    double cn, ct;          // dampers (kg/s)
+  };
+  std::vector<int> net_node_, net_slot_, net_bq_, net_off_;
+  std::vector<NetNode> net_;
+  std::vector<Vel6> net_d_;
+  std::vector<NetEdge> net_e_;  // the nodes' rows, each in ascending bridge order (net_off_: row starts)
+  std::vector<Vec3> net_wall_;  // per wall bridge: the wall's velocity at its footing
+  std::vector<int> net_wall_index_;  // per bridge: its index into net_wall_, -1 for a pair
+  /// The dampers of every acting bridge solved together (after pass 2 of bridge_forces, which gives the
+  /// kick): leaves each bridge's viscous force and torques in bres_ (zero for a bridge that does not act).
+  void damper_network(Particles& p, double dt);
   std::vector<Bridge> formed_;
   bool has_bridge(int a, int c) const;
 };
