@@ -7,8 +7,11 @@
 # exercises every mechanism in minutes.
 simulation:
   end_time: 44
-  timestep: 2.70734e-6
+  timestep: 2.70734e-6   # the droplets' step (0.25 x their Rayleigh time, the thesis' step)
   seed: 2024
+  bulk_steps: 8          # multi-rate: every particle but the droplets at 8 x timestep, the viscous dampers
+                         # solved together (liquid.viscous_solve auto); bench/multirate.sh accepted it
+                         # (docs/performance.md "Multi-rate stepping"). 1 = the reference step everywhere.
 materials:
   - name: api            # microcrystalline cellulose, table 2.4
     kind: api

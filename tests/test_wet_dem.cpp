@@ -396,13 +396,17 @@ TEST(WetDem, ReferenceSystemsLoadWithTheThesisNumbers) {
     c.simulation.timestep_fraction = 0.25;
     SetupReport rep;
     const System s = build_system(c, rep);
-    EXPECT_NEAR(rep.dt, 2.70734e-6, 1e-5 * 2.70734e-6) << name;
+    // (the scenes run multi-rate: rep.dt is the bulk's step, bulk_steps x the droplets')
+    EXPECT_EQ(c.simulation.bulk_steps, 8) << name;
+    EXPECT_EQ(s.substeps, 8) << name;
+    EXPECT_TRUE(s.wet.liq.network_dampers) << name;  // (viscous_solve auto at bulk_steps > 1)
+    EXPECT_NEAR(rep.dt / double(s.substeps), 2.70734e-6, 1e-5 * 2.70734e-6) << name;
     EXPECT_EQ(s.p.size(), std::string(name) == "wba" ? 5180u : 5458u);
     ASSERT_EQ(s.wet.nozzles.size(), 1u);
     EXPECT_NEAR(s.wet.nozzles[0].rate * 60 * 1000, 274.02, 1e-9);
     EXPECT_EQ(s.wet.nozzles[0].start, 2.0);
     EXPECT_EQ(s.wet.nozzles[0].stop, 44.0);
-    std::printf("measured: %s: %zu particles, auto time step %.6e s\n", name, s.p.size(), rep.dt);
+    std::printf("measured: %s: %zu particles, auto time step %.6e s (bulk %.6e s)\n", name, s.p.size(), rep.dt / double(s.substeps), rep.dt);
   }
   for (const char* name : {"wba-quick", "dba-quick"}) EXPECT_NO_THROW(load_scene(std::string(GRANULATE_SOURCE_DIR) + "/configs/" + name + ".yaml"));
 }
