@@ -160,19 +160,19 @@ void WetModel::damper_network(Particles& p, double dt) {
     ft = (r - E.n * rn) * -E.ct;
     return E.n * (-E.cn * rn) + ft;
   };
-  // Per node: the dampers' force and torque on it from the velocities x (net_[].u with the walls', or the
-  // direction net_d_ without them: the operator's homogeneous part), its row in ascending bridge order.
-  auto node_force = [&](std::size_t s, bool direction, Vec3& F, Vec3& T) {
+  // Per node: the dampers' force and torque on it, its row in ascending bridge order, from the velocities
+  // vel(o) of the nodes (the solution u with the walls' velocities, or a search direction without them:
+  // the operator's homogeneous part).
+  auto node_force = [&](std::size_t s, const Vel6& X, bool with_wall, auto&& vel, Vec3& F, Vec3& T) {
     F = T = Vec3{};
-    const Vel6& X = direction ? net_d_[s] : net_[s].u;
     for (int o = net_off_[s]; o < net_off_[s + 1]; ++o) {
       const NetEdge& E = net_e_[std::size_t(o)];
       Vec3 yv{}, yw{};
       if (E.other >= 0) {
-        const Vel6& Y = direction ? net_d_[std::size_t(E.other)] : net_[std::size_t(E.other)].u;
+        const Vel6 Y = vel(std::size_t(E.other));
         yv = Y.v;
         yw = Y.w;
-      } else if (!direction) {
+      } else if (with_wall) {
         yv = net_wall_[std::size_t(E.wall)];
       }
       Vec3 ft;
@@ -180,63 +180,89 @@ void WetModel::damper_network(Particles& p, double dt) {
       T += cross(E.n * -E.self, ft);
     }
   };
-  auto serial_sum = [&]() {
-    double sum = 0;
-    for (std::size_t s = 0; s < nn; ++s) sum += net_[s].dot;
-    return sum;
-  };
-  // r0 = dt F_visc(v*) (the right side less A v*), z0 = P^-1 r0, d0 = z0.
-#pragma omp parallel for schedule(static) if (par_n)
-  for (std::size_t s = 0; s < nn; ++s) {
-    NetNode& a = net_[s];
-    Vec3 F, T;
-    node_force(s, false, F, T);
-    a.r = Vel6{F * dt, T * dt};
-    a.z = Vel6{pre(a.pv, a.r.v), pre(a.pw, a.r.w)};
-    a.dot = dot(a.r.v, a.z.v) + dot(a.r.w, a.z.w);
-  }
-#pragma omp parallel for schedule(static) if (par_n)
-  for (std::size_t s = 0; s < nn; ++s) net_d_[s] = net_[s].z;
-  double rz = serial_sum();
-  const double rz0 = rz, stop = kTol * kTol * rz0;
+  // The iteration in one parallel region with two barriers an iteration (a libgomp barrier under
+  // GOMP_SPINCOUNT=1000 sleeps and wakes: with a region and four barriers an iteration, 2 threads ran the
+  // film at 8 x slower than one). The direction d = z + beta d_prev is formed where it is used (a node's
+  // own and its partners', by the same expression: the same bits), into the other of two buffers; the dot
+  // products go into two alternating arrays, each summed by every thread in node order after the barrier
+  // that follows its pass (the same sum in every thread, so every thread takes the same branches; the
+  // array it reads is not written again before the next barrier).
+  net_d2_.resize(nn);
+  net_dot_.resize(nn);
+  net_dot2_.resize(nn);
   int it = 0;
-  while (rz > stop && it < kMaxIterations) {
-    ++it;
-    // q = A d = M d - dt F_visc,hom(d), and d . q.
-#pragma omp parallel for schedule(static) if (par_n)
+  double rz_final = 0, stop_final = 0;
+#pragma omp parallel if (par_n)
+  {
+    auto sum_of = [&](const std::vector<double>& x) {
+      double sum = 0;
+      for (std::size_t s = 0; s < nn; ++s) sum += x[s];
+      return sum;
+    };
+    std::vector<double>& dot_a = net_dot_;
+    std::vector<double>& dot_b = net_dot2_;
+    // r0 = dt F_visc(v*) (the right side less A v*), z0 = P^-1 r0.
+#pragma omp for schedule(static)
     for (std::size_t s = 0; s < nn; ++s) {
       NetNode& a = net_[s];
-      const Vel6& d = net_d_[s];
       Vec3 F, T;
-      node_force(s, true, F, T);
-      a.q = Vel6{d.v * a.m - F * dt, d.w * a.I - T * dt};
-      a.dot = dot(d.v, a.q.v) + dot(d.w, a.q.w);
-    }
-    const double dq = serial_sum();
-    if (!(dq > 0)) break;  // (round-off at convergence)
-    const double alpha = rz / dq;
-#pragma omp parallel for schedule(static) if (par_n)
-    for (std::size_t s = 0; s < nn; ++s) {
-      NetNode& a = net_[s];
-      const Vel6& d = net_d_[s];
-      a.u.v += d.v * alpha;
-      a.u.w += d.w * alpha;
-      a.r.v -= a.q.v * alpha;
-      a.r.w -= a.q.w * alpha;
+      node_force(s, a.u, true, [&](std::size_t o) { return net_[o].u; }, F, T);
+      a.r = Vel6{F * dt, T * dt};
       a.z = Vel6{pre(a.pv, a.r.v), pre(a.pw, a.r.w)};
-      a.dot = dot(a.r.v, a.z.v) + dot(a.r.w, a.z.w);
+      dot_b[s] = dot(a.r.v, a.z.v) + dot(a.r.w, a.z.w);
     }
-    const double rz_new = serial_sum(), beta = rz_new / rz;
-    rz = rz_new;
-    if (rz <= stop) break;  // (the next direction is not needed)
-#pragma omp parallel for schedule(static) if (par_n)
-    for (std::size_t s = 0; s < nn; ++s) {
-      Vel6& d = net_d_[s];
-      const NetNode& a = net_[s];
-      d.v = a.z.v + d.v * beta;
-      d.w = a.z.w + d.w * beta;
+    double rz = sum_of(dot_b), beta = 0;
+    const double stop = kTol * kTol * rz;
+    std::vector<Vel6>* prev = &net_d_;
+    std::vector<Vel6>* cur = &net_d2_;
+    int k = 0;
+    while (rz > stop && k < kMaxIterations) {
+      ++k;
+      const bool first = k == 1;
+      const std::vector<Vel6>& dp = *prev;
+      auto dir = [&](std::size_t o) {
+        const Vel6& z = net_[o].z;
+        return first ? z : Vel6{z.v + dp[o].v * beta, z.w + dp[o].w * beta};
+      };
+      // d = z + beta d_prev; q = A d = M d - dt F_visc,hom(d); d . q.
+      std::vector<Vel6>& dc = *cur;
+#pragma omp for schedule(static)
+      for (std::size_t s = 0; s < nn; ++s) {
+        NetNode& a = net_[s];
+        const Vel6 d = dir(s);
+        dc[s] = d;
+        Vec3 F, T;
+        node_force(s, d, false, dir, F, T);
+        a.q = Vel6{d.v * a.m - F * dt, d.w * a.I - T * dt};
+        dot_a[s] = dot(d.v, a.q.v) + dot(d.w, a.q.w);
+      }
+      const double dq = sum_of(dot_a);
+      if (!(dq > 0)) break;  // (round-off at convergence; every thread alike)
+      const double alpha = rz / dq;
+#pragma omp for schedule(static)
+      for (std::size_t s = 0; s < nn; ++s) {
+        NetNode& a = net_[s];
+        const Vel6& d = dc[s];
+        a.u.v += d.v * alpha;
+        a.u.w += d.w * alpha;
+        a.r.v -= a.q.v * alpha;
+        a.r.w -= a.q.w * alpha;
+        a.z = Vel6{pre(a.pv, a.r.v), pre(a.pw, a.r.w)};
+        dot_b[s] = dot(a.r.v, a.z.v) + dot(a.r.w, a.z.w);
+      }
+      const double rz_new = sum_of(dot_b);
+      beta = rz_new / rz;
+      rz = rz_new;
+      std::swap(prev, cur);
+    }
+#pragma omp single
+    {
+      it = k;
+      rz_final = rz;
+      stop_final = stop;
     }
   }
+  const double rz = rz_final, stop = stop_final;
   network_iterations += it;
   ++network_solves;
   if (rz > stop) ++network_unconverged;

@@ -353,7 +353,7 @@ struct WetModel {
   struct NetNode {
     Vel6 u, r, z, q;                     // solution, residual, preconditioned residual, A d
     std::array<double, 6> pv{}, pw{};    // inverse diagonal blocks, translation and rotation (xx yy zz xy xz yz)
-    double m = 0, I = 0, dot = 0;        // mass, moment of inertia, its term of the step's dot product
+    double m = 0, I = 0;                 // mass, moment of inertia
   };
   struct NetEdge {          // one acting bridge as one of its members sees it (in each node's row)
     int other;              // the partner's node, -1 for a wall
@@ -364,7 +364,8 @@ struct WetModel {
   };
   std::vector<int> net_node_, net_slot_, net_bq_, net_off_;
   std::vector<NetNode> net_;
-  std::vector<Vel6> net_d_;
+  std::vector<Vel6> net_d_, net_d2_;      // the search directions, two buffers (damper_network)
+  std::vector<double> net_dot_, net_dot2_;  // the nodes' dot-product terms, two arrays
   std::vector<NetEdge> net_e_;  // the nodes' rows, each in ascending bridge order (net_off_: row starts)
   std::vector<Vec3> net_wall_;  // per wall bridge: the wall's velocity at its footing
   std::vector<int> net_wall_index_;  // per bridge: its index into net_wall_, -1 for a pair
