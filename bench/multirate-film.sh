@@ -53,29 +53,25 @@ EOF
   bed=$out/settle/run.h5
 fi
 bed=$(realpath "$bed")
-scene() {  # NAME STEP BULK SOLVE
-  cat > "$out/cfg/$1.yaml" <<EOF
-# bench/multirate-film.sh: the settled dry-mix bed with a 5.547 wt % film of 0.01 x each sphere's volume
-simulation: {end_time: $time_s, timestep: $2, bulk_steps: $3, seed: 2024, threads: 1}
-materials:
-  - {name: api, kind: api, washburn_constant: 0, density: 1557, shear_modulus: 1.0e6, poisson_ratio: 0.3, radius: 0.002}
-  - {name: binder, kind: api, washburn_constant: 0, density: 1210, shear_modulus: 1.0e6, poisson_ratio: 0.33, radius: 0.002}
-interactions:
-  default: {restitution: 0.575, sliding_friction: 0.176, rolling_friction: 0.01}
-neighbor: {skin: 0.0005}
-granulator:
-  bowl_radius: 0.062
-  bowl_height: 0.083
-  lid: true
-  bowl_contact: mesh
-  bowl_segments: 72
-  export_stl: false
-  impeller: {tip_radius: 0.05256, clearance: 0.008, rpm: 443, start_time: 0}
-particles:
-  from_file:
-    - {file: $bed, liquid: 3.351032164e-07, concentration: 0.05547}
-output: {interval: 0.01, snapshots: false, checkpoint_interval: 0}
-liquid: {density: 1000, contact_angle: 1.0487, wall_bridges: true, viscous_capillary_number: 0, viscous_solve: $4}
+scene() {  # NAME STEP BULK SOLVE: dry-mix's materials (every sphere wetted), its granulator (the bowl as a
+           # mesh, the impeller turning from t = 0) and the settled bed with the film
+  /usr/bin/python3 - configs/dry-mix.yaml "$out/cfg/$1.yaml" "$time_s" "$2" "$3" "$4" "$bed" <<'EOF'
+import sys, yaml
+src, dst, T, step, bulk, solve, bed = sys.argv[1:]
+c = yaml.safe_load(open(src))
+c["simulation"] = {"end_time": float(T), "timestep": float(step), "bulk_steps": int(bulk), "seed": 2024, "threads": 1}
+for m in c["materials"]:  # every sphere an API of its own density (the film on all), no penetration
+    m.update({"kind": "api", "washburn_constant": 0})
+c["neighbor"] = {"skin": 0.0005}
+c["granulator"].update({"bowl_contact": "mesh", "bowl_segments": 72, "export_stl": False})
+c["granulator"]["impeller"]["start_time"] = 0
+c["particles"] = {"from_file": [{"file": bed, "liquid": 3.351032164e-07, "concentration": 0.05547}]}  # 0.01 x the volume
+c["output"] = {"interval": 0.01, "snapshots": False, "checkpoint_interval": 0}
+c["liquid"] = {"density": 1000, "contact_angle": 1.0487, "wall_bridges": True, "viscous_capillary_number": 0,
+               "viscous_solve": solve}
+with open(dst, "w") as f:
+    f.write("# bench/multirate-film.sh: the settled dry-mix bed with a 5.547 wt % film of 0.01 x each sphere's volume\n")
+    yaml.safe_dump(c, f, sort_keys=False)
 EOF
   echo "$1"
 }
