@@ -13,9 +13,10 @@
 // the solve is stable for any number of bridges on a particle; in steady motion of a pair it is exact
 // (the fixed point u = F / c); a bridged cluster moving together feels no damping (C_b r_b = 0), where the
 // pair loads' per-particle limit (wet::damper_limit) left part of the cluster's relative motion undamped
-// at large steps (docs/performance.md "The hard case does not pass"). Solved by conjugate gradients with
-// the particles' 3x3 diagonal blocks (translation, rotation) as preconditioner, from u = v*, to a residual
-// of `kTol` of the undamped step's (r0 = dt F_visc(v*)) in the preconditioner's norm.
+// at large steps (docs/performance.md "The hard case does not pass with the pair loads"). Solved by
+// conjugate gradients with the particles' 3x3 diagonal blocks (translation, rotation) as preconditioner,
+// from u = v*, to a residual of `kTol` of the undamped step's (r0 = dt F_visc(v*)) in the preconditioner's
+// norm.
 //
 // Layout: the unknowns live on the nodes (the particles with an acting damper); each node has a row of
 // 64-byte records of its acting bridges (each bridge in both members' rows, its normal turned towards the
