@@ -7,6 +7,9 @@
 # statistics (beta_ij, exchange) of each setting with the reference's seed-to-seed spread and writes
 # OUT/multirate.md and OUT/multirate.csv. Last line:
 #   "multirate: fastest passing setting bulk_steps N (speed-up S x)"  (or "multirate: no setting passes")
+# The settings N > 1 run with the scenes' liquid.viscous_solve (auto: the dampers' network solve there).
+# Batches with other seeds (the same binary) are judged together by
+#   /usr/bin/python3 bench/multirate_report.py OUT OTHER_OUT...   (each run named once; the report into OUT)
 # Usage: bench/multirate.sh [OUT] (default bench/out/multirate; an existing OUT is refused)
 #        SETTINGS="1 4 8 16" SEEDS="1 2 3 4 5" SCENES="wba-quick dba-quick" JOBS=2
 # Wall time: about 50 min here with the defaults.
