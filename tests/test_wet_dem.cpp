@@ -476,10 +476,11 @@ TEST(WetDem, AViscousBridgeStretchedByAConstantPullFollowsTheExactMotionAtALarge
   // under the step's other forces (wet_terms.hpp bridge_force: exact in steady motion at any step); with
   // backward Euler on the half-step velocity alone (the form before, measured: below) the motion ran ahead
   // by up to ~(1 + c dt / m).
-  auto run = [](bool predicted) {
+  auto run = [](bool predicted, bool network = false) {
     SceneConfig c = wet_scene(0);
     c.simulation.gravity = {0, 0, -3 * 9.81};
     c.liquid->viscous_capillary_number = 0;  // the dampers at every speed (this one creeps at ~0.3 mm/s)
+    if (network) c.liquid->viscous_solve = "network";  // (the wall bridge alone: backward Euler with the kick)
     WallConfig w;
     w.name = "ceiling";
     w.plane = PlaneWallConfig{{0, 0, 0}, {0, 0, -1}};
@@ -528,18 +529,22 @@ TEST(WetDem, AViscousBridgeStretchedByAConstantPullFollowsTheExactMotionAtALarge
     for (std::size_t q = 0; q < 3 && q < t_dem.size() && q < t_ode.size(); ++q) err.push_back(t_dem[q] / t_ode[q] - 1);
     std::printf("measured: %s: released at S %.3e m, dt %.3e s, c_n dt / m there %.2f; S = 10 / 30 / 100 um at %.4e / %.4e / %.4e s "
                 "(exact %.4e / %.4e / %.4e s)\n",
-                predicted ? "dampers' exact step" : "backward Euler on the half-step velocity", S0, s.dt,
+                network ? "network solve" : predicted ? "dampers' exact step" : "backward Euler on the half-step velocity", S0, s.dt,
                 bridge::normal_damping(mu, R, S0) * s.dt / m, t_dem.size() > 0 ? t_dem[0] : -1, t_dem.size() > 1 ? t_dem[1] : -1,
                 t_dem.size() > 2 ? t_dem[2] : -1, t_ode.size() > 0 ? t_ode[0] : -1, t_ode.size() > 1 ? t_ode[1] : -1,
                 t_ode.size() > 2 ? t_ode[2] : -1);
     return err;
   };
-  const std::vector<double> now = run(true), before = run(false);
+  const std::vector<double> now = run(true), before = run(false), network = run(true, true);
   ASSERT_EQ(now.size(), 3u);
   ASSERT_EQ(before.size(), 3u);
+  ASSERT_EQ(network.size(), 3u);
   for (std::size_t q = 0; q < 3; ++q) {
-    std::printf("measured: mark %zu: time error %+.2f %% (exact step), %+.2f %% (half-step backward Euler)\n", q, 100 * now[q], 100 * before[q]);
+    std::printf("measured: mark %zu: time error %+.2f %% (exact step), %+.2f %% (half-step backward Euler), %+.2f %% (network solve)\n", q,
+                100 * now[q], 100 * before[q], 100 * network[q]);
     EXPECT_LT(std::fabs(now[q]), 0.02);
+    // The network's backward Euler with the kick is exact in steady motion too (its transient differs).
+    EXPECT_LT(std::fabs(network[q]), 0.02);
   }
   EXPECT_LT(before[0], -0.1);  // the old form ran ahead: the test tells the two apart
 }
