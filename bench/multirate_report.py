@@ -14,10 +14,12 @@ sigma being the reference's seed-to-seed standard deviation (the issue's criteri
 is printed beside it. A quantity that is zero in every reference seed (a rare event, no spread to compare
 with) passes when the number of the setting's seeds in which it is not zero is consistent with none of the
 reference's (two-sided Fisher exact test, p > 0.05). A balance passes below 1e-12. A setting passes when
-every quantity of both scenes passes. Wall times are the runs' own (bench/multirate.sh runs them two at a time, one thread each).
+every quantity of both scenes passes (a scene without reference runs leaves the verdict "not judged").
+Wall times are the runs' own (bench/multirate.sh runs them two at a time, one thread each).
 
 Writes OUT/multirate.md and OUT/multirate.csv; last line
-  "multirate: fastest passing setting bulk_steps N (speed-up S x)"  or  "multirate: no setting passes".
+  "multirate: fastest passing setting bulk_steps N (speed-up S x)", "multirate: no setting passes", or
+  "multirate: not judged: no reference runs (bulk_steps 1) for SCENE".
 Usage: multirate_report.py OUT [MORE ...]   (the runs of every folder, e.g. batches with other seeds made
        with the same binary; the report goes into OUT)
 """
@@ -29,8 +31,8 @@ import sys
 from collections import defaultdict
 
 import h5py
-import yaml  # python3-yaml (scripts/install-deps.sh): the run's configured output interval
 import numpy as np
+import yaml  # python3-yaml (scripts/install-deps.sh): the run's configured output interval
 
 DIAGNOSTICS = [  # (run.h5 timeseries name, label); SPEC §7 and the issue's list
     ("fraction_high_viscosity", "APIs of high viscosity (fraction)"),
@@ -151,7 +153,8 @@ def main(folders):
           "test's p of equal rates, passing above 0.05.)", ""]
     for scene in scenes:
         ref = runs.get((scene, 1))
-        if not ref:
+        if not ref:  # (a batch of settings alone: its reference is in another folder, to be named too)
+            md += [f"## {scene}: no reference runs (bulk_steps 1) in the folders given; its settings are not judged", ""]
             continue
         seeds = sorted(ref)
         ref_wall = np.median([walls[f"{scene}-n1-s{s}"] for s in seeds])
@@ -212,7 +215,10 @@ def main(folders):
         w.writeheader()
         w.writerows(rows)
     passing = [n for n in sorted(verdict) if verdict[n]]
-    if passing:
+    unjudged = [sc for sc in scenes if (sc, 1) not in runs]
+    if unjudged:
+        last = "multirate: not judged: no reference runs (bulk_steps 1) for " + ", ".join(unjudged)
+    elif passing:
         n = max(passing)
         last = f"multirate: fastest passing setting bulk_steps {n} (speed-up {min(speed[n]):.2f} x)"
     else:

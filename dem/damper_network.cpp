@@ -69,7 +69,6 @@ void WetModel::damper_network(Particles& p, double dt) {
   net_slot_.assign(np, -1);
   net_node_.clear();
   net_bq_.clear();
-  int walls = 0;
   for (std::size_t q = 0; q < nb; ++q) {
     const BridgeEval& e = eval_[q];
     bres_[q] = BridgeResult{};
@@ -77,7 +76,6 @@ void WetModel::damper_network(Particles& p, double dt) {
     net_bq_.push_back(int(q));
     net_slot_[std::size_t(bridges[q].i)] = 0;
     if (bridges[q].j >= 0) net_slot_[std::size_t(bridges[q].j)] = 0;
-    else ++walls;
   }
   for (std::size_t k = 0; k < np; ++k)
     if (net_slot_[k] == 0) {
@@ -89,10 +87,10 @@ void WetModel::damper_network(Particles& p, double dt) {
   const bool par_b = na >= kMinParallel, par_n = nn >= kMinParallel;
   net_.resize(nn);
   net_d_.resize(nn);
-  net_wall_.resize(std::size_t(walls));
+  net_wall_.resize(nb);
   // The nodes' rows: each node's acting bridges in its incidence order (ascending bridge index), the
   // normal turned towards the node. A wall bridge's wall velocity (its surface velocity less the relative
-  // one pass 1 measured) is numbered in bridge order.
+  // one pass 1 measured) goes to net_wall_ at the bridge's index.
   net_off_.resize(nn + 1);
   net_off_[0] = 0;
   for (std::size_t s = 0; s < nn; ++s) {
@@ -105,10 +103,6 @@ void WetModel::damper_network(Particles& p, double dt) {
     net_off_[s + 1] = net_off_[s] + c;
   }
   net_e_.resize(std::size_t(net_off_[nn]));
-  std::vector<int>& wall_of = net_wall_index_;
-  wall_of.assign(nb, -1);
-  for (int t = 0, w = 0; t < int(na); ++t)
-    if (bridges[std::size_t(net_bq_[std::size_t(t)])].j < 0) wall_of[std::size_t(net_bq_[std::size_t(t)])] = w++;
 #pragma omp parallel for schedule(static) if (par_n)
   for (std::size_t s = 0; s < nn; ++s) {
     const std::size_t k = std::size_t(net_node_[s]);
@@ -131,7 +125,7 @@ void WetModel::damper_network(Particles& p, double dt) {
       const bool second = code & 1;  // this node is the bridge's second member
       NetEdge& E = net_e_[std::size_t(o++)];
       E.other = second ? net_slot_[std::size_t(b.i)] : (b.j >= 0 ? net_slot_[std::size_t(b.j)] : -1);
-      E.wall = b.j < 0 ? wall_of[q] : -1;
+      E.wall = b.j < 0 ? int(q) : -1;
       E.n = second ? -ev.nrm : ev.nrm;
       E.self = second ? ev.arm_j : ev.arm_i;
       E.partner = second ? ev.arm_i : ev.arm_j;
@@ -282,7 +276,7 @@ void WetModel::damper_network(Particles& p, double dt) {
       yv = net_[std::size_t(E.other)].u.v;
       yw = net_[std::size_t(E.other)].u.w;
     } else {
-      yv = net_wall_[std::size_t(wall_of[q])];
+      yv = net_wall_[q];
     }
     Vec3 ft;
     const Vec3 f = edge_force(E, net_[si].u, yv, yw, ft);

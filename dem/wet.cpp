@@ -275,7 +275,8 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
       // its evaluation's ~180: with thousands of bridges it stays in cache).
       for (std::size_t q = q0; q < q1; ++q) {
         BridgeEval& ev = eval_[q];
-        const bool acts = ev.live && ev.d.active;
+        // (the network solve takes the dampers themselves: no pair loads, factors or limit there)
+        const bool acts = ev.live && ev.d.active && !liq.network_dampers;
         if (acts) {
           ev.ln = dt * ev.d.cn / ev.ms;
           ev.lt = dt * ev.d.ct / (2.0 / 7.0 * ev.ms);
@@ -332,60 +333,47 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   }
   damper_scaled += scaled;
   bres_.resize(nb);
-  if (network) {
-    // 3'. The dampers of the whole network together (dem/damper_network.cpp: their forces in bres_), each
-    // bridge's capillary force added.
-    damper_network(p, dt);
+  // 3'. The network form: the dampers of the whole network together (dem/damper_network.cpp), their forces
+  // in bres_, to which pass 3 adds each bridge's capillary force.
+  if (network) damper_network(p, dt);
+  // 3. Per bridge: the force. The pair loads' form: each damper's exact step on its pair's load with its
+  // members' kicks, scaled by the smaller of its members' scales (each member's sum stays within its
+  // share); each member is one record (MemberLoad), the arms and the factors come with the bridge's
+  // evaluation.
 #pragma omp parallel for schedule(static) if (nb >= kMinParallel) reduction(+ : limited)
-    for (std::size_t q = 0; q < nb; ++q) {
-      Bridge& b = bridges[q];
-      const BridgeEval& e = eval_[q];
-      if (!e.live) {
-        bres_[q] = BridgeResult{b.fi, b.ti, b.tj};  // (released: zero)
-        continue;
-      }
-      if (wet::dampers_stiff(e.d, e.ms, dt)) ++limited;
-      b.ca = e.d.ca;
-      b.fcap = e.fcap;
-      b.fi = e.nrm * -e.fcap + bres_[q].fi;
-      b.ti = bres_[q].ti;
-      b.tj = bres_[q].tj;
-      b.broken = 0;
-      bres_[q].fi = b.fi;
-    }
-  }
-  // 3. Per bridge (the pair loads' form; the network's is above): the force, each damper's exact step on
-  // its pair's load with its members' kicks, scaled by the smaller of its members' scales (each member's
-  // sum stays within its share). Each member is one record (MemberLoad), the arms and the factors come
-  // with the bridge's evaluation.
-#pragma omp parallel for schedule(static) if (nb >= kMinParallel && !network) reduction(+ : limited)
-  for (std::size_t q = 0; q < (network ? std::size_t(0) : nb); ++q) {
+  for (std::size_t q = 0; q < nb; ++q) {
     Bridge& b = bridges[q];
     const BridgeEval& e = eval_[q];
     if (!e.live) {
       bres_[q] = BridgeResult{b.fi, b.ti, b.tj};  // (released: zero)
       continue;
     }
-    const MemberLoad& Li = mload_[std::size_t(b.i)];
-    double sn = Li.sn, st = Li.st;
-    const Vec3 arm_i = e.nrm * -e.arm_i, arm_j = b.j >= 0 ? e.nrm * e.arm_j : Vec3{};
-    Vec3 kick{};
-    if (predict && e.d.active) kick = Li.v + cross(Li.w, arm_i);
-    if (b.j >= 0) {
-      const MemberLoad& Lj = mload_[std::size_t(b.j)];
-      sn = std::min(sn, Lj.sn);
-      st = std::min(st, Lj.st);
-      if (predict && e.d.active) kick -= Lj.v + cross(Lj.w, arm_j);
-    }
-    const wet::BridgeForce F = predict ? wet::bridge_force_factors(e.nrm, e.vrel, kick, e.fcap, e.d, e.fn, e.ft, sn, st)
-                                       : wet::bridge_force_half_step(e.nrm, e.vrel, e.fcap, e.d, e.ln, e.lt);
     if (wet::dampers_stiff(e.d, e.ms, dt)) ++limited;
-    b.ca = F.ca;
+    b.ca = e.d.ca;
     b.fcap = e.fcap;
-    b.fi = F.normal + F.tangential;
-    b.ti = cross(arm_i, F.tangential);
-    b.tj = cross(arm_j, -F.tangential);
     b.broken = 0;
+    if (network) {
+      b.fi = e.nrm * -e.fcap + bres_[q].fi;
+      b.ti = bres_[q].ti;
+      b.tj = bres_[q].tj;
+    } else {
+      const MemberLoad& Li = mload_[std::size_t(b.i)];
+      double sn = Li.sn, st = Li.st;
+      const Vec3 arm_i = e.nrm * -e.arm_i, arm_j = b.j >= 0 ? e.nrm * e.arm_j : Vec3{};
+      Vec3 kick{};
+      if (predict && e.d.active) kick = Li.v + cross(Li.w, arm_i);
+      if (b.j >= 0) {
+        const MemberLoad& Lj = mload_[std::size_t(b.j)];
+        sn = std::min(sn, Lj.sn);
+        st = std::min(st, Lj.st);
+        if (predict && e.d.active) kick -= Lj.v + cross(Lj.w, arm_j);
+      }
+      const wet::BridgeForce F = predict ? wet::bridge_force_factors(e.nrm, e.vrel, kick, e.fcap, e.d, e.fn, e.ft, sn, st)
+                                         : wet::bridge_force_half_step(e.nrm, e.vrel, e.fcap, e.d, e.ln, e.lt);
+      b.fi = F.normal + F.tangential;
+      b.ti = cross(arm_i, F.tangential);
+      b.tj = cross(arm_j, -F.tangential);
+    }
     bres_[q] = BridgeResult{b.fi, b.ti, b.tj};
   }
   implicit_limited += limited;

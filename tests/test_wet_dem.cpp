@@ -711,6 +711,21 @@ TEST(Multirate, BitIdenticalAcrossThreadsAndThroughACheckpoint) {
   expect_identical(a, r);
 }
 
+namespace {
+/// Random velocities (to 0.3 m/s), spins (to 100 1/s) and other forces (to 1 mN, 1 uN m) on every particle,
+/// from `seed`: the network solve's tests evaluate one step's bridge forces from such a state.
+void random_motion(System& s, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (std::size_t i = 0; i < s.p.size(); ++i) {
+    s.p.v[i] = Vec3{u(rng), u(rng), u(rng)} * 0.3;
+    s.p.w[i] = Vec3{u(rng), u(rng), u(rng)} * 100.0;
+    s.p.f[i] = Vec3{u(rng), u(rng), u(rng)} * 1e-3;
+    s.p.t[i] = Vec3{u(rng), u(rng), u(rng)} * 1e-6;
+  }
+}
+}  // namespace
+
 TEST(Multirate, TheDampersNetworkSolveIsBitIdenticalAcrossThreadsAndThroughACheckpoint) {
   // liquid.viscous_solve: network: its passes write their own slots and its dot products sum per-particle
   // terms serially, so 1 and 2 threads give the same bits, and a resumed run continues bit-identically.
@@ -727,6 +742,37 @@ TEST(Multirate, TheDampersNetworkSolveIsBitIdenticalAcrossThreadsAndThroughAChec
   EXPECT_LT(std::fabs(a.wet_balance().water_error), 1e-12);
   expect_identical(a, b);
   expect_identical(a, r);
+}
+
+TEST(WetDem, TheDampersNetworkSolveGivesTheSameBitsOnOneAndTwoThreads) {
+  // The mini granulator above bridges too few particles for the solve's parallel passes (they start at
+  // kMinParallel = 512 nodes). A simple cubic lattice of 9 x 9 x 8 touching wet APIs holds ~1800 bridges on
+  // 648 nodes: one evaluation at 16 x the reference step, with random velocities, spins and other forces,
+  // on one thread and on two, must give the same forces and torques to the bit.
+  SceneConfig c = wet_scene(0);
+  c.liquid->viscous_capillary_number = 0;
+  c.liquid->viscous_solve = "network";
+  const double d = 4e-3 - 5e-7;
+  for (int x = 0; x < 9; ++x)
+    for (int y = 0; y < 9; ++y)
+      for (int z = 0; z < 8; ++z) add(c, "api", {x * d, y * d, z * d}, {}, 3.351032164e-07, 0.05547);
+  System a = make(c);
+  a.step();  // the transfer forms the contacts' bridges
+  random_motion(a, 5);
+  System b = a;
+  const int saved = omp_get_max_threads();
+  auto no_walls = [](std::size_t, int, double, granulate::dem::WallFooting&) { return false; };
+  omp_set_num_threads(1);
+  a.wet.bridge_forces(a.p, 4.3e-5, no_walls);
+  omp_set_num_threads(2);
+  b.wet.bridge_forces(b.p, 4.3e-5, no_walls);
+  omp_set_num_threads(saved);
+  std::printf("measured: %zu particles, %zu bridges, %lld iterations\n", a.p.size(), a.wet.bridges.size(), a.wet.network_iterations);
+  EXPECT_GE(a.wet.bridges.size(), 1500u);
+  EXPECT_GT(a.wet.network_iterations, 0);
+  EXPECT_EQ(a.wet.network_iterations, b.wet.network_iterations);
+  EXPECT_TRUE(same_bits(a.p.f, b.p.f));
+  EXPECT_TRUE(same_bits(a.p.t, b.p.t));
 }
 
 namespace {
@@ -774,14 +820,7 @@ TEST(WetDem, TheDampersNetworkSolveEqualsADenseBackwardEulerSolve) {
     c.liquid->viscous_solve = solve;
     s = make(c);
     s.step();  // the transfer forms the bridges of the contacts
-    std::mt19937 rng(11);
-    std::uniform_real_distribution<double> u(-1, 1);
-    for (std::size_t i = 0; i < s.p.size(); ++i) {
-      s.p.v[i] = Vec3{u(rng), u(rng), u(rng)} * 0.3;
-      s.p.w[i] = Vec3{u(rng), u(rng), u(rng)} * 100.0;
-      s.p.f[i] = Vec3{u(rng), u(rng), u(rng)} * 1e-3;
-      s.p.t[i] = Vec3{u(rng), u(rng), u(rng)} * 1e-6;
-    }
+    random_motion(s, 11);
     const std::vector<Vec3> f0 = s.p.f, t0 = s.p.t;
     s.wet.bridge_forces(s.p, 4.3e-5, [](std::size_t, int, double, granulate::dem::WallFooting&) { return false; });
     return std::make_pair(f0, t0);

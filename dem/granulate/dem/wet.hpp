@@ -63,7 +63,7 @@ struct LiquidParams {
   bool viscous_predicted = true;
   // liquid.viscous_solve: the dampers of the whole bridged network solved together by backward Euler
   // (WetModel::damper_network, docs/wet.md "The dampers' network solve") instead of each on its own pair's
-  // load with the per-particle limit (false, the default).
+  // load with the per-particle limit (false). setup.cpp sets it from the key (auto: where bulk_steps > 1).
   bool network_dampers = false;
   bool wall_rabinovich = false;  // particle-wall capillary: thesis eq. 11 (false) or Rabinovich
   bool wall_bridges = true;      // particle-wall bridges form (off: pairs only)
@@ -357,7 +357,7 @@ struct WetModel {
   };
   struct NetEdge {          // one acting bridge as one of its members sees it (in each node's row)
     int other;              // the partner's node, -1 for a wall
-    int wall;               // a wall bridge's index into net_wall_, else -1
+    int wall;               // a wall bridge's own index (into net_wall_), else -1
     Vec3 n;                 // unit normal, towards this member
     double self, partner;   // lever arms r + S/2 of this member and of the partner (m)
     double cn, ct;          // dampers (kg/s)
@@ -367,8 +367,7 @@ struct WetModel {
   std::vector<Vel6> net_d_, net_d2_;      // the search directions, two buffers (damper_network)
   std::vector<double> net_dot_, net_dot2_;  // the nodes' dot-product terms, two arrays
   std::vector<NetEdge> net_e_;  // the nodes' rows, each in ascending bridge order (net_off_: row starts)
-  std::vector<Vec3> net_wall_;  // per wall bridge: the wall's velocity at its footing
-  std::vector<int> net_wall_index_;  // per bridge: its index into net_wall_, -1 for a pair
+  std::vector<Vec3> net_wall_;  // per bridge (written for the wall bridges): the wall's velocity at its footing
   /// The dampers of every acting bridge solved together (after pass 2 of bridge_forces, which gives the
   /// kick): leaves each bridge's viscous force and torques in bres_ (zero for a bridge that does not act).
   void damper_network(Particles& p, double dt);
