@@ -17,20 +17,21 @@
 # spheres squeezed by the impeller against granules of 16-32 particles' volume (the soft API, G = 1 MPa)
 # pass half their radius at 0.2-0.3 m/s of approach, which stopped both references of a first attempt
 # (docs/performance.md "Coupling"); a contact-law limit of single-sphere granules, not a numerical one.
-# Then the reference of the first seed is replayed without the DEM (`granulate couple --replay`: equal to
+# Then the first complete reference is replayed without the DEM (`granulate couple --replay`: equal to
 # it to the solver tolerance) and NOISE times with its kernels' statistical noise (`--kernel-noise`): their
 # spread is the error bar the kernels' counting statistics give d50. bench/coupling_report.py writes
 # OUT/coupling.csv, OUT/coupling.png and the table; last line:
 #   coupling triggered: d50 error E at W s (reference R s)
 # usage: bench/coupling.sh [--end END] [--spray-stop S] [--ref REF] [--seeds SEEDS] [--noise NOISE] [--kernel K]
-#                          [--classes N] [--liquid-classes M] [OUT]
-#        (defaults 2.2, 0.75, 0.05, 3, 8, wet-stokes, 12, 27, bench/out/coupling; the size classes are the coupling's
+#                          [--classes N] [--liquid-classes M] [--pairs P] [OUT]
+#        (defaults 2.2, 0.75, 0.05, 3, 8, wet-stokes, 12, 27, the couple file's coalescing_pairs, bench/out/coupling; --pairs:
+#        coalescing_pairs all | liquid | liquid-share in every run; the size classes are the coupling's
 #        and the PBM's grid, ratio 2 from the 2 mm sphere's class. 20 min here (2026-12-20) for the 3 starts and the 9 runs, two at a time.
 #        Beyond ~2.4 s the DEM stops at its 1.0 r overlap guard: 2 mm spheres squeezed against granules of
 #        10-13 mm radius; the earlier cases: --spray-stop 1 --end 1.4 --ref 0.025 --classes 8 --liquid-classes 22)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-end=2.2 spray_stop=0.75 ref=0.05 seeds=3 noise=8 kernel=wet-stokes classes=12 lclasses=27
+end=2.2 spray_stop=0.75 ref=0.05 seeds=3 noise=8 kernel=wet-stokes classes=12 lclasses=27 pairs=
 while [ $# -gt 0 ]; do
   case $1 in
     --end) end=$2; shift 2 ;;
@@ -41,6 +42,7 @@ while [ $# -gt 0 ]; do
     --kernel) kernel=$2; shift 2 ;;
     --classes) classes=$2; shift 2 ;;
     --liquid-classes) lclasses=$2; shift 2 ;;
+    --pairs) pairs=$2; shift 2 ;;
     -*) echo "bench/coupling.sh: unknown option $1" >&2; exit 2 ;;
     *) break ;;
   esac
@@ -65,6 +67,7 @@ couple() {  # NAME PBM SEED
       -e "s/^process: .*/process: {spray_start: 0, spray_stop: $spray_stop}/" \
       -e "s/classes: {v_min: 2.3695e-8, ratio: 2, count: [0-9]*}/classes: {v_min: 2.3695e-8, ratio: 2, count: $classes}/" "$src/wba-static.yaml" > "$out/configs/$1.yaml"
   echo "dem_seed: $3" >> "$out/configs/$1.yaml"
+  if [ -n "$pairs" ]; then echo "coalescing_pairs: $pairs" >> "$out/configs/$1.yaml"; fi
 }
 runs=()
 declare -A start_of  # run -> the shared DEM start of its seed (start-sK: seed 2023 + K)
@@ -95,15 +98,22 @@ one() {
 two_at_a_time start $(seq 1 "$seeds")
 # The references, the longest, first.
 two_at_a_time one "${runs[@]}"
-# The kernels' error bar: the first reference replayed on its own kernels, then with their noise.
+# The kernels' error bar: the first complete reference (a reference the DEM's overlap guard stopped cannot be
+# replayed) replayed on its own kernels, then with their noise.
 replays=()
-if [ -f "$out/reference-s1/couple.h5" ]; then
-  "$bin" couple "$out/configs/reference-s1.yaml" --replay "$out/reference-s1" --out "$out/replay-s1" --quiet > "$out/replay-s1.out" 2>&1 ||
-    echo "replay-s1 failed: $out/replay-s1.out" >&2
+first=
+for s in $(seq 1 "$seeds"); do
+  if [ -f "$out/reference-s$s/couple.h5" ] && ! grep -q "^error:" "$out/reference-s$s.out"; then first=$s; break; fi
+done
+if [ -n "$first" ]; then
+  ref1=reference-s$first
+  "$bin" couple "$out/configs/$ref1.yaml" --replay "$out/$ref1" --out "$out/replay-s$first" --quiet > "$out/replay-s$first.out" 2>&1 ||
+    echo "replay-s$first failed: $out/replay-s$first.out" >&2
+  replays+=("replay-s$first")
   for k in $(seq 1 "$noise"); do
-    "$bin" couple "$out/configs/reference-s1.yaml" --replay "$out/reference-s1" --out "$out/noise-$k" --kernel-noise "$k" --quiet > "$out/noise-$k.out" 2>&1 ||
+    "$bin" couple "$out/configs/$ref1.yaml" --replay "$out/$ref1" --out "$out/noise-$k" --kernel-noise "$k" --quiet > "$out/noise-$k.out" 2>&1 ||
       echo "noise-$k failed: $out/noise-$k.out" >&2
     replays+=("noise-$k")
   done
 fi
-/usr/bin/python3 bench/coupling_report.py "$out" "${runs[@]}" replay-s1 "${replays[@]}"
+/usr/bin/python3 bench/coupling_report.py "$out" "${runs[@]}" "${replays[@]}"

@@ -4,7 +4,7 @@
 usage: /usr/bin/python3 bench/coupling_report.py OUT RUN [RUN ...]
 
 RUN names folders OUT/RUN holding couple.h5; the ones called reference-s* are the reference (a window at
-every output interval of process time) with different DEM seeds; replay-s1 is the first reference replayed
+every output interval of process time) with different DEM seeds; replay-sK is the first complete reference replayed
 without the DEM on its recorded kernels (it must equal that reference), and noise-* are replays with the
 kernels' statistical noise (`granulate couple --replay --kernel-noise`): the standard deviation of their
 final d50, relative to the growth, is the kernels' error bar. For every run: wall time, DEM share, windows, and the
@@ -84,7 +84,10 @@ def main():
             print(f"coupling_report: {n}: no couple.h5 (failed? see {p}.out)", file=sys.stderr)
             continue
         runs[n] = load(p)
-    replay = runs.pop("replay-s1", None)
+    # The replay of the first complete reference, replay-sK of reference-sK.
+    replay_name = next((n for n in runs if n.startswith("replay-s")), None)
+    replay = runs.pop(replay_name) if replay_name else None
+    replayed = "reference-" + replay_name[len("replay-"):] if replay_name else None
     noisy = [runs.pop(n) for n in list(runs) if n.startswith("noise-")]
     refs = [r for n, r in runs.items() if n.startswith("reference") and r["status"] == "complete"]
     if not refs:
@@ -128,12 +131,12 @@ def main():
               ", ".join(f"{k} {w:.1f} s" for k, w in starts.items()) +
               f"; the reference with its start: {wall_ref + np.mean(list(starts.values())):.0f} s")
     print(f"reference mean volume {np.mean([r['mean_0'] for r in refs]):.4g} -> {mean_ref:.4g} m^3 (x{mean_ref / max(np.mean([r['mean_0'] for r in refs]), 1e-300):.3f})")
-    if replay is not None and "reference-s1" in runs:
-        r1 = runs["reference-s1"]
-        print(f"replay of reference-s1 without the DEM ({replay['wall']:.1f} s): d50 {replay['d50'] * 1e3:.4f} mm against "
+    if replay is not None and replayed in runs:
+        r1 = runs[replayed]
+        print(f"replay of {replayed} without the DEM ({replay['wall']:.1f} s): d50 {replay['d50'] * 1e3:.4f} mm against "
               f"{r1['d50'] * 1e3:.4f} mm, PSD L1 {np.abs(replay['psd'] - r1['psd']).sum():.2e}")
     if noisy:
-        print(f"kernels' statistical error bar: {len(noisy)} replays of reference-s1 with noisy kernels, final d50 "
+        print(f"kernels' statistical error bar: {len(noisy)} replays of {replayed} with noisy kernels, final d50 "
               f"{np.mean([r['d50'] for r in noisy]) * 1e3:.3f} +- {np.std([r['d50'] for r in noisy], ddof=1) * 1e3 if len(noisy) > 1 else float('nan'):.3f} mm"
               f" ({100 * kerr:.1f} % of the growth)")
     print("| run | status | wall (s) | DEM share | windows | d50 (mm) | d90 (mm) | d50 error (of growth) | d90 error | PSD L1 | mean volume error (of growth) |")

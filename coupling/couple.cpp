@@ -180,6 +180,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     sys->initialize();
     DemSourceOptions o;
     o.kernel = cc.kernel;
+    o.liquid_pairs = in.liquid_pairs;
     o.balanced_exchange = cc.exchange == "balanced";
     o.coalescence.density = cc.density;
     o.coalescence.restitution = cc.restitution;
@@ -334,6 +335,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
       H5::Group root = writer->file().openGroup("/");
       h5::attr(root, "coupled_scene", scene_path);
       h5::attr(root, "coupled_kernel", cc.kernel);
+      h5::attr(root, "coupled_coalescing_pairs", cc.coalescing_pairs);
       h5::attr(root, "coupled_mode", cc.mode);
       h5::attr(root, "config_fingerprint", config_fingerprint(hash));
       h5::attr(root, "initial_bed_volume", src->bed_volume());

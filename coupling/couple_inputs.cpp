@@ -140,7 +140,26 @@ CoupleInputs load_couple_inputs(const std::string& config_path) {
     for (const auto& w : scene.walls) rotating = rotating || (w.mesh && w.mesh->rotation);
     if (!rotating) d.error("process.rpm", std::to_string(pr.rpm.size()) + " changes", "a scene with an impeller or a rotating mesh");
   }
+  // Which pairs a kernel is per (couple.coalescing_pairs): those carrying liquid needs the PBM's liquid
+  // classes and a kernel that counts wet pairs (docs/coupling.md, "Kernels for a PBM").
+  if (cc.coalescing_pairs == "auto") cc.coalescing_pairs = model.net2 && cc.kernel != "all" ? "liquid-share" : "all";
+  const bool per_liquid = cc.coalescing_pairs != "all";
+  if (per_liquid && !model.net2)
+    d.error("coalescing_pairs", cc.coalescing_pairs, "all for a PBM without a liquid_grid: " + pbm_path + " has no liquid classes to tell the granules that carry liquid");
+  else if (per_liquid && cc.kernel == "all")
+    d.error("coalescing_pairs", cc.coalescing_pairs, "all with kernel: all (every collision coalesces, wet or dry)");
   d.throw_if_errors();
+  in.liquid_pairs = per_liquid;
+  if (per_liquid)
+    for (std::size_t c = 0; c < model.net2->compartments(); ++c) {
+      if (cc.coalescing_pairs == "liquid-share") {
+        model.net2->set_aggregation_share(c, true);
+      } else {
+        std::vector<double> w(model.net2->liquid_grid().size(), 1.0);
+        w[0] = 0.0;  // the dry class: granules without liquid do not coalesce
+        model.net2->set_aggregation_weight(c, w);
+      }
+    }
   // The PBM's spray against the DEM's: droplets land whole on the granules they hit. A PBM that sprays as a
   // continuous drift (or with other droplets) wets other granules than the DEM's windows measure; said, not
   // refused (a user may compare the two).

@@ -55,6 +55,7 @@ struct CoupleInputs {
   pbm::PbmModel model;
   std::string scene_path, pbm_path;
   Schedule sched;
+  bool liquid_pairs = false;  // coalescing_pairs liquid or liquid-share: the windows' kernels per liquid-carrying pair
 };
 CoupleInputs load_couple_inputs(const std::string& config_path);
 /// The same, its errors logged: nothing when the inputs are refused (the caller exits 2).

@@ -481,7 +481,7 @@ WindowReport DemWindowSource::window(double t, const std::vector<double>& N, con
   windows_.push_back(w);
   last_comp_.assign(s_.p.size(), 0);
   for (std::size_t i = 0; i < s_.p.size(); ++i) last_comp_[i] = st.compartment(i);
-  PbmKernels k = pbm_kernels(w, pivots_, o_.coalescence, c_.speed_max);
+  PbmKernels k = pbm_kernels(w, pivots_, o_.coalescence, c_.speed_max, o_.liquid_pairs);
   if (o_.balanced_exchange && k.compartments > 1) {
     std::vector<double> pop;
     for (const auto& c : w.comp) pop.push_back(c.number);

@@ -34,7 +34,8 @@ double counting_error(double events, double batch_err, double poisson_err) {
   return over / std::sqrt(events);
 }
 
-PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, const CoalescenceParams& p, double speed_max) {
+PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, const CoalescenceParams& p, double speed_max,
+                       bool liquid_pairs) {
   PbmKernels out;
   const std::size_t n = pivots.size(), nn = n * n, nc = w.comp.size();
   out.classes = n;
@@ -46,12 +47,14 @@ PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, 
     const WindowStats::Compartment& c = w.comp[k];
     std::vector<double> beta(nn, 0.0), psi(nn, 0.0), bw(nn, 0.0), rel(nn, 0.0);
     const bool wet = !c.C_wet.empty();
+    // The pairs the rate is per: every pair of granules, or (liquid_pairs) those that both carry liquid.
+    const std::vector<double>& pairs = liquid_pairs && c.NNL_mean.size() == nn ? c.NNL_mean : c.NN_mean;
     const std::size_t bins = n > 0 ? c.speed_hist.size() / nn : 0;
     for (std::size_t i = 0; i < n; ++i)
       for (std::size_t j = 0; j < n; ++j) {
         const std::size_t q = i * n + j;
         if (!wet) continue;  // a dry scene: no liquid, no coalescence
-        bw[q] = aggregation_rate_constant(T > 0 ? c.wet_collisions[q] / T : 0.0, c.volume, c.NN_mean[q], i == j);
+        bw[q] = aggregation_rate_constant(T > 0 ? c.wet_collisions[q] / T : 0.0, c.volume, pairs[q], i == j);
         // The pair's liquid: the means of its classes' over their wet granules (a wet pair is two granules
         // that carry external liquid: the dry granules of a class, in the mean over all of them, would thin
         // the layer of the pairs that collide wet by the class's wet share), viscosity and layer (external

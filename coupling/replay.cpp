@@ -172,6 +172,13 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
     if (fp != config_fingerprint(config_hash(config_path, in.scene_path, in.pbm_path)))
       throw InputError(run_h5 + ": made from other configuration files than " + config_path + " and the scene and PBM it names (fingerprint " + fp +
                        "): replay it with the files that made it");
+    // The recorded kernels are per pair of the granules the run's coalescing_pairs said (a run from before
+    // the attribute: every granule), and the PBM must apply them the same way.
+    std::string pairs = h5::read_text_attr(root, "coupled_coalescing_pairs");
+    if (pairs.empty()) pairs = "all";
+    if (pairs != in.cc.coalescing_pairs)
+      throw InputError(run_h5 + ": its kernels were made with coalescing_pairs " + pairs + ", but " + config_path + " gives " +
+                       in.cc.coalescing_pairs + ": set coalescing_pairs: " + pairs + " to replay it");
     std::vector<hsize_t> dims;
     const std::vector<double> N = h5::read_doubles(root, two_d ? "number_solid_liquid" : "number", &dims);
     if (dims.empty() || dims[0] == 0 || N.size() / dims[0] != nc * n * ny) throw InputError(run_h5 + ": its numbers do not have this PBM's shape");

@@ -192,6 +192,8 @@ struct KernelStatistics::Writer {
         h5::attr(cg, "spray_received", c.spray_received);
         h5::dataset(cg, "wet_collisions", c.wet_collisions, {n, n});
         h5::dataset(cg, "C_wet", c.C_wet, {n, n});
+        h5::dataset(cg, "NL_mean", c.NL_mean, {n});
+        h5::dataset(cg, "NNL_mean", c.NNL_mean, {n, n});
         h5::dataset(cg, "bridges_per_granule", c.bridges_per_granule, {n});
         h5::dataset(cg, "bridge_force_mean", c.bridge_force_mean, {n});
         h5::dataset(cg, "capillary_number_mean", c.capillary_number_mean, {n});
@@ -427,6 +429,8 @@ void KernelStatistics::begin(const System& s) {
     for (auto* v : {&w.bridges, &w.bridge_force, &w.bridge_ends, &w.ca, &w.ext, &w.in, &w.visc, &w.gamma, &w.wet_granules, &w.granules})
       v->assign(n_, 0.0);
     w.wet_count.assign(nn, 0.0);
+    w.NL.assign(n_, 0.0);
+    w.NNL.assign(nn, 0.0);
   }
 }
 
@@ -499,6 +503,7 @@ void KernelStatistics::wet_step(const System& s) {
     }
   }
   if (water_.size() != np) water_.assign(np, -1.0);
+  NkL_.assign(nc_ * n_, 0.0);
   for (std::size_t i = 0; i < np; ++i) {
     const int k = comp_[i], c = cls_[i];
     if (k >= 0 && water_[i] >= 0 && scratch_water_[i] > water_[i]) wet_[std::size_t(k)].received += scratch_water_[i] - water_[i];
@@ -506,6 +511,8 @@ void KernelStatistics::wet_step(const System& s) {
     if (k < 0 || c < 0) continue;
     WetSums& w = wet_[std::size_t(k)];
     const std::size_t a = std::size_t(c);
+    // Carries liquid anywhere (the liquid DemWindowSource::granule_liquid hands the PBM): not in its dry class.
+    if (L.ew[i] + L.eb[i] + L.iw[i] + L.ib[i] + L.bridged[i] > 0) NkL_[std::size_t(k) * n_ + a] += 1;
     const double ext = L.ew[i] + L.eb[i];
     w.granules[a] += 1;
     w.bridges[a] += L.bridges[i];
@@ -519,6 +526,15 @@ void KernelStatistics::wet_step(const System& s) {
       w.wet_granules[a] += 1;
       w.visc[a] += dem::binder::viscosity(conc);
       w.gamma[a] += dem::binder::surface_tension(conc);
+    }
+  }
+  for (std::size_t k = 0; k < nc_; ++k) {
+    WetSums& w = wet_[k];
+    const double* nl = &NkL_[k * n_];
+    for (std::size_t a = 0; a < n_; ++a) {
+      if (nl[a] == 0) continue;
+      w.NL[a] += nl[a];
+      for (std::size_t b = 0; b < n_; ++b) w.NNL[a * n_ + b] += a == b ? nl[a] * (nl[a] - 1) : nl[a] * nl[b];
     }
   }
 }
@@ -769,6 +785,10 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
       c.wet_collisions = x.wet_count;
       c.C_wet.assign(nn, 0.0);
       for (std::size_t q = 0; q < nn; ++q) c.C_wet[q] = T > 0 ? x.wet_count[q] / T : 0.0;
+      c.NL_mean.assign(n_, 0.0);
+      c.NNL_mean.assign(nn, 0.0);
+      for (std::size_t a = 0; a < n_; ++a) c.NL_mean[a] = x.NL[a] / steps;
+      for (std::size_t q = 0; q < nn; ++q) c.NNL_mean[q] = x.NNL[q] / steps;
       for (auto* v : {&c.bridges_per_granule, &c.bridge_force_mean, &c.capillary_number_mean, &c.liquid_external, &c.liquid_internal,
                       &c.liquid_external_wet, &c.viscosity_mean, &c.surface_tension_mean})
         v->assign(n_, 0.0);

@@ -1,7 +1,9 @@
 #include "granulate/pbm/liquid.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace granulate::pbm {
 
@@ -41,6 +43,11 @@ Network2D::Network2D(Grid g, LiquidGrid l, std::vector<Compartment> comps, std::
     }
   }
   beta_.resize(comps_.size());
+  weight_.resize(comps_.size());
+  weighted_.resize(n * m);
+  share_.assign(comps_.size(), 0);
+  beta_eff_.resize(n * n);
+  share_scratch_.resize(n);
   for (std::size_t c = 0; c < comps_.size(); ++c)
     if (comps_[c].kernel) set_kernel(c, *comps_[c].kernel);
   surface_.resize(n);
@@ -73,6 +80,46 @@ void Network2D::set_kernel(std::size_t c, const Kernel& k) {
     for (std::size_t j = 0; j < n; ++j) beta_[c][i * n + j] = k(i, j, g_.x[i], g_.x[j]);
 }
 
+void Network2D::set_aggregation_weight(std::size_t c, std::vector<double> w) {
+  if (c >= comps_.size()) throw std::invalid_argument("set_aggregation_weight: no such compartment");
+  if (!w.empty() && w.size() != l_.size())
+    throw std::invalid_argument("aggregation weight: " + std::to_string(w.size()) + " values for " + std::to_string(l_.size()) + " liquid classes");
+  for (double x : w)
+    if (!(x >= 0 && x <= 1)) throw std::invalid_argument("aggregation weight: values must lie in [0, 1]");
+  weight_[c] = std::move(w);
+}
+
+const double* Network2D::aggregation_numbers(std::size_t c, const double* Nc) const {
+  const std::vector<double>& w = weight_[c];
+  if (w.empty()) return Nc;
+  const std::size_t m = l_.size(), per = g_.size() * m;
+  for (std::size_t p = 0; p < per; ++p) weighted_[p] = w[p % m] * Nc[p];
+  return weighted_.data();
+}
+
+void Network2D::set_aggregation_share(std::size_t c, bool on) {
+  if (c >= comps_.size()) throw std::invalid_argument("set_aggregation_share: no such compartment");
+  share_[c] = on ? 1 : 0;
+}
+
+const double* Network2D::effective_kernel(std::size_t c, const double* Nc) const {
+  if (!share_[c]) return beta_[c].data();
+  const std::size_t n = g_.size(), m = l_.size();
+  double* g = share_scratch_.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    double all = 0, wet = 0;
+    for (std::size_t k = 0; k < m; ++k) {
+      all += Nc[i * m + k];
+      if (k > 0) wet += Nc[i * m + k];
+    }
+    g[i] = all > 0 ? std::clamp(wet / all, 0.0, 1.0) : 0.0;
+  }
+  const double* b = beta_[c].data();
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j) beta_eff_[i * n + j] = b[i * n + j] * g[i] * g[j];
+  return beta_eff_.data();
+}
+
 void Network2D::apply(const KernelUpdate& u) {
   if (u.exchange) validate_exchange(*u.exchange, comps_.size(), class_scale_, g_.size());
   for (const auto& [c, r] : u.spray_rates)
@@ -83,7 +130,7 @@ void Network2D::apply(const KernelUpdate& u) {
 }
 
 void Network2D::aggregation_pairwise(std::size_t c, const double* N, double* dndt, Aggregation2D::Losses& loss) const {
-  if (comps_.at(c).kernel) agg_.add_rhs_pairwise(beta_[c].data(), N, dndt, loss);
+  if (comps_.at(c).kernel) agg_.add_rhs_pairwise(effective_kernel(c, N), aggregation_numbers(c, N), dndt, loss);
 }
 
 void Network2D::model_rhs(const double* N, double* dndt, const double* extras, double* extra) const {
@@ -95,7 +142,7 @@ void Network2D::model_rhs(const double* N, double* dndt, const double* extras, d
     double* dc = dndt + c * per;
     if (comps_[c].kernel) {
       Aggregation2D::Losses loss;
-      agg_.add_rhs(beta_[c].data(), Nc, dc, loss);
+      agg_.add_rhs(effective_kernel(c, Nc), aggregation_numbers(c, Nc), dc, loss);
       lost_s += loss.solid;
       lost_l += loss.liquid;
       overflow += loss.overflow;
@@ -186,7 +233,13 @@ void Network2D::jacobian_block(std::size_t c, const double* N, double* J) const 
   std::fill(J, J + per * per, 0.0);
   const double* Nc = N + c * per;
   auto add = [&](std::size_t row, std::size_t col, double v) { J[row * per + col] += v; };
-  if (comps_[c].kernel) agg_.add_jacobian(beta_[c].data(), Nc, J);
+  if (comps_[c].kernel) {
+    agg_.add_jacobian(effective_kernel(c, Nc), aggregation_numbers(c, Nc), J);
+    // d/dN = d/d(wN) w: the aggregation's columns scaled by their cell's weight (J holds nothing else yet).
+    if (const std::vector<double>& w = weight_[c]; !w.empty())
+      for (std::size_t row = 0; row < per; ++row)
+        for (std::size_t col = 0; col < per; ++col) J[row * per + col] *= w[col % m];
+  }
   if (const auto& br = comps_[c].breakage) {  // linear in N: exact
     const BreakTarget* bt = break_[c].data();
     for (std::size_t k = 0; k < n; ++k)

@@ -116,6 +116,18 @@ TEST(DemKernels, AWindowGivesWetBetaTimesEfficiencyExchangeAndSpraySplit) {
     EXPECT_NEAR(k2.psi[0][0], critical_speed(p, r0, r0, 0.05, 5e-5) / 0.5, 1e-12);
     EXPECT_LT(k2.psi[0][0], k.psi[0][0]);
   }
+  {
+    // Per pair of the granules that carry liquid (coalescing_pairs: liquid): C_wet V / <N^L N^L>, psi the
+    // same; a window without NNL_mean (synthetic) keeps the pairs of all granules.
+    WindowStats w3 = w;
+    for (auto& c : w3.comp) c.NNL_mean = {30, 20, 20, 6};
+    const PbmKernels k3 = pbm_kernels(w3, pivots, p, 2.0, true);
+    EXPECT_NEAR(k3.beta_wet[0][0], 2 * 60.0 * 2e-5 / 30, 1e-18);
+    EXPECT_NEAR(k3.beta_wet[0][1], 24.0 * 2e-5 / 20, 1e-18);
+    EXPECT_EQ(k3.psi[0], k.psi[0]);
+    EXPECT_NEAR(k3.beta[0][0], k3.beta_wet[0][0] * k3.psi[0][0], 1e-20);
+    EXPECT_EQ(pbm_kernels(w, pivots, p, 2.0, true).beta_wet[0], k.beta_wet[0]);
+  }
   EXPECT_NEAR(counting_error(100, 0.3, 0.1), 0.3, 1e-15);  // batch means 3x Poisson: 3 / sqrt(100)
   EXPECT_NEAR(counting_error(100, 0.05, 0.1), 0.1, 1e-15);  // below Poisson: Poisson stands
   EXPECT_EQ(counting_error(0, 0.3, 0.1), 0.0);
@@ -877,6 +889,11 @@ TEST(CoupledRun, ContradictorySchedulesAndALiquidGridTooSmallAreRefusedBeforeAny
     EXPECT_NE(t::slurp(out).find(cases[k].second), std::string::npos) << cases[k].first << t::slurp(out);
     EXPECT_FALSE(std::filesystem::exists(run + "/couple.h5")) << cases[k].first;
   }
+  // Granules carrying liquid cannot be told apart by a kernel that lets every collision coalesce.
+  const std::string pairs = t::write_file(c.dir + "/pairs.yaml", "scene: scene.yaml\nkernel: all\ncoalescing_pairs: liquid\npbm: pbm.yaml\n");
+  EXPECT_EQ(t::run_program({"couple", pairs, "--out", c.dir + "/pairs", "--quiet"}, c.dir + "/pairs.txt"), 2) << t::slurp(c.dir + "/pairs.txt");
+  EXPECT_NE(t::slurp(c.dir + "/pairs.txt").find("coalescing_pairs"), std::string::npos) << t::slurp(c.dir + "/pairs.txt");
+  EXPECT_FALSE(std::filesystem::exists(c.dir + "/pairs/couple.h5"));
   // The couple file's safety section replaces the scene's: a speed limit below what the cup's falling
   // particles reach stops the DEM (exit 3, the limit named), which the scene's own 50 m/s never does.
   const std::string slow = t::write_file(c.dir + "/slow.yaml", base + "pbm: pbm.yaml\nsafety: {max_speed: 0.01}\n");

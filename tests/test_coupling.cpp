@@ -659,6 +659,30 @@ TEST(CouplingStatistics, SprayReceivedByTheCompartmentsIsTheWaterTheGranulesGain
   cw.read(a.data(), H5::PredType::NATIVE_DOUBLE);
   ca.read(b.data(), H5::PredType::NATIVE_DOUBLE);
   for (std::size_t q = 0; q < 16; ++q) EXPECT_LE(a[q], b[q]);
+  // The granules that carry liquid are a part of all, per class and in the pair products; the spray has
+  // wetted some.
+  auto read = [&](const char* name, std::size_t size) {
+    std::vector<double> v(size);
+    w.openDataSet(name).read(v.data(), H5::PredType::NATIVE_DOUBLE);
+    return v;
+  };
+  double carriers = 0;
+  for (const char* c : {"c0", "c1"}) {
+    const std::string g(c);
+    const auto nl = read((g + "/NL_mean").c_str(), 4), n = read((g + "/N_mean").c_str(), 4);
+    const auto nnl = read((g + "/NNL_mean").c_str(), 16), nn = read((g + "/NN_mean").c_str(), 16);
+    for (std::size_t q = 0; q < 4; ++q) {
+      EXPECT_GE(nl[q], 0);
+      EXPECT_LE(nl[q], n[q]);
+      carriers += nl[q];
+    }
+    for (std::size_t q = 0; q < 16; ++q) {
+      EXPECT_GE(nnl[q], 0);
+      EXPECT_LE(nnl[q], nn[q]);
+    }
+  }
+  EXPECT_GT(carriers, 0);
+  std::printf("measured: %.2f granules carrying liquid in the window's mean\n", carriers);
   // DEM granules: every API particle is in exactly one (60 APIs; binder crumbs are no granules).
   double particles = 0, granules = 0;
   for (const char* c : {"c0", "c1"}) {

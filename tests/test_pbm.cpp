@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <random>
 
 #include "granulate/pbm/analytic.hpp"
 #include "granulate/pbm/integrate.hpp"
@@ -490,6 +491,160 @@ TEST(PbmLiquid, TwoDimensionalAggregationConservesAndMatchesTheSolidMarginal) {
   }
   EXPECT_NEAR(ds + e4[0], 0.0, 1e-13 * scale);
   EXPECT_NEAR(dl + e4[1] + e4[2] - e4[3], 0.0, 1e-13 * (scale + e4[3]));
+}
+
+TEST(PbmLiquid, AggregationWeightedToTheWetClassesLeavesDryGranulesAlone) {
+  // Weight 0 on the dry liquid class, 1 above (the coupling's "granules that carry liquid"), constant kernel
+  // beta = 1: a dry population and a wet one (liquid class 3) of exponential solid sizes. The dry granules
+  // never aggregate (their number stays, to round-off); the wet ones aggregate among themselves, so their
+  // number follows the exact constant-kernel M0 = 2 N_w / (2 + N_w t) and their aggregates stay wet; solid and
+  // liquid are conserved. Both methods; the weighted factorised form equals the weighted pairwise sum, and
+  // the fixed pivot Jacobian block (exact for FP) equals a central difference of the right-hand side.
+  const Grid g = grid(1e-4, 1e4, 24);
+  const LiquidGrid l = LiquidGrid::make(1e-2, 2.0, 10);
+  const std::size_t m = l.size(), wet_class = 3;
+  std::vector<double> w(m, 1.0);
+  w[0] = 0.0;
+  for (AggregationMethod method : {AggregationMethod::CellAverage, AggregationMethod::FixedPivot}) {
+    std::vector<Network2D::Compartment> comps(1);
+    comps[0].kernel = Kernel{};
+    Network2D net(g, l, comps, {}, {}, method);
+    net.set_aggregation_weight(0, w);
+    const auto e = exponential_classes(g, 1, 1);
+    std::vector<double> N0(net.state_size(), 0.0);
+    double dry0 = 0, wet0 = 0;
+    for (std::size_t i = 0; i < g.size(); ++i) {
+      N0[i * m] = 0.6 * e[i];
+      N0[i * m + wet_class] = 0.4 * e[i];
+      dry0 += 0.6 * e[i];
+      wet0 += 0.4 * e[i];
+    }
+    SolverOptions o;
+    o.rtol = 1e-9;
+    o.atol_scale = 1e-13;
+    const double T = 10;
+    const auto s = integrate_model(net, N0, {0.0, T}, o, Triggers{});
+    const std::vector<double>& N = s.N.back();
+    double dry = 0, wet = 0;
+    for (std::size_t i = 0; i < g.size(); ++i) {
+      dry += N[i * m];
+      for (std::size_t k = 1; k < m; ++k) wet += N[i * m + k];
+    }
+    const double exact = 2 * wet0 / (2 + wet0 * T);
+    const Totals2D a = totals(net, N0), b = totals(net, N);
+    const auto& ex = s.extras.back();
+    std::printf("measured: weighted %s: dry number %.12f of %.12f, wet number %.3e rel. off the exact M0, solid %.2e, liquid %.2e\n",
+                method == AggregationMethod::CellAverage ? "CA" : "FP", dry, dry0, wet / exact - 1, (b.solid + ex[0]) / a.solid - 1,
+                (b.liquid + ex[1] + ex[2]) / a.liquid - 1);
+    EXPECT_NEAR(dry, dry0, 1e-12 * dry0);
+    EXPECT_NEAR(wet / exact, 1, 1e-6);
+    EXPECT_LT(wet, 0.5 * wet0);  // the wet population did aggregate (no weight that switched it all off)
+    EXPECT_NEAR((b.solid + ex[0]) / a.solid, 1, 1e-6);
+    EXPECT_NEAR((b.liquid + ex[1] + ex[2]) / a.liquid, 1, 1e-6);
+    // Weighted factorised right-hand side against the weighted pairwise sum, on a random state.
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(0, 1);
+    std::vector<double> x(net.state_size());
+    for (double& v : x) v = u(rng);
+    std::vector<double> fast(x.size()), slow(x.size(), 0.0), ex0(net.extra_size(), 0.3), rates(net.extra_size());
+    net.model_rhs(x.data(), fast.data(), ex0.data(), rates.data());
+    Aggregation2D::Losses ref;
+    net.aggregation_pairwise(0, x.data(), slow.data(), ref);
+    double scale = 0, worst = 0;
+    for (std::size_t q = 0; q < x.size(); ++q) {
+      scale = std::max(scale, std::fabs(slow[q]));
+      worst = std::max(worst, std::fabs(fast[q] - slow[q]));
+      if (q % m == 0) {
+        EXPECT_EQ(fast[q], 0.0) << q;  // dry cells: no births (aggregates carry liquid), no deaths
+      }
+    }
+    EXPECT_LT(worst, 1e-12 * scale);
+    if (method != AggregationMethod::FixedPivot) continue;
+    const std::size_t P = x.size();
+    std::vector<double> J(P * P), fp(P), fm(P);
+    net.jacobian_block(0, x.data(), J.data());
+    double jworst = 0, jscale = 0;
+    for (std::size_t col = 0; col < P; col += 7) {
+      const double hstep = 1e-6 * x[col];
+      std::vector<double> xp = x, xm = x;
+      xp[col] += hstep;
+      xm[col] -= hstep;
+      net.model_rhs(xp.data(), fp.data(), ex0.data(), rates.data());
+      net.model_rhs(xm.data(), fm.data(), ex0.data(), rates.data());
+      for (std::size_t row = 0; row < P; ++row) {
+        const double fd = (fp[row] - fm[row]) / (2 * hstep);
+        jworst = std::max(jworst, std::fabs(J[row * P + col] - fd));
+        jscale = std::max(jscale, std::fabs(fd));
+      }
+    }
+    EXPECT_LT(jworst, 1e-6 * jscale);
+  }
+  // Refused: a weight of the wrong length or outside [0, 1].
+  std::vector<Network2D::Compartment> comps(1);
+  Network2D net(g, l, comps);
+  EXPECT_THROW(net.set_aggregation_weight(0, std::vector<double>(m - 1, 1.0)), std::invalid_argument);
+  EXPECT_THROW(net.set_aggregation_weight(0, std::vector<double>(m, 1.5)), std::invalid_argument);
+}
+
+TEST(PbmLiquid, AggregationScaledByTheClassesLiquidCarryingSharesIsThatKernelOnEveryGranule) {
+  // set_aggregation_share: beta_ij g_i g_j with g the classes' shares of granules above the dry liquid
+  // class, acting on every granule. Against an independent network whose tabulated kernel is that product,
+  // computed here from the state: the same right-hand side (1e-13). An all-dry bed does not aggregate; an
+  // all-wet one aggregates with beta itself.
+  const Grid g = grid(1e-4, 1e4, 10);
+  const LiquidGrid l = LiquidGrid::make(1e-2, 2.0, 6);
+  const std::size_t n = g.size(), m = l.size();
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  Kernel k;
+  k.kind = KernelKind::Tabulated;
+  k.n = n;
+  k.table.assign(n * n, 0.0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j <= i; ++j) k.table[i * n + j] = k.table[j * n + i] = u(rng);
+  for (AggregationMethod method : {AggregationMethod::CellAverage, AggregationMethod::FixedPivot}) {
+    std::vector<Network2D::Compartment> comps(1);
+    comps[0].kernel = k;
+    Network2D shared(g, l, comps, {}, {}, method), plain(g, l, comps, {}, {}, method);
+    shared.set_aggregation_share(0, true);
+    std::vector<double> x(shared.state_size());
+    for (double& v : x) v = u(rng) < 0.2 ? 0.0 : u(rng);
+    for (std::size_t k0 = 0; k0 < m; ++k0) x[4 * m + k0] = 0;  // an empty class: share 0
+    std::vector<double> share(n, 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      double all = 0, wet = 0;
+      for (std::size_t q = 0; q < m; ++q) (q ? wet : all) += x[i * m + q];
+      all += wet;
+      share[i] = all > 0 ? wet / all : 0.0;
+    }
+    Kernel kk = k;
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = 0; j < n; ++j) kk.table[i * n + j] = k.table[i * n + j] * share[i] * share[j];
+    std::vector<Network2D::Compartment> comps2(1);
+    comps2[0].kernel = kk;
+    const Network2D reference(g, l, comps2, {}, {}, method);
+    std::vector<double> a(x.size()), b(x.size()), ex(shared.extra_size(), 0.3), ra(shared.extra_size()), rb(shared.extra_size());
+    shared.model_rhs(x.data(), a.data(), ex.data(), ra.data());
+    reference.model_rhs(x.data(), b.data(), ex.data(), rb.data());
+    double worst = 0, scale = 0;
+    for (std::size_t q = 0; q < x.size(); ++q) {
+      worst = std::max(worst, std::fabs(a[q] - b[q]));
+      scale = std::max(scale, std::fabs(b[q]));
+    }
+    EXPECT_GT(scale, 0);
+    EXPECT_LT(worst, 1e-13 * scale);
+    // All dry: nothing aggregates. All wet (nothing in class 0): the plain kernel.
+    std::vector<double> dry(x.size(), 0.0), wet = x;
+    for (std::size_t i = 0; i < n; ++i) {
+      dry[i * m] = 1.0 + double(i);
+      wet[i * m] = 0.0;
+    }
+    shared.model_rhs(dry.data(), a.data(), ex.data(), ra.data());
+    for (double v : a) EXPECT_EQ(v, 0.0);
+    shared.model_rhs(wet.data(), a.data(), ex.data(), ra.data());
+    plain.model_rhs(wet.data(), b.data(), ex.data(), rb.data());
+    for (std::size_t q = 0; q < x.size(); ++q) EXPECT_NEAR(a[q], b[q], 1e-13 * scale);
+  }
 }
 
 TEST(PbmLiquid, ConsolidationDecaysPorosityAndExchangeMixesIt) {

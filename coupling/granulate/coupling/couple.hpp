@@ -50,6 +50,7 @@ struct CoupleConfig {
   std::string scene, pbm;
   std::string mode = "two-way";
   std::string kernel = "wet-stokes";
+  std::string coalescing_pairs = "auto";
   std::string exchange = "balanced";
   double density = 1557, restitution = 0.575, asperity = 1e-5;  // Stokes coalescence (table 2.4; asperities 10 um)
   double settle_chunk = 0.005, settle_tolerance = 0.1, settle_max = 0.05;
@@ -73,6 +74,13 @@ struct CoupleConfig {
     v.choice("kernel", kernel, {"wet-stokes", "wet", "all"},
              Spec("Aggregation kernel from a window: wet pairs' collisions x the Stokes coalescence efficiency, wet pairs' collisions, or "
                   "every collision (dry tests)"));
+    v.choice("coalescing_pairs", coalescing_pairs, {"auto", "all", "liquid", "liquid-share"},
+             Spec("Which pairs a window's kernel is per and how the PBM applies it: all (per pair of granules, held until the next "
+                  "window), liquid (per pair of liquid-carrying granules, and only the PBM's granules above the dry liquid class "
+                  "coalesce), liquid-share (per pair of liquid-carrying granules, times the PBM's liquid-carrying shares of the two "
+                  "classes, acting on every granule: the kernel follows the PBM's wetting between windows); liquid and liquid-share "
+                  "need a solid x liquid PBM and a wet kernel. auto: liquid-share where they hold, all otherwise. docs/coupling.md, "
+                  "\"Kernels for a PBM\""));
     v.choice("exchange", exchange, {"balanced", "measured"},
              Spec("Exchange rates from a window: balanced (the mean of the two directions' transitions over the source's population: the "
                   "DEM's population split is the PBM's steady state) or measured (each direction's own rate)"));

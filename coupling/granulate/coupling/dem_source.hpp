@@ -25,6 +25,9 @@ struct DemSourceOptions {
   /// coalescence efficiency, the default), "wet" (wet pairs, every collision coalesces), "all" (every
   /// collision coalesces: dry tests).
   std::string kernel = "wet-stokes";
+  /// The kernel per pair of liquid-carrying granules (the PBM weighting its dry class 0: couple's
+  /// coalescing_pairs), else per pair of granules.
+  bool liquid_pairs = false;
   CoalescenceParams coalescence;
   double settle_chunk = 0.005;    // s of DEM time per kinetic-energy sample while settling
   double settle_tolerance = 0.1;  // settled when two consecutive chunks' mean kinetic energy differ by less

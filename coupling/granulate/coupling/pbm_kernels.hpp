@@ -52,7 +52,11 @@ double counting_error(double events, double batch_err, double poisson_err);
 /// viscosity and liquid layer the means of its two classes' (layer = external liquid volume / surface of
 /// the class's pivot sphere), r from the pivots; beta_rel_err from the coalescing impacts counted,
 /// wet_collisions x psi (counting_error). `speed_max` is the histograms' (coupling.speed_max).
-PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, const CoalescenceParams& p, double speed_max);
+/// `liquid_pairs`: beta_wet per pair of granules that carry liquid, C_wet V_c / <N^L_i N^L_j> (NNL_mean), for a
+/// PBM whose aggregation acts between those only (its dry class weighted 0); a window without NNL_mean
+/// (synthetic) falls back to NN_mean.
+PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, const CoalescenceParams& p, double speed_max,
+                       bool liquid_pairs = false);
 
 /// The exchange a coupled PBM uses from a window, "balanced" (the default): the flux between compartments a
 /// and b is the mean of the two directions' measured transitions, (t_ab + t_ba) / 2T, and each rate is that

@@ -38,6 +38,10 @@ struct WindowStats {
     double number = 0, solid_volume = 0, volume = 0;  // window means: granules, their solid volume (m^3), solid / solid_fraction
     // Wet scenes (empty otherwise): per class, means over the window's granule-steps of that class.
     std::vector<double> wet_collisions, C_wet;    // n x n: collisions of two granules that both carry external liquid, and their frequency
+    // Granules that carry liquid at all (surface, pores or bridges: the PBM's liquid classes above the dry
+    // one): window-mean number per class and pair products as NN_mean's. The basis of a kernel per pair of
+    // them (pbm_kernels' `liquid_pairs`).
+    std::vector<double> NL_mean, NNL_mean;        // n, n x n
     std::vector<double> bridges_per_granule;      // n
     std::vector<double> bridge_force_mean;        // n: |bridge force| per bridge end on granules of the class, N
     std::vector<double> capillary_number_mean;    // n: over the bridge ends on granules of the class
@@ -148,6 +152,7 @@ class KernelStatistics : public dem::StepObserver {
   // wet accumulators, per compartment
   struct WetSums {
     std::vector<double> wet_count, bridges, bridge_force, bridge_ends, ca, ext, in, visc, gamma, wet_granules, granules;
+    std::vector<double> NL, NNL;  // sums over the samples: liquid-carrying granules per class, their pair products
     double received = 0;
   };
   std::vector<WetSums> wet_;
@@ -158,6 +163,7 @@ class KernelStatistics : public dem::StepObserver {
   static void water_now(const dem::System& s, std::vector<double>& w);
   std::vector<int> occupied_;
   std::vector<double> Nk_, vol_;       // scratch: numbers per (compartment, class); cached solid volume per slot
+  std::vector<double> NkL_;            // scratch (wet): liquid-carrying granules per (compartment, class)
   long long samples_ = 0;             // population samples in the window
   bool new_slots_ = false;            // track() renumbered the slots in this step
   std::vector<std::size_t> from_;     // (track: each slot's previous slot, or -1; kept for its storage)
