@@ -142,7 +142,15 @@ CoupleInputs load_couple_inputs(const std::string& config_path) {
   }
   // Which pairs a kernel is per (couple.coalescing_pairs): those carrying liquid needs the PBM's liquid
   // classes and a kernel that counts wet pairs (docs/coupling.md, "Kernels for a PBM").
-  if (cc.coalescing_pairs == "auto") cc.coalescing_pairs = model.net2 && cc.kernel != "all" ? "liquid-share" : "all";
+  // auto: liquid-share for static compartments. Dynamic compartments are themselves the liquid state (a
+  // granule is in the viscous one while its surface liquid is), which the PBM's exchange, per solid class
+  // and blind to liquid, does not keep: the PBM's liquid-carrying shares per compartment then say nothing
+  // of the DEM's (measured: the quick WBA study's dynamic run did not grow, docs/performance.md "Coupling",
+  // measurement 12), so there the kernel stays per pair of granules.
+  if (cc.coalescing_pairs == "auto") {
+    const bool dynamic = scene.coupling && scene.coupling->compartments.mode == "dynamic";
+    cc.coalescing_pairs = model.net2 && cc.kernel != "all" && !dynamic ? "liquid-share" : "all";
+  }
   const bool per_liquid = cc.coalescing_pairs != "all";
   if (per_liquid && !model.net2)
     d.error("coalescing_pairs", cc.coalescing_pairs, "all for a PBM without a liquid_grid: " + pbm_path + " has no liquid classes to tell the granules that carry liquid");

@@ -124,12 +124,14 @@ inline hsize_t h5_rows(const std::string& h5, const std::string& ds = "/timeseri
   return n;
 }
 
-inline std::string h5_status(const std::string& h5) {
+/// A text attribute of an HDF5 file's root group.
+inline std::string h5_text_attr(const std::string& h5, const char* name) {
   H5::H5File f(h5, H5F_ACC_RDONLY);
-  H5::Attribute a = f.openAttribute("status");
+  H5::Attribute a = f.openAttribute(name);
   std::string s;
   a.read(a.getStrType(), s);
   return s;
 }
+inline std::string h5_status(const std::string& h5) { return h5_text_attr(h5, "status"); }
 
 }  // namespace granulate::test

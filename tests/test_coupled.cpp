@@ -621,6 +621,17 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
   const std::string cfg = c.couple_file();
   ASSERT_EQ(t::run_program({"couple", cfg, "--out", c.dir + "/r", "--quiet"}, c.dir + "/out.txt"), 0) << t::slurp(c.dir + "/out.txt");
   EXPECT_EQ(t::h5_status(c.dir + "/r/couple.h5"), "complete");
+  // coalescing_pairs auto: static compartments, a solid x liquid PBM and a wet kernel take liquid-share;
+  // dynamic compartments (a liquid state the PBM's exchange does not keep) the per-granule-pair kernel.
+  EXPECT_EQ(t::h5_text_attr(c.dir + "/r/couple.h5", "coupled_coalescing_pairs"), "liquid-share");
+  {
+    const std::string dyn = c.couple_file("dynamic.yaml", "pbm.yaml",
+                                          "coupling: {compartments: {mode: dynamic}, classes: {v_min: 2.3695e-8, ratio: 2, count: 6}, "
+                                          "window: {start: 0.02, length: 0.02, batches: 2}}\n");
+    EXPECT_EQ(t::run_program({"couple", dyn, "--out", c.dir + "/dyn", "--stop-after-windows", "1", "--quiet"}, c.dir + "/dyn.txt"), 130)
+        << t::slurp(c.dir + "/dyn.txt");
+    EXPECT_EQ(t::h5_text_attr(c.dir + "/dyn/couple.h5", "coupled_coalescing_pairs"), "all");
+  }
   H5::H5File f(c.dir + "/r/couple.h5", H5F_ACC_RDONLY);
   const std::vector<double> liquid = h5_read(f, "/liquid_volume"), sprayed = h5_read(f, "/mass_balance/liquid_sprayed"),
                             lerr = h5_read(f, "/mass_balance/liquid_relative_error"), trig = h5_read(f, "/trigger_times");

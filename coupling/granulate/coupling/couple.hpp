@@ -79,7 +79,7 @@ struct CoupleConfig {
                   "window), liquid (per pair of liquid-carrying granules, and only the PBM's granules above the dry liquid class "
                   "coalesce), liquid-share (per pair of liquid-carrying granules, times the PBM's liquid-carrying shares of the two "
                   "classes, acting on every granule: the kernel follows the PBM's wetting between windows); liquid and liquid-share "
-                  "need a solid x liquid PBM and a wet kernel. auto: liquid-share where they hold, all otherwise. docs/coupling.md, "
+                  "need a solid x liquid PBM and a wet kernel. auto: liquid-share where they hold and the compartments are static, all otherwise (dynamic compartments are the liquid state, which the PBM's exchange does not keep). docs/coupling.md, "
                   "\"Kernels for a PBM\""));
     v.choice("exchange", exchange, {"balanced", "measured"},
              Spec("Exchange rates from a window: balanced (the mean of the two directions' transitions over the source's population: the "
