@@ -23,15 +23,17 @@
 # OUT/coupling.csv, OUT/coupling.png and the table; last line:
 #   coupling triggered: d50 error E at W s (reference R s)
 # usage: bench/coupling.sh [--end END] [--spray-stop S] [--ref REF] [--seeds SEEDS] [--noise NOISE] [--kernel K]
-#                          [--classes N] [--liquid-classes M] [--pairs P] [OUT]
+#                          [--classes N] [--liquid-classes M] [--pairs P] [--window W] [OUT]
 #        (defaults 2.2, 0.75, 0.05, 3, 8, wet-stokes, 12, 27, the couple file's coalescing_pairs, bench/out/coupling; --pairs:
-#        coalescing_pairs all | liquid | liquid-share in every run; the size classes are the coupling's
+#        coalescing_pairs all | liquid | liquid-share in every run; --window: the couple files' coupling.window, a YAML
+#        flow map, e.g. "{start: 0.2, length: 0.025, max_relative_error: 0.1, max_length: 0.2}" (start must stay 0.2: the
+#        shared starts); the size classes are the coupling's
 #        and the PBM's grid, ratio 2 from the 2 mm sphere's class. 20 min here (2026-12-20) for the 3 starts and the 9 runs, two at a time.
 #        Beyond ~2.4 s the DEM stops at its 1.0 r overlap guard: 2 mm spheres squeezed against granules of
 #        10-13 mm radius; the earlier cases: --spray-stop 1 --end 1.4 --ref 0.025 --classes 8 --liquid-classes 22)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-end=2.2 spray_stop=0.75 ref=0.05 seeds=3 noise=8 kernel=wet-stokes classes=12 lclasses=27 pairs=
+end=2.2 spray_stop=0.75 ref=0.05 seeds=3 noise=8 kernel=wet-stokes classes=12 lclasses=27 pairs= window=
 while [ $# -gt 0 ]; do
   case $1 in
     --end) end=$2; shift 2 ;;
@@ -43,6 +45,7 @@ while [ $# -gt 0 ]; do
     --classes) classes=$2; shift 2 ;;
     --liquid-classes) lclasses=$2; shift 2 ;;
     --pairs) pairs=$2; shift 2 ;;
+    --window) window=$2; shift 2 ;;
     -*) echo "bench/coupling.sh: unknown option $1" >&2; exit 2 ;;
     *) break ;;
   esac
@@ -68,6 +71,7 @@ couple() {  # NAME PBM SEED
       -e "s/classes: {v_min: 2.3695e-8, ratio: 2, count: [0-9]*}/classes: {v_min: 2.3695e-8, ratio: 2, count: $classes}/" "$src/wba-static.yaml" > "$out/configs/$1.yaml"
   echo "dem_seed: $3" >> "$out/configs/$1.yaml"
   if [ -n "$pairs" ]; then echo "coalescing_pairs: $pairs" >> "$out/configs/$1.yaml"; fi
+  if [ -n "$window" ]; then sed -i "s|^  window: {start: 0.2, length: 0.05}|  window: $window|" "$out/configs/$1.yaml"; fi
 }
 runs=()
 declare -A start_of  # run -> the shared DEM start of its seed (start-sK: seed 2023 + K)
