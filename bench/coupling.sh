@@ -23,17 +23,18 @@
 # OUT/coupling.csv, OUT/coupling.png and the table; last line:
 #   coupling triggered: d50 error E at W s (reference R s)
 # usage: bench/coupling.sh [--end END] [--spray-stop S] [--ref REF] [--seeds SEEDS] [--noise NOISE] [--kernel K]
-#                          [--classes N] [--liquid-classes M] [--pairs P] [--window W] [OUT]
+#                          [--classes N] [--liquid-classes M] [--pairs P] [--window W] [--settle TOL,MAX] [OUT]
 #        (defaults 2.2, 0.75, 0.05, 3, 8, wet-stokes, 12, 27, the couple file's coalescing_pairs, bench/out/coupling; --pairs:
 #        coalescing_pairs all | liquid | liquid-share in every run; --window: the couple files' coupling.window, a YAML
 #        flow map, e.g. "{start: 0.2, length: 0.025, max_relative_error: 0.1, max_length: 0.2}" (start must stay 0.2: the
-#        shared starts); the size classes are the coupling's
+#        shared starts); --settle: the couple files' settle_tolerance and settle_max (default theirs, 0.1 and 0.03 s);
+#        the size classes are the coupling's
 #        and the PBM's grid, ratio 2 from the 2 mm sphere's class. 20 min here (2026-12-20) for the 3 starts and the 9 runs, two at a time.
 #        Beyond ~2.4 s the DEM stops at its 1.0 r overlap guard: 2 mm spheres squeezed against granules of
 #        10-13 mm radius; the earlier cases: --spray-stop 1 --end 1.4 --ref 0.025 --classes 8 --liquid-classes 22)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-end=2.2 spray_stop=0.75 ref=0.05 seeds=3 noise=8 kernel=wet-stokes classes=12 lclasses=27 pairs= window=
+end=2.2 spray_stop=0.75 ref=0.05 seeds=3 noise=8 kernel=wet-stokes classes=12 lclasses=27 pairs= window= settle=
 while [ $# -gt 0 ]; do
   case $1 in
     --end) end=$2; shift 2 ;;
@@ -46,6 +47,7 @@ while [ $# -gt 0 ]; do
     --liquid-classes) lclasses=$2; shift 2 ;;
     --pairs) pairs=$2; shift 2 ;;
     --window) window=$2; shift 2 ;;
+    --settle) settle=$2; shift 2 ;;
     -*) echo "bench/coupling.sh: unknown option $1" >&2; exit 2 ;;
     *) break ;;
   esac
@@ -72,6 +74,7 @@ couple() {  # NAME PBM SEED
   echo "dem_seed: $3" >> "$out/configs/$1.yaml"
   if [ -n "$pairs" ]; then echo "coalescing_pairs: $pairs" >> "$out/configs/$1.yaml"; fi
   if [ -n "$window" ]; then sed -i "s|^  window: {start: 0.2, length: 0.05}|  window: $window|" "$out/configs/$1.yaml"; fi
+  if [ -n "$settle" ]; then sed -i -e "s|^settle_max: .*|settle_max: ${settle#*,}|" -e "/^settle_max:/a settle_tolerance: ${settle%,*}" "$out/configs/$1.yaml"; fi
 }
 runs=()
 declare -A start_of  # run -> the shared DEM start of its seed (start-sK: seed 2023 + K)
