@@ -178,6 +178,24 @@ def main():
     trig = [row for row in rows if row[0].startswith("triggered") and row[1] == "complete"]
     if not trig:
         sys.exit("coupling_report: no complete triggered run")
+    # Triggered runs repeated with other DEM seeds (triggered-X-sK, bench/coupling.sh --trigger-seeds): each
+    # threshold is judged on its seeds' mean error and mean wall time, its spread shown.
+    groups = {}
+    for row in trig:
+        m = re.match(r"^(triggered-[0-9.]+)(-s[0-9]+)?$", row[0])
+        groups.setdefault(m.group(1) if m else row[0], []).append(row)
+    if any(len(g) > 1 for g in groups.values()):
+        print("| triggered, over seeds | seeds | wall (s, mean) | d50 error (of growth): mean | its spread (sd) | the runs |")
+        print("|---|---|---|---|---|---|")
+        merged = []
+        for name, g in groups.items():
+            es = [row[7] for row in g]
+            sd = np.std(es, ddof=1) if len(es) > 1 else float("nan")
+            print(f"| {name} | {len(g)} | {np.mean([row[2] for row in g]):.0f} | {100 * np.mean(es):+.1f} % | {100 * sd:.1f} % | "
+                  + " / ".join(f"{100 * e:+.1f}" for e in es) + " |")
+            merged.append((f"{name} (mean of {len(g)} seeds)", "complete", float(np.mean([row[2] for row in g])), float("nan"), 0, 0.0, 0.0,
+                           float(np.mean(es)), 0.0, 0.0, float(np.mean([row[10] for row in g]))))
+        trig = merged
     cheap = [row for row in trig if row[2] <= wall_ref / 5]
     def err(row):
         return abs(row[7]) if np.isfinite(row[7]) else abs(row[10]) if np.isfinite(row[10]) else row[9]
@@ -189,7 +207,8 @@ def main():
     met = doubled and np.isfinite(best[7]) and abs(best[7]) <= tol and best[2] <= wall_ref / 5
     print(f"target (|E| <= {100 * tol:.1f} % = max(2 %, seed spread), W <= R/5 = {wall_ref / 5:.0f} s, d50 doubled: "
           f"x{d50_ref / max(d50_0, 1e-300):.2f}): {'met' if met else 'NOT met'}")
-    print(f"coupling triggered: d50 error {e} at {best[2]:.0f} s (reference {wall_ref:.0f} s)")
+    seeds_note = best[0][best[0].find(" (mean"):] if " (mean" in best[0] else ""
+    print(f"coupling triggered: d50 error {e} at {best[2]:.0f} s (reference {wall_ref:.0f} s){seeds_note}")
 
 
 if __name__ == "__main__":
