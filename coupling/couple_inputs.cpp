@@ -56,6 +56,19 @@ std::uint64_t start_hash(const CoupleInputs& in) {
   return dem::fnv1a(os.str());
 }
 
+void apply_coalescing_pairs(pbm::PbmModel& model, const std::string& pairs) {
+  if (!model.net2) return;
+  for (std::size_t c = 0; c < model.net2->compartments(); ++c) {
+    model.net2->set_aggregation_share(c, pairs == "liquid-share");
+    std::vector<double> w;
+    if (pairs == "liquid") {
+      w.assign(model.net2->liquid_grid().size(), 1.0);
+      w[0] = 0.0;  // the dry class: granules without liquid do not coalesce
+    }
+    model.net2->set_aggregation_weight(c, w);
+  }
+}
+
 CoupleInputs load_couple_inputs(const std::string& config_path) {
   CoupleInputs in;
   CoupleConfig& cc = in.cc;
@@ -158,16 +171,7 @@ CoupleInputs load_couple_inputs(const std::string& config_path) {
     d.error("coalescing_pairs", cc.coalescing_pairs, "all with kernel: all (every collision coalesces, wet or dry)");
   d.throw_if_errors();
   in.liquid_pairs = per_liquid;
-  if (per_liquid)
-    for (std::size_t c = 0; c < model.net2->compartments(); ++c) {
-      if (cc.coalescing_pairs == "liquid-share") {
-        model.net2->set_aggregation_share(c, true);
-      } else {
-        std::vector<double> w(model.net2->liquid_grid().size(), 1.0);
-        w[0] = 0.0;  // the dry class: granules without liquid do not coalesce
-        model.net2->set_aggregation_weight(c, w);
-      }
-    }
+  apply_coalescing_pairs(model, cc.coalescing_pairs);
   // The PBM's spray against the DEM's: droplets land whole on the granules they hit. A PBM that sprays as a
   // continuous drift (or with other droplets) wets other granules than the DEM's windows measure; said, not
   // refused (a user may compare the two).

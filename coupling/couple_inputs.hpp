@@ -58,6 +58,10 @@ struct CoupleInputs {
   bool liquid_pairs = false;  // coalescing_pairs liquid or liquid-share: the windows' kernels per liquid-carrying pair
 };
 CoupleInputs load_couple_inputs(const std::string& config_path);
+/// How the PBM applies the windows' kernels (a resolved coalescing_pairs: all, liquid, liquid-share): the
+/// aggregation weight of the dry liquid class or the liquid-carrying shares, in every compartment of a
+/// solid x liquid model (a 1-D model: nothing).
+void apply_coalescing_pairs(pbm::PbmModel& model, const std::string& pairs);
 /// The same, its errors logged: nothing when the inputs are refused (the caller exits 2).
 std::optional<CoupleInputs> load_couple_inputs_or_report(const std::string& config_path);
 

@@ -173,12 +173,18 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
       throw InputError(run_h5 + ": made from other configuration files than " + config_path + " and the scene and PBM it names (fingerprint " + fp +
                        "): replay it with the files that made it");
     // The recorded kernels are per pair of the granules the run's coalescing_pairs said (a run from before
-    // the attribute: every granule), and the PBM must apply them the same way.
+    // the attribute: every granule), and the replay applies them as the run did, whatever this version's
+    // `auto` would resolve the same files to.
     std::string pairs = h5::read_text_attr(root, "coupled_coalescing_pairs");
     if (pairs.empty()) pairs = "all";
-    if (pairs != in.cc.coalescing_pairs)
-      throw InputError(run_h5 + ": its kernels were made with coalescing_pairs " + pairs + ", but " + config_path + " gives " +
-                       in.cc.coalescing_pairs + ": set coalescing_pairs: " + pairs + " to replay it");
+    if (pairs != "all" && pairs != "liquid" && pairs != "liquid-share")
+      throw InputError(run_h5 + ": coupled_coalescing_pairs '" + pairs + "' is none of all, liquid, liquid-share");
+    if (pairs != in.cc.coalescing_pairs) {
+      Log::get().info(run_h5 + ": recorded with coalescing_pairs " + pairs + " (" + config_path + " resolves to " + in.cc.coalescing_pairs +
+                      " with this version): replayed as recorded");
+      in.cc.coalescing_pairs = pairs;
+      apply_coalescing_pairs(in.model, pairs);
+    }
     std::vector<hsize_t> dims;
     const std::vector<double> N = h5::read_doubles(root, two_d ? "number_solid_liquid" : "number", &dims);
     if (dims.empty() || dims[0] == 0 || N.size() / dims[0] != nc * n * ny) throw InputError(run_h5 + ": its numbers do not have this PBM's shape");
@@ -241,6 +247,7 @@ int run_replay(const std::string& config_path, const std::string& run_dir, const
     if (!ro.at.empty()) h5::dataset(root, "replay_at", ro.at, {ro.at.size()});
     h5::attr(root, "replay_interpolate", (long long)ro.interpolate);
     h5::attr(root, "coupled_mode", std::string("replay"));
+    h5::attr(root, "coupled_coalescing_pairs", in.cc.coalescing_pairs);  // as the kernels were applied (the run's)
   } catch (...) {
     return report_exception(config_path);
   }

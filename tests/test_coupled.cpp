@@ -741,6 +741,27 @@ TEST(CoupledRun, AReplayOnTheRecordedKernelsReproducesTheRunAndItsNoiseFollowsTh
               worst / total, largest_rel, noise);
   EXPECT_LT(worst, 1e-6 * total);
   EXPECT_GT(noise, 1e-9 * total);
+  // A run recorded before couple.h5 said how its kernels apply (no coupled_coalescing_pairs: per pair of
+  // granules, `all`) is replayed as recorded, not as this version's `auto` (liquid-share here) would: the
+  // log says so and the replay differs from the liquid-share one.
+  {
+    const std::string old = c.dir + "/r_old";
+    std::filesystem::copy(r, old, std::filesystem::copy_options::recursive);
+    {
+      H5::H5File fo(old + "/couple.h5", H5F_ACC_RDWR);
+      fo.openGroup("/").removeAttr("coupled_coalescing_pairs");
+    }
+    ASSERT_EQ(t::run_program({"couple", cfg, "--replay", old, "--out", c.dir + "/po"}, c.dir + "/po.txt"), 0) << t::slurp(c.dir + "/po.txt");
+    EXPECT_NE(t::slurp(c.dir + "/po.txt").find("recorded with coalescing_pairs all"), std::string::npos) << t::slurp(c.dir + "/po.txt");
+    EXPECT_EQ(t::h5_text_attr(c.dir + "/po/couple.h5", "coupled_coalescing_pairs"), "all");
+    H5::H5File fo(c.dir + "/po/couple.h5", H5F_ACC_RDONLY);
+    const std::vector<double> o = h5_read(fo, "/number_solid_liquid");
+    ASSERT_EQ(o.size(), b.size());
+    double apart = 0;
+    for (std::size_t q = 0; q < o.size(); ++q) apart = std::max(apart, std::fabs(o[q] - b[q]));
+    std::printf("measured: the same kernels applied per pair of granules (all) instead of liquid-share: %.3g granules apart at most\n", apart);
+    EXPECT_GT(apart, 1e-6 * total);
+  }
   // A sparser replay (Replay.* tests the selection): the windows it kept are the ones it applied and
   // recorded; --replay-interpolate alone and unordered --replay-at times are refused.
   ASSERT_EQ(t::run_program({"couple", cfg, "--replay", r, "--out", c.dir + "/e", "--replay-every", "2", "--replay-interpolate", "--quiet"}, c.dir + "/e.txt"), 0)
