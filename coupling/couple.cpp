@@ -180,7 +180,7 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     sys->initialize();
     DemSourceOptions o;
     o.kernel = cc.kernel;
-    o.liquid_pairs = in.liquid_pairs;
+    o.liquid_pairs = cc.coalescing_pairs != "all";  // (resolved: liquid or liquid-share)
     o.balanced_exchange = cc.exchange == "balanced";
     o.coalescence.density = cc.density;
     o.coalescence.restitution = cc.restitution;

@@ -170,7 +170,6 @@ CoupleInputs load_couple_inputs(const std::string& config_path) {
   else if (per_liquid && cc.kernel == "all")
     d.error("coalescing_pairs", cc.coalescing_pairs, "all with kernel: all (every collision coalesces, wet or dry)");
   d.throw_if_errors();
-  in.liquid_pairs = per_liquid;
   apply_coalescing_pairs(model, cc.coalescing_pairs);
   // The PBM's spray against the DEM's: droplets land whole on the granules they hit. A PBM that sprays as a
   // continuous drift (or with other droplets) wets other granules than the DEM's windows measure; said, not

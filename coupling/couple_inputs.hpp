@@ -55,7 +55,6 @@ struct CoupleInputs {
   pbm::PbmModel model;
   std::string scene_path, pbm_path;
   Schedule sched;
-  bool liquid_pairs = false;  // coalescing_pairs liquid or liquid-share: the windows' kernels per liquid-carrying pair
 };
 CoupleInputs load_couple_inputs(const std::string& config_path);
 /// How the PBM applies the windows' kernels (a resolved coalescing_pairs: all, liquid, liquid-share): the

@@ -54,9 +54,7 @@ std::vector<double> DemWindowSource::class_numbers() const {
 }
 
 double DemWindowSource::granule_liquid(std::size_t i) const {
-  if (!s_.wet.enabled) return 0.0;
-  const auto& L = s_.wet.L;
-  return (L.ew[i] + L.eb[i] + L.iw[i] + L.ib[i] + L.bridged[i]) / s_.wet.liq.density;
+  return s_.wet.enabled ? granule_liquid_mass(s_, i) / s_.wet.liq.density : 0.0;
 }
 
 SourceState DemWindowSource::state() const {

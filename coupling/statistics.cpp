@@ -455,18 +455,21 @@ void KernelStatistics::sample(const System& s) {
     }
     Nk_[std::size_t(k) * n_ + std::size_t(cls_[i])] += 1;
   }
-  for (std::size_t k = 0; k < nc; ++k) {
-    occupied_.clear();
-    for (std::size_t i = 0; i < n_; ++i)
-      if (Nk_[k * n_ + i] > 0) occupied_.push_back(int(i));
-    for (int a : occupied_) {
-      const double na = Nk_[k * n_ + std::size_t(a)];
-      N_sum_[k][std::size_t(a)] += na;
-      for (int b : occupied_) NN_sum_[k][std::size_t(a) * n_ + std::size_t(b)] += a == b ? na * (na - 1) : na * Nk_[k * n_ + std::size_t(b)];
-    }
-  }
+  for (std::size_t k = 0; k < nc; ++k) add_pair_products(&Nk_[k * n_], N_sum_[k].data(), NN_sum_[k].data());
   ++samples_;
   if (s.wet.enabled) wet_step(s);
+}
+
+void KernelStatistics::add_pair_products(const double* count, double* sum, double* pair_sum) {
+  // Over the occupied classes only (most of the n x n products are of empty classes).
+  occupied_.clear();
+  for (std::size_t i = 0; i < n_; ++i)
+    if (count[i] > 0) occupied_.push_back(int(i));
+  for (int a : occupied_) {
+    const double na = count[std::size_t(a)];
+    sum[std::size_t(a)] += na;
+    for (int b : occupied_) pair_sum[std::size_t(a) * n_ + std::size_t(b)] += a == b ? na * (na - 1) : na * count[std::size_t(b)];
+  }
 }
 
 void KernelStatistics::water_now(const System& s, std::vector<double>& w) {
@@ -511,8 +514,7 @@ void KernelStatistics::wet_step(const System& s) {
     if (k < 0 || c < 0) continue;
     WetSums& w = wet_[std::size_t(k)];
     const std::size_t a = std::size_t(c);
-    // Carries liquid anywhere (the liquid DemWindowSource::granule_liquid hands the PBM): not in its dry class.
-    if (L.ew[i] + L.eb[i] + L.iw[i] + L.ib[i] + L.bridged[i] > 0) NkL_[std::size_t(k) * n_ + a] += 1;
+    if (granule_liquid_mass(s, i) > 0) NkL_[std::size_t(k) * n_ + a] += 1;  // not in the PBM's dry class
     const double ext = L.ew[i] + L.eb[i];
     w.granules[a] += 1;
     w.bridges[a] += L.bridges[i];
@@ -528,15 +530,7 @@ void KernelStatistics::wet_step(const System& s) {
       w.gamma[a] += dem::binder::surface_tension(conc);
     }
   }
-  for (std::size_t k = 0; k < nc_; ++k) {
-    WetSums& w = wet_[k];
-    const double* nl = &NkL_[k * n_];
-    for (std::size_t a = 0; a < n_; ++a) {
-      if (nl[a] == 0) continue;
-      w.NL[a] += nl[a];
-      for (std::size_t b = 0; b < n_; ++b) w.NNL[a * n_ + b] += a == b ? nl[a] * (nl[a] - 1) : nl[a] * nl[b];
-    }
-  }
+  for (std::size_t k = 0; k < nc_; ++k) add_pair_products(&NkL_[k * n_], wet_[k].NL.data(), wet_[k].NNL.data());
 }
 
 bool KernelStatistics::after_step(System& s) {

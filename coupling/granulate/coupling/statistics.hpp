@@ -72,6 +72,14 @@ inline bool is_granule(const dem::System& s, std::size_t i) {
   const dem::Kind k = s.wet.kind(s.p.mat[i]);
   return k == dem::Kind::Api || k == dem::Kind::Solid;
 }
+/// Liquid mass granule i carries (kg): on its surface, in its pores and its share of its bridges, water and
+/// binder; 0 in a dry scene. What the coupling hands the PBM's liquid coordinate (DemWindowSource::
+/// granule_liquid, over the liquid's density), and > 0 for the granules outside the PBM's dry class.
+inline double granule_liquid_mass(const dem::System& s, std::size_t i) {
+  if (!s.wet.enabled) return 0.0;
+  const auto& L = s.wet.L;
+  return L.ew[i] + L.eb[i] + L.iw[i] + L.ib[i] + L.bridged[i];
+}
 /// Solid volume of granule i (m^3): a wet API's dry mass over its density (the liquid it carries is not
 /// solid), else the sphere's volume.
 inline double granule_solid_volume(const dem::System& s, std::size_t i) {
@@ -168,6 +176,9 @@ class KernelStatistics : public dem::StepObserver {
   bool new_slots_ = false;            // track() renumbered the slots in this step
   std::vector<std::size_t> from_;     // (track: each slot's previous slot, or -1; kept for its storage)
   void sample(const dem::System& s);
+  /// Adds one sample's class numbers (n) to their sums and their pair products (n x n: N_a N_b, a != b;
+  /// N_a (N_a - 1), a == b) to theirs: the populations' and (wet) the liquid-carrying granules'.
+  void add_pair_products(const double* count, double* sum, double* pair_sum);
 };
 
 /// The observers of a run's `coupling` section: one per compartment definition (c.compartments, then each

@@ -54,15 +54,12 @@ class Network2D {
   /// so that only granules carrying liquid coalesce and the kernel is per pair of them (docs/pbm.md,
   /// "Aggregation of the granules that carry liquid").
   void set_aggregation_weight(std::size_t c, std::vector<double> w);
-  const std::vector<double>& aggregation_weight(std::size_t c) const { return weight_.at(c); }
   /// Scales the aggregation kernel of compartment c by the liquid-carrying shares of the two solid classes
   /// (on: beta_ij g_i g_j with g_i = sum_{k>=1} N_ik / sum_k N_ik, 0 for an empty class), acting on every
   /// granule: a kernel per pair of liquid-carrying granules as a mean field over each class, so that it
   /// follows the wetting between two kernel updates. The state dependence of g is left out of the
   /// Jacobian block (a preconditioner: iterations, not the answer). docs/pbm.md, "The liquid-carrying share".
   void set_aggregation_share(std::size_t c, bool on);
-  /// beta of compartment c as model_rhs uses it at state N (the compartment's numbers): scaled by the shares when on.
-  const double* effective_kernel(std::size_t c, const double* Nc) const;
   std::size_t state_size() const { return comps_.size() * g_.size() * l_.size(); }
   std::size_t extra_size() const { return 4 + comps_.size(); }
   double solid_volume(std::size_t q) const { return g_.x[(q / l_.size()) % g_.size()]; }
@@ -90,6 +87,9 @@ class Network2D {
   mutable std::vector<double> beta_eff_, share_scratch_;  // scratch: that kernel (n x n), the shares (n)
   /// The numbers aggregation sees in compartment c: Nc itself, or w_k Nc in weighted_.
   const double* aggregation_numbers(std::size_t c, const double* Nc) const;
+  /// beta of compartment c as aggregation uses it at its numbers Nc: beta_ itself, or scaled by the classes'
+  /// liquid-carrying shares in beta_eff_.
+  const double* effective_kernel(std::size_t c, const double* Nc) const;
   std::vector<double> surface_;            // x^(2/3): spray is shared in proportion to granule surface
   mutable std::vector<double> vol_scratch_;
   struct BreakTarget {
