@@ -24,20 +24,22 @@
 #   coupling triggered: d50 error E at W s (reference R s)
 # usage: bench/coupling.sh [--end END] [--spray-stop S] [--ref REF] [--seeds SEEDS] [--noise NOISE] [--kernel K]
 #                          [--classes N] [--liquid-classes M] [--pairs P] [--window W] [--settle TOL,MAX]
-#                          [--trigger-seeds K] [OUT]
+#                          [--trigger-seeds K] [--trigger KEY] [--thresholds "T1 T2 T3"] [OUT]
 #        (defaults 2.2, 0.75, 0.05, 3, 8, wet-stokes, 12, 27, the couple file's coalescing_pairs, bench/out/coupling; --pairs:
 #        coalescing_pairs all | liquid | liquid-share in every run; --window: the couple files' coupling.window, a YAML
 #        flow map, e.g. "{start: 0.2, length: 0.025, max_relative_error: 0.1, max_length: 0.2}" (start must stay 0.2: the
 #        shared starts); --settle: the couple files' settle_tolerance and settle_max (default theirs, 0.1 and 0.03 s);
 #        --trigger-seeds K (<= SEEDS, default 1): each triggered run also with the DEM seeds 2 .. K (from their shared
 #        starts), judged on the seeds' mean error and mean wall time (the report's "over seeds" table; the last line
-#        then ends "(mean of K seeds)"); the size classes are the coupling's
+#        then ends "(mean of K seeds)"); --trigger: the PBM trigger of the triggered runs (default mean_size_change;
+#        d50_change, class_number_change, liquid_content_change, population_change: docs/config.md "triggers"), at
+#        --thresholds (default "0.1 0.25 0.5"), each with the spray's stop; the size classes are the coupling's
 #        and the PBM's grid, ratio 2 from the 2 mm sphere's class. 20 min here (2026-12-20) for the 3 starts and the 9 runs, two at a time.
 #        Beyond ~2.4 s the DEM stops at its 1.0 r overlap guard: 2 mm spheres squeezed against granules of
 #        10-13 mm radius; the earlier cases: --spray-stop 1 --end 1.4 --ref 0.025 --classes 8 --liquid-classes 22)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-end=2.2 spray_stop=0.75 ref=0.05 seeds=3 noise=8 kernel=wet-stokes classes=12 lclasses=27 pairs= window= settle= tseeds=1
+end=2.2 spray_stop=0.75 ref=0.05 seeds=3 noise=8 kernel=wet-stokes classes=12 lclasses=27 pairs= window= settle= tseeds=1 trigger=mean_size_change thresholds="0.1 0.25 0.5"
 while [ $# -gt 0 ]; do
   case $1 in
     --end) end=$2; shift 2 ;;
@@ -52,6 +54,8 @@ while [ $# -gt 0 ]; do
     --window) window=$2; shift 2 ;;
     --settle) settle=$2; shift 2 ;;
     --trigger-seeds) tseeds=$2; shift 2 ;;
+    --trigger) trigger=$2; shift 2 ;;
+    --thresholds) thresholds=$2; shift 2 ;;
     -*) echo "bench/coupling.sh: unknown option $1" >&2; exit 2 ;;
     *) break ;;
   esac
@@ -86,8 +90,8 @@ pbm ref "{interval: $ref}"
 for s in $(seq 1 "$seeds"); do couple "reference-s$s" ref $((2023 + s)); runs+=("reference-s$s"); start_of[reference-s$s]=start-s$s; done
 for m in 2 5 10; do i=$(x "$m * $ref"); pbm "fixed-$i" "{interval: $i}"; couple "fixed-$i" "fixed-$i" 2024; runs+=("fixed-$i"); start_of[fixed-$i]=start-s1; done
 if [ "$tseeds" -gt "$seeds" ]; then echo "bench/coupling.sh: --trigger-seeds $tseeds exceeds --seeds $seeds (no shared start for the others)" >&2; exit 2; fi
-for m in 0.1 0.25 0.5; do
-  pbm "triggered-$m" "{mean_size_change: $m}"; couple "triggered-$m" "triggered-$m" 2024; runs+=("triggered-$m"); start_of[triggered-$m]=start-s1
+for m in $thresholds; do
+  pbm "triggered-$m" "{$trigger: $m}"; couple "triggered-$m" "triggered-$m" 2024; runs+=("triggered-$m"); start_of[triggered-$m]=start-s1
   for s in $(seq 2 "$tseeds"); do
     couple "triggered-$m-s$s" "triggered-$m" $((2023 + s)); runs+=("triggered-$m-s$s"); start_of[triggered-$m-s$s]=start-s$s
   done

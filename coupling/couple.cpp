@@ -78,6 +78,7 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
   h5::dataset(g, "kernel_err", err, {nc, n, n});
   h5::dataset(g, "psi", psi, {nc, n, n});
   h5::dataset(g, "exchange", k.exchange, {nc, nc});
+  if (!k.carrier_share.empty()) h5::dataset(g, "carrier_share", k.carrier_share, {nc, n});
   std::vector<double> number, viscosity;
   for (const auto& c : st.comp) {
     number.push_back(c.number);
@@ -122,6 +123,10 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
     }
   }
   if (!k.spray_split.empty()) h5::dataset(g, "spray_split", k.spray_split, {nc});
+  // The window's DEM statistics the kernels came from (counts, populations, histograms, liquid), as
+  // kernels.h5 holds them: what a user re-derives other kernels from, or pools over windows.
+  H5::Group sg = g.createGroup("statistics");
+  write_window_stats(sg, st);
   double rate = 0;
   for (const auto& [c, r] : w.report.update.spray_rates) rate += r;
   h5::attr(g, "spray_rate", rate);

@@ -479,7 +479,15 @@ WindowReport DemWindowSource::window(double t, const std::vector<double>& N, con
   windows_.push_back(w);
   last_comp_.assign(s_.p.size(), 0);
   for (std::size_t i = 0; i < s_.p.size(); ++i) last_comp_[i] = st.compartment(i);
-  PbmKernels k = pbm_kernels(w, pivots_, o_.coalescence, c_.speed_max, o_.liquid_pairs);
+  // A kernel per pair of liquid-carrying granules is counted over the PBM's carriers at this window (its
+  // state N; at the start, the bed it starts from), so that the PBM's rate here is the one measured.
+  std::vector<double> share;
+  if (o_.liquid_pairs && !o_.liquid_pivots.empty() && s_.wet.enabled) {
+    const std::size_t nc = std::size_t(c_.compartments.count()), ny = o_.liquid_pivots.size();
+    const std::vector<double> state = why == "start" || N.size() != nc * pivots_.size() * ny ? liquid_state() : N;
+    share = carrier_share_of(state, nc, pivots_.size(), ny);
+  }
+  PbmKernels k = pbm_kernels(w, pivots_, o_.coalescence, c_.speed_max, o_.liquid_pairs, share.empty() ? nullptr : &share);
   if (o_.balanced_exchange && k.compartments > 1) {
     std::vector<double> pop;
     for (const auto& c : w.comp) pop.push_back(c.number);

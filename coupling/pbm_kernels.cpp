@@ -1,6 +1,7 @@
 #include "granulate/coupling/pbm_kernels.hpp"
 
 #include <stdexcept>
+#include <string>
 
 #include <algorithm>
 #include <cmath>
@@ -34,8 +35,24 @@ double counting_error(double events, double batch_err, double poisson_err) {
   return over / std::sqrt(events);
 }
 
+std::vector<double> carrier_share_of(const std::vector<double>& N, std::size_t compartments, std::size_t classes, std::size_t liquid_classes) {
+  if (N.size() != compartments * classes * liquid_classes)
+    throw std::invalid_argument("carrier_share_of: a state of " + std::to_string(N.size()) + " numbers for " + std::to_string(compartments) + " x " +
+                                std::to_string(classes) + " x " + std::to_string(liquid_classes) + " classes");
+  std::vector<double> g(compartments * classes, 0.0);
+  for (std::size_t q = 0; q < g.size(); ++q) {
+    double all = 0, wet = 0;
+    for (std::size_t l = 0; l < liquid_classes; ++l) {
+      all += N[q * liquid_classes + l];
+      if (l > 0) wet += N[q * liquid_classes + l];
+    }
+    g[q] = all > 0 ? std::clamp(wet / all, 0.0, 1.0) : 0.0;
+  }
+  return g;
+}
+
 PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, const CoalescenceParams& p, double speed_max,
-                       bool liquid_pairs) {
+                       bool liquid_pairs, const std::vector<double>* carrier_share) {
   PbmKernels out;
   const std::size_t n = pivots.size(), nn = n * n, nc = w.comp.size();
   out.classes = n;
@@ -47,8 +64,21 @@ PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, 
     const WindowStats::Compartment& c = w.comp[k];
     std::vector<double> beta(nn, 0.0), psi(nn, 0.0), bw(nn, 0.0), rel(nn, 0.0);
     const bool wet = !c.C_wet.empty();
-    // The pairs the rate is per: every pair of granules, or (liquid_pairs) those that both carry liquid.
-    const std::vector<double>& pairs = liquid_pairs && c.NNL_mean.size() == nn ? c.NNL_mean : c.NN_mean;
+    // The pairs the rate is per: every pair of granules, or (liquid_pairs) those that both carry liquid,
+    // the PBM's where its shares are given (g_i g_j <N_i N_j>), else the DEM's (NNL_mean).
+    const bool shares = liquid_pairs && carrier_share && carrier_share->size() == nc * n && c.N_mean.size() == n;
+    std::vector<double> own;
+    if (shares) {
+      std::vector<double> g(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        g[i] = (*carrier_share)[k * n + i];
+        if (!(g[i] > 0)) g[i] = c.N_mean[i] > 0 && c.NL_mean.size() == n ? std::clamp(c.NL_mean[i] / c.N_mean[i], 0.0, 1.0) : 0.0;
+        out.carrier_share.push_back(g[i]);
+      }
+      own.resize(nn);
+      for (std::size_t q = 0; q < nn; ++q) own[q] = g[q / n] * g[q % n] * c.NN_mean[q];
+    }
+    const std::vector<double>& pairs = shares ? own : liquid_pairs && c.NNL_mean.size() == nn ? c.NNL_mean : c.NN_mean;
     const std::size_t bins = n > 0 ? c.speed_hist.size() / nn : 0;
     for (std::size_t i = 0; i < n; ++i)
       for (std::size_t j = 0; j < n; ++j) {

@@ -35,6 +35,68 @@ int size_class(double volume, const ClassesConfig& c) {
   return int(i);
 }
 
+// ---- one window's statistics in HDF5 (kernels.h5, and couple.h5's windows) --------------------------------
+
+void write_window_stats(H5::Group& g, const WindowStats& w) {
+  const std::size_t n = w.classes;
+  const std::size_t bins = !w.comp.empty() && n > 0 ? w.comp[0].speed_hist.size() / (n * n) : 0;
+  h5::attr(g, "start", w.start);
+  h5::attr(g, "end", w.end);
+  h5::attr(g, "steps", w.steps);
+  h5::attr(g, "batches", w.batches);
+  h5::attr(g, "reason", w.reason);
+  h5::attr(g, "out_of_range_granule_steps", w.out_of_range);
+  h5::attr(g, "other_contacts", w.other_contacts);
+  const std::size_t nc = w.compartments;
+  h5::dataset(g, "exchange", w.exchange, {nc, nc});
+  h5::dataset(g, "transitions", w.transitions, {nc, nc});
+  h5::dataset(g, "cross_collisions", w.cross, {n, n});
+  for (std::size_t k = 0; k < nc; ++k) {
+    const auto& c = w.comp[k];
+    char cname[32];
+    std::snprintf(cname, sizeof cname, "c%zu", k);  // (not "c" + to_string: GCC 12's -Wrestrict false positive)
+    H5::Group cg = g.createGroup(cname);
+    h5::attr(cg, "number", c.number);
+    h5::attr(cg, "solid_volume", c.solid_volume);
+    h5::attr(cg, "volume", c.volume);
+    h5::dataset(cg, "collisions", c.collisions, {n, n});
+    h5::dataset(cg, "C", c.C, {n, n});
+    h5::dataset(cg, "C_err", c.C_err, {n, n});
+    h5::dataset(cg, "C_poisson_err", c.C_poisson_err, {n, n});
+    h5::dataset(cg, "beta", c.beta, {n, n});
+    h5::dataset(cg, "beta_err", c.beta_err, {n, n});
+    std::vector<double> measured(c.beta_measured.begin(), c.beta_measured.end());
+    h5::dataset(cg, "beta_measured", measured, {n, n});
+    h5::dataset(cg, "beta_filled", c.beta_filled, {n, n});
+    h5::attr(cg, "fit_K", c.fit_K);
+    h5::attr(cg, "fit_exponent", c.fit_exponent);
+    h5::dataset(cg, "N_mean", c.N_mean, {n});
+    h5::dataset(cg, "NN_mean", c.NN_mean, {n, n});
+    h5::dataset(cg, "impact_speed_mean", c.speed_mean, {n, n});
+    h5::dataset(cg, "impact_speed_histogram", c.speed_hist, {n, n, bins});
+    if (!c.C_wet.empty()) {
+      h5::attr(cg, "spray_received", c.spray_received);
+      h5::dataset(cg, "wet_collisions", c.wet_collisions, {n, n});
+      h5::dataset(cg, "C_wet", c.C_wet, {n, n});
+      h5::dataset(cg, "NL_mean", c.NL_mean, {n});
+      h5::dataset(cg, "NNL_mean", c.NNL_mean, {n, n});
+      h5::dataset(cg, "bridges_per_granule", c.bridges_per_granule, {n});
+      h5::dataset(cg, "bridge_force_mean", c.bridge_force_mean, {n});
+      h5::dataset(cg, "capillary_number_mean", c.capillary_number_mean, {n});
+      h5::dataset(cg, "liquid_external", c.liquid_external, {n});
+      h5::dataset(cg, "liquid_internal", c.liquid_internal, {n});
+      h5::dataset(cg, "liquid_external_wet", c.liquid_external_wet, {n});
+      h5::dataset(cg, "viscosity_mean", c.viscosity_mean, {n});
+      h5::dataset(cg, "surface_tension_mean", c.surface_tension_mean, {n});
+      h5::dataset(cg, "dem_granules", c.dem_granules, {n});
+      h5::dataset(cg, "dem_granule_members", c.dem_granule_members, {WindowStats::kMaxMembers});
+      h5::attr(cg, "dem_granules_total", c.dem_granules_total);
+      h5::attr(cg, "dem_granules_out_of_range", c.dem_granules_out_of_range);
+    }
+  }
+  if (!w.spray_split.empty()) h5::dataset(g, "spray_split", w.spray_split, {nc});
+}
+
 // ---- kernels.h5 ------------------------------------------------------------------------------------------
 
 /// kernels.h5, shared by the observers of one run (the first compartment definition at the root, the
@@ -149,66 +211,12 @@ struct KernelStatistics::Writer {
     file.createGroup(root + "/windows");
     file.flush(H5F_SCOPE_GLOBAL);
   }
-  void write(const WindowStats& w, std::size_t bins) {
+  void write(const WindowStats& w) {
     char name[32];
     std::snprintf(name, sizeof name, "/windows/w%05lld", next++);
     H5::H5File& file = *kf->file;
     H5::Group g = file.createGroup(root + name);
-    h5::attr(g, "start", w.start);
-    h5::attr(g, "end", w.end);
-    h5::attr(g, "steps", w.steps);
-    h5::attr(g, "batches", w.batches);
-    h5::attr(g, "reason", w.reason);
-    h5::attr(g, "out_of_range_granule_steps", w.out_of_range);
-    h5::attr(g, "other_contacts", w.other_contacts);
-    const std::size_t nc = w.compartments;
-    h5::dataset(g, "exchange", w.exchange, {nc, nc});
-    h5::dataset(g, "transitions", w.transitions, {nc, nc});
-    h5::dataset(g, "cross_collisions", w.cross, {n, n});
-    for (std::size_t k = 0; k < nc; ++k) {
-      const auto& c = w.comp[k];
-      char cname[32];
-      std::snprintf(cname, sizeof cname, "c%zu", k);  // (not "c" + to_string: GCC 12's -Wrestrict false positive)
-      H5::Group cg = g.createGroup(cname);
-      h5::attr(cg, "number", c.number);
-      h5::attr(cg, "solid_volume", c.solid_volume);
-      h5::attr(cg, "volume", c.volume);
-      h5::dataset(cg, "collisions", c.collisions, {n, n});
-      h5::dataset(cg, "C", c.C, {n, n});
-      h5::dataset(cg, "C_err", c.C_err, {n, n});
-      h5::dataset(cg, "C_poisson_err", c.C_poisson_err, {n, n});
-      h5::dataset(cg, "beta", c.beta, {n, n});
-      h5::dataset(cg, "beta_err", c.beta_err, {n, n});
-      std::vector<double> measured(c.beta_measured.begin(), c.beta_measured.end());
-      h5::dataset(cg, "beta_measured", measured, {n, n});
-      h5::dataset(cg, "beta_filled", c.beta_filled, {n, n});
-      h5::attr(cg, "fit_K", c.fit_K);
-      h5::attr(cg, "fit_exponent", c.fit_exponent);
-      h5::dataset(cg, "N_mean", c.N_mean, {n});
-      h5::dataset(cg, "NN_mean", c.NN_mean, {n, n});
-      h5::dataset(cg, "impact_speed_mean", c.speed_mean, {n, n});
-      h5::dataset(cg, "impact_speed_histogram", c.speed_hist, {n, n, bins});
-      if (!c.C_wet.empty()) {
-        h5::attr(cg, "spray_received", c.spray_received);
-        h5::dataset(cg, "wet_collisions", c.wet_collisions, {n, n});
-        h5::dataset(cg, "C_wet", c.C_wet, {n, n});
-        h5::dataset(cg, "NL_mean", c.NL_mean, {n});
-        h5::dataset(cg, "NNL_mean", c.NNL_mean, {n, n});
-        h5::dataset(cg, "bridges_per_granule", c.bridges_per_granule, {n});
-        h5::dataset(cg, "bridge_force_mean", c.bridge_force_mean, {n});
-        h5::dataset(cg, "capillary_number_mean", c.capillary_number_mean, {n});
-        h5::dataset(cg, "liquid_external", c.liquid_external, {n});
-        h5::dataset(cg, "liquid_internal", c.liquid_internal, {n});
-        h5::dataset(cg, "liquid_external_wet", c.liquid_external_wet, {n});
-        h5::dataset(cg, "viscosity_mean", c.viscosity_mean, {n});
-        h5::dataset(cg, "surface_tension_mean", c.surface_tension_mean, {n});
-        h5::dataset(cg, "dem_granules", c.dem_granules, {n});
-        h5::dataset(cg, "dem_granule_members", c.dem_granule_members, {WindowStats::kMaxMembers});
-        h5::attr(cg, "dem_granules_total", c.dem_granules_total);
-        h5::attr(cg, "dem_granules_out_of_range", c.dem_granules_out_of_range);
-      }
-    }
-    if (!w.spray_split.empty()) h5::dataset(g, "spray_split", w.spray_split, {nc});
+    write_window_stats(g, w);
     file.flush(H5F_SCOPE_GLOBAL);
   }
 };
@@ -710,7 +718,7 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
   w.classes = n_;
   w.compartments = nc_;
   const double T = w.end - w.start;
-  const std::size_t nc = nc_, nn = n_ * n_, bins = std::size_t(c_.speed_bins);
+  const std::size_t nc = nc_, nn = n_ * n_;
   // Batches that began before the window's end (fewer than `batches` in a short last window); with a
   // window longer than `length` (convergence rule) the last batch holds the extra time.
   long long B = 0;
@@ -809,7 +817,7 @@ void KernelStatistics::finish(const System& s, const std::string& reason) {
   w.cross = cross_;
   w.out_of_range = out_of_range_;
   w.other_contacts = other_;
-  if (writer_) writer_->write(w, bins);
+  if (writer_) writer_->write(w);
   done_.push_back(std::move(w));
   begin(s);  // the next window starts here
 }

@@ -8,6 +8,24 @@
 
 namespace granulate::pbm {
 
+double percentile_diameter(const Grid& g, const double* N, double p) {
+  double total = 0;
+  for (std::size_t i = 0; i < g.size(); ++i) total += N[i] * g.x[i];
+  if (!(total > 0)) return 0;
+  auto diam = [](double v) { return std::cbrt(6 * v / M_PI); };
+  double cum = 0;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const double f = N[i] * g.x[i] / total;
+    if (cum + f >= p && f > 0) {
+      // Linear in log(diameter) across the class.
+      const double w = (p - cum) / f;
+      return std::exp(std::log(diam(g.edge[i])) + w * (std::log(diam(g.edge[i + 1])) - std::log(diam(g.edge[i]))));
+    }
+    cum += f;
+  }
+  return diam(g.edge.back());
+}
+
 std::vector<double> exponential_classes(const Grid& g, double N0, double v0) {
   std::vector<double> N(g.size());
   for (std::size_t i = 0; i < g.size(); ++i) N[i] = N0 * (std::exp(-g.edge[i] / v0) - std::exp(-g.edge[i + 1] / v0));

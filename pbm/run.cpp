@@ -77,7 +77,8 @@ PbmConfig load_pbm_config(const std::string& file) {
   // A trigger threshold below the solver's resolution fires at every step and the run never ends.
   for (auto [key, value] : {std::pair{"triggers.mean_size_change", c.triggers.mean_size_change},
                             std::pair{"triggers.class_number_change", c.triggers.class_number_change},
-                            std::pair{"triggers.liquid_content_change", c.triggers.liquid_content_change}})
+                            std::pair{"triggers.liquid_content_change", c.triggers.liquid_content_change},
+                            std::pair{"triggers.d50_change", c.triggers.d50_change}, std::pair{"triggers.population_change", c.triggers.population_change}})
     if (value > 0 && value < std::max(1e-6, 10 * c.solver.rtol))
       d.error(key, cfg::format_number(value), "0 (off) or a relative change >= max(1e-6, 10 x solver.rtol) = " +
                                                   cfg::format_number(std::max(1e-6, 10 * c.solver.rtol)) + " (smaller ones fire at every solver step)");
@@ -161,23 +162,6 @@ std::vector<double> read_kernel_table(const std::string& path, std::size_t n) {
   return t;
 }
 
-double percentile_diameter(const Grid& g, const double* N, double p) {
-  double total = 0;
-  for (std::size_t i = 0; i < g.size(); ++i) total += N[i] * g.x[i];
-  if (!(total > 0)) return 0;
-  auto diam = [](double v) { return std::cbrt(6 * v / M_PI); };
-  double cum = 0;
-  for (std::size_t i = 0; i < g.size(); ++i) {
-    const double f = N[i] * g.x[i] / total;
-    if (cum + f >= p && f > 0) {
-      // Linear in log(diameter) across the class.
-      const double w = (p - cum) / f;
-      return std::exp(std::log(diam(g.edge[i])) + w * (std::log(diam(g.edge[i + 1])) - std::log(diam(g.edge[i]))));
-    }
-    cum += f;
-  }
-  return diam(g.edge.back());
-}
 
 
 std::string solver_advice(const std::string& message) {
@@ -306,6 +290,8 @@ PbmModel build_model(const PbmConfig& c, const std::string& config_path) {
   if (c.solver.linear == "dense") opt.linear = LinearSolver::Dense;
   if (c.solver.linear == "spgmr") opt.linear = LinearSolver::Spgmr;
   m.triggers = Triggers{c.triggers.mean_size_change, c.triggers.class_number_change, c.triggers.liquid_content_change, c.triggers.interval, {}};
+  m.triggers.d50_change = c.triggers.d50_change;
+  m.triggers.population_change = c.triggers.population_change;
   // Process events: every spray start and stop inside the run (a root there; the schedule's hook switches
   // the rates, spray_schedule).
   for (const auto& cc : c.compartments) {

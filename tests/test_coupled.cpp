@@ -127,6 +127,24 @@ TEST(DemKernels, AWindowGivesWetBetaTimesEfficiencyExchangeAndSpraySplit) {
     EXPECT_EQ(k3.psi[0], k.psi[0]);
     EXPECT_NEAR(k3.beta[0][0], k3.beta_wet[0][0] * k3.psi[0][0], 1e-20);
     EXPECT_EQ(pbm_kernels(w, pivots, p, 2.0, true).beta_wet[0], k.beta_wet[0]);
+    // Counted with the PBM's liquid-carrying shares g (carrier_share_of its state): C_wet V / (g_i g_j
+    // <N_i N_j>), so that beta g_i g_j N_i N_j is the measured rate; a class the PBM holds no carrier of
+    // takes the window's NL / N.
+    EXPECT_EQ(carrier_share_of({1, 2, 1, 0, 0, 0, 0, 0, 3, 5, 0, 0}, 2, 2, 3), (std::vector<double>{0.75, 0.0, 1.0, 0.0}));
+    for (auto& c : w3.comp) {
+      c.N_mean = {10, 5};
+      c.NL_mean = {4, 2};
+    }
+    const std::vector<double> g{0.5, 0.0, 0.25, 1.0};  // compartment 0: class 1 without carriers in the PBM
+    const PbmKernels k4 = pbm_kernels(w3, pivots, p, 2.0, true, &g);
+    EXPECT_EQ(k4.carrier_share, (std::vector<double>{0.5, 0.4, 0.25, 1.0}));
+    EXPECT_NEAR(k4.beta_wet[0][0], 2 * 60.0 * 2e-5 / (0.5 * 0.5 * 90), 1e-18);
+    EXPECT_NEAR(k4.beta_wet[0][1], 24.0 * 2e-5 / (0.5 * 0.4 * 50), 1e-18);
+    EXPECT_NEAR(k4.beta_wet[1][3], 2 * 16.0 * 2e-5 / (1.0 * 1.0 * 20), 1e-18);
+    EXPECT_NEAR(k4.beta_wet[1][1], 24.0 * 2e-5 / (0.25 * 1.0 * 50), 1e-18);
+    EXPECT_EQ(k4.psi[0], k.psi[0]);
+    EXPECT_TRUE(pbm_kernels(w3, pivots, p, 2.0, false, &g).carrier_share.empty());  // per pair of all granules: no shares
+    EXPECT_EQ(pbm_kernels(w3, pivots, p, 2.0, false, &g).beta_wet[0], k.beta_wet[0]);
   }
   EXPECT_NEAR(counting_error(100, 0.3, 0.1), 0.3, 1e-15);  // batch means 3x Poisson: 3 / sqrt(100)
   EXPECT_NEAR(counting_error(100, 0.05, 0.1), 0.1, 1e-15);  // below Poisson: Poisson stands
@@ -641,6 +659,8 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
   const double want_t[] = {0.0, 0.3, 0.5, 0.8};
   const char* want_why[] = {"start", "interval", "process event", "interval"};
   double worst_ratio = 0, worst_dem = 0, probe = 0, credit = 0, t_last = 0, penetrated = 0;
+  int stats_kernels = 0, pbm_shares = 0, own_shares = 0;  // kernel entries > 0 the stored statistics gave again; classes by whose share
+  const std::vector<double> times = h5_read(f, "/times"), nsl = h5_read(f, "/number_solid_liquid");
   for (std::size_t k = 0; k < 4; ++k) {
     char name[32];
     std::snprintf(name, sizeof name, "w%05zu", k);
@@ -655,6 +675,56 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
     EXPECT_NEAR(h5_attr(g, "spray_rate"), k < 2 ? 5e-6 : 0.0, 1e-18) << name;
     worst_dem = std::max({worst_dem, std::fabs(h5_attr(g, "dem_water_error")), std::fabs(h5_attr(g, "dem_binder_error"))});
     probe = h5_attr(g, "dem_water_sprayed");
+    {
+      // The window's DEM statistics are kept beside its kernels and give them again, computed here from
+      // the stored counts. The PBM's kernel (numbers per compartment, 1/s per pair) is beta_ij / V_c =
+      // (2 if i == j) wet collisions / T / (g_i g_j <N_i N_j>) x psi_ij (liquid-share: per pair of
+      // liquid-carrying granules, counted with the PBM's shares g at the window), so that the PBM's rate
+      // there, kernel x g_i g_j, is the measured one. g is the PBM's own: its state at the window's time
+      // (number_solid_liquid), the dry liquid class against the others; where it holds no carrier of a
+      // class, the window's share NL / N.
+      const std::string w = std::string("/coupling/windows/") + name, st = w + "/statistics";
+      const std::vector<double> kern = h5_read(f, (w + "/kernel").c_str()), psi = h5_read(f, (w + "/psi").c_str()),
+                                share = h5_read(f, (w + "/carrier_share").c_str());
+      const H5::Group sg = f.openGroup(st);
+      const double T = h5_attr(sg, "end") - h5_attr(sg, "start");
+      ASSERT_GT(T, 0.0) << name;
+      const std::size_t nc = kern.size() / 36;  // 6 classes
+      ASSERT_EQ(share.size(), nc * 6) << name;
+      std::size_t at = times.size();
+      for (std::size_t o = 0; o < times.size(); ++o)
+        if (std::fabs(times[o] - want_t[k]) < 1e-9) at = o;
+      ASSERT_LT(at, times.size()) << "no PBM output at the window's time " << want_t[k];
+      const std::size_t ny = nsl.size() / (times.size() * nc * 6);
+      for (std::size_t cc = 0; cc < nc; ++cc) {
+        const std::string cg = st + "/c" + std::to_string(cc);
+        const std::vector<double> wc = h5_read(f, (cg + "/wet_collisions").c_str()), nn = h5_read(f, (cg + "/NN_mean").c_str()),
+                                  N = h5_read(f, (cg + "/N_mean").c_str()), NL = h5_read(f, (cg + "/NL_mean").c_str());
+        double gs[6];
+        for (std::size_t i = 0; i < 6; ++i) {
+          double all = 0, wet = 0;
+          for (std::size_t l = 0; l < ny; ++l) {
+            const double x = nsl[((at * nc + cc) * 6 + i) * ny + l];
+            all += x;
+            if (l > 0) wet += x;
+          }
+          gs[i] = all > 0 ? wet / all : 0.0;
+          if (!(gs[i] > 0)) {
+            gs[i] = N[i] > 0 ? NL[i] / N[i] : 0.0;
+            ++own_shares;
+          } else {
+            ++pbm_shares;
+          }
+          EXPECT_NEAR(share[cc * 6 + i], gs[i], 1e-12) << name << " c" << cc << " class " << i;
+        }
+        for (std::size_t q = 0; q < 36; ++q) {
+          const double pairs = gs[q / 6] * gs[q % 6] * nn[q];
+          const double want = pairs > 0 ? (q / 6 == q % 6 ? 2.0 : 1.0) * wc[q] / T / pairs * psi[cc * 36 + q] : 0.0;
+          EXPECT_NEAR(kern[cc * 36 + q], want, 1e-12 * std::fabs(want)) << name << " c" << cc << " pair " << q;
+          if (want > 0) ++stats_kernels;
+        }
+      }
+    }
     if (k == 0) {
       // The PBM's initial liquid is the bed's at the start window's end.
       EXPECT_NEAR(liquid[0] + liquid[1], h5_attr(g, "bed_liquid"), 1e-12 * h5_attr(g, "bed_liquid"));
@@ -679,6 +749,10 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
   std::printf("measured: PBM sprayed %.6e m^3 (rate x 0.5 s = 2.5e-6), liquid balance worst %.2e; the DEM's probe spray %.3e kg of water "
               "not counted; bed liquid / solid against the PBM's worst %.2e; DEM balances worst %.2e\n",
               sprayed.back(), worst_l, probe, worst_ratio, worst_dem);
+  std::printf("measured: %d non-zero kernel entries given again by the windows' stored statistics; %d class shares the PBM's, %d the "
+              "window's (the PBM held no carrier)\n", stats_kernels, pbm_shares, own_shares);
+  EXPECT_GT(stats_kernels, 0);
+  EXPECT_GT(pbm_shares, 0);
   // 10 rtol (rtol 1e-8; atol 1e-12: the wet cup's static zone empties in the PBM, as its DEM exchange
   // says, and the default atol of 1e-10 granules is then too coarse for the last of them)
   EXPECT_NEAR(sprayed.back(), 5e-6 * 0.5, 1e-7 * 2.5e-6);

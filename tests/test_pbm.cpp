@@ -333,6 +333,93 @@ TEST(PbmTriggers, MeanSizeTriggerFiresAtTheExactTimes) {
               (1.1 - 1) / a);
 }
 
+TEST(PbmTriggers, D50TriggerFiresWhereTheBedsMedianDiameterHasChangedByTheThreshold) {
+  // Constant kernel over two compartments (aggregation in A, exchange A <-> B): the bed's d50 (the solid
+  // marginal over both, percentile_diameter) at each firing is 1.03 x the one at the firing before, to the
+  // root finder's tolerance, and at no output between two firings has it moved by 3 % yet (the first
+  // crossing). The firings' d50 are computed here from the numbers the trigger hook receives.
+  const Grid g = grid(1e-4, 1e5, 50);
+  Kernel k;
+  std::vector<Network::Compartment> comps(2);
+  comps[0].agg = Aggregation(g, k, AggregationMethod::CellAverage);
+  Network net(g, comps, {{0, 0.5}, {0.2, 0}});
+  std::vector<double> N0(2 * g.size(), 0.0);
+  const auto e = exponential_classes(g, 1, 1);
+  std::copy(e.begin(), e.end(), N0.begin());
+  auto bed_d50 = [&](const std::vector<double>& N) {
+    std::vector<double> m(g.size(), 0.0);
+    for (std::size_t q = 0; q < N.size(); ++q) m[q % g.size()] += N[q];
+    return percentile_diameter(g, m.data(), 0.5);
+  };
+  Triggers tr;
+  tr.d50_change = 0.03;  // (B keeps fines: the bed's d50 grows 1.48 -> 1.78 in 8 s)
+  SolverOptions o;
+  o.rtol = 1e-10;
+  o.atol_scale = 1e-14;
+  o.keep_history = true;
+  std::vector<double> times;
+  for (int q = 0; q <= 400; ++q) times.push_back(0.02 * q);
+  std::vector<double> fired;  // d50 at each firing
+  std::vector<std::string> why;
+  const Solution s = integrate_model(net, N0, times, o, tr, [&](double, const std::vector<double>& N, const std::string& w) {
+    fired.push_back(bed_d50(N));
+    why.push_back(w);
+    return std::optional<KernelUpdate>{};
+  });
+  ASSERT_GE(fired.size(), 4u);
+  double ref = bed_d50(N0), worst = 0;
+  for (std::size_t q = 0; q < fired.size(); ++q) {
+    EXPECT_EQ(why[q], "d50");
+    worst = std::max(worst, std::fabs(fired[q] / ref / 1.03 - 1));
+    // Outputs strictly between the previous firing and this one: not yet 3 % from the reference.
+    const double t0 = q == 0 ? 0.0 : s.trigger_times[q - 1], t1 = s.trigger_times[q];
+    for (std::size_t it = 0; it < s.times.size(); ++it)
+      if (s.times[it] > t0 + 1e-9 && s.times[it] < t1 - 1e-9) {
+        EXPECT_LT(std::fabs(bed_d50(s.N[it]) / ref - 1), 0.03) << "output at " << s.times[it];
+      }
+    ref = fired[q];
+  }
+  std::printf("measured: %zu d50 triggers in 8 s, first at %.6f s; d50 at the firings 1.03 x the last to %.2e\n", fired.size(), s.trigger_times[0],
+              worst);
+  EXPECT_LT(worst, 1e-6);
+}
+
+TEST(PbmTriggers, PopulationTriggerFiresAtTheExactTimesOfTheExchangesRelaxation) {
+  // Exchange alone between two compartments, a = 1 /s from A to B and b = 1 /s back, everything in A at
+  // t = 0: P_B(t) = P_eq + (P_B(t_k) - P_eq) e^{-(a + b)(t - t_k)}, P_eq = 1/2 of the total. The trigger at
+  // 10 % fires first when P_B, from an empty compartment, reaches 10 % of the whole population; then, re-armed,
+  // when either compartment's number has moved by 10 % of its own (B's, the smaller, moves first).
+  const Grid g = grid(1e-4, 1e5, 20);
+  std::vector<Network::Compartment> comps(2);
+  const Network net(g, comps, {{0, 1.0}, {1.0, 0}});
+  std::vector<double> N0(2 * g.size(), 0.0);
+  const auto e = exponential_classes(g, 1, 1);
+  std::copy(e.begin(), e.end(), N0.begin());
+  const double total = moments(g, e).m0, eq = total / 2;
+  Triggers tr;
+  tr.population_change = 0.1;
+  SolverOptions o;
+  o.rtol = 1e-10;
+  o.atol_scale = 1e-14;
+  const auto s = integrate(net, N0, {0.0, 3.0}, o, tr);
+  ASSERT_GE(s.trigger_times.size(), 5u);
+  double tk = -std::log(1 - 0.1 * total / (total - eq)) / 2, pb = 0.1 * total, worst = std::fabs(s.trigger_times[0] - tk);
+  for (std::size_t q = 1; q < 5; ++q) {
+    const double pa = total - pb;
+    // B up by 10 % of its own, or A down by 10 % of its own (the same number moves): whichever comes first.
+    const double move = std::min(0.1 * pb, 0.1 * pa);
+    const double dt = -std::log((eq - (pb + move)) / (eq - pb)) / 2;
+    tk += dt;
+    pb += move;
+    worst = std::max(worst, std::fabs(s.trigger_times[q] - tk) / tk);
+    EXPECT_NEAR(s.trigger_times[q], tk, 1e-6 * tk) << "trigger " << q;
+    EXPECT_EQ(s.trigger_reasons[q], "compartment population");
+  }
+  std::printf("measured: %zu population triggers in 3 s, first at %.8f s (exact %.8f); worst relative time error %.2e\n",
+              s.trigger_times.size(), s.trigger_times[0], -std::log(1 - 0.1 * total / (total - eq)) / 2, worst);
+  EXPECT_NEAR(s.trigger_times[0], -std::log(0.8) / 2, 1e-6);
+}
+
 TEST(PbmCompartments, BadInputIsRejected) {
   const Grid g = grid(1e-3, 1e3, 10);
   std::vector<Network::Compartment> comps(2);

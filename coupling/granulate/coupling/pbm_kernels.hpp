@@ -39,6 +39,7 @@ struct PbmKernels {
   std::vector<std::vector<double>> beta_rel_err;  // per compartment n x n: beta's relative statistical error (counting_error)
   std::vector<double> exchange;           // nc x nc, 1/s
   std::vector<double> spray_split;        // nc, sums to 1 (or empty: no spray in the window)
+  std::vector<double> carrier_share;      // nc x n: the liquid-carrying shares the pairs were counted with (liquid_pairs; empty: the DEM's)
 };
 
 /// Relative standard error of a rate counted from `events` events in a window: 1/sqrt(events) (Poisson),
@@ -52,11 +53,22 @@ double counting_error(double events, double batch_err, double poisson_err);
 /// viscosity and liquid layer the means of its two classes' (layer = external liquid volume / surface of
 /// the class's pivot sphere), r from the pivots; beta_rel_err from the coalescing impacts counted,
 /// wet_collisions x psi (counting_error). `speed_max` is the histograms' (coupling.speed_max).
-/// `liquid_pairs`: beta_wet per pair of granules that carry liquid, C_wet V_c / <N^L_i N^L_j> (NNL_mean), for a
-/// PBM whose aggregation acts between those only (its dry class weighted 0); a window without NNL_mean
-/// (synthetic) falls back to NN_mean.
+/// `liquid_pairs`: beta_wet per pair of granules that carry liquid, for a PBM that applies it times its own
+/// liquid-carrying shares g_i g_j (liquid-share) or between its liquid-carrying granules only (liquid).
+/// With `carrier_share` (nc x n, row-major: the PBM's liquid-carrying share of each class in each
+/// compartment at the window, carrier_share_of) the pairs are the PBM's, g_i g_j <N_i N_j>, so that the
+/// PBM's rate at the window's state, beta g_i g_j N_i N_j, is the rate the DEM measured; a class the PBM
+/// holds no carrier of takes the window's own share NL_mean / N_mean. Without it: <N^L_i N^L_j> (NNL_mean)
+/// of the DEM's granules that carry liquid at all, bridges included (more than the PBM's, whose spray puts
+/// each droplet on one granule: measured 4.5 x in class 0 of the quick WBA bed at 0.1 s, docs/performance.md
+/// "Coupling", measurement 13). A window without NNL_mean (synthetic) falls back to NN_mean.
 PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, const CoalescenceParams& p, double speed_max,
-                       bool liquid_pairs = false);
+                       bool liquid_pairs = false, const std::vector<double>* carrier_share = nullptr);
+
+/// The liquid-carrying share of each class in each compartment of a solid x liquid PBM state N (layout
+/// compartment x class x liquid class, as Network2D's): the numbers above the dry liquid class over all of
+/// the class's, 0 for an empty class; nc x n. Network2D's aggregation share (liquid-share) is this.
+std::vector<double> carrier_share_of(const std::vector<double>& N, std::size_t compartments, std::size_t classes, std::size_t liquid_classes);
 
 /// The exchange a coupled PBM uses from a window, "balanced" (the default): the flux between compartments a
 /// and b is the mean of the two directions' measured transitions, (t_ab + t_ba) / 2T, and each rate is that

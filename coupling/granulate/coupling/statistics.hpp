@@ -16,6 +16,10 @@
 #include "granulate/dem/system.hpp"
 #include "granulate/dem/window.hpp"
 
+namespace H5 {
+class Group;
+}
+
 namespace granulate::coupling {
 
 /// The statistics of one window (all per-compartment matrices n x n, row-major, symmetric).
@@ -90,6 +94,12 @@ inline double granule_solid_volume(const dem::System& s, std::size_t i) {
 
 /// Size class of a solid volume on the geometric classes (-1 below, count above... both reported as -1).
 int size_class(double volume, const ClassesConfig& c);
+
+/// Writes one window's statistics into group g: the attributes start, end, steps, batches, reason, ..., and
+/// per compartment cK the counts, frequencies, rate constants, populations, histograms and (wet) liquid
+/// datasets, as kernels.h5 holds them (docs/coupling.md "kernels.h5"; couple.h5 keeps the same under each
+/// window's `statistics`).
+void write_window_stats(H5::Group& g, const WindowStats& w);
 
 /// kernels.h5 of a run, shared by its observers (opaque; statistics.cpp).
 struct KernelFile;

@@ -154,7 +154,7 @@ struct SolverConfig {
 };
 
 struct TriggerConfig {
-  double mean_size_change = 0, class_number_change = 0, liquid_content_change = 0, interval = 0;
+  double mean_size_change = 0, class_number_change = 0, liquid_content_change = 0, interval = 0, d50_change = 0, population_change = 0;
   template <class V>
   void describe(V& v) {
     v.num("interval", interval, Spec("Fire every this long since the last firing (fixed-interval coupling); 0 = off, else at least end_time / max_outputs").unit("s").ge(0));
@@ -162,6 +162,10 @@ struct TriggerConfig {
     v.num("class_number_change", class_number_change, Spec("Relative change of any class's number that fires a trigger; 0 = off").ge(0));
     v.num("liquid_content_change", liquid_content_change,
           Spec("Relative change of the liquid held by the granules (from dry: relative to the solid volume); 0 = off; needs liquid_grid").ge(0));
+    v.num("d50_change", d50_change, Spec("Relative change of the bed's d50 (volume median diameter over all compartments) that fires a trigger; 0 = off").ge(0));
+    v.num("population_change", population_change,
+          Spec("Relative change of any compartment's number of granules that fires a trigger (an empty compartment: relative to the whole "
+               "population); 0 = off").ge(0));
   }
 };
 

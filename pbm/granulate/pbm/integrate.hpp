@@ -1,6 +1,7 @@
 #pragma once
 // The CVODE driver shared by every population balance model. A Model provides
 //   std::size_t state_size(), std::size_t extra_size(), double solid_volume(q), double liquid_volume(q),
+//   std::size_t solid_class(q), std::size_t compartment_of(q), const Grid& grid(), std::size_t compartments(),
 //   double extra_initial(e), double extra_scale(e, v_ref),
 //   void model_rhs(const double* N, double* dNdt, const double* extras, double* extra_rates)
 // where extras are further integrated quantities (volume leaving the grid, liquid overflow, porosity).
@@ -52,9 +53,9 @@ using TriggerHook = std::function<std::optional<KernelUpdate>(double t, const st
 /// The name of the trigger CVODE found a root of (its root info, in the order of the root functions
 /// below); with several at once the process event first, then the order of the list.
 inline std::string trigger_name(const std::vector<int>& root_info) {
-  static const char* names[] = {"mean size", "class number", "liquid content", "interval", "process event"};
+  static const char* names[] = {"mean size", "class number", "liquid content", "interval", "process event", "d50", "compartment population"};
   if (root_info.size() > 4 && root_info[4] != 0) return names[4];
-  for (std::size_t k = 0; k < root_info.size() && k < 5; ++k)
+  for (std::size_t k = 0; k < root_info.size() && k < 7; ++k)
     if (root_info[k] != 0) return names[k];
   return "trigger";
 }
@@ -165,6 +166,20 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
     return l;
   };
   double ref_liquid = 0, ref_time = t0;
+  // The bed's d50 (the solid marginal over all compartments) and the compartments' populations.
+  const Grid& grid = c.grid();
+  const std::size_t ncomp = c.compartments();
+  std::vector<double> marginal(grid.size()), pop(ncomp), ref_pop(ncomp);
+  auto d50 = [&](const double* s) {
+    std::fill(marginal.begin(), marginal.end(), 0.0);
+    for (std::size_t q = 0; q < ns; ++q) marginal[c.solid_class(q)] += s[q];
+    return percentile_diameter(grid, marginal.data(), 0.5);
+  };
+  auto populations = [&](const double* s, std::vector<double>& out) {
+    std::fill(out.begin(), out.end(), 0.0);
+    for (std::size_t q = 0; q < ns; ++q) out[c.compartment_of(q)] += s[q];
+  };
+  double ref_d50 = 0;
   // Process events: the next one after the present time (events at or before the start are the initial state).
   std::size_t next_event = 0;
   auto pass_events = [&](double now) {
@@ -176,10 +191,12 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
     ref_mean = mean_size(yref.data());
     ref_total = 0;
     for (std::size_t q = 0; q < ns; ++q) ref_total += yref[q];
+    if (trig.d50_change > 0) ref_d50 = d50(yref.data());
+    if (trig.population_change > 0) populations(yref.data(), ref_pop);
   };
   rearm();
   if (trig.active()) {
-    cv.set_roots(5, [&](double tt, const double* s, double* g) {
+    cv.set_roots(7, [&](double tt, const double* s, double* g) {
       g[3] = trig.interval > 0 ? (tt - ref_time) - trig.interval : -1.0;
       g[4] = next_event < trig.events.size() ? tt - trig.events[next_event] : -1.0;
       // Liquid: relative to the reference content, or (from dry) to the solid volume as a liquid/solid ratio.
@@ -190,6 +207,13 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
       if (trig.class_number_change > 0)
         for (std::size_t q = 0; q < ns; ++q) worst = std::max(worst, std::fabs(s[q] - yref[q]) / (yref[q] + 1e-6 * ref_total));
       g[1] = trig.class_number_change > 0 ? worst - trig.class_number_change : -1.0;
+      g[5] = trig.d50_change > 0 && ref_d50 > 0 ? std::fabs(d50(s) / ref_d50 - 1) - trig.d50_change : -1.0;
+      double moved = 0;
+      if (trig.population_change > 0) {
+        populations(s, pop);
+        for (std::size_t k = 0; k < ncomp; ++k) moved = std::max(moved, std::fabs(pop[k] - ref_pop[k]) / (ref_pop[k] > 0 ? ref_pop[k] : ref_total));
+      }
+      g[6] = trig.population_change > 0 && ref_total > 0 ? moved - trig.population_change : -1.0;
     });
   }
   Solution sol;

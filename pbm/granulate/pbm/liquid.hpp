@@ -64,6 +64,8 @@ class Network2D {
   std::size_t extra_size() const { return 4 + comps_.size(); }
   double solid_volume(std::size_t q) const { return g_.x[(q / l_.size()) % g_.size()]; }
   double liquid_volume(std::size_t q) const { return l_.y[q % l_.size()]; }
+  std::size_t solid_class(std::size_t q) const { return (q / l_.size()) % g_.size(); }
+  std::size_t compartment_of(std::size_t q) const { return q / (l_.size() * g_.size()); }
   double extra_initial(std::size_t e) const { return e < 4 ? 0.0 : comps_[e - 4].porosity; }
   double extra_scale(std::size_t e, double v_ref) const { return e < 4 ? v_ref : 1.0; }
   void model_rhs(const double* N, double* dndt, const double* extras, double* extra_rates) const;

@@ -29,6 +29,10 @@ inline Moments moments(const Grid& g, const std::vector<double>& N) {
   return m;
 }
 
+/// Volume-based percentile diameters (equivalent spheres) of a class distribution, p in (0, 1): linear in
+/// log(diameter) across the class where the cumulative volume passes p; 0 for an empty distribution.
+double percentile_diameter(const Grid& g, const double* N, double p);
+
 /// Numbers per class of an exponential number density n(v) = (N0/v0) exp(-v/v0), integrated exactly over
 /// each class (the standard initial condition of the analytic aggregation and breakage solutions).
 std::vector<double> exponential_classes(const Grid& g, double N0, double v0);
@@ -101,8 +105,12 @@ struct Triggers {
   double liquid_content_change = 0;  // |L - L_ref| / L_ref (from dry: relative to the solid volume)
   double interval = 0;            // s since the last firing (fixed-interval coupling)
   std::vector<double> events;     // process event times (s, ascending): a root at each (spray on / off)
+  double d50_change = 0;          // |d50 / d50_ref - 1| of the whole bed (all compartments; percentile_diameter)
+  double population_change = 0;   // max over compartments of |P_c - P_c,ref| / P_c,ref (P: the compartment's number; an
+                                  // empty reference compartment relative to the whole population)
   bool active() const {
-    return mean_size_change > 0 || class_number_change > 0 || liquid_content_change > 0 || interval > 0 || !events.empty();
+    return mean_size_change > 0 || class_number_change > 0 || liquid_content_change > 0 || interval > 0 || !events.empty() ||
+           d50_change > 0 || population_change > 0;
   }
 };
 
@@ -142,6 +150,8 @@ class Network {
   std::size_t extra_size() const { return 1; }
   double solid_volume(std::size_t q) const { return grid_.x[q % grid_.size()]; }
   double liquid_volume(std::size_t) const { return 0; }
+  std::size_t solid_class(std::size_t q) const { return q % grid_.size(); }
+  std::size_t compartment_of(std::size_t q) const { return q / grid_.size(); }
   double extra_initial(std::size_t) const { return 0; }
   double extra_scale(std::size_t, double v_ref) const { return v_ref; }
   void model_rhs(const double* N, double* dndt, const double*, double* extra) const { extra[0] = rhs(N, dndt, nullptr); }

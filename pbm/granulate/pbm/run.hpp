@@ -17,9 +17,6 @@ namespace granulate::pbm {
 /// std::runtime_error naming the file, the line or dataset and what is wrong.
 std::vector<double> read_kernel_table(const std::string& path, std::size_t n);
 
-/// Volume-based percentile diameters (equivalent spheres) of a class distribution, p in (0, 1).
-double percentile_diameter(const Grid& g, const double* N, double p);
-
 /// A population balance built from its configuration: what `granulate pbm` integrates and what the
 /// coupling drives, made by one function for both. Exactly one of net1 (solid volume only) and net2
 /// (solid x liquid, when the configuration has a liquid_grid) is set; N0 is its initial state.
