@@ -782,6 +782,19 @@ TEST(PbmLiquid, LiquidContentTriggerFires) {
   EXPECT_NEAR(s.trigger_times[0], t1, 1e-6 * t1);
   EXPECT_NEAR(s.trigger_times[1], 1.05 * t1, 1e-6 * t1);
   EXPECT_NEAR(s.trigger_times[2], 1.05 * 1.05 * t1, 1e-6 * t1);
+  {
+    // Per compartment: two equal beds, no exchange, the spray into the first only. The trigger follows the
+    // first's liquid against its own solid (5 % of V at t1), not the bed's (5 % of 2 V, at 2 t1).
+    std::vector<Network2D::Compartment> two(2);
+    two[0].spray_rate = 0.01;
+    const Network2D net2(g, l, two);
+    const auto s2 = integrate_model(net2, dry_exponential(net2, 2), {0.0, 12.0}, o, tr);
+    ASSERT_GE(s2.trigger_times.size(), 2u);
+    EXPECT_NEAR(s2.trigger_times[0], t1, 1e-6 * t1);
+    EXPECT_NEAR(s2.trigger_times[1], 1.05 * t1, 1e-6 * t1);
+    std::printf("measured: liquid trigger per compartment at %.8f s and %.8f s (exact %.8f, %.8f)\n", s2.trigger_times[0], s2.trigger_times[1],
+                t1, 1.05 * t1);
+  }
 }
 
 TEST(PbmSolver, BlockPreconditionerAgreesWithDenseAndCutsIterations) {

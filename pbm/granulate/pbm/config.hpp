@@ -161,7 +161,7 @@ struct TriggerConfig {
     v.num("mean_size_change", mean_size_change, Spec("Relative change of the mean volume that fires a trigger; 0 = off").ge(0));
     v.num("class_number_change", class_number_change, Spec("Relative change of any class's number that fires a trigger; 0 = off").ge(0));
     v.num("liquid_content_change", liquid_content_change,
-          Spec("Relative change of the liquid held by the granules (from dry: relative to the solid volume); 0 = off; needs liquid_grid").ge(0));
+          Spec("Relative change of the liquid held by the granules of any compartment (from dry: relative to its solid volume); 0 = off; needs liquid_grid").ge(0));
     v.num("d50_change", d50_change, Spec("Relative change of the bed's d50 (volume median diameter over all compartments) that fires a trigger; 0 = off").ge(0));
     v.num("population_change", population_change,
           Spec("Relative change of any compartment's number of granules that fires a trigger (an empty compartment: relative to the whole "

@@ -160,16 +160,21 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
     return m0 > 0 ? m1 / m0 : 0.0;
   };
   double ref_mean = 0, ref_total = 0;
-  auto liquid = [&](const double* s) {
-    double l = 0;
-    for (std::size_t q = 0; q < ns; ++q) l += s[q] * c.liquid_volume(q);
-    return l;
+  // Liquid and solid volume per compartment (the liquid trigger is the largest relative change among them).
+  const std::size_t nct = c.compartments();
+  std::vector<double> liq(nct), solid_c(nct), ref_liq(nct);
+  auto liquid = [&](const double* s, std::vector<double>& l, std::vector<double>* v) {
+    std::fill(l.begin(), l.end(), 0.0);
+    if (v) std::fill(v->begin(), v->end(), 0.0);
+    for (std::size_t q = 0; q < ns; ++q) {
+      l[c.compartment_of(q)] += s[q] * c.liquid_volume(q);
+      if (v) (*v)[c.compartment_of(q)] += s[q] * c.solid_volume(q);
+    }
   };
-  double ref_liquid = 0, ref_time = t0;
+  double ref_time = t0;
   // The bed's d50 (the solid marginal over all compartments) and the compartments' populations.
   const Grid& grid = c.grid();
-  const std::size_t ncomp = c.compartments();
-  std::vector<double> marginal(grid.size()), pop(ncomp), ref_pop(ncomp);
+  std::vector<double> marginal(grid.size()), pop(nct), ref_pop(nct);
   auto d50 = [&](const double* s) {
     std::fill(marginal.begin(), marginal.end(), 0.0);
     for (std::size_t q = 0; q < ns; ++q) marginal[c.solid_class(q)] += s[q];
@@ -187,7 +192,7 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
   };
   pass_events(t0);
   auto rearm = [&] {
-    ref_liquid = liquid(yref.data());
+    if (trig.liquid_content_change > 0) liquid(yref.data(), ref_liq, nullptr);
     ref_mean = mean_size(yref.data());
     ref_total = 0;
     for (std::size_t q = 0; q < ns; ++q) ref_total += yref[q];
@@ -199,9 +204,17 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
     cv.set_roots(7, [&](double tt, const double* s, double* g) {
       g[3] = trig.interval > 0 ? (tt - ref_time) - trig.interval : -1.0;
       g[4] = next_event < trig.events.size() ? tt - trig.events[next_event] : -1.0;
-      // Liquid: relative to the reference content, or (from dry) to the solid volume as a liquid/solid ratio.
-      const double lref = ref_liquid > 0 ? ref_liquid : mean_size(s) * ref_total;
-      g[2] = trig.liquid_content_change > 0 && lref > 0 ? std::fabs(liquid(s) - ref_liquid) / lref - trig.liquid_content_change : -1.0;
+      // Liquid, per compartment: relative to the compartment's reference content, or (from dry) to its solid
+      // volume now, as a liquid/solid ratio; the largest change over the compartments.
+      double lmove = -1;
+      if (trig.liquid_content_change > 0) {
+        liquid(s, liq, &solid_c);
+        for (std::size_t k = 0; k < nct; ++k) {
+          const double lref = ref_liq[k] > 0 ? ref_liq[k] : solid_c[k];
+          if (lref > 0) lmove = std::max(lmove, std::fabs(liq[k] - ref_liq[k]) / lref);
+        }
+      }
+      g[2] = trig.liquid_content_change > 0 && lmove >= 0 ? lmove - trig.liquid_content_change : -1.0;
       g[0] = trig.mean_size_change > 0 ? std::fabs(mean_size(s) / ref_mean - 1) - trig.mean_size_change : -1.0;
       double worst = 0;
       if (trig.class_number_change > 0)
@@ -211,7 +224,7 @@ Solution integrate_model(Model& c, const std::vector<double>& N0, const OutputTi
       double moved = 0;
       if (trig.population_change > 0) {
         populations(s, pop);
-        for (std::size_t k = 0; k < ncomp; ++k) moved = std::max(moved, std::fabs(pop[k] - ref_pop[k]) / (ref_pop[k] > 0 ? ref_pop[k] : ref_total));
+        for (std::size_t k = 0; k < nct; ++k) moved = std::max(moved, std::fabs(pop[k] - ref_pop[k]) / (ref_pop[k] > 0 ? ref_pop[k] : ref_total));
       }
       g[6] = trig.population_change > 0 && ref_total > 0 ? moved - trig.population_change : -1.0;
     });

@@ -102,7 +102,7 @@ struct SolverOptions {
 struct Triggers {
   double mean_size_change = 0;    // |v_mean / v_mean,ref - 1| over all compartments (v_mean = M1 / M0)
   double class_number_change = 0;  // max over classes and compartments of |N - N_ref| / (N_ref + 1e-6 N_tot,ref)
-  double liquid_content_change = 0;  // |L - L_ref| / L_ref (from dry: relative to the solid volume)
+  double liquid_content_change = 0;  // max over compartments of |L_c - L_c,ref| / L_c,ref (from dry: relative to the compartment's solid volume)
   double interval = 0;            // s since the last firing (fixed-interval coupling)
   std::vector<double> events;     // process event times (s, ascending): a root at each (spray on / off)
   double d50_change = 0;          // |d50 / d50_ref - 1| of the whole bed (all compartments; percentile_diameter)
