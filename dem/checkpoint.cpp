@@ -1,6 +1,7 @@
 #include "granulate/dem/checkpoint.hpp"
 
 #include <array>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -156,7 +157,7 @@ void save_checkpoint(const std::string& path, const System& s, const RunCounters
   std::filesystem::rename(tmp, path);
 }
 
-void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::uint64_t config_hash) {
+void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::uint64_t config_hash, std::uint64_t legacy_hash) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError(path + ": cannot open checkpoint");
   const std::string file((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
@@ -179,9 +180,12 @@ void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::u
   if (std::memcmp(file.data() + kHead + len + 4, kMagic, 8) != 0) throw InputError(path + ": checkpoint is damaged (no trailer)");
   if (crc != crc32c(file.data() + kHead, len))
     throw InputError(path + ": checkpoint is damaged (CRC-32C of its data does not match); it cannot be resumed");
-  if (hash != config_hash)
-    throw InputError(path + ": checkpoint was written for a different configuration (resolved configuration differs); "
-                                    "resume with the configuration of the original run");
+  if (hash != config_hash && !(legacy_hash != 0 && hash == legacy_hash)) {
+    char ids[80];
+    std::snprintf(ids, sizeof ids, " (checkpoint %016llx, this configuration %016llx)", (unsigned long long)hash, (unsigned long long)config_hash);
+    throw InputError(path + ": checkpoint was written for a different configuration (resolved configuration differs" + std::string(ids) +
+                     "); resume with the configuration of the original run");
+  }
   std::istringstream i(file.substr(kHead, len), std::ios::binary);
   In r(i, path);
   std::vector<PairList::HistoryEntry> h;

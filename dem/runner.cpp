@@ -221,11 +221,17 @@ int run_scene(const RunOptions& opt) {
     return report_exception(opt.config_path);
   }
   // Neither the thread count (results do not depend on it) nor the end time or step budget (a run can be
-  // extended) is part of the configuration hash that a checkpoint must match.
+  // extended) nor the safety guards that only stop a run (safety.max_speed, safety.max_overlap_ratio: a run
+  // a guard stopped resumes from its last checkpoint with the guard relaxed, the same trajectory) is part of
+  // the configuration hash that a checkpoint must match. Checkpoints written before the guards left the hash
+  // (2026-12-21) carry the hash with them, which the same configuration still gives (legacy).
   SceneConfig hashed = c;
   hashed.simulation.threads = 0;
   hashed.simulation.end_time = 0;
   hashed.simulation.max_steps = 0;
+  const std::uint64_t legacy_hash = fnv1a(cfg::to_yaml(hashed));
+  hashed.safety.max_speed = 0;
+  hashed.safety.max_overlap_ratio = 0;
   const std::uint64_t hash = fnv1a(cfg::to_yaml(hashed));
   const std::string resolved = cfg::to_yaml(c);
 
@@ -242,7 +248,7 @@ int run_scene(const RunOptions& opt) {
       if (!fs::exists(dir + "/run.h5"))
         throw InputError(dir + "/run.h5 is missing: a resumed run would hold only the rows after the checkpoint. Start a new run "
                                "(--out), or restore run.h5");
-      load_checkpoint(ckpt, s, rc, hash);
+      load_checkpoint(ckpt, s, rc, hash, legacy_hash);
       if (opt.end_time_after_checkpoint) {
         c.simulation.end_time = s.time + *opt.end_time;
         check_step_budget(c, s.dt);  // (build_system checked the configuration's end time, not this one)

@@ -52,7 +52,18 @@ TEST(Cli, InterruptedRunResumesToTheSameState) {
   ASSERT_TRUE(fs::exists(d + "/part/checkpoint.bin"));
   EXPECT_NE(slurp(d + "/part.txt").find("--resume"), std::string::npos);
   EXPECT_GE(h5_rows(d + "/part/run.h5"), 1u);  // readable after the interruption
-  ASSERT_EQ(run_program({"run", cfg, "--resume", d + "/part", "--quiet"}, d + "/resume.txt"), 0) << slurp(d + "/resume.txt");
+  // Another configuration (here the grains' shear modulus) is refused, nothing written; the safety guards
+  // that only stop a run are not part of the configuration a checkpoint must match: the run resumes with
+  // them changed (a run a guard stopped goes on from its last checkpoint with the guard relaxed) and ends
+  // in the same state, bit for bit, as the run that never stopped.
+  std::string other = kScene;
+  other.replace(other.find("shear_modulus: 1.0e6"), 20, "shear_modulus: 2.0e6");
+  const std::string before = slurp(d + "/part/checkpoint.bin");
+  EXPECT_EQ(run_program({"run", write_file(d + "/other.yaml", other), "--resume", d + "/part", "--quiet"}, d + "/other.txt"), 2);
+  EXPECT_NE(slurp(d + "/other.txt").find("different configuration"), std::string::npos) << slurp(d + "/other.txt");
+  EXPECT_TRUE(slurp(d + "/part/checkpoint.bin") == before);
+  const std::string relaxed = write_file(d + "/relaxed.yaml", kScene + "safety: {max_overlap_ratio: 0.9, max_speed: 40}\n");
+  ASSERT_EQ(run_program({"run", relaxed, "--resume", d + "/part", "--quiet"}, d + "/resume.txt"), 0) << slurp(d + "/resume.txt");
   EXPECT_EQ(h5_rows(d + "/part/run.h5"), 13u);
   EXPECT_TRUE(slurp(d + "/part/checkpoint.bin") == slurp(d + "/full/checkpoint.bin")) << "final states differ";
   // The log holds both segments, the second saying where it started (the step the signal stopped at).

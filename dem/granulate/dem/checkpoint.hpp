@@ -23,6 +23,6 @@ std::uint64_t fnv1a(const std::string& text);
 void save_checkpoint(const std::string& path, const System& s, const RunCounters& rc, std::uint64_t config_hash);
 /// Restores into a system built from the same configuration (walls, materials). Throws InputError (exit 2)
 /// if the file is damaged or was written for another configuration.
-void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::uint64_t config_hash);
+void load_checkpoint(const std::string& path, System& s, RunCounters& rc, std::uint64_t config_hash, std::uint64_t legacy_hash = 0);
 
 }  // namespace granulate::dem

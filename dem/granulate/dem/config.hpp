@@ -439,8 +439,8 @@ struct SafetyConfig {
   std::optional<BoxRegion> domain;
   template <class V>
   void describe(V& v) {
-    v.num("max_speed", max_speed, Spec("A particle faster than this stops the run (runaway energy)").unit("m/s").gt(0).le(3e8));
-    v.num("max_overlap_ratio", max_overlap_ratio, Spec("An overlap above this fraction of the smaller radius stops the run").gt(0).le(2));
+    v.num("max_speed", max_speed, Spec("A particle faster than this stops the run (runaway energy); not part of the configuration hash: a stopped run resumes with it changed").unit("m/s").gt(0).le(3e8));
+    v.num("max_overlap_ratio", max_overlap_ratio, Spec("An overlap above this fraction of the smaller radius stops the run; not part of the configuration hash: a stopped run resumes from its last checkpoint with it changed").gt(0).le(2));
     v.optional_section("domain", domain, Spec("Particles leaving this box are removed and counted; default: the granulator's bowl plus 10 mm, none without a granulator"));
   }
 };
