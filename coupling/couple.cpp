@@ -76,6 +76,11 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
   }
   h5::dataset(g, "kernel", beta, {nc, n, n});
   h5::dataset(g, "kernel_err", err, {nc, n, n});
+  // The statistics' error the window reached: the impacts its kernels count, and the relative standard
+  // error of the coalescence rate they sum to.
+  const KernelPrecision prec = kernel_precision(k);
+  h5::attr(g, "coalescing_impacts", prec.impacts);
+  h5::attr(g, "coalescing_rate_error", prec.relative_error);
   h5::dataset(g, "psi", psi, {nc, n, n});
   h5::dataset(g, "exchange", k.exchange, {nc, nc});
   if (!k.carrier_share.empty()) h5::dataset(g, "carrier_share", k.carrier_share, {nc, n});
@@ -402,6 +407,11 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     std::snprintf(buf, sizeof buf, "window %zu at t = %.4g s (%s): %lld DEM steps, %.3g s of DEM time, %.1f s wall", windows - 1, w.t, w.why.c_str(),
                   w.report.dem_steps, w.report.dem_time, w.report.wall_seconds);
     std::string line = buf;
+    if (!src->kernels().empty()) {
+      const KernelPrecision prec = kernel_precision(src->kernels().back());
+      std::snprintf(buf, sizeof buf, "; %.0f coalescing impacts (rate error %.1f %%)", prec.impacts, 100 * prec.relative_error);
+      line += buf;
+    }
     if (w.why != "start" && !src->updates().empty()) {
       const BedUpdate& u = src->updates().back();
       std::snprintf(buf, sizeof buf, "; bed %zu -> %zu granules (%zu merged, %zu split off), residual %.3g m^3, %s in %.3g s", u.granules_before,

@@ -501,6 +501,7 @@ WindowReport DemWindowSource::window(double t, const std::vector<double>& N, con
       k.psi[c].assign(k.psi[c].size(), 1.0);
       for (std::size_t q = 0; q < k.beta_rel_err[c].size(); ++q) {
         const double events = all ? wc.collisions[q] : (wc.wet_collisions.empty() ? 0.0 : wc.wet_collisions[q]);
+        k.events[c][q] = events;
         k.beta_rel_err[c][q] = counting_error(events, wc.C_err.empty() ? 0.0 : wc.C_err[q], wc.C_poisson_err.empty() ? 0.0 : wc.C_poisson_err[q]);
       }
     }

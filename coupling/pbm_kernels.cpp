@@ -62,7 +62,7 @@ PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, 
   const double T = w.end - w.start;
   for (std::size_t k = 0; k < nc; ++k) {
     const WindowStats::Compartment& c = w.comp[k];
-    std::vector<double> beta(nn, 0.0), psi(nn, 0.0), bw(nn, 0.0), rel(nn, 0.0);
+    std::vector<double> beta(nn, 0.0), psi(nn, 0.0), bw(nn, 0.0), rel(nn, 0.0), ev(nn, 0.0);
     const bool wet = !c.C_wet.empty();
     // The pairs the rate is per: every pair of granules, or (liquid_pairs) those that both carry liquid,
     // the PBM's where its shares are given (g_i g_j <N_i N_j>), else the DEM's (NNL_mean).
@@ -97,16 +97,34 @@ PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, 
         const double u = critical_speed(p, radius[i], radius[j], mu, h);
         psi[q] = bins > 0 ? fraction_below(&c.speed_hist[q * bins], bins, speed_max, u) : 0.0;
         beta[q] = bw[q] * psi[q];
-        rel[q] = counting_error(c.wet_collisions[q] * psi[q], c.C_err.empty() ? 0.0 : c.C_err[q], c.C_poisson_err.empty() ? 0.0 : c.C_poisson_err[q]);
+        ev[q] = c.wet_collisions[q] * psi[q];
+        rel[q] = counting_error(ev[q], c.C_err.empty() ? 0.0 : c.C_err[q], c.C_poisson_err.empty() ? 0.0 : c.C_poisson_err[q]);
       }
     out.beta.push_back(std::move(beta));
     out.psi.push_back(std::move(psi));
     out.beta_wet.push_back(std::move(bw));
     out.beta_rel_err.push_back(std::move(rel));
+    out.events.push_back(std::move(ev));
   }
   out.exchange = w.exchange;
   out.spray_split = w.spray_split;
   return out;
+}
+
+KernelPrecision kernel_precision(const PbmKernels& k) {
+  KernelPrecision p;
+  const std::size_t n = k.classes;
+  double var = 0;
+  for (std::size_t c = 0; c < k.events.size() && c < k.beta_rel_err.size(); ++c)
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = i; j < n; ++j) {
+        const std::size_t q = i * n + j;
+        const double e = k.events[c][q];
+        p.impacts += e;
+        var += e * e * k.beta_rel_err[c][q] * k.beta_rel_err[c][q];
+      }
+  p.relative_error = p.impacts > 0 ? std::sqrt(var) / p.impacts : 0.0;
+  return p;
 }
 
 std::vector<double> balanced_exchange(const std::vector<double>& transitions, const std::vector<double>& population, double T) {

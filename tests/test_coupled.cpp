@@ -660,6 +660,7 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
   const char* want_why[] = {"start", "interval", "process event", "interval"};
   double worst_ratio = 0, worst_dem = 0, probe = 0, credit = 0, t_last = 0, penetrated = 0;
   int stats_kernels = 0, pbm_shares = 0, own_shares = 0;  // kernel entries > 0 the stored statistics gave again; classes by whose share
+  double max_impacts = 0;
   const std::vector<double> times = h5_read(f, "/times"), nsl = h5_read(f, "/number_solid_liquid");
   for (std::size_t k = 0; k < 4; ++k) {
     char name[32];
@@ -696,6 +697,8 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
         if (std::fabs(times[o] - want_t[k]) < 1e-9) at = o;
       ASSERT_LT(at, times.size()) << "no PBM output at the window's time " << want_t[k];
       const std::size_t ny = nsl.size() / (times.size() * nc * 6);
+      const std::vector<double> kerr = h5_read(f, (w + "/kernel_err").c_str());
+      double impacts = 0, var = 0;  // the window's record of the statistics' error, recomputed
       for (std::size_t cc = 0; cc < nc; ++cc) {
         const std::string cg = st + "/c" + std::to_string(cc);
         const std::vector<double> wc = h5_read(f, (cg + "/wet_collisions").c_str()), nn = h5_read(f, (cg + "/NN_mean").c_str()),
@@ -722,8 +725,16 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
           const double want = pairs > 0 ? (q / 6 == q % 6 ? 2.0 : 1.0) * wc[q] / T / pairs * psi[cc * 36 + q] : 0.0;
           EXPECT_NEAR(kern[cc * 36 + q], want, 1e-12 * std::fabs(want)) << name << " c" << cc << " pair " << q;
           if (want > 0) ++stats_kernels;
+          if (q / 6 <= q % 6) {  // each unordered pair once
+            const double e = wc[q] * psi[cc * 36 + q], r = kern[cc * 36 + q] > 0 ? kerr[cc * 36 + q] / kern[cc * 36 + q] : 0.0;
+            impacts += e;
+            var += e * e * r * r;
+          }
         }
       }
+      EXPECT_NEAR(h5_attr(f.openGroup(w), "coalescing_impacts"), impacts, 1e-9 * std::max(1.0, impacts)) << name;
+      EXPECT_NEAR(h5_attr(f.openGroup(w), "coalescing_rate_error"), impacts > 0 ? std::sqrt(var) / impacts : 0.0, 1e-12) << name;
+      max_impacts = std::max(max_impacts, impacts);
     }
     if (k == 0) {
       // The PBM's initial liquid is the bed's at the start window's end.
@@ -753,6 +764,9 @@ TEST(CoupledRun, ASolidLiquidPbmTakesTheBedsLiquidAndCountsTheSprayOnce) {
               "window's (the PBM held no carrier)\n", stats_kernels, pbm_shares, own_shares);
   EXPECT_GT(stats_kernels, 0);
   EXPECT_GT(pbm_shares, 0);
+  std::printf("measured: at most %.1f coalescing impacts in a window (its record, recomputed)\n", max_impacts);
+  EXPECT_GT(max_impacts, 0.0);
+  EXPECT_NE(t::slurp(c.dir + "/r/couple.log").find("coalescing impacts (rate error"), std::string::npos);
   // 10 rtol (rtol 1e-8; atol 1e-12: the wet cup's static zone empties in the PBM, as its DEM exchange
   // says, and the default atol of 1e-10 granules is then too coarse for the last of them)
   EXPECT_NEAR(sprayed.back(), 5e-6 * 0.5, 1e-7 * 2.5e-6);

@@ -37,6 +37,7 @@ struct PbmKernels {
   std::vector<std::vector<double>> psi;   // per compartment n x n: the efficiency used
   std::vector<std::vector<double>> beta_wet;  // per compartment n x n: beta of the wet pairs (C_wet V / NN)
   std::vector<std::vector<double>> beta_rel_err;  // per compartment n x n: beta's relative statistical error (counting_error)
+  std::vector<std::vector<double>> events;        // per compartment n x n: the impacts beta counts (wet collisions x psi; i != j in both cells)
   std::vector<double> exchange;           // nc x nc, 1/s
   std::vector<double> spray_split;        // nc, sums to 1 (or empty: no spray in the window)
   std::vector<double> carrier_share;      // nc x n: the liquid-carrying shares the pairs were counted with (liquid_pairs; empty: the DEM's)
@@ -69,6 +70,15 @@ PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, 
 /// compartment x class x liquid class, as Network2D's): the numbers above the dry liquid class over all of
 /// the class's, 0 for an empty class; nc x n. Network2D's aggregation share (liquid-share) is this.
 std::vector<double> carrier_share_of(const std::vector<double>& N, std::size_t compartments, std::size_t classes, std::size_t liquid_classes);
+
+/// The statistics' error a window reached, for its record: the impacts its kernels count over every
+/// compartment and class pair (each unordered pair once) and the relative standard error of the rate they
+/// sum to, sqrt(sum_q (E_q r_q)^2) / sum_q E_q with r_q the entry's counting_error (Poisson times the
+/// pair's overdispersion); 0 impacts: error 0 (nothing coalesced, nothing to state).
+struct KernelPrecision {
+  double impacts = 0, relative_error = 0;
+};
+KernelPrecision kernel_precision(const PbmKernels& k);
 
 /// The exchange a coupled PBM uses from a window, "balanced" (the default): the flux between compartments a
 /// and b is the mean of the two directions' measured transitions, (t_ab + t_ba) / 2T, and each rate is that
