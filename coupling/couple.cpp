@@ -51,7 +51,7 @@ struct AnnouncedSource : WindowSource {
 std::string ck_dem_name(std::uint64_t windows) { return windows % 2 ? "couple.dem.1.chk" : "couple.dem.0.chk"; }
 
 /// Writes one window of the coupled run under /coupling/windows/wNNNNN of couple.h5.
-void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, const DemWindowSource& src) {
+void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, const DemWindowSource& src, const KernelPrecision& prec) {
   if (!file.nameExists("/coupling")) file.createGroup("/coupling");
   if (!file.nameExists("/coupling/windows")) file.createGroup("/coupling/windows");
   char name[48];
@@ -78,7 +78,6 @@ void write_window(H5::H5File& file, std::size_t index, const WindowRecord& w, co
   h5::dataset(g, "kernel_err", err, {nc, n, n});
   // The statistics' error the window reached: the impacts its kernels count, and the relative standard
   // error of the coalescence rate they sum to.
-  const KernelPrecision prec = kernel_precision(k);
   h5::attr(g, "coalescing_impacts", prec.impacts);
   h5::attr(g, "coalescing_rate_error", prec.relative_error);
   h5::dataset(g, "psi", psi, {nc, n, n});
@@ -399,7 +398,8 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     if (stop_after_windows > 0 && (long long)windows_here >= stop_after_windows) stop_now = true;
   };
   auto on_window = [&](const WindowRecord& w) {
-    write_window(writer->file(), windows++, w, *src);
+    const KernelPrecision prec = kernel_precision(src->kernels().back());  // (the window's, in couple.h5 and the log)
+    write_window(writer->file(), windows++, w, *src, prec);
     ++windows_here;
     if (!w.report.update.empty()) in_force = w.report.update;
     dem_wall += w.report.wall_seconds;
@@ -407,11 +407,8 @@ int run_couple(const std::string& config_path, const std::string& out_dir, bool 
     std::snprintf(buf, sizeof buf, "window %zu at t = %.4g s (%s): %lld DEM steps, %.3g s of DEM time, %.1f s wall", windows - 1, w.t, w.why.c_str(),
                   w.report.dem_steps, w.report.dem_time, w.report.wall_seconds);
     std::string line = buf;
-    if (!src->kernels().empty()) {
-      const KernelPrecision prec = kernel_precision(src->kernels().back());
-      std::snprintf(buf, sizeof buf, "; %.0f coalescing impacts (rate error %.1f %%)", prec.impacts, 100 * prec.relative_error);
-      line += buf;
-    }
+    std::snprintf(buf, sizeof buf, "; %.0f coalescing impacts (rate error %.1f %%)", prec.impacts, 100 * prec.relative_error);
+    line += buf;
     if (w.why != "start" && !src->updates().empty()) {
       const BedUpdate& u = src->updates().back();
       std::snprintf(buf, sizeof buf, "; bed %zu -> %zu granules (%zu merged, %zu split off), residual %.3g m^3, %s in %.3g s", u.granules_before,

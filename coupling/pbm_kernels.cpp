@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "granulate/coupling/rates.hpp"
+#include "granulate/pbm/liquid.hpp"
 
 namespace granulate::coupling {
 
@@ -40,14 +41,8 @@ std::vector<double> carrier_share_of(const std::vector<double>& N, std::size_t c
     throw std::invalid_argument("carrier_share_of: a state of " + std::to_string(N.size()) + " numbers for " + std::to_string(compartments) + " x " +
                                 std::to_string(classes) + " x " + std::to_string(liquid_classes) + " classes");
   std::vector<double> g(compartments * classes, 0.0);
-  for (std::size_t q = 0; q < g.size(); ++q) {
-    double all = 0, wet = 0;
-    for (std::size_t l = 0; l < liquid_classes; ++l) {
-      all += N[q * liquid_classes + l];
-      if (l > 0) wet += N[q * liquid_classes + l];
-    }
-    g[q] = all > 0 ? std::clamp(wet / all, 0.0, 1.0) : 0.0;
-  }
+  for (std::size_t c = 0; c < compartments; ++c)
+    pbm::liquid_carrying_shares(N.data() + c * classes * liquid_classes, classes, liquid_classes, g.data() + c * classes);
   return g;
 }
 

@@ -102,18 +102,22 @@ void Network2D::set_aggregation_share(std::size_t c, bool on) {
   share_[c] = on ? 1 : 0;
 }
 
-const double* Network2D::effective_kernel(std::size_t c, const double* Nc) const {
-  if (!share_[c]) return beta_[c].data();
-  const std::size_t n = g_.size(), m = l_.size();
-  double* g = share_scratch_.data();
-  for (std::size_t i = 0; i < n; ++i) {
+void liquid_carrying_shares(const double* Nc, std::size_t classes, std::size_t liquid_classes, double* g) {
+  for (std::size_t i = 0; i < classes; ++i) {
     double all = 0, wet = 0;
-    for (std::size_t k = 0; k < m; ++k) {
-      all += Nc[i * m + k];
-      if (k > 0) wet += Nc[i * m + k];
+    for (std::size_t k = 0; k < liquid_classes; ++k) {
+      all += Nc[i * liquid_classes + k];
+      if (k > 0) wet += Nc[i * liquid_classes + k];
     }
     g[i] = all > 0 ? std::clamp(wet / all, 0.0, 1.0) : 0.0;
   }
+}
+
+const double* Network2D::effective_kernel(std::size_t c, const double* Nc) const {
+  if (!share_[c]) return beta_[c].data();
+  const std::size_t n = g_.size();
+  double* g = share_scratch_.data();
+  liquid_carrying_shares(Nc, n, l_.size(), g);
   const double* b = beta_[c].data();
   for (std::size_t i = 0; i < n; ++i)
     for (std::size_t j = 0; j < n; ++j) beta_eff_[i * n + j] = b[i * n + j] * g[i] * g[j];

@@ -68,7 +68,8 @@ PbmKernels pbm_kernels(const WindowStats& w, const std::vector<double>& pivots, 
 
 /// The liquid-carrying share of each class in each compartment of a solid x liquid PBM state N (layout
 /// compartment x class x liquid class, as Network2D's): the numbers above the dry liquid class over all of
-/// the class's, 0 for an empty class; nc x n. Network2D's aggregation share (liquid-share) is this.
+/// the class's, 0 for an empty class; nc x n: pbm::liquid_carrying_shares per compartment, the share
+/// Network2D's aggregation applies (liquid-share).
 std::vector<double> carrier_share_of(const std::vector<double>& N, std::size_t compartments, std::size_t classes, std::size_t liquid_classes);
 
 /// The statistics' error a window reached, for its record: the impacts its kernels count over every

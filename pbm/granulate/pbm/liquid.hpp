@@ -14,6 +14,11 @@
 
 namespace granulate::pbm {
 
+/// The liquid-carrying share of each solid class in one compartment's numbers Nc (classes x liquid classes,
+/// row-major): the numbers above the dry liquid class over all of the class's, in [0, 1], 0 for an empty
+/// class. Written to g (classes entries). Network2D's aggregation share (set_aggregation_share) is this.
+void liquid_carrying_shares(const double* Nc, std::size_t classes, std::size_t liquid_classes, double* g);
+
 /// N compartments on an (x, y) grid. State index ((c n_x + i) n_y + k). Extras, in this order: solid volume
 /// leaving the x grid, liquid leaving with it, liquid overflowing the top y class, liquid sprayed, then the
 /// porosity of each compartment.
