@@ -18,12 +18,17 @@
 // from u = v*, to a residual of `kTol` of the undamped step's (r0 = dt F_visc(v*)) in the preconditioner's
 // norm.
 //
-// Layout: the unknowns live on the nodes (the particles with an acting damper); each node has a row of
-// 64-byte records of its acting bridges (each bridge in both members' rows, its normal turned towards the
-// member), so that an iteration's A d is one pass over the nodes streaming their rows and reading the
-// partners' d. Deterministic: every pass writes its own node; a row runs in ascending bridge order (the
-// incidence's); a bridge's force seen from its two members is negated exactly; the dot products sum the
-// nodes' terms serially. Bit-identical across thread counts and through a checkpoint (nothing is kept
+// Layout: the unknowns live on the nodes (the particles with an acting damper); each acting bridge has a
+// 64-byte record (its members' nodes, normal, arms, dampers) and each node a row of codes of its acting
+// bridges (ascending bridge order). An iteration's A d is one pass over the nodes in per-thread blocks:
+// a bridge is evaluated once, by its first member (the lower node), into a result (force on the first
+// member, torques on both) that its second member reads where it is in the same block; a bridge across
+// two blocks is evaluated by both. Every term of a bridge's force seen from its second member's side
+// (normal and arms turned) is the first side's negated exactly, so the second member's -f is the bits its
+// own evaluation gives, and the sums do not depend on the blocks: the same bits at any thread count (the
+// earlier form evaluated every bridge twice, once in each member's row). Deterministic: every pass writes
+// its own node (a result: the bridge's first member, read only by its own thread); the dot products sum
+// the nodes' terms serially. Bit-identical across thread counts and through a checkpoint (nothing is kept
 // between steps).
 #include <algorithm>
 #include <cmath>
@@ -69,10 +74,13 @@ void WetModel::damper_network(Particles& p, double dt) {
   net_slot_.assign(np, -1);
   net_node_.clear();
   net_bq_.clear();
+  net_t_.resize(nb);
   for (std::size_t q = 0; q < nb; ++q) {
     const BridgeEval& e = eval_[q];
     bres_[q] = BridgeResult{};
+    net_t_[q] = -1;
     if (!(e.live && e.d.active)) continue;
+    net_t_[q] = int(net_bq_.size());
     net_bq_.push_back(int(q));
     net_slot_[std::size_t(bridges[q].i)] = 0;
     if (bridges[q].j >= 0) net_slot_[std::size_t(bridges[q].j)] = 0;
@@ -87,22 +95,30 @@ void WetModel::damper_network(Particles& p, double dt) {
   const bool par_b = na >= kMinParallel, par_n = nn >= kMinParallel;
   net_.resize(nn);
   net_d_.resize(nn);
-  net_wall_.resize(nb);
-  // The nodes' rows: each node's acting bridges in its incidence order (ascending bridge index), the
-  // normal turned towards the node. A wall bridge's wall velocity (its surface velocity less the relative
-  // one pass 1 measured) goes to net_wall_ at the bridge's index.
+  net_b_.resize(na);
+  net_res_.resize(na);
+  net_wall_.resize(na);
+  // The acting bridges' records. A wall bridge's wall velocity (its surface velocity less the relative one
+  // pass 1 measured) goes to net_wall_.
+#pragma omp parallel for schedule(static) if (par_b)
+  for (std::size_t t = 0; t < na; ++t) {
+    const std::size_t q = std::size_t(net_bq_[t]);
+    const Bridge& b = bridges[q];
+    const BridgeEval& ev = eval_[q];
+    const std::size_t i = std::size_t(b.i);
+    net_b_[t] = NetBridge{net_slot_[i], b.j >= 0 ? net_slot_[std::size_t(b.j)] : -1, ev.nrm, ev.arm_i, ev.arm_j, ev.d.cn, ev.d.ct};
+    if (b.j < 0) net_wall_[t] = p.v[i] + cross(p.w[i], ev.nrm * -ev.arm_i) - ev.vrel;
+  }
+  // The nodes' rows: each node's acting bridges in its incidence order (ascending bridge index).
   net_off_.resize(nn + 1);
   net_off_[0] = 0;
   for (std::size_t s = 0; s < nn; ++s) {
     const std::size_t k = std::size_t(net_node_[s]);
     int c = 0;
-    for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) {
-      const BridgeEval& ev = eval_[std::size_t(incidence[e] >> 1)];
-      c += ev.live && ev.d.active;
-    }
+    for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) c += net_t_[std::size_t(incidence[e] >> 1)] >= 0;
     net_off_[s + 1] = net_off_[s] + c;
   }
-  net_e_.resize(std::size_t(net_off_[nn]));
+  net_inc_.resize(std::size_t(net_off_[nn]));
 #pragma omp parallel for schedule(static) if (par_n)
   for (std::size_t s = 0; s < nn; ++s) {
     const std::size_t k = std::size_t(net_node_[s]);
@@ -111,7 +127,8 @@ void WetModel::damper_network(Particles& p, double dt) {
     a.u = Vel6{p.v[k] + L.v, p.w[k] + L.w};
     a.m = p.m[k];
     a.I = 1.0 / p.inv_I[k];
-    // The preconditioner's blocks m + dt sum_b C_b and I + dt sum_b c_t a_b^2 (1 - n n^T).
+    // The preconditioner's blocks m + dt sum_b C_b and I + dt sum_b c_t a_b^2 (1 - n n^T), with each
+    // bridge's normal turned towards this node and its arm.
     Sym3 pv, pw;
     pv.add_diag(a.m);
     pw.add_diag(a.I);
@@ -119,23 +136,17 @@ void WetModel::damper_network(Particles& p, double dt) {
     for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) {
       const int code = incidence[e];
       const std::size_t q = std::size_t(code >> 1);
+      const int t = net_t_[q];
+      if (t < 0) continue;
       const BridgeEval& ev = eval_[q];
-      if (!(ev.live && ev.d.active)) continue;
-      const Bridge& b = bridges[q];
       const bool second = code & 1;  // this node is the bridge's second member
-      NetEdge& E = net_e_[std::size_t(o++)];
-      E.other = second ? net_slot_[std::size_t(b.i)] : (b.j >= 0 ? net_slot_[std::size_t(b.j)] : -1);
-      E.wall = b.j < 0 ? int(q) : -1;
-      E.n = second ? -ev.nrm : ev.nrm;
-      E.self = second ? ev.arm_j : ev.arm_i;
-      E.partner = second ? ev.arm_i : ev.arm_j;
-      E.cn = ev.d.cn;
-      E.ct = ev.d.ct;
-      if (b.j < 0) net_wall_[std::size_t(E.wall)] = p.v[k] + cross(p.w[k], ev.nrm * -ev.arm_i) - ev.vrel;
-      pv.add_diag(dt * E.ct);
-      pv.add_nn(dt * (E.cn - E.ct), E.n);
-      pw.add_diag(dt * E.ct * E.self * E.self);
-      pw.add_nn(-dt * E.ct * E.self * E.self, E.n);
+      net_inc_[std::size_t(o++)] = 2 * t + int(second);
+      const Vec3 n = second ? -ev.nrm : ev.nrm;
+      const double self = second ? ev.arm_j : ev.arm_i, cn = ev.d.cn, ct = ev.d.ct;
+      pv.add_diag(dt * ct);
+      pv.add_nn(dt * (cn - ct), n);
+      pw.add_diag(dt * ct * self * self);
+      pw.add_nn(-dt * ct * self * self, n);
     }
     const Sym3 iv = pv.inverse(), iw = pw.inverse();
     a.pv = {iv.xx, iv.yy, iv.zz, iv.xy, iv.xz, iv.yz};
@@ -144,51 +155,68 @@ void WetModel::damper_network(Particles& p, double dt) {
   auto pre = [](const std::array<double, 6>& s, const Vec3& v) {
     return Vec3{s[0] * v.x + s[3] * v.y + s[4] * v.z, s[3] * v.x + s[1] * v.y + s[5] * v.z, s[4] * v.x + s[5] * v.y + s[2] * v.z};
   };
-  // One bridge's damper force on this member (and the tangential part, for the torque) from the members'
-  // velocities X (self) and Y (partner; a wall: its velocity, or zero for a direction). Seen from the other
-  // member the normal and both arms change sign, which negates every term exactly: the pair's forces are
-  // equal and opposite to the last bit.
-  auto edge_force = [](const NetEdge& E, const Vel6& X, const Vec3& yv, const Vec3& yw, Vec3& ft) {
-    const Vec3 as = E.n * -E.self, ap = E.n * E.partner;
+  // One bridge's dampers: the force on its first member and the torques on both, from the members'
+  // velocities X (first) and Y (second; a wall: its velocity, or zero for a direction). Seen from the
+  // second member the normal and both arms change sign, which negates every term exactly: its force is
+  // -f to the last bit, its torque tj.
+  auto bridge_force = [](const NetBridge& B, const Vel6& X, const Vec3& yv, const Vec3& yw) {
+    const Vec3 as = B.n * -B.ai, ap = B.n * B.aj;
     const Vec3 r = (X.v + cross(X.w, as)) - (yv + cross(yw, ap));
-    const double rn = dot(r, E.n);
-    ft = (r - E.n * rn) * -E.ct;
-    return E.n * (-E.cn * rn) + ft;
+    const double rn = dot(r, B.n);
+    const Vec3 ft = (r - B.n * rn) * -B.ct;
+    return NetResult{B.n * (-B.cn * rn) + ft, cross(B.n * -B.ai, ft), cross(B.n * B.aj, -ft)};
   };
-  // Per node: the dampers' force and torque on it, its row in ascending bridge order, from the velocities
-  // vel(o) of the nodes (the solution u with the walls' velocities, or a search direction without them:
-  // the operator's homogeneous part).
-  auto node_force = [&](std::size_t s, const Vel6& X, bool with_wall, auto&& vel, Vec3& F, Vec3& T) {
+  // Per node s of the block [lo, hi) a thread holds: the dampers' force and torque on it, its row in
+  // ascending bridge order, from the velocities vel(o) of the nodes (X its own; the solution u with the
+  // walls' velocities, or a search direction without them: the operator's homogeneous part). A bridge is
+  // evaluated once, by its first member (the lower node: bridges keep i < j), which leaves the result for
+  // its second member where that is in the same block; a bridge across two blocks is evaluated by both
+  // (the second from the first member's side too: the same bits).
+  auto node_force = [&](std::size_t s, std::size_t lo, std::size_t hi, const Vel6& X, bool with_wall, auto&& vel, Vec3& F, Vec3& T) {
     F = T = Vec3{};
     for (int o = net_off_[s]; o < net_off_[s + 1]; ++o) {
-      const NetEdge& E = net_e_[std::size_t(o)];
-      Vec3 yv{}, yw{};
-      if (E.other >= 0) {
-        const Vel6 Y = vel(std::size_t(E.other));
-        yv = Y.v;
-        yw = Y.w;
-      } else if (with_wall) {
-        yv = net_wall_[std::size_t(E.wall)];
+      const int code = net_inc_[std::size_t(o)];
+      const std::size_t t = std::size_t(code >> 1);
+      const NetBridge& B = net_b_[t];
+      if (code & 1) {  // the second member: its first member's node is lower
+        const NetResult R = std::size_t(B.si) >= lo ? net_res_[t] : bridge_force(B, vel(std::size_t(B.si)), X.v, X.w);
+        F += -R.f;
+        T += R.tj;
+      } else {
+        Vec3 yv{}, yw{};
+        if (B.sj >= 0) {
+          const Vel6 Y = vel(std::size_t(B.sj));
+          yv = Y.v;
+          yw = Y.w;
+        } else if (with_wall) {
+          yv = net_wall_[t];
+        }
+        const NetResult R = bridge_force(B, X, yv, yw);
+        if (B.sj >= 0 && std::size_t(B.sj) < hi) net_res_[t] = R;  // (read by this thread, later in this pass)
+        F += R.f;
+        T += R.ti;
       }
-      Vec3 ft;
-      F += edge_force(E, X, yv, yw, ft);
-      T += cross(E.n * -E.self, ft);
     }
   };
   // The iteration in one parallel region with two barriers an iteration (a libgomp barrier under
   // GOMP_SPINCOUNT=1000 sleeps and wakes: with a region and four barriers an iteration, 2 threads ran the
-  // film at 8 x slower than one). The direction d = z + beta d_prev is formed where it is used (a node's
-  // own and its partners', by the same expression: the same bits), into the other of two buffers; the dot
-  // products go into two alternating arrays, each summed by every thread in node order after the barrier
-  // that follows its pass (the same sum in every thread, so every thread takes the same branches; the
-  // array it reads is not written again before the next barrier).
+  // film at 8 x slower than one; a pass over the bridges before the nodes' pass, a third barrier, cost
+  // more at 2 threads than evaluating each bridge once saved). The direction d = z + beta d_prev is formed
+  // where it is used (a node's own and its partners', by the same expression: the same bits), into the
+  // other of two buffers; the dot products go into two alternating arrays, each summed by every thread in
+  // node order after the barrier that follows its pass (the same sum in every thread, so every thread
+  // takes the same branches; the array it reads is not written again before the next barrier).
   net_d2_.resize(nn);
+  net_z_.resize(nn);
   net_dot_.resize(nn);
   net_dot2_.resize(nn);
   int it = 0;
   double rz_final = 0, stop_final = 0;
 #pragma omp parallel if (par_n)
   {
+    // This thread's block of nodes (the node passes; the others are per node and take any schedule).
+    const std::size_t nt = std::size_t(omp_get_num_threads()), id = std::size_t(omp_get_thread_num());
+    const std::size_t lo = nn * id / nt, hi = nn * (id + 1) / nt;
     auto sum_of = [&](const std::vector<double>& x) {
       double sum = 0;
       for (std::size_t s = 0; s < nn; ++s) sum += x[s];
@@ -197,15 +225,16 @@ void WetModel::damper_network(Particles& p, double dt) {
     std::vector<double>& dot_a = net_dot_;
     std::vector<double>& dot_b = net_dot2_;
     // r0 = dt F_visc(v*) (the right side less A v*), z0 = P^-1 r0.
-#pragma omp for schedule(static)
-    for (std::size_t s = 0; s < nn; ++s) {
+    for (std::size_t s = lo; s < hi; ++s) {
       NetNode& a = net_[s];
       Vec3 F, T;
-      node_force(s, a.u, true, [&](std::size_t o) { return net_[o].u; }, F, T);
+      node_force(s, lo, hi, a.u, true, [&](std::size_t o) { return net_[o].u; }, F, T);
       a.r = Vel6{F * dt, T * dt};
-      a.z = Vel6{pre(a.pv, a.r.v), pre(a.pw, a.r.w)};
-      dot_b[s] = dot(a.r.v, a.z.v) + dot(a.r.w, a.z.w);
+      const Vel6 z{pre(a.pv, a.r.v), pre(a.pw, a.r.w)};
+      net_z_[s] = z;
+      dot_b[s] = dot(a.r.v, z.v) + dot(a.r.w, z.w);
     }
+#pragma omp barrier
     double rz = sum_of(dot_b), beta = 0;
     const double stop = kTol * kTol * rz;
     std::vector<Vel6>* prev = &net_d_;
@@ -216,21 +245,21 @@ void WetModel::damper_network(Particles& p, double dt) {
       const bool first = k == 1;
       const std::vector<Vel6>& dp = *prev;
       auto dir = [&](std::size_t o) {
-        const Vel6& z = net_[o].z;
+        const Vel6& z = net_z_[o];
         return first ? z : Vel6{z.v + dp[o].v * beta, z.w + dp[o].w * beta};
       };
       // d = z + beta d_prev; q = A d = M d - dt F_visc,hom(d); d . q.
       std::vector<Vel6>& dc = *cur;
-#pragma omp for schedule(static)
-      for (std::size_t s = 0; s < nn; ++s) {
+      for (std::size_t s = lo; s < hi; ++s) {
         NetNode& a = net_[s];
         const Vel6 d = dir(s);
         dc[s] = d;
         Vec3 F, T;
-        node_force(s, d, false, dir, F, T);
+        node_force(s, lo, hi, d, false, dir, F, T);
         a.q = Vel6{d.v * a.m - F * dt, d.w * a.I - T * dt};
         dot_a[s] = dot(d.v, a.q.v) + dot(d.w, a.q.w);
       }
+#pragma omp barrier
       const double dq = sum_of(dot_a);
       if (!(dq > 0)) break;  // (round-off at convergence; every thread alike)
       const double alpha = rz / dq;
@@ -242,8 +271,9 @@ void WetModel::damper_network(Particles& p, double dt) {
         a.u.w += d.w * alpha;
         a.r.v -= a.q.v * alpha;
         a.r.w -= a.q.w * alpha;
-        a.z = Vel6{pre(a.pv, a.r.v), pre(a.pw, a.r.w)};
-        dot_b[s] = dot(a.r.v, a.z.v) + dot(a.r.w, a.z.w);
+        const Vel6 z{pre(a.pv, a.r.v), pre(a.pw, a.r.w)};
+        net_z_[s] = z;
+        dot_b[s] = dot(a.r.v, z.v) + dot(a.r.w, z.w);
       }
       const double rz_new = sum_of(dot_b);
       beta = rz_new / rz;
@@ -262,25 +292,14 @@ void WetModel::damper_network(Particles& p, double dt) {
   ++network_solves;
   if (rz > stop) ++network_unconverged;
   network_max_iterations = std::max<long long>(network_max_iterations, it);
-  // The dampers' forces at the solution, per bridge from its first member's row entry (bres_: the caller
-  // adds the capillary forces).
+  // The dampers' forces at the solution, per bridge (bres_: the caller adds the capillary forces).
 #pragma omp parallel for schedule(static) if (par_b)
   for (std::size_t t = 0; t < na; ++t) {
-    const std::size_t q = std::size_t(net_bq_[t]);
-    const Bridge& b = bridges[q];
-    const BridgeEval& ev = eval_[q];
-    const std::size_t si = std::size_t(net_slot_[std::size_t(b.i)]);
-    NetEdge E{b.j >= 0 ? net_slot_[std::size_t(b.j)] : -1, -1, ev.nrm, ev.arm_i, ev.arm_j, ev.d.cn, ev.d.ct};
-    Vec3 yv{}, yw{};
-    if (b.j >= 0) {
-      yv = net_[std::size_t(E.other)].u.v;
-      yw = net_[std::size_t(E.other)].u.w;
-    } else {
-      yv = net_wall_[q];
-    }
-    Vec3 ft;
-    const Vec3 f = edge_force(E, net_[si].u, yv, yw, ft);
-    bres_[q] = BridgeResult{f, cross(ev.nrm * -ev.arm_i, ft), b.j >= 0 ? cross(ev.nrm * ev.arm_j, -ft) : Vec3{}};
+    const NetBridge& B = net_b_[t];
+    const Vec3 yv = B.sj >= 0 ? net_[std::size_t(B.sj)].u.v : net_wall_[t];
+    const Vec3 yw = B.sj >= 0 ? net_[std::size_t(B.sj)].u.w : Vec3{};
+    const NetResult R = bridge_force(B, net_[std::size_t(B.si)].u, yv, yw);
+    bres_[std::size_t(net_bq_[t])] = BridgeResult{R.f, R.ti, B.sj >= 0 ? R.tj : Vec3{}};
   }
 }
 

@@ -748,7 +748,9 @@ TEST(WetDem, TheDampersNetworkSolveGivesTheSameBitsOnOneAndTwoThreads) {
   // The mini granulator above bridges too few particles for the solve's parallel passes (they start at
   // kMinParallel = 512 nodes). A simple cubic lattice of 9 x 9 x 8 touching wet APIs holds ~1800 bridges on
   // 648 nodes: one evaluation at 16 x the reference step, with random velocities, spins and other forces,
-  // on one thread and on two, must give the same forces and torques to the bit.
+  // on one thread, on two and on three, must give the same forces and torques to the bit (a bridge is
+  // evaluated once where both members are in one thread's block of nodes and by each member where its
+  // members are in two: three blocks put the boundaries elsewhere than two).
   SceneConfig c = wet_scene(0);
   c.liquid->viscous_capillary_number = 0;
   c.liquid->viscous_solve = "network";
@@ -759,13 +761,15 @@ TEST(WetDem, TheDampersNetworkSolveGivesTheSameBitsOnOneAndTwoThreads) {
   System a = make(c);
   a.step();  // the transfer forms the contacts' bridges
   random_motion(a, 5);
-  System b = a;
+  System b = a, c3 = a;
   const int saved = omp_get_max_threads();
   auto no_walls = [](std::size_t, int, double, granulate::dem::WallFooting&) { return false; };
   omp_set_num_threads(1);
   a.wet.bridge_forces(a.p, 4.3e-5, no_walls);
   omp_set_num_threads(2);
   b.wet.bridge_forces(b.p, 4.3e-5, no_walls);
+  omp_set_num_threads(3);
+  c3.wet.bridge_forces(c3.p, 4.3e-5, no_walls);
   omp_set_num_threads(saved);
   std::printf("measured: %zu particles, %zu bridges, %lld iterations\n", a.p.size(), a.wet.bridges.size(), a.wet.network_iterations);
   EXPECT_GE(a.wet.bridges.size(), 1500u);
@@ -773,6 +777,9 @@ TEST(WetDem, TheDampersNetworkSolveGivesTheSameBitsOnOneAndTwoThreads) {
   EXPECT_EQ(a.wet.network_iterations, b.wet.network_iterations);
   EXPECT_TRUE(same_bits(a.p.f, b.p.f));
   EXPECT_TRUE(same_bits(a.p.t, b.p.t));
+  EXPECT_EQ(a.wet.network_iterations, c3.wet.network_iterations);
+  EXPECT_TRUE(same_bits(a.p.f, c3.p.f));
+  EXPECT_TRUE(same_bits(a.p.t, c3.p.t));
 }
 
 namespace {

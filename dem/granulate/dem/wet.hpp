@@ -345,29 +345,36 @@ struct WetModel {
   // Scratch of the network solve (damper_network, dem/damper_network.cpp). Its unknowns live on the
   // "nodes", the particles with an acting damper (net_node_: their particle slots, net_slot_: a particle's
   // node or -1); per node the search direction d (read by every iteration for the partners: its own
-  // array), and the rest of the conjugate-gradient state; per node a row of 64-byte records of its acting
-  // bridges (each bridge in both members' rows), which an iteration streams.
+  // array, as is the preconditioned residual z), and the rest of the conjugate-gradient state; per acting
+  // bridge a 64-byte record, evaluated once an iteration by its first member (the lower node), whose
+  // result its second member takes negated (exactly what it would compute from its side) where the two are
+  // in one thread's block of nodes, and evaluates itself where not.
   struct Vel6 {
     Vec3 v, w;  // velocity (m/s) and spin (1/s)
   };
   struct NetNode {
-    Vel6 u, r, z, q;                     // solution, residual, preconditioned residual, A d
+    Vel6 u, r, q;                        // solution, residual, A d
     std::array<double, 6> pv{}, pw{};    // inverse diagonal blocks, translation and rotation (xx yy zz xy xz yz)
     double m = 0, I = 0;                 // mass, moment of inertia
   };
-  struct NetEdge {          // one acting bridge as one of its members sees it (in each node's row)
-    int other;              // the partner's node, -1 for a wall
-    int wall;               // a wall bridge's own index (into net_wall_), else -1
-    Vec3 n;                 // unit normal, towards this member
-    double self, partner;   // lever arms r + S/2 of this member and of the partner (m)
+  struct NetBridge {        // one acting bridge
+    int si, sj;             // its members' nodes (sj = -1: a wall bridge)
+    Vec3 n;                 // unit normal, towards the first member
+    double ai, aj;          // lever arms r + S/2 of the first and second member (m)
     double cn, ct;          // dampers (kg/s)
   };
-  std::vector<int> net_node_, net_slot_, net_bq_, net_off_;
+  struct NetResult {        // its dampers' force on the first member and torques on both (the second: -f)
+    Vec3 f, ti, tj;
+  };
+  std::vector<int> net_node_, net_slot_, net_bq_, net_off_, net_t_;
   std::vector<NetNode> net_;
   std::vector<Vel6> net_d_, net_d2_;      // the search directions, two buffers (damper_network)
+  std::vector<Vel6> net_z_;               // the preconditioned residuals (read for the partners: their own array)
   std::vector<double> net_dot_, net_dot2_;  // the nodes' dot-product terms, two arrays
-  std::vector<NetEdge> net_e_;  // the nodes' rows, each in ascending bridge order (net_off_: row starts)
-  std::vector<Vec3> net_wall_;  // per bridge (written for the wall bridges): the wall's velocity at its footing
+  std::vector<NetBridge> net_b_;          // the acting bridges, ascending bridge order (net_bq_: their indices)
+  std::vector<NetResult> net_res_;        // per acting bridge: its first member's result, for the second (same block)
+  std::vector<int> net_inc_;              // the nodes' rows (net_off_: row starts): 2 t + (second member)
+  std::vector<Vec3> net_wall_;            // per acting bridge (written for the wall bridges): the wall's velocity at its footing
   /// The dampers of every acting bridge solved together (after pass 2 of bridge_forces, which gives the
   /// kick): leaves each bridge's viscous force and torques in bres_ (zero for a bridge that does not act).
   void damper_network(Particles& p, double dt);
