@@ -744,7 +744,7 @@ TEST(Multirate, TheDampersNetworkSolveIsBitIdenticalAcrossThreadsAndThroughAChec
   expect_identical(a, r);
 }
 
-TEST(WetDem, TheDampersNetworkSolveGivesTheSameBitsOnOneAndTwoThreads) {
+TEST(WetDem, TheDampersNetworkSolveGivesTheSameBitsOnOneTwoAndThreeThreads) {
   // The mini granulator above bridges too few particles for the solve's parallel passes (they start at
   // kMinParallel = 512 nodes). A simple cubic lattice of 9 x 9 x 8 touching wet APIs holds ~1800 bridges on
   // 648 nodes: one evaluation at 16 x the reference step, with random velocities, spins and other forces,
