@@ -68,3 +68,7 @@ particles:
 output:
   interval: 0.05
   checkpoint_interval: 0.5
+safety:
+  max_overlap_ratio: 1.0 # the soft API (G = 1 MPa) squeezed under the blade late in the spray passes 0.5 of a
+                         # 1 mm particle's radius (both 44 s runs stopped there at 25.6-25.9 s, 2026-12-21;
+                         # docs/performance.md); 1.0 as the coupled benchmark's granules. Not hashed.
