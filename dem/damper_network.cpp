@@ -15,8 +15,8 @@
 // pair loads' per-particle limit (wet::damper_limit) left part of the cluster's relative motion undamped
 // at large steps (docs/performance.md "The hard case does not pass with the pair loads"). Solved by
 // conjugate gradients with the particles' 3x3 diagonal blocks (translation, rotation) as preconditioner,
-// from u = v*, to a residual of `kTol` of the undamped step's (r0 = dt F_visc(v*)) in the preconditioner's
-// norm.
+// from u = v*, to a residual of liquid.network_tolerance (default 1e-4; 1e-6 before: docs/performance.md
+// "The network solve's tolerance") of the undamped step's (r0 = dt F_visc(v*)) in the preconditioner's norm.
 //
 // Layout: the unknowns live on the nodes (the particles with an acting damper); each acting bridge has a
 // 64-byte record (its members' nodes, normal, arms, dampers) and each node a row of codes of its acting
@@ -41,7 +41,6 @@ namespace granulate::dem {
 
 namespace {
 
-constexpr double kTol = 1e-6;   // relative residual (preconditioned norm) at which the solve stops
 constexpr int kMaxIterations = 400;
 
 /// Symmetric 3x3: a I + b n n^T summed over bridges, stored as its six entries.
@@ -236,7 +235,7 @@ void WetModel::damper_network(Particles& p, double dt) {
     }
 #pragma omp barrier
     double rz = sum_of(dot_b), beta = 0;
-    const double stop = kTol * kTol * rz;
+    const double stop = liq.network_tol * liq.network_tol * rz;
     std::vector<Vel6>* prev = &net_d_;
     std::vector<Vel6>* cur = &net_d2_;
     int k = 0;

@@ -227,6 +227,7 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
     // (auto: the network where the bulk steps beyond the reference step, docs/wet.md "The dampers' network
     // solve"; the reference step keeps the pair loads, bit-identical to the code before the key)
     lq.network_dampers = lc.viscous_solve == "network" || (lc.viscous_solve == "auto" && c.simulation.bulk_steps > 1);
+    lq.network_tol = lc.network_tolerance;
     lq.wall_bridges = lc.wall_bridges;
     lq.high_viscosity = lc.high_viscosity;
     for (const auto& m : mats)

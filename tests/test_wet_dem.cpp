@@ -815,7 +815,7 @@ TEST(WetDem, TheDampersNetworkSolveEqualsADenseBackwardEulerSolve) {
   // Independently, the same dampers (bridge.hpp's c_n, c_t at each bridge's gap, the lever arms r + S/2)
   // go into the dense backward-Euler system M u + dt sum_b B_b^T C_b B_b u = M v*, v* = v + dt (F + F_cap)
   // / m, solved by Gaussian elimination: each bridge's viscous force -C_b B_b u must equal the network
-  // solve's to its tolerance (1e-6 of the residual). The pair loads' form is printed beside it: it is not
+  // solve's to its tolerance (within 10 x of 1e-6 and of the default 1e-4). The pair loads' form is printed beside it: it is not
   // this solve (its per-particle limit and its loads differ) and the test tells the two apart.
   SceneConfig c = wet_scene(0);
   c.liquid->viscous_capillary_number = 0;  // dampers at every speed
@@ -823,8 +823,9 @@ TEST(WetDem, TheDampersNetworkSolveEqualsADenseBackwardEulerSolve) {
   add(c, "api", {0, 0, 0}, {}, 3.351032164e-07, 0.05547);
   for (int k = 0; k < 6; ++k) add(c, "api", {d * std::cos(k * M_PI / 3), d * std::sin(k * M_PI / 3), 0}, {}, 3.351032164e-07, 0.05547);
   add(c, "api", {0, 0, d}, {}, 3.351032164e-07, 0.05547);
-  auto evaluate = [&](const std::string& solve, System& s) {
+  auto evaluate = [&](const std::string& solve, System& s, double tol = 1e-6) {
     c.liquid->viscous_solve = solve;
+    c.liquid->network_tolerance = tol;
     s = make(c);
     s.step();  // the transfer forms the bridges of the contacts
     random_motion(s, 11);
@@ -832,9 +833,10 @@ TEST(WetDem, TheDampersNetworkSolveEqualsADenseBackwardEulerSolve) {
     s.wet.bridge_forces(s.p, 4.3e-5, [](std::size_t, int, double, granulate::dem::WallFooting&) { return false; });
     return std::make_pair(f0, t0);
   };
-  System s, pair;
+  System s, pair, loose;
   const auto [f0, t0] = evaluate("network", s);
   evaluate("pair", pair);
+  evaluate("network", loose, 1e-4);  // liquid.network_tolerance's default
   const double dt = 4.3e-5;
   const std::size_t n = s.p.size(), nb = s.wet.bridges.size();
   ASSERT_EQ(nb, 13u);  // 6 spokes, 6 rim, 1 on top
@@ -889,7 +891,7 @@ TEST(WetDem, TheDampersNetworkSolveEqualsADenseBackwardEulerSolve) {
       }
   }
   const std::vector<double> x = dense_solve(A, y);
-  double worst = 0, scale = 0, pair_worst = 0;
+  double worst = 0, scale = 0, pair_worst = 0, loose_worst = 0;
   for (std::size_t q = 0; q < nb; ++q) {
     const Geo& g = geo[q];
     const std::size_t i = std::size_t(s.wet.bridges[q].i), j = std::size_t(s.wet.bridges[q].j);
@@ -900,17 +902,24 @@ TEST(WetDem, TheDampersNetworkSolveEqualsADenseBackwardEulerSolve) {
     const Vec3 visc = g.nrm * (-g.cn * rn) + (r - g.nrm * rn) * -g.ct;
     const Vec3 got = s.wet.bridges[q].fi + g.nrm * s.wet.bridges[q].fcap;  // less the capillary force
     const Vec3 got_pair = pair.wet.bridges[q].fi + g.nrm * pair.wet.bridges[q].fcap;
+    const Vec3 got_loose = loose.wet.bridges[q].fi + g.nrm * loose.wet.bridges[q].fcap;
     worst = std::max(worst, norm(got - visc));
+    loose_worst = std::max(loose_worst, norm(got_loose - visc));
     pair_worst = std::max(pair_worst, norm(got_pair - visc));
     scale = std::max(scale, norm(visc));
   }
   double L = 0;
   for (const Geo& g : geo) L = std::max(L, g.cn * dt / (0.5 * s.p.m[0]));
   std::printf("measured: 13 bridges, largest c_n dt / m* %.2f, largest viscous force %.3e N; network solve off the dense solve by %.2e of it "
-              "(%lld iterations), the pair loads' form by %.2e\n",
-              L, scale, worst / scale, s.wet.network_iterations, pair_worst / scale);
+              "(%lld iterations) at tolerance 1e-6, by %.2e (%lld iterations) at 1e-4, the pair loads' form by %.2e\n",
+              L, scale, worst / scale, s.wet.network_iterations, loose_worst / scale, loose.wet.network_iterations, pair_worst / scale);
   EXPECT_GT(L, 1.0);
-  EXPECT_LT(worst, 1e-4 * scale);
+  // The force's error follows the residual's tolerance (the preconditioned residual bounds the error in
+  // the energy norm up to the preconditioned matrix's condition number, ~ 1 + c_n dt / m* here): within
+  // 10 x the tolerance of the largest force at each.
+  EXPECT_LT(worst, 1e-5 * scale);
+  EXPECT_LT(loose_worst, 1e-3 * scale);
+  EXPECT_LT(loose.wet.network_iterations, s.wet.network_iterations);
   EXPECT_GT(pair_worst, 0.05 * scale);
 }
 

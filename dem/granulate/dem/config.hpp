@@ -370,6 +370,7 @@ struct LiquidConfig {
   bool wall_bridges = true;
   std::string wall_capillary = "thesis";
   std::string viscous_solve = "auto";
+  double network_tolerance = 1e-4;   // relative residual of the dampers' network solve (docs/wet.md)
   double high_viscosity = 0.02;      // Pa s, class threshold of the diagnostics (SPEC §7)
   template <class V>
   void describe(V& v) {
@@ -383,6 +384,7 @@ struct LiquidConfig {
     v.flag("wall_bridges", wall_bridges, Spec("Wet particles form liquid bridges with the walls (off: particle pairs only, as LIGGGHTS' capillary models)"));
     v.choice("wall_capillary", wall_capillary, {"thesis", "rabinovich"}, Spec("Particle-wall capillary force: thesis eq. 11, or the Rabinovich sphere-plane form"));
     v.choice("viscous_solve", viscous_solve, {"auto", "pair", "network"}, Spec("The viscous dampers' step: each on its own pair's load, limited per particle (pair), or all bridges' dampers solved together by backward Euler (network; docs/wet.md \"The dampers' network solve\"); auto: network where simulation.bulk_steps > 1, pair at the reference step"));
+    v.num("network_tolerance", network_tolerance, Spec("Relative residual at which the dampers' network solve stops (preconditioned norm, against the undamped step's viscous impulse; docs/wet.md \"The dampers' network solve\", docs/performance.md \"The network solve's tolerance\"); 1e-6 is the tolerance before 2026-12-21's sixth session").gt(0).le(0.1));
     v.num("high_viscosity", high_viscosity, Spec("Viscosity separating the high and low viscosity classes of the diagnostics").unit("Pa s").gt(0));
   }
 };

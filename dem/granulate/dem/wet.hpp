@@ -65,6 +65,7 @@ struct LiquidParams {
   // (WetModel::damper_network, docs/wet.md "The dampers' network solve") instead of each on its own pair's
   // load with the per-particle limit (false). setup.cpp sets it from the key (auto: where bulk_steps > 1).
   bool network_dampers = false;
+  double network_tol = 1e-4;     // liquid.network_tolerance: the solve's relative residual (preconditioned norm)
   bool wall_rabinovich = false;  // particle-wall capillary: thesis eq. 11 (false) or Rabinovich
   bool wall_bridges = true;      // particle-wall bridges form (off: pairs only)
   double high_viscosity = 0.02;  // Pa s, diagnostics threshold
