@@ -11,6 +11,8 @@ simulation:
   bulk_steps: 8          # multi-rate: every particle but the droplets at 8 x timestep, the viscous dampers
                          # solved together (liquid.viscous_solve auto); bench/multirate.sh accepted it
                          # (docs/performance.md "Multi-rate stepping"). 1 = the reference step everywhere.
+  droplet_bulk_step: true  # droplets away from the walls at the bulk step too (their API contacts are stable
+                           # there; only steel needs timestep): docs/performance.md "Droplets at the bulk step"
 materials:
   - name: api            # microcrystalline cellulose, table 2.4
     kind: api

@@ -339,6 +339,8 @@ int run_scene(const RunOptions& opt) {
   tm << "time split (s): pairs " << s.timers.pairs << ", walls+gather " << s.timers.walls_gather << ", neighbour search "
      << s.timers.neighbor << ", integration " << s.timers.integrate << ", output " << s.timers.output;
   if (s.substeps > 1) tm << ", droplet sub-cycle " << s.timers.droplets;  // (simulation.bulk_steps > 1)
+  if (s.droplet_bulk_step)
+    tm << " (droplet steps: " << s.droplet_steps_coarse << " at the bulk step, " << s.droplet_steps_fine << " sub-cycled)";
   log.info(tm.str());
   if (s.wet.enabled) {
     const WetBalance b = s.wet_balance();

@@ -359,6 +359,7 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
   // Multi-rate stepping: the step above is the droplets' (sub-)step; the bulk steps bulk_steps times it.
   const double fine_dt = s.dt;
   s.substeps = int(c.simulation.bulk_steps);
+  s.droplet_bulk_step = c.simulation.droplet_bulk_step;
   s.dt = fine_dt * double(s.substeps);
   rep.dt = s.dt;
   check_step_budget(c, s.dt);

@@ -918,6 +918,11 @@ void System::droplet_pass(double h, bool commit) {
   size_wall_cache();
   for (const std::size_t k : fast_) {
     if (frozen_[k]) continue;
+    // A coarse droplet (droplet_bulk_step, its walls out of reach) is evaluated once, at the step's end,
+    // over the whole step; commit = false (initialize) evaluates every droplet.
+    const bool coarse = commit && coarse_[k];
+    if (coarse && sub_ < substeps) continue;
+    const double hs = coarse ? dt : h;
     const Vec3 xk = p.x[k];
     const double rk = p.r[k];
     auto partner = [&](int code) { return code & 1 ? first_of(code >> 1) : std::size_t(list.j[code >> 1]); };
@@ -972,7 +977,7 @@ void System::droplet_pass(double h, bool commit) {
       fast_max_ov_ = std::max(fast_max_ov_, delta / std::min(p.r[a], p.r[b]));
       Vec3 fa, ta, tb, vrel;
       pair_contact<Law>(pairs.get(p.mat[a], p.mat[b]), nrm, delta, p.r[a], p.r[b], p.m[a], p.m[b], vel(a), spin(a), vel(b), spin(b),
-                        p.inv_I[a], p.inv_I[b], h, list.xi[q], fa, ta, tb, vrel);
+                        p.inv_I[a], p.inv_I[b], hs, list.xi[q], fa, ta, tb, vrel);
       // The pair's reaction reaches the partner as an impulse after this pass (step_multirate), not through
       // the gather (which adds these zeros).
       list.res[q] = PairList::PairResult{};
@@ -989,11 +994,11 @@ void System::droplet_pass(double h, bool commit) {
           imp_flag_[o] = 1;
           imp_touched_.push_back(o);
         }
-        imp_f_[o] -= fk * h;
-        imp_t_[o] += to * h;
+        imp_f_[o] -= fk * hs;
+        imp_t_[o] += to * hs;
       }
     }
-    particle_walls<Law>(k, h, F, T, contacts, wt, kWallsQuery);
+    if (!coarse) particle_walls<Law>(k, h, F, T, contacts, wt, kWallsQuery);  // (a coarse droplet's walls are out of reach)
     p.f[k] = F;
     p.t[k] = T;
     p.contacts[k] = contacts;
@@ -1010,6 +1015,37 @@ const std::uint8_t* System::fast_flags() const {
   return substeps > 1 && wet.enabled && no_pair_.size() == p.size() ? no_pair_.data() : nullptr;
 }
 
+bool System::droplet_walls_out_of_reach(std::size_t k) const {
+  // Droplet k drifts p.v dt over the bulk step (its velocity after the leading half kick), a straight
+  // segment: the sphere of radius r + |v| dt / 2 about the segment's middle holds every position of it.
+  // A droplet holding wall history, or touching a wall at its last evaluation, stays on the sub-step.
+  const int* hw = &wall_hist.wall[k * WallHistory::kSlots];
+  if (hw[0] >= 0) return false;
+  const double travel = std::sqrt(norm2(p.v[k])) * dt;
+  const Vec3 mid = p.x[k] + p.v[k] * (0.5 * dt);
+  const double reach = p.r[k] + 0.5 * travel + 1e-9;  // (1 nm against round-off)
+  WallContactList wl;
+  const int np = int(planes.size()), nc = int(cylinders.size());
+  for (int w = 0; w < np; ++w) planes[w].contacts(w, mid, reach, wl);
+  for (int w = 0; w < nc; ++w) cylinders[w].contacts(np + w, mid, reach, wl);
+  if (wl.n > 0) return false;
+  // A mesh, at its pose now: the step's turn moves the droplet in the mesh's frame by at most
+  // rho |omega| dt more (rho: its distance from the axis). A query of the whole cell, not of the candidate
+  // cache, so that the choice is a function of the state alone (the cache is not checkpointed). The mesh's
+  // grid holds every triangle within its reach (the largest radius): enough while the droplet's reach,
+  // about its radius, stays below it; beyond that the droplet sub-cycles.
+  for (std::size_t w = 0; w < meshes.size(); ++w) {
+    const MeshWall& mw = meshes[w];
+    const Vec3 rel = p.x[k] - mw.axis_point;
+    const double rho = std::sqrt(std::max(0.0, norm2(rel) - dot(rel, mw.axis) * dot(rel, mw.axis))) + travel;
+    const double rw = reach + rho * std::sqrt(norm2(mw.angular_velocity())) * dt;
+    if (rw > mw.reach()) return false;
+    mw.contacts(np + nc + int(w), mid, rw, wl);
+    if (wl.n > 0) return false;
+  }
+  return true;
+}
+
 void System::prepare_fast() {
   // After a list build (no_pair_ flags the droplets): the droplets' slots and the sub-cycle's scratch.
   const std::size_t n = p.size();
@@ -1018,6 +1054,7 @@ void System::prepare_fast() {
     for (std::size_t i = 0; i < n; ++i)
       if (no_pair_[i]) fast_.push_back(i);
   frozen_.assign(n, 0);
+  coarse_.assign(n, 0);
   if (imp_f_.size() != n) {  // (all zero between steps)
     imp_f_.assign(n, Vec3{});
     imp_t_.assign(n, Vec3{});
@@ -1076,15 +1113,40 @@ void System::step_multirate() {
       fdx_[o] = fdv_[o] = fdw_[o] = Vec3{};
     }
   };
-  // 3. The droplets' sub-cycle: N velocity-Verlet steps of h.
+  // 3. The droplets' sub-cycle: N velocity-Verlet steps of h; with droplet_bulk_step, one step of dt for
+  // a droplet whose walls are out of its reach (coarse_). A droplet's leading half kick takes the width of
+  // its last trailing one (p.kick; h before its first), so that momentum stays exact when it changes mode.
   if (!fast_.empty()) {
     const double lim = 0.5 * skin - list.max_growth, lim2 = lim * lim;
     for (sub_ = 1; sub_ <= N; ++sub_) {
-      for (const std::size_t k : fast_) {
-        if (frozen_[k]) continue;
-        p.v[k] += p.f[k] * (hh * p.inv_m[k]);
-        p.w[k] += p.t[k] * (hh * p.inv_I[k]);
-        p.x[k] += p.v[k] * h;
+      if (sub_ == 1) {
+        size_wall_cache();
+        for (const std::size_t k : fast_) {
+          coarse_[k] = 0;
+          if (frozen_[k]) continue;
+          // (A droplet's first step, p.kick 0: the leading half kick of the mode it takes, the bulk step's
+          // if its walls are out of reach with that kick.)
+          const Vec3 v0 = p.v[k];
+          bool first_coarse = false;
+          if (!(p.kick[k] > 0) && droplet_bulk_step) {
+            p.v[k] = v0 + p.f[k] * (half * p.inv_m[k]);
+            first_coarse = droplet_walls_out_of_reach(k);
+            p.v[k] = v0;
+          }
+          const double hk = 0.5 * (p.kick[k] > 0 ? p.kick[k] : first_coarse ? dt : h);
+          p.v[k] += p.f[k] * (hk * p.inv_m[k]);
+          p.w[k] += p.t[k] * (hk * p.inv_I[k]);
+          coarse_[k] = droplet_bulk_step && (p.kick[k] > 0 ? droplet_walls_out_of_reach(k) : first_coarse);
+          ++(coarse_[k] ? droplet_steps_coarse : droplet_steps_fine);
+          p.x[k] += p.v[k] * (coarse_[k] ? dt : h);
+        }
+      } else {
+        for (const std::size_t k : fast_) {
+          if (frozen_[k] || coarse_[k]) continue;
+          p.v[k] += p.f[k] * (hh * p.inv_m[k]);
+          p.w[k] += p.t[k] * (hh * p.inv_I[k]);
+          p.x[k] += p.v[k] * h;
+        }
       }
       for (const std::size_t o : imp_touched_) fdx_[o] += fdv_[o] * h;  // pushed partners drift their extra velocity
       set_wall_time(t0 + double(sub_) * h);
@@ -1107,9 +1169,11 @@ void System::step_multirate() {
         imp_f_[o] = imp_t_[o] = Vec3{};
       }
       for (const std::size_t k : fast_) {
-        if (frozen_[k]) continue;
-        p.v[k] += p.f[k] * (hh * p.inv_m[k]);
-        p.w[k] += p.t[k] * (hh * p.inv_I[k]);
+        if (frozen_[k] || (coarse_[k] && sub_ < N)) continue;
+        const double hk = coarse_[k] ? half : hh;
+        p.v[k] += p.f[k] * (hk * p.inv_m[k]);
+        p.w[k] += p.t[k] * (hk * p.inv_I[k]);
+        p.kick[k] = coarse_[k] ? dt : h;
       }
     }
   }

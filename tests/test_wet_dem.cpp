@@ -711,6 +711,118 @@ TEST(Multirate, BitIdenticalAcrossThreadsAndThroughACheckpoint) {
   expect_identical(a, r);
 }
 
+TEST(Multirate, DropletsAtTheBulkStepAreBitIdenticalAcrossThreadsAndThroughACheckpoint) {
+  // simulation.droplet_bulk_step: a droplet's mode is chosen from its state at each bulk step, its kick
+  // widths are checkpointed (p.kick), and the sub-cycle stays serial: 1 and 2 threads and a resumed run
+  // give the same bits. The mini granulator's droplets fly, land on the bed and meet the bowl and the
+  // turning impeller (a mesh): both modes occur.
+  SceneConfig c = mini_wet_granulator();
+  c.simulation.bulk_steps = 4;
+  c.simulation.droplet_bulk_step = true;
+  System a, b, r;
+  run_threads_and_resume(c, "wet-multirate-coarse.ck", a, b, r);
+  std::printf("measured: mini wet granulator, bulk_steps 4, droplets at the bulk step: %zu elements, %lld absorbed, %lld bounced; "
+              "droplet steps %lld at the bulk step, %lld sub-cycled\n",
+              a.p.size(), a.wet.absorbed, a.wet.bounced, a.droplet_steps_coarse, a.droplet_steps_fine);
+  EXPECT_GT(a.wet.absorbed, 20);
+  EXPECT_GT(a.droplet_steps_coarse, 0);
+  EXPECT_GT(a.droplet_steps_fine, 0);
+  EXPECT_LT(std::fabs(a.wet_balance().water_error), 1e-12);
+  expect_identical(a, b);
+  expect_identical(a, r);
+}
+
+namespace {
+/// A droplet falling at 1 m/s onto a wall of scene c (a far bulk particle beside it), sub-cycled and with
+/// simulation.droplet_bulk_step: its velocity at 1.2 ms in each, and the second run's droplet steps.
+struct FallOntoWall {
+  Vec3 sub_cycled, at_bulk;
+  long long coarse = 0, fine = 0;
+};
+FallOntoWall fall_onto_wall(SceneConfig c, const Vec3& drop, const Vec3& far) {
+  FallOntoWall out;
+  add(c, "droplet", drop, {0, 0, -1.0});
+  add(c, "api", far);
+  for (int k = 0; k < 2; ++k) {
+    c.simulation.droplet_bulk_step = k == 1;
+    System s = make_multirate(c, 8);
+    s.advance_to(1.2e-3);
+    (k == 0 ? out.sub_cycled : out.at_bulk) = s.p.v[0];
+    if (k == 1) out.coarse = s.droplet_steps_coarse, out.fine = s.droplet_steps_fine;
+  }
+  return out;
+}
+}  // namespace
+
+TEST(Multirate, ADropletAtTheBulkStepSubCyclesBeforeItReachesTheFloor) {
+  // A droplet falling onto steel (the contact only the reference step resolves: ~1.5 bulk steps long at
+  // 8 x) takes the bulk step while the floor is out of its reach and the sub-step before it can touch it.
+  // Without gravity its flight is exact in either mode and the change of mode shifts nothing, so the
+  // bounce must be the all-sub-cycled one's to round-off.
+  SceneConfig c = wet_scene(0);
+  granulate::dem::test::add_floor(c, 0);
+  const FallOntoWall r = fall_onto_wall(c, {0, 0, 2.0e-3}, {0.05, 0, 0.01});
+  std::printf("measured: rebound %.12f m/s (sub-cycled), %.12f m/s (at the bulk step away from the floor: %lld bulk steps, %lld "
+              "sub-cycled)\n", r.sub_cycled.z, r.at_bulk.z, r.coarse, r.fine);
+  EXPECT_GT(r.coarse, 20);  // the 1 mm gap at 1 m/s: ~46 bulk steps of flight
+  EXPECT_GE(r.fine, 2);     // the contact: 2.9e-5 s, 1.3 bulk steps
+  EXPECT_GT(r.sub_cycled.z, 0.3);
+  EXPECT_NEAR(r.at_bulk.z, r.sub_cycled.z, 1e-9);
+}
+
+TEST(Multirate, ADropletAtTheBulkStepSubCyclesBeforeItReachesTheMeshBowlsFloor) {
+  // The same against a triangle mesh (the granulator's bowl as a mesh, the impeller turning at 443 rpm
+  // inside the droplet's radius from the axis): the choice queries the mesh itself. With gravity, the
+  // change from the bulk step to the sub-step carries the bulk step's half kick of gravity into the first
+  // sub-step's drift (momentum exact, the position off by h (dt - h) g / 2 = 2.5e-10 m): the bounce off the
+  // mesh floor is the all-sub-cycled one's within 1e-3 (measured 2.3e-4). A droplet meeting the steel at the
+  // bulk step (1.3 bulk steps a contact, omega dt ~3) is far off it.
+  SceneConfig c = wet_scene(0);
+  c.simulation.gravity = {0, 0, -9.81};
+  GranulatorConfig g;
+  g.bowl_contact = "mesh";
+  g.impeller.start_time = 0.0;
+  c.granulator = g;
+  // (beyond the blades' tip, 52.6 mm, inside the bowl, 62 mm)
+  const FallOntoWall r = fall_onto_wall(c, {0.057, 0.003, 2.0e-3}, {0, 0.03, 0.05});
+  std::printf("measured: rebound off the mesh floor %.12f m/s (sub-cycled), %.12f m/s (at the bulk step away from it: %lld bulk steps, "
+              "%lld sub-cycled)\n", r.sub_cycled.z, r.at_bulk.z, r.coarse, r.fine);
+  EXPECT_GT(r.coarse, 20);
+  EXPECT_GE(r.fine, 2);
+  EXPECT_GT(r.sub_cycled.z, 0.3);
+  EXPECT_NEAR(r.at_bulk.z, r.sub_cycled.z, 1e-3 * r.sub_cycled.z);
+}
+
+TEST(Multirate, ADropletAtTheBulkStepBouncesOffASaturatedApi) {
+  // Droplet on a saturated API (G = 1 MPa), no walls, no gravity: at the bulk step (8 x) the contact lasts
+  // ~10 steps (docs/performance.md "Droplets at the bulk step": omega dt ~0.4, stable below 2). The
+  // reaction reaches the API as one impulse of the whole step, so momentum is exact; the rebound differs
+  // from the reference step's by the Verlet discretisation of ~10 steps a contact, within 2 % here.
+  const double max_liquid = 0.45 * kApiMass;
+  double rebound[2];
+  long long coarse = 0, fine = 0;
+  for (int k = 0; k < 2; ++k) {
+    SceneConfig c = wet_scene(0);
+    add(c, "api", {0, 0, 0}, {}, max_liquid);
+    add(c, "droplet", {3.2e-3, 0, 0}, {-0.5, 0, 0});
+    c.simulation.droplet_bulk_step = k == 1;
+    System s = k == 0 ? make_multirate(c, 1) : make_multirate(c, 8);
+    const Vec3 P0 = momentum(s);
+    s.advance_to(2e-3);
+    ASSERT_EQ(s.p.size(), 2u);
+    EXPECT_EQ(s.wet.bounced, 1);
+    EXPECT_LT(norm(momentum(s) - P0), 1e-12 * norm(P0));
+    rebound[k] = s.p.v[1].x;
+    if (k == 1) coarse = s.droplet_steps_coarse, fine = s.droplet_steps_fine;
+  }
+  std::printf("measured: droplet rebound %.9f m/s (reference step), %.9f m/s (bulk step 8 x: %lld bulk steps, %lld sub-cycled), "
+              "%+.3f %%\n", rebound[0], rebound[1], coarse, fine, 100 * (rebound[1] / rebound[0] - 1));
+  EXPECT_EQ(fine, 0);
+  EXPECT_GT(coarse, 0);
+  EXPECT_GT(rebound[1], 0);
+  EXPECT_NEAR(rebound[1], rebound[0], 0.02 * rebound[0]);
+}
+
 namespace {
 /// Random velocities (to 0.3 m/s), spins (to 100 1/s) and other forces (to 1 mN, 1 uN m) on every particle,
 /// from `seed`: the network solve's tests evaluate one step's bridge forces from such a state.

@@ -131,12 +131,14 @@ struct SimulationConfig {
   long long seed = 1;
   long long max_steps = 2000000000LL;
   long long bulk_steps = 1;
+  bool droplet_bulk_step = false;
   template <class V>
   void describe(V& v) {
     v.num("end_time", end_time, Spec("Simulated time at which the run ends (not part of the configuration hash: a finished run can be extended with --resume DIR --end-time T)").unit("s").gt(0));
     v.integer("max_steps", max_steps, Spec("Most time steps a run may take (end_time / timestep); a step giving more is refused").ge(1));
     v.auto_num("timestep", timestep, Spec("Time step; `auto` = timestep_fraction x smallest Rayleigh time of the materials present").unit("s").gt(0));
     v.integer("bulk_steps", bulk_steps, Spec("Multi-rate stepping: every particle but the droplets steps bulk_steps x timestep, the droplets sub-cycle at timestep inside it (docs/performance.md \"Multi-rate stepping\"); 1 = every particle at timestep (the reference scheme)").ge(1).le(64));
+    v.flag("droplet_bulk_step", droplet_bulk_step, Spec("With bulk_steps > 1: a droplet whose walls are all out of its reach over the bulk step takes it as one sub-step (its contacts with APIs and binder, G = 1 MPa, are stable there; only the steel walls need timestep: docs/performance.md \"Droplets at the bulk step\"); false: every droplet sub-cycles"));
     v.num("timestep_fraction", timestep_fraction, Spec("Fraction of the smallest Rayleigh time used by `timestep: auto`").gt(0).le(1));
     v.num("stable_fraction", stable_fraction, Spec("A time step above this fraction of the smallest Rayleigh time counts as unstable").gt(0).le(1));
     v.choice("timestep_policy", timestep_policy, {"warn", "refuse"}, Spec("What to do when the time step exceeds the stable step"));

@@ -49,6 +49,10 @@ struct Particles {
   // cold
   std::vector<std::int64_t> id;
   std::vector<int> contacts;  // contacts (particles + walls) at the last force evaluation
+  // A droplet of a multi-rate run: the step (s) of its last trailing half kick, which its next leading half
+  // kick takes, so that a droplet changing between the sub-step and the bulk step keeps momentum exact
+  // (System::step_multirate); 0 before its first.
+  std::vector<double> kick;
 
   /// Calls fn(FieldInfo, array) for every per-particle array, in checkpoint order.
   template <class Fn>
@@ -65,6 +69,7 @@ struct Particles {
     fn(FieldInfo{"material", "-"}, mat);
     fn(FieldInfo{"id", "-"}, id);
     fn(FieldInfo{"contacts", "-"}, contacts);
+    fn(FieldInfo{nullptr, "s"}, kick);
   }
   template <class Fn>
   void fields(Fn&& fn) const {

@@ -154,6 +154,9 @@ class System {
   /// touches an API that can take it stops there, to be absorbed at the step's end as at the reference
   /// step. 1: every particle at dt (the reference scheme).
   int substeps = 1;
+  /// simulation.droplet_bulk_step: a droplet whose walls are all out of reach over the bulk step
+  /// (droplet_walls_out_of_reach) takes one sub-step of dt instead of N of dt / N.
+  bool droplet_bulk_step = false;
   double skin = 5e-4;
   /// Steps between reorderings of the slots along a space-filling curve (reorder_particles); 0 = never.
   long long sort_interval = 0;
@@ -204,6 +207,8 @@ class System {
   /// Mesh queries (particle and mesh, per step) left out so far because the particle could not reach the
   /// mesh (WallSkip).
   long long wall_queries_skipped() const { return wall_queries_skipped_; }
+  /// Droplet bulk steps in this process taken as one sub-step (droplet_bulk_step) and sub-cycled.
+  long long droplet_steps_coarse = 0, droplet_steps_fine = 0;
   /// Switches for verification only: each takes a shortcut that must not change a bit (tests compare runs
   /// with it on and off). wall_skip: leave out the mesh queries of particles that cannot reach the mesh;
   /// direct_sums: add the pair results into the particles' sums in the pair pass (single rate), instead
@@ -303,6 +308,10 @@ class System {
   void particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& contacts, WallTally& wt, WallsSkip skip);
   std::vector<std::size_t> fast_;           // droplet slots, ascending (sub-cycled)
   std::vector<std::uint8_t> frozen_;        // per slot: a droplet that met an API that absorbs it, this bulk step
+  std::vector<std::uint8_t> coarse_;        // per slot: a droplet taking the bulk step as one sub-step (droplet_bulk_step)
+  /// Whether droplet k, at its position and velocity after the step's leading half kick, cannot reach a
+  /// wall over the bulk step (planes and cylinders by distance, meshes by its candidate entry).
+  bool droplet_walls_out_of_reach(std::size_t k) const;
   std::vector<Vec3> imp_f_, imp_t_;         // a sub-step's reaction impulses of the droplets' contacts on bulk partners, N s, N m s
   std::vector<Vec3> fdx_, fdv_, fdw_;       // what those impulses added to a partner's position and velocities so far in this step
   std::vector<std::uint8_t> imp_flag_;      // per slot: listed in imp_touched_
