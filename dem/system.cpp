@@ -1015,14 +1015,14 @@ const std::uint8_t* System::fast_flags() const {
   return substeps > 1 && wet.enabled && no_pair_.size() == p.size() ? no_pair_.data() : nullptr;
 }
 
-bool System::droplet_walls_out_of_reach(std::size_t k) const {
-  // Droplet k drifts p.v dt over the bulk step (its velocity after the leading half kick), a straight
+bool System::droplet_walls_out_of_reach(std::size_t k, const Vec3& v) const {
+  // Droplet k drifts v dt over the bulk step (v: its velocity after the leading half kick), a straight
   // segment: the sphere of radius r + |v| dt / 2 about the segment's middle holds every position of it.
   // A droplet holding wall history, or touching a wall at its last evaluation, stays on the sub-step.
   const int* hw = &wall_hist.wall[k * WallHistory::kSlots];
   if (hw[0] >= 0) return false;
-  const double travel = std::sqrt(norm2(p.v[k])) * dt;
-  const Vec3 mid = p.x[k] + p.v[k] * (0.5 * dt);
+  const double travel = std::sqrt(norm2(v)) * dt;
+  const Vec3 mid = p.x[k] + v * (0.5 * dt);
   const double reach = p.r[k] + 0.5 * travel + 1e-9;  // (1 nm against round-off)
   WallContactList wl;
   const int np = int(planes.size()), nc = int(cylinders.size());
@@ -1120,23 +1120,17 @@ void System::step_multirate() {
     const double lim = 0.5 * skin - list.max_growth, lim2 = lim * lim;
     for (sub_ = 1; sub_ <= N; ++sub_) {
       if (sub_ == 1) {
-        size_wall_cache();
         for (const std::size_t k : fast_) {
           coarse_[k] = 0;
           if (frozen_[k]) continue;
-          // (A droplet's first step, p.kick 0: the leading half kick of the mode it takes, the bulk step's
-          // if its walls are out of reach with that kick.)
-          const Vec3 v0 = p.v[k];
-          bool first_coarse = false;
-          if (!(p.kick[k] > 0) && droplet_bulk_step) {
-            p.v[k] = v0 + p.f[k] * (half * p.inv_m[k]);
-            first_coarse = droplet_walls_out_of_reach(k);
-            p.v[k] = v0;
-          }
-          const double hk = 0.5 * (p.kick[k] > 0 ? p.kick[k] : first_coarse ? dt : h);
+          // The mode is judged on the velocity after the leading half kick; a droplet's first step
+          // (p.kick 0) is judged with the bulk step's kick, the one it takes if its walls are out of reach.
+          const bool kicked = p.kick[k] > 0;
+          const double judged = kicked ? p.kick[k] : dt;
+          coarse_[k] = droplet_bulk_step && droplet_walls_out_of_reach(k, p.v[k] + p.f[k] * (0.5 * judged * p.inv_m[k]));
+          const double hk = 0.5 * (kicked ? p.kick[k] : coarse_[k] ? dt : h);
           p.v[k] += p.f[k] * (hk * p.inv_m[k]);
           p.w[k] += p.t[k] * (hk * p.inv_I[k]);
-          coarse_[k] = droplet_bulk_step && (p.kick[k] > 0 ? droplet_walls_out_of_reach(k) : first_coarse);
           ++(coarse_[k] ? droplet_steps_coarse : droplet_steps_fine);
           p.x[k] += p.v[k] * (coarse_[k] ? dt : h);
         }

@@ -309,9 +309,10 @@ class System {
   std::vector<std::size_t> fast_;           // droplet slots, ascending (sub-cycled)
   std::vector<std::uint8_t> frozen_;        // per slot: a droplet that met an API that absorbs it, this bulk step
   std::vector<std::uint8_t> coarse_;        // per slot: a droplet taking the bulk step as one sub-step (droplet_bulk_step)
-  /// Whether droplet k, at its position and velocity after the step's leading half kick, cannot reach a
-  /// wall over the bulk step (planes and cylinders by distance, meshes by its candidate entry).
-  bool droplet_walls_out_of_reach(std::size_t k) const;
+  /// Whether droplet k, drifting from its position with velocity v (after the step's leading half kick),
+  /// cannot reach a wall over the bulk step: no wall history, and no plane, cylinder or mesh (a query of
+  /// its cell, the mesh's turn over the step included) within its reach.
+  bool droplet_walls_out_of_reach(std::size_t k, const Vec3& v) const;
   std::vector<Vec3> imp_f_, imp_t_;         // a sub-step's reaction impulses of the droplets' contacts on bulk partners, N s, N m s
   std::vector<Vec3> fdx_, fdv_, fdw_;       // what those impulses added to a partner's position and velocities so far in this step
   std::vector<std::uint8_t> imp_flag_;      // per slot: listed in imp_touched_
