@@ -356,6 +356,9 @@ int run_scene(const RunOptions& opt) {
     if (s.wet.damper_scaled > 0)
       log.info("the viscous dampers of a particle's bridges together would have taken more than its velocity in " +
                std::to_string(s.wet.damper_scaled) + " particle-steps; they were scaled to take at most all of it (docs/wet.md \"The dampers' loads\")");
+    if (s.wet.bridge_sorts > 0)
+      log.info("bridges sorted into their members' order " + std::to_string(s.wet.bridge_sorts) +
+               " times in this process (neighbor.bridge_sort_interval; docs/performance.md \"Bridges in their members' order\")");
     if (s.wet.network_solves > 0) {
       std::ostringstream nw;
       nw << "viscous dampers' network solve (liquid.viscous_solve: network) in this process: " << s.wet.network_solves << " solves, "

@@ -340,6 +340,7 @@ System build_system(const SceneConfig& c, SetupReport& rep) {
   s.gravity = c.simulation.gravity;
   s.skin = c.neighbor.skin;
   s.sort_interval = c.neighbor.sort_interval;
+  s.bridge_sort_interval = c.neighbor.bridge_sort_interval;
   s.max_speed = c.safety.max_speed;
   s.max_overlap_ratio = c.safety.max_overlap_ratio;
   rep.rayleigh_time = s.min_rayleigh_time();

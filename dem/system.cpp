@@ -834,6 +834,7 @@ void System::report_bad(std::size_t i) const {
 void System::step() {
   if (!initialized_) initialize();
   reorder_particles();
+  if (wet.enabled && bridge_sort_interval > 0 && step_count % bridge_sort_interval == 0) wet.sort_bridges();
   if (substeps > 1) {
     step_multirate();
     return;

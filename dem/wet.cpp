@@ -764,6 +764,18 @@ void WetModel::permute(const std::vector<std::size_t>& order, const std::vector<
   incidence_stale = true;
 }
 
+void WetModel::sort_bridges() {
+  auto before = [](const Bridge& x, const Bridge& y) { return x.i != y.i ? x.i < y.i : x.j < y.j; };
+  const auto tail = std::is_sorted_until(bridges.begin(), bridges.end(), before);
+  if (tail == bridges.end()) return;
+  std::sort(tail, bridges.end(), before);
+  bridges2_.resize(bridges.size());
+  std::merge(bridges.begin(), tail, tail, bridges.end(), bridges2_.begin(), before);
+  std::swap(bridges, bridges2_);
+  incidence_stale = true;
+  ++bridge_sorts;
+}
+
 bool WetModel::spray(Particles& p, std::int64_t& next_id, const Vec3& gravity, double time, const WallTouchQuery& touches_wall) {
   if (nozzles.empty()) return false;
   const double t0 = omp_get_wtime();

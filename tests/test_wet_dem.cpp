@@ -1174,12 +1174,10 @@ TEST(WetDem, ATeamSmallerThanAskedForGivesTheSameBits) {
   expect_identical(a, b);
 }
 
-TEST(WetDem, AFilmBedWithHundredsOfBridgesGivesTheSameBitsOnOneAndTwoThreads) {
-  // With 512 bridges or more the rupture compaction runs in parallel blocks (survivors copied into a spare
-  // array, the liquid given back serially in bridge order afterwards) and the transfer scans the contact
-  // pass' touching pairs instead of every listed pair: 1 and 2 threads must still give the same bits,
-  // with bridges rupturing and forming at most steps. A 12 x 12 x 6 lattice of 2 mm APIs, 1 % overlap,
-  // each with a water film of 1 % of its volume, random velocities up to 0.5 m/s, no gravity, 20 ms.
+namespace {
+/// A 12 x 12 x 6 lattice of 2 mm APIs, 1 % overlap, each with a water film of 1 % of its volume, random
+/// velocities up to 0.5 m/s, no gravity: hundreds of bridges rupturing and forming at most steps.
+SceneConfig film_lattice() {
   SceneConfig c = wet_scene(0);
   const double r = 2e-3, film = 1000 * 0.01 * 4.0 / 3.0 * M_PI * r * r * r;
   std::uint64_t seed = 12345;
@@ -1191,6 +1189,16 @@ TEST(WetDem, AFilmBedWithHundredsOfBridgesGivesTheSameBitsOnOneAndTwoThreads) {
     for (int j = 0; j < 12; ++j)
       for (int k = 0; k < 6; ++k)
         add(c, "api", Vec3{double(i), double(j), double(k)} * (1.98 * r), Vec3{uniform(), uniform(), uniform()} * 0.5, film);
+  return c;
+}
+}  // namespace
+
+TEST(WetDem, AFilmBedWithHundredsOfBridgesGivesTheSameBitsOnOneAndTwoThreads) {
+  // With 512 bridges or more the rupture compaction runs in parallel blocks (survivors copied into a spare
+  // array, the liquid given back serially in bridge order afterwards) and the transfer scans the contact
+  // pass' touching pairs instead of every listed pair: 1 and 2 threads must still give the same bits,
+  // with bridges rupturing and forming at most steps (film_lattice, 20 ms).
+  const SceneConfig c = film_lattice();
   auto run = [&](int threads, long long& most) {
     omp_set_num_threads(threads);
     System s = make(c);
@@ -1215,4 +1223,53 @@ TEST(WetDem, AFilmBedWithHundredsOfBridgesGivesTheSameBitsOnOneAndTwoThreads) {
   expect_identical(a, b);
   EXPECT_TRUE(same_bits(a.p.w, b.p.w));
   EXPECT_TRUE(same_bits(a.wet.L.bridged, b.wet.L.bridged));
+}
+
+TEST(WetDem, SortingTheBridgesKeepsThreadAndResumeIdentityAndThePhysics) {
+  // neighbor.bridge_sort_interval: the bridges are put in their members' order every 5 steps (the default
+  // is 100; the particles are never reordered here, so only these sorts act). Bit-identity across thread
+  // counts and through a checkpoint holds, and the physics are those of the run that keeps the bridges in
+  // the order they formed: the same ruptures and formations, and every particle where that run has it up
+  // to the round-off of the changed summation order (a particle's bridges are summed in bridge order).
+  SceneConfig c = film_lattice();
+  c.neighbor.sort_interval = 0;
+  c.neighbor.bridge_sort_interval = 5;
+  System a, b, r;
+  run_threads_and_resume(c, "wet-bridges-sorted.ck", a, b, r);
+  std::printf("measured: film lattice, bridge_sort_interval 5, at 0.02 s: %lld sorts, %zu bridges, %lld formed, %lld ruptured, %lld steps\n",
+              a.wet.bridge_sorts, a.wet.bridges.size(), a.wet.bridges_formed, a.wet.bridges_ruptured, a.step_count);
+  EXPECT_GT(a.wet.bridge_sorts, 50);
+  EXPECT_GT(a.wet.bridges_ruptured, 100);
+  EXPECT_GE(a.wet.bridges.size(), 512u);  // (the parallel passes)
+  expect_identical(a, b);
+  expect_identical(a, r);
+  EXPECT_TRUE(same_bits(a.p.w, b.p.w));
+  EXPECT_TRUE(same_bits(a.p.w, r.p.w));
+  EXPECT_TRUE(same_bits(a.wet.L.bridged, r.wet.L.bridged));
+
+  // Against the run that never sorts, over the same 0.02 s (slots never move: particle k is particle k).
+  SceneConfig c0 = c;
+  c0.neighbor.bridge_sort_interval = 0;
+  System s = make(c), u = make(c0);
+  s.advance_to(0.02);
+  u.advance_to(0.02);
+  ASSERT_GT(s.wet.bridge_sorts, 50);
+  ASSERT_EQ(u.wet.bridge_sorts, 0);
+  ASSERT_EQ(s.p.size(), u.p.size());
+  double dx = 0, dv = 0, vmax = 0;
+  for (std::size_t k = 0; k < s.p.size(); ++k) {
+    ASSERT_EQ(s.p.id[k], u.p.id[k]);
+    dx = std::max(dx, norm(s.p.x[k] - u.p.x[k]));
+    dv = std::max(dv, norm(s.p.v[k] - u.p.v[k]));
+    vmax = std::max(vmax, norm(u.p.v[k]));
+  }
+  std::printf("measured: sorted against unsorted at 0.02 s: largest position difference %.3e m, velocity %.3e m/s (largest speed %.3f m/s); bridges %zu and %zu, ruptured %lld and %lld\n",
+              dx, dv, vmax, s.wet.bridges.size(), u.wet.bridges.size(), s.wet.bridges_ruptured, u.wet.bridges_ruptured);
+  // The same discrete history, and continuous state equal to round-off grown over the run: positions
+  // within 1e-9 of a radius (2e-12 m), velocities within 1e-9 of the largest speed.
+  EXPECT_LT(dx, 2e-12);
+  EXPECT_LT(dv, 1e-9 * vmax);
+  EXPECT_EQ(s.wet.bridges.size(), u.wet.bridges.size());
+  EXPECT_EQ(s.wet.bridges_formed, u.wet.bridges_formed);
+  EXPECT_EQ(s.wet.bridges_ruptured, u.wet.bridges_ruptured);
 }

@@ -113,10 +113,12 @@ struct ContactConfig {
 struct NeighborConfig {
   double skin = 0.0006;  // m
   long long sort_interval = 1000;  // steps
+  long long bridge_sort_interval = 100;  // steps
   template <class V>
   void describe(V& v) {
     v.num("skin", skin, Spec("Verlet-list skin; the list is rebuilt when a particle has moved skin/2").unit("m").gt(0));
     v.integer("sort_interval", sort_interval, Spec("Steps between reorderings of the particles' slots along a space-filling curve, at every step number divisible by it (memory locality, and each thread's particles in one region: docs/performance.md \"Particle order\"); 0 = never. Scenes under 512 particles are never reordered").ge(0));
+    v.integer("bridge_sort_interval", bridge_sort_interval, Spec("Steps (bulk steps where simulation.bulk_steps > 1) between sorts of the liquid bridges into their members' order, at every step number divisible by it: bridges formed since the last sort sit last, away from their members, and at 2 threads the bridge passes then read them from the other core (docs/performance.md \"Bridges in their members' order\"); 0 = only when the particles are reordered (sort_interval), the order before 2026-12-21's seventh session").ge(0));
   }
 };
 

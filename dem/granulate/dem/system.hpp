@@ -160,6 +160,9 @@ class System {
   double skin = 5e-4;
   /// Steps between reorderings of the slots along a space-filling curve (reorder_particles); 0 = never.
   long long sort_interval = 0;
+  /// Steps between sorts of the liquid bridges into their members' order (WetModel::sort_bridges); 0 =
+  /// only with the particles' reordering.
+  long long bridge_sort_interval = 0;
   double max_speed = 50, max_overlap_ratio = 0.5;
   bool has_domain = false;
   double bowl_height = 0, bowl_radius = 0;  // the granulator's, when built in (diagnostic bins)

@@ -221,6 +221,7 @@ struct WetModel {
             damper_scaled = 0;  // particle-steps whose bridges' dampers were scaled (wet::damper_limit)
   // The network solve's work in this process (liq.network_dampers; not checkpointed: a log figure):
   // solves, conjugate-gradient iterations in all, the most in one solve, solves stopped unconverged.
+  long long bridge_sorts = 0;  // sorts that moved a bridge (sort_bridges; not checkpointed: a log figure)
   long long network_solves = 0, network_iterations = 0, network_max_iterations = 0, network_unconverged = 0;
   WetTimers timers;
   Kind kind(int material) const { return mat[std::size_t(material)].kind; }
@@ -255,6 +256,11 @@ struct WetModel {
   /// The particles' slots were permuted (slot k holds the particle of slot order[k]; map = its inverse):
   /// the liquid follows, and each pair bridge is renumbered with i < j again (its sides swapped with it).
   void permute(const std::vector<std::size_t>& order, const std::vector<int>& map);
+  /// Puts the bridges in the order of their members (by i, then j; a wall bridge, j < 0, first), the order
+  /// permute gives; those formed since then sit last. Sorts the tail and merges: the bridges passes then
+  /// stream through the bridges of each thread's block of particles (docs/performance.md "Bridges in their
+  /// members' order"). The key (i, j) is unique, so the order is a function of the bridges alone.
+  void sort_bridges();
   /// Inserts the droplets the nozzles owe at `time` into p (ids from next_id, at rest forces = weight);
   /// returns true when any was inserted (the caller grows its per-particle structures and rebuilds pairs).
   bool spray(Particles& p, std::int64_t& next_id, const Vec3& gravity, double time, const WallTouchQuery& touches_wall);
