@@ -1193,10 +1193,10 @@ SceneConfig film_lattice() {
 }
 }  // namespace
 
-TEST(WetDem, AFilmBedWithHundredsOfBridgesGivesTheSameBitsOnOneAndTwoThreads) {
+TEST(WetDem, AFilmBedWithHundredsOfBridgesGivesTheSameBitsOnOneTwoAndThreeThreads) {
   // With 512 bridges or more the rupture compaction runs in parallel blocks (survivors copied into a spare
   // array, the liquid given back serially in bridge order afterwards) and the transfer scans the contact
-  // pass' touching pairs instead of every listed pair: 1 and 2 threads must still give the same bits,
+  // pass' touching pairs instead of every listed pair: 1, 2 and 3 threads must still give the same bits,
   // with bridges rupturing and forming at most steps (film_lattice, 20 ms).
   const SceneConfig c = film_lattice();
   auto run = [&](int threads, long long& most) {
@@ -1210,19 +1210,24 @@ TEST(WetDem, AFilmBedWithHundredsOfBridgesGivesTheSameBitsOnOneAndTwoThreads) {
     return s;
   };
   const int saved = omp_get_max_threads();
-  long long most1 = 0, most2 = 0;
+  long long most1 = 0, most2 = 0, most3 = 0;
   const System a = run(1, most1);
   const System b = run(2, most2);
+  const System d = run(3, most3);
   omp_set_num_threads(saved);
   std::printf("measured: film lattice at 20 ms: %lld bridges at most, %lld formed, %lld ruptured, %zu now, %zu steps\n", most1,
               a.wet.bridges_formed, a.wet.bridges_ruptured, a.wet.bridges.size(), std::size_t(a.step_count));
   EXPECT_GE(most1, 512);  // the parallel paths were taken
   EXPECT_GT(a.wet.bridges_ruptured, 100);
   EXPECT_EQ(most1, most2);
+  EXPECT_EQ(most1, most3);
   EXPECT_EQ(a.wet.bridges_ruptured, b.wet.bridges_ruptured);
-  expect_identical(a, b);
-  EXPECT_TRUE(same_bits(a.p.w, b.p.w));
-  EXPECT_TRUE(same_bits(a.wet.L.bridged, b.wet.L.bridged));
+  EXPECT_EQ(a.wet.bridges_ruptured, d.wet.bridges_ruptured);
+  for (const System* o : {&b, &d}) {
+    expect_identical(a, *o);
+    EXPECT_TRUE(same_bits(a.p.w, o->p.w));
+    EXPECT_TRUE(same_bits(a.wet.L.bridged, o->wet.L.bridged));
+  }
 }
 
 TEST(WetDem, SortingTheBridgesKeepsThreadAndResumeIdentityAndThePhysics) {
