@@ -305,7 +305,7 @@ struct WetModel {
   // checkpoint load: then rupture_broken scans). Late in the spray a step ruptures ~0.2 of ~9000 bridges:
   // with the count, most steps skip the scan (docs/performance.md "The liquid transfer late in the spray").
   long long released_ = -1;
-  std::vector<Bridge> bridges2_;            // scratch of the rupture compaction: the survivors (swapped in)
+  std::vector<Bridge> bridges2_;            // scratch of the rupture compaction (the survivors) and of sort_bridges (the merge); swapped in
   std::vector<std::vector<int>> broken_parts_;  // scratch of the rupture compaction: ruptured, per block
   std::vector<std::size_t> kept_start_;         // scratch of the rupture compaction: the blocks' starts
   /// Ruptured bridges return their liquid to each side; the survivors keep their order.
