@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
     const double step_time = el - t_stats[0] - t_stats[1] - t_stats[2];  // the wet step alone (the rates below)
     const double other = el - (t.pairs + t.walls_gather + t.neighbor + t.integrate + w.bridges + w.transfer + w.spray + t_stats[0] + t_stats[1] + t_stats[2]);
     std::printf("  window %.3f s of spraying: %lld steps in %.2f s, %.4g element-steps/s; %zu elements, %zu bridges at the end\n",
-                s.time - warm, steps, step_time, ps / step_time, s.p.size(), s.wet.bridges.size());
+                s.time - warm, steps, step_time, ps / step_time, s.p.size(), s.wet.live_bridges());
     std::printf("  per term (s): contacts %.2f (pairs %.2f, walls+gather %.2f), bridges %.2f, liquid transfer %.2f, spray %.2f, "
                 "neighbour search %.2f (%lld builds), integration %.2f, other %.2f\n",
                 t.pairs + t.walls_gather, t.pairs, t.walls_gather, w.bridges, w.transfer, w.spray, t.neighbor, s.list.builds - b0,

@@ -485,7 +485,7 @@ void KernelStatistics::water_now(const System& s, std::vector<double>& w) {
   const auto& L = s.wet.L;
   w.assign(s.p.size(), 0.0);
   for (std::size_t i = 0; i < w.size(); ++i) w[i] = L.ew[i] + L.iw[i];
-  for (const auto& b : s.wet.bridges) {
+  for (const auto& b : s.wet.bridges) {  // (a dead slot holds no liquid: +0)
     w[std::size_t(b.i)] += b.wi;
     if (b.j >= 0) w[std::size_t(b.j)] += b.wj;
   }
@@ -503,6 +503,7 @@ void KernelStatistics::wet_step(const System& s) {
   scratch_ca_.assign(np, 0.0);
   water_now(s, scratch_water_);
   for (const auto& b : s.wet.bridges) {
+    if (b.broken == dem::kDead) continue;  // (a ruptured bridge's slot, awaiting the compaction)
     const double f = norm(b.fi);
     scratch_force_[std::size_t(b.i)] += f;
     scratch_ends_[std::size_t(b.i)] += 1;
@@ -651,7 +652,7 @@ void KernelStatistics::dem_granules(const System& s, WindowStats& w) const {
   const std::size_t np = s.p.size();
   std::vector<BridgeLink> links;
   for (const auto& b : s.wet.bridges)
-    if (b.j >= 0 && comp_[std::size_t(b.i)] >= 0 && comp_[std::size_t(b.j)] >= 0) links.push_back({b.i, b.j, s.time - b.formed_at});
+    if (b.broken != dem::kDead && b.j >= 0 && comp_[std::size_t(b.i)] >= 0 && comp_[std::size_t(b.j)] >= 0) links.push_back({b.i, b.j, s.time - b.formed_at});
   const std::vector<int> label = bridge_components(np, links, c_.persistence_time);
   // Per component (keyed by its label): solid volume, members, and the members in each compartment.
   const std::size_t nc = nc_;

@@ -188,7 +188,7 @@ void RunWriter::append_row(const System& s, const CollisionTally& collisions) {
     for (std::size_t i = 0; i < s.p.size(); ++i) droplets += s.wet.kind(s.p.mat[i]) == Kind::Droplet;
     row.insert(row.end(), {b.water_sprayed, b.binder_sprayed, b.water_external, b.water_internal, b.water_bridges, b.water_droplets,
                            b.water_lost, b.binder_powder, b.binder_external, b.binder_internal, b.binder_bridges, b.binder_droplets,
-                           b.binder_lost, b.water_error, b.binder_error, double(s.wet.bridges.size()), double(droplets),
+                           b.binder_lost, b.water_error, b.binder_error, double(s.wet.live_bridges()), double(droplets),
                            double(s.wet.absorbed), double(s.wet.bounced), double(s.wet.dissolved_particles), double(s.wet.bridges_formed), double(s.wet.bridges_ruptured),
                            double(s.wet.implicit_limited)});
     wd.emplace(s.wet_diagnostics(s.bowl_height, s.bowl_radius, b, collisions));

@@ -347,7 +347,7 @@ int run_scene(const RunOptions& opt) {
     std::ostringstream wt;
     wt << "wet model: " << s.wet.absorbed << " droplets absorbed, " << s.wet.bounced << " bounced off saturated API, "
        << s.wet.dissolved_particles << " binder particles dissolved, " << s.wet.bridges_formed << " bridges formed, " << s.wet.bridges_ruptured
-       << " ruptured, " << s.wet.bridges.size() << " now; balance errors water " << b.water_error << ", binder " << b.binder_error
+       << " ruptured, " << s.wet.live_bridges() << " now; balance errors water " << b.water_error << ", binder " << b.binder_error
        << "; time (s): bridges " << s.wet.timers.bridges << ", liquid transfer " << s.wet.timers.transfer << ", spray " << s.wet.timers.spray;
     log.info(wt.str());
     if (s.wet.implicit_limited > 0)

@@ -52,6 +52,7 @@ void WetModel::update_mass(Particles& p, std::size_t i) const {
 void WetModel::build_incidence(std::size_t n) {
   inc_offset.assign(n + 1, 0);
   for (const Bridge& b : bridges) {
+    if (b.broken == kDead) continue;  // (a dead slot has no entry)
     ++inc_offset[std::size_t(b.i) + 1];
     if (b.j >= 0) ++inc_offset[std::size_t(b.j) + 1];
   }
@@ -62,6 +63,7 @@ void WetModel::build_incidence(std::size_t n) {
   fill.assign(inc_offset.begin(), inc_offset.end() - 1);
   for (std::size_t q = 0; q < bridges.size(); ++q) {
     const Bridge& b = bridges[q];
+    if (b.broken == kDead) continue;
     inc_partner[fill[b.i]] = b.j;
     incidence[fill[b.i]++] = int(q << 1);
     if (b.j >= 0) {
@@ -147,15 +149,17 @@ void WetModel::incidence_append() {
     int w = inc_offset[lo] + int(cur);
     for (std::size_t k = lo; k < hi; ++k) {
       inc_offset2_[k] = w;
+      int dead = 0;  // (entries of dead slots: kept until the compaction, not counted)
       for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e, ++w) {
         incidence2_[std::size_t(w)] = incidence[std::size_t(e)];
         inc_partner2_[std::size_t(w)] = inc_partner[std::size_t(e)];
+        dead += inc_partner[std::size_t(e)] == kDeadPartner;
       }
       for (; cur < inc_new_.size() && std::size_t(inc_new_[cur].member) == k; ++cur, ++w) {
         incidence2_[std::size_t(w)] = inc_new_[cur].code;
         inc_partner2_[std::size_t(w)] = inc_new_[cur].partner;
       }
-      L.bridges[k] = w - inc_offset2_[k];
+      L.bridges[k] = w - inc_offset2_[k] - dead;
     }
   }
   inc_offset2_[n] = int(total);
@@ -219,6 +223,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         Bridge& b = bridges[q];
         BridgeEval& e = eval_[q];
         e.live = 0;
+        if (b.broken == kDead) continue;  // (a dead slot: no force, nothing to evaluate)
         const std::size_t i = std::size_t(b.i);
         if (b.j >= 0) {
           const std::size_t j = std::size_t(b.j);
@@ -395,7 +400,12 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
 }
 
 bool WetModel::rupture_broken(std::vector<char>& changed, bool incremental) {
-  // In parallel over static blocks of bridges, about those in which bridge_forces' per-bridge passes wrote
+  // Most steps (dead_slots, the incidence current): the bridges that broke become dead slots in place (their
+  // liquid back, their incidence entries marked), and nothing moves until the dead reach 1/16 of the
+  // array or the next sort (sort_bridges, every neighbor.bridge_sort_interval steps) drops them: ~4 of
+  // ~9000 bridges rupture a step in the wet LIGGGHTS scene, and compacting moved most of the 176-byte
+  // bridges and rewrote the incidence each step (docs/performance.md "Ruptured bridges as dead slots").
+  // The compaction itself, when it runs: in parallel over static blocks of bridges, about those in which bridge_forces' per-bridge passes wrote
   // them (its first pass in batches of 32, its third per bridge), so that each thread mostly reads the
   // bridges it wrote: every block lists its ruptured bridges and counts its survivors,
   // then (if anything ruptured) copies its survivors into the spare array at its start. Serial and
@@ -413,6 +423,52 @@ bool WetModel::rupture_broken(std::vector<char>& changed, bool incremental) {
   };
   if (released_ == 0) return false;  // (counted by bridge_forces: none broke since the last call)
   released_ = 0;                       // (after this call none is broken, whatever path it takes)
+  if (incremental && dead_slots) {
+    // The bridges that broke in this step's force pass, listed in parallel over the blocks of bridges the
+    // force passes wrote (a serial scan of every bridge pulled the other core's lines into this one and
+    // slowed its next writes), and the dead slots counted.
+    std::size_t dead = 0, fresh = 0;
+    if (broken_parts_.size() < std::size_t(nt)) broken_parts_.resize(std::size_t(nt));
+    int team = 1;
+#pragma omp parallel num_threads(nt) reduction(+ : dead, fresh)
+    {
+      const std::size_t t = std::size_t(omp_get_thread_num()), T = std::size_t(omp_get_num_threads());
+      const std::size_t lo = nb * t / T, hi = nb * (t + 1) / T;
+      Borrowed<std::vector<int>> borrowed(broken_parts_[t]);
+      std::vector<int>& mine = borrowed.get();
+      mine.clear();
+      for (std::size_t q = lo; q < hi; ++q) {
+        const std::uint8_t k = bridges[q].broken;
+        dead += k == kDead;
+        if (k == 1) mine.push_back(int(q));
+      }
+      fresh += mine.size();
+      if (t == 0) team = int(T);
+    }
+    if (fresh == 0) return false;
+    if (16 * (dead + fresh) < nb) {
+      // Few dead slots: these become dead too (their liquid back, serially in ascending bridge order, as
+      // the compaction gives it), their incidence entries are marked (has_bridge and the counts skip
+      // them) and nothing moves. A dead slot adds +0 to every sum of the step, so the bits are those of
+      // the compacted array.
+      for (int u = 0; u < team; ++u)
+        for (const int qq : broken_parts_[std::size_t(u)]) {
+          Bridge& b = bridges[std::size_t(qq)];
+          give_back(b);
+          b.wi = b.bi = b.wj = b.bj = 0;
+          b.broken = kDead;
+          for (const int m : {b.i, b.j}) {
+            if (m < 0) continue;
+            for (int e = inc_offset[m]; e < inc_offset[m + 1]; ++e)
+              if ((incidence[e] >> 1) == qq) {
+                inc_partner[e] = kDeadPartner;
+                --L.bridges[m];
+              }
+          }
+        }
+      return false;  // (the incidence is in step: nothing for incidence_drop)
+    }
+  }
   if (incremental) to_.resize(nb);
   if (nt == 1) {  // one thread: in place, as before (only what follows the first ruptured one moves)
     std::size_t k = 0;
@@ -425,7 +481,7 @@ bool WetModel::rupture_broken(std::vector<char>& changed, bool incremental) {
         continue;
       }
       if (incremental) to_[q] = -1;
-      give_back(b);
+      if (b.broken != kDead) give_back(b);
     }
     const bool any = k != nb;
     bridges.resize(k);
@@ -471,7 +527,8 @@ bool WetModel::rupture_broken(std::vector<char>& changed, bool incremental) {
   }
   if (broken_total == 0) return false;
   for (int u = 0; u < team; ++u)
-    for (const int q : broken_parts_[std::size_t(u)]) give_back(bridges[std::size_t(q)]);
+    for (const int q : broken_parts_[std::size_t(u)])
+      if (bridges[std::size_t(q)].broken != kDead) give_back(bridges[std::size_t(q)]);
   std::swap(bridges, bridges2_);
   return true;
 }
@@ -708,6 +765,7 @@ void WetModel::rupture_bridges_of(Particles& p, const std::vector<char>& keep) {
   std::size_t k = 0;
   for (std::size_t q = 0; q < bridges.size(); ++q) {
     const Bridge& b = bridges[q];
+    if (b.broken == kDead) continue;  // (dead slots go: they hold nothing)
     const bool gi = !keep[b.i], gj = b.j >= 0 && !keep[b.j];
     if (!gi && !gj) {
       if (k != q) bridges[k] = b;
@@ -737,6 +795,7 @@ void WetModel::release_removed(Particles& p, const std::vector<char>& keep) {
 
 void WetModel::compact(const std::vector<char>& keep, const std::vector<int>& map) {
   L.compact(keep);
+  drop_dead();  // (a dead slot's member may be gone)
   for (Bridge& b : bridges) {  // compaction keeps the order of slots, so i < j still holds
     b.i = map[b.i];
     if (b.j >= 0) b.j = map[b.j];
@@ -746,6 +805,7 @@ void WetModel::compact(const std::vector<char>& keep, const std::vector<int>& ma
 
 void WetModel::permute(const std::vector<std::size_t>& order, const std::vector<int>& map) {
   L.permute(order);
+  drop_dead();
   for (Bridge& b : bridges) {
     b.i = map[b.i];
     if (b.j < 0) continue;  // a wall bridge
@@ -764,7 +824,21 @@ void WetModel::permute(const std::vector<std::size_t>& order, const std::vector<
   incidence_stale = true;
 }
 
+void WetModel::drop_dead() {
+  const auto end = std::remove_if(bridges.begin(), bridges.end(), [](const Bridge& b) { return b.broken == kDead; });
+  if (end == bridges.end()) return;
+  bridges.erase(end, bridges.end());
+  incidence_stale = true;
+}
+
+std::size_t WetModel::live_bridges() const {
+  std::size_t n = 0;
+  for (const Bridge& b : bridges) n += b.broken != kDead;
+  return n;
+}
+
 void WetModel::sort_bridges() {
+  drop_dead();
   auto before = [](const Bridge& x, const Bridge& y) { return x.i != y.i ? x.i < y.i : x.j < y.j; };
   const auto tail = std::is_sorted_until(bridges.begin(), bridges.end(), before);
   if (tail == bridges.end()) return;

@@ -94,14 +94,17 @@ WetDiagnostics System::wet_diagnostics(double bin_height, double bin_radius, con
   d.undissolved_binder = wet.powder_initial > 0 ? b.binder_powder / wet.powder_initial : 0.0;
   double ca = 0, force = 0;
   long long ends = 0;  // bridge ends on particles: a particle pair's bridge pulls on both
+  std::size_t live = 0;
   for (const Bridge& br : wet.bridges) {
+    if (br.broken == kDead) continue;  // (a ruptured bridge's slot, awaiting the compaction)
+    ++live;
     ca += br.ca;
     d.capillary_number_max = std::max(d.capillary_number_max, br.ca);
     const int e = br.j >= 0 ? 2 : 1;
     force += norm(br.fi) * e;
     ends += e;
   }
-  d.capillary_number = wet.bridges.empty() ? 0.0 : ca / double(wet.bridges.size());
+  d.capillary_number = live == 0 ? 0.0 : ca / double(live);
   if (n_api > 0) {
     d.bridge_force_per_api = force / double(n_api);
     d.bridges_per_api = double(ends) / double(n_api);

@@ -380,7 +380,7 @@ TEST(WetDem, ReorderingTheSlotsKeepsThreadAndResumeIdentityAndThePhysics) {
   // round-off grown over 7387 steps: positions within 5e-6 of a radius, liquid within 1e-5 of a droplet.
   EXPECT_LT(dx, 1e-8);
   EXPECT_LT(dl, 1e-5 * s.wet.nozzles[0].droplet_mass);
-  EXPECT_EQ(s.wet.bridges.size(), u.wet.bridges.size());
+  EXPECT_EQ(s.wet.live_bridges(), u.wet.live_bridges());
   EXPECT_EQ(s.wet.absorbed, u.wet.absorbed);
   EXPECT_EQ(s.wet.bridges_formed, u.wet.bridges_formed);
 }
@@ -1269,12 +1269,54 @@ TEST(WetDem, SortingTheBridgesKeepsThreadAndResumeIdentityAndThePhysics) {
     vmax = std::max(vmax, norm(u.p.v[k]));
   }
   std::printf("measured: sorted against unsorted at 0.02 s: largest position difference %.3e m, velocity %.3e m/s (largest speed %.3f m/s); bridges %zu and %zu, ruptured %lld and %lld\n",
-              dx, dv, vmax, s.wet.bridges.size(), u.wet.bridges.size(), s.wet.bridges_ruptured, u.wet.bridges_ruptured);
+              dx, dv, vmax, s.wet.live_bridges(), u.wet.live_bridges(), s.wet.bridges_ruptured, u.wet.bridges_ruptured);
   // The same discrete history, and continuous state equal to round-off grown over the run: positions
   // within 1e-9 of a radius (2e-12 m), velocities within 1e-9 of the largest speed.
   EXPECT_LT(dx, 2e-12);
   EXPECT_LT(dv, 1e-9 * vmax);
-  EXPECT_EQ(s.wet.bridges.size(), u.wet.bridges.size());
+  EXPECT_EQ(s.wet.live_bridges(), u.wet.live_bridges());  // (the arrays hold different dead slots)
   EXPECT_EQ(s.wet.bridges_formed, u.wet.bridges_formed);
   EXPECT_EQ(s.wet.bridges_ruptured, u.wet.bridges_ruptured);
+}
+
+TEST(WetDem, RupturedBridgesLeftAsDeadSlotsGiveTheBitsOfTheCompactedArray) {
+  // A ruptured bridge's slot stays in place (its liquid returned, no force, no incidence partner) until
+  // the next compaction, which runs once the dead slots reach 1/16 of the array or at the sorts: every sum
+  // then meets the same terms in the same order plus exact zeros, so the run gives the bits of the one
+  // that compacts at every rupture (dead_slots false, the form before). Film lattice, 20 ms, 2 threads,
+  // the default sorts every 100 steps.
+  const SceneConfig c = film_lattice();
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(2);
+  System a = make(c), b = make(c);
+  b.wet.dead_slots = false;
+  std::size_t most_dead = 0;
+  for (int k = 1; k <= 40; ++k) {
+    a.advance_to(0.0005 * k);
+    b.advance_to(0.0005 * k);
+    most_dead = std::max(most_dead, a.wet.bridges.size() - a.wet.live_bridges());
+    ASSERT_EQ(b.wet.bridges.size(), b.wet.live_bridges());
+    ASSERT_EQ(a.wet.live_bridges(), b.wet.bridges.size()) << "at " << 0.0005 * k << " s";
+    ASSERT_EQ(a.wet.L.bridges, b.wet.L.bridges) << "at " << 0.0005 * k << " s";  // (each particle's count)
+  }
+  omp_set_num_threads(saved);
+  std::printf("measured: film lattice at 20 ms: %zu live bridges, %zu slots, at most %zu dead slots; %lld ruptured\n", a.wet.live_bridges(),
+              a.wet.bridges.size(), most_dead, a.wet.bridges_ruptured);
+  EXPECT_GT(most_dead, 5u);  // (the dead slots were there)
+  EXPECT_GT(a.wet.bridges_ruptured, 100);
+  EXPECT_EQ(a.wet.bridges_ruptured, b.wet.bridges_ruptured);
+  EXPECT_EQ(a.wet.bridges_formed, b.wet.bridges_formed);
+  ASSERT_EQ(a.p.size(), b.p.size());
+  EXPECT_TRUE(same_bits(a.p.x, b.p.x));
+  EXPECT_TRUE(same_bits(a.p.v, b.p.v));
+  EXPECT_TRUE(same_bits(a.wet.L.ew, b.wet.L.ew));
+  EXPECT_TRUE(same_bits(a.wet.L.eb, b.wet.L.eb));
+  EXPECT_TRUE(same_bits(a.p.w, b.p.w));
+  EXPECT_TRUE(same_bits(a.wet.L.bridged, b.wet.L.bridged));
+  EXPECT_EQ(a.wet.L.bridges, b.wet.L.bridges);
+  const WetDiagnostics da = a.wet_diagnostics(0.01, 0.01, a.wet_balance(), CollisionTally{}),
+                       db = b.wet_diagnostics(0.01, 0.01, b.wet_balance(), CollisionTally{});
+  EXPECT_EQ(da.bridges_per_api, db.bridges_per_api);
+  EXPECT_EQ(da.capillary_number, db.capillary_number);
+  EXPECT_EQ(da.bridge_force_per_api, db.bridge_force_per_api);
 }

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <random>
 #include <string>
 #include <utility>
@@ -82,9 +83,16 @@ struct Bridge {
   // Last evaluation (diagnostics and the force gather):
   Vec3 fi, ti, tj;                        // force on i, torques on i and j
   double fcap = 0, ca = 0, gap = 0;
-  std::uint8_t broken = 0;                // separation beyond S_c at the last evaluation
+  // 0: acts; 1: separated beyond S_c at the last evaluation (ruptured by the next transfer); kDead: a
+  // ruptured bridge's slot, its liquid returned, left in place until the next compaction (WetModel).
+  std::uint8_t broken = 0;
   double volume(double rho) const { return (wi + bi + wj + bj) / rho; }
 };
+
+/// Bridge::broken of a dead slot: a bridge that ruptured, left in place (WetModel::rupture_broken) until the
+/// bridges are next compacted or sorted. It holds no liquid and no force, has no incidence partner and
+/// adds +0 to every sum: readers of WetModel::bridges skip it (live_bridges counts the others).
+inline constexpr std::uint8_t kDead = 2;
 
 /// Liquid carried by each particle, parallel to Particles (same slots, compacted with them).
 struct LiquidState {
@@ -209,8 +217,12 @@ struct WetModel {
   LiquidState L;
   std::vector<Bridge> bridges;
   std::vector<int> inc_offset, incidence;  // bridges of each particle, ascending bridge index
-  std::vector<int> inc_partner;            // beside incidence: the bridge's other member (a wall: -1 - wall)
+  std::vector<int> inc_partner;            // beside incidence: the bridge's other member (a wall: -1 - wall; a dead slot: kDeadPartner)
+  static constexpr int kDeadPartner = std::numeric_limits<int>::min();
   bool incidence_stale = true;
+  // Ruptured bridges left in place as dead slots until a compaction (rupture_broken); false compacts at
+  // every rupture, the form before (kept for the test that compares the two, not a configuration key).
+  bool dead_slots = true;
   std::vector<Nozzle> nozzles;
   // Liquid and binder that left with particles removed from the domain, and binder fully dissolved
   // particles: accounted so the balances close.
@@ -261,6 +273,10 @@ struct WetModel {
   /// stream through the bridges of each thread's block of particles (docs/performance.md "Bridges in their
   /// members' order"). The key (i, j) is unique, so the order is a function of the bridges alone.
   void sort_bridges();
+  /// The bridges that act or may act: every slot but the dead (kDead).
+  std::size_t live_bridges() const;
+  /// Removes the dead slots (order kept; the incidence is rebuilt).
+  void drop_dead();
   /// Inserts the droplets the nozzles owe at `time` into p (ids from next_id, at rest forces = weight);
   /// returns true when any was inserted (the caller grows its per-particle structures and rebuilds pairs).
   bool spray(Particles& p, std::int64_t& next_id, const Vec3& gravity, double time, const WallTouchQuery& touches_wall);
