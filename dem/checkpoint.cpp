@@ -14,7 +14,7 @@ namespace granulate::dem {
 
 namespace {
 constexpr char kMagic[8] = {'G', 'R', 'N', 'L', 'C', 'K', 'P', 'T'};
-constexpr std::uint32_t kVersion = 9;  // 4: wet model state; 5: payload length and CRC-32C; 6: snapshot counter, pair contact flags, collision tally of the run; 7: liquid set by a coupled PBM, nozzle schedule, impeller speed changes; 8: the dampers' scale count; 9: the droplets' kick widths
+constexpr std::uint32_t kVersion = 10;  // 4: wet model state; 5: payload length and CRC-32C; 6: snapshot counter, pair contact flags, collision tally of the run; 7: liquid set by a coupled PBM, nozzle schedule, impeller speed changes; 8: the dampers' scale count; 9: the droplets' kick widths; 10: bridges may be dead slots (Bridge::broken == kDead)
 
 // CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), table-driven: every bit flip in the payload and
 // every burst up to 32 bits is detected.

@@ -405,10 +405,11 @@ bool WetModel::rupture_broken(std::vector<char>& changed, bool incremental) {
   // array or the next sort (sort_bridges, every neighbor.bridge_sort_interval steps) drops them: ~4 of
   // ~9000 bridges rupture a step in the wet LIGGGHTS scene, and compacting moved most of the 176-byte
   // bridges and rewrote the incidence each step (docs/performance.md "Ruptured bridges as dead slots").
-  // The compaction itself, when it runs: in parallel over static blocks of bridges, about those in which bridge_forces' per-bridge passes wrote
-  // them (its first pass in batches of 32, its third per bridge), so that each thread mostly reads the
-  // bridges it wrote: every block lists its ruptured bridges and counts its survivors,
-  // then (if anything ruptured) copies its survivors into the spare array at its start. Serial and
+  // The compaction itself, when it runs: in parallel over static blocks of bridges, about those in which
+  // bridge_forces' per-bridge passes wrote them (its first pass in batches of 32, its third per bridge),
+  // so that each thread mostly reads the bridges it wrote: every block lists its ruptured bridges and
+  // counts its survivors, then (if anything ruptured) copies its survivors into the spare array at its
+  // start. Serial and
   // compacting in place, this moved most of the 176-byte bridges each step on the core that had not
   // written them: 1.0 s of a 9.5 s film-scene run at 2 threads with the second core shared (on a quiet
   // machine both ways cost the same; docs/performance.md). The liquid goes back afterwards, serially in

@@ -231,9 +231,9 @@ struct WetModel {
   double water_coupled = 0, binder_coupled = 0;
   long long absorbed = 0, bounced = 0, dissolved_particles = 0, bridges_formed = 0, bridges_ruptured = 0, implicit_limited = 0,
             damper_scaled = 0;  // particle-steps whose bridges' dampers were scaled (wet::damper_limit)
+  long long bridge_sorts = 0;  // sorts that moved a bridge (sort_bridges; not checkpointed: a log figure)
   // The network solve's work in this process (liq.network_dampers; not checkpointed: a log figure):
   // solves, conjugate-gradient iterations in all, the most in one solve, solves stopped unconverged.
-  long long bridge_sorts = 0;  // sorts that moved a bridge (sort_bridges; not checkpointed: a log figure)
   long long network_solves = 0, network_iterations = 0, network_max_iterations = 0, network_unconverged = 0;
   WetTimers timers;
   Kind kind(int material) const { return mat[std::size_t(material)].kind; }
