@@ -843,15 +843,23 @@ void System::step() {
   const bool parallel = n0 >= kMinParallel;
   double ta = omp_get_wtime();
   const double h = 0.5 * dt;
-  // The drift also tells whether a particle left the domain (one pass over the positions, not two).
-  bool left = false;
+  // The drift also tells whether a particle left the domain and whether one moved far enough from the
+  // list's reference for a rebuild (PairList::needs_rebuild's rule, |x - x_ref| > skin/2 - max_growth):
+  // one pass over the positions and one parallel region, not three (a region costs ~5-7 us here,
+  // docs/performance.md "One pass for the drift and the list's check").
   const bool domain = has_domain;
-#pragma omp parallel for schedule(static) if (parallel) reduction(|| : left)
+  const bool check = !force_rebuild_ && list.x_ref.size() == n0;
+  const double lim = 0.5 * list.skin - list.max_growth, lim2 = lim * lim;
+  bool left = false, moved = !(lim > 0);  // (no room left: a rebuild, as needs_rebuild)
+  const Vec3* xr = check ? list.x_ref.data() : nullptr;
+#pragma omp parallel for schedule(static) if (parallel) reduction(|| : left, moved)
   for (std::size_t i = 0; i < n0; ++i) {
     p.v[i] += p.f[i] * (h * p.inv_m[i]);
     p.w[i] += p.t[i] * (h * p.inv_I[i]);
     p.x[i] += p.v[i] * dt;
     left = left || (domain && outside_domain(p.x[i]));
+    // (a NaN position compares false, as in needs_rebuild: the step's checks report it, no build sees it)
+    if (xr) moved = moved | (norm2(p.x[i] - xr[i]) > lim2);
   }
   time += dt;
   ++step_count;
@@ -859,7 +867,8 @@ void System::step() {
   if (left) remove_outside(true);
   double tb = omp_get_wtime();
   timers.integrate += tb - ta;
-  if (force_rebuild_ || list.needs_rebuild(p.x)) build_list();
+  // (a removal changed the particle count: the list is rebuilt; so is one that was never checked)
+  if (force_rebuild_ || !check || moved || p.size() != n0) build_list();
   ta = omp_get_wtime();
   timers.neighbor += ta - tb;
   compute_forces_dispatch();
