@@ -21,8 +21,8 @@
 // Layout: the unknowns live on the nodes (the particles with an acting damper); each acting bridge has a
 // 64-byte record (its members' nodes, normal, arms, dampers) and each node a row of codes of its acting
 // bridges (ascending bridge order). An iteration's A d is one pass over the nodes in per-thread blocks:
-// a bridge is evaluated once, by its first member (the lower node), into a result (force on the first
-// member, torques on both) that its second member reads where it is in the same block; a bridge across
+// a bridge is evaluated once, by its first member (the lower node), which leaves the second member's share
+// (the force on the first member and the second's torque, 48 B) where it is in the same block; a bridge across
 // two blocks is evaluated by both. Every term of a bridge's force seen from its second member's side
 // (normal and arms turned) is the first side's negated exactly, so the second member's -f is the bits its
 // own evaluation gives, and the sums do not depend on the blocks: the same bits at any thread count (the
@@ -74,11 +74,10 @@ void WetModel::damper_network(Particles& p, double dt) {
   net_node_.clear();
   net_bq_.clear();
   net_t_.resize(nb);
+  // (bres_ is written below for the acting bridges only; bridge_forces' third pass reads it for no other)
   for (std::size_t q = 0; q < nb; ++q) {
-    const BridgeEval& e = eval_[q];
-    bres_[q] = BridgeResult{};
     net_t_[q] = -1;
-    if (!(e.live && e.d.active)) continue;
+    if (!net_act_[q]) continue;
     net_t_[q] = int(net_bq_.size());
     net_bq_.push_back(int(q));
     net_slot_[std::size_t(bridges[q].i)] = 0;
@@ -137,11 +136,11 @@ void WetModel::damper_network(Particles& p, double dt) {
       const std::size_t q = std::size_t(code >> 1);
       const int t = net_t_[q];
       if (t < 0) continue;
-      const BridgeEval& ev = eval_[q];
+      const NetBridge& B = net_b_[std::size_t(t)];  // (its record, 64 B, not its evaluation's ~190)
       const bool second = code & 1;  // this node is the bridge's second member
       net_inc_[std::size_t(o++)] = 2 * t + int(second);
-      const Vec3 n = second ? -ev.nrm : ev.nrm;
-      const double self = second ? ev.arm_j : ev.arm_i, cn = ev.d.cn, ct = ev.d.ct;
+      const Vec3 n = second ? -B.n : B.n;
+      const double self = second ? B.aj : B.ai, cn = B.cn, ct = B.ct;
       pv.add_diag(dt * ct);
       pv.add_nn(dt * (cn - ct), n);
       pw.add_diag(dt * ct * self * self);
@@ -178,9 +177,15 @@ void WetModel::damper_network(Particles& p, double dt) {
       const std::size_t t = std::size_t(code >> 1);
       const NetBridge& B = net_b_[t];
       if (code & 1) {  // the second member: its first member's node is lower
-        const NetResult R = std::size_t(B.si) >= lo ? net_res_[t] : bridge_force(B, vel(std::size_t(B.si)), X.v, X.w);
-        F += -R.f;
-        T += R.tj;
+        if (std::size_t(B.si) >= lo) {
+          const NetShare& R = net_res_[t];
+          F += -R.f;
+          T += R.tj;
+        } else {
+          const NetResult R = bridge_force(B, vel(std::size_t(B.si)), X.v, X.w);
+          F += -R.f;
+          T += R.tj;
+        }
       } else {
         Vec3 yv{}, yw{};
         if (B.sj >= 0) {
@@ -191,7 +196,7 @@ void WetModel::damper_network(Particles& p, double dt) {
           yv = net_wall_[t];
         }
         const NetResult R = bridge_force(B, X, yv, yw);
-        if (B.sj >= 0 && std::size_t(B.sj) < hi) net_res_[t] = R;  // (read by this thread, later in this pass)
+        if (B.sj >= 0 && std::size_t(B.sj) < hi) net_res_[t] = NetShare{R.f, R.tj};  // (read by this thread, later in this pass)
         F += R.f;
         T += R.ti;
       }

@@ -205,6 +205,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
   };
   eval_.resize(nb);
   dload_.resize(nb);
+  net_act_.resize(nb);
   const double cos_theta = std::cos(liq.theta);
   // 1. Per bridge: geometry, capillary force and the viscous dampers. Each bridge reads the particles and
   // writes only itself, so the order is free: in batches of BridgeBatch::kB, the particle pairs gathered
@@ -290,6 +291,7 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
         }
         dload_[q] = DamperLoad{acts ? ev.d.cn * ev.fn.decay : 0.0, acts ? ev.d.ct * ev.ft.decay : 0.0,
                                ev.live ? ev.nrm * -ev.fcap : Vec3{}};
+        net_act_[q] = ev.live && ev.d.active;  // (the network solve's bridges: a dense flag, not the evaluation)
       }
     }
   }
@@ -358,9 +360,12 @@ void WetModel::bridge_forces(Particles& p, double dt, const WallFootingQuery& fo
     b.fcap = e.fcap;
     b.broken = 0;
     if (network) {
-      b.fi = e.nrm * -e.fcap + bres_[q].fi;
-      b.ti = bres_[q].ti;
-      b.tj = bres_[q].tj;
+      // (damper_network wrote bres_ for its acting bridges only: a live bridge without an active damper
+      // adds zero, as when bres_ was cleared for it)
+      const BridgeResult R = net_t_[q] >= 0 ? bres_[q] : BridgeResult{};
+      b.fi = e.nrm * -e.fcap + R.fi;
+      b.ti = R.ti;
+      b.tj = R.tj;
     } else {
       const MemberLoad& Li = mload_[std::size_t(b.i)];
       double sn = Li.sn, st = Li.st;

@@ -389,13 +389,17 @@ struct WetModel {
   struct NetResult {        // its dampers' force on the first member and torques on both (the second: -f)
     Vec3 f, ti, tj;
   };
+  struct NetShare {         // what the second member takes of it (48 B, not 72: a third less written a pass)
+    Vec3 f, tj;
+  };
   std::vector<int> net_node_, net_slot_, net_bq_, net_off_, net_t_;
+  std::vector<std::uint8_t> net_act_;     // per bridge, from bridge_forces' first pass: live with an active damper
   std::vector<NetNode> net_;
   std::vector<Vel6> net_d_, net_d2_;      // the search directions, two buffers (damper_network)
   std::vector<Vel6> net_z_;               // the preconditioned residuals (read for the partners: their own array)
   std::vector<double> net_dot_, net_dot2_;  // the nodes' dot-product terms, two arrays
   std::vector<NetBridge> net_b_;          // the acting bridges, ascending bridge order (net_bq_: their indices)
-  std::vector<NetResult> net_res_;        // per acting bridge: its first member's result, for the second (same block)
+  std::vector<NetShare> net_res_;         // per acting bridge: its first member's result, for the second (same block)
   std::vector<int> net_inc_;              // the nodes' rows (net_off_: row starts): 2 t + (second member)
   std::vector<Vec3> net_wall_;            // per acting bridge (written for the wall bridges): the wall's velocity at its footing
   /// The dampers of every acting bridge solved together (after pass 2 of bridge_forces, which gives the
