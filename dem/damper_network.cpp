@@ -69,26 +69,74 @@ struct Sym3 {
 
 void WetModel::damper_network(Particles& p, double dt) {
   const std::size_t nb = bridges.size(), np = p.size();
-  // The acting bridges and their members (the nodes), in ascending bridge and particle order.
-  net_slot_.assign(np, -1);
-  net_node_.clear();
-  net_bq_.clear();
+  // The acting bridges and their members (the nodes), in ascending bridge and particle order, and each
+  // node's row length (its acting bridges, read from its incidence): counted per block of bridges and of
+  // particles, the blocks' counts summed in block order, then each block numbered from its start. The
+  // numbering is the serial one for any team (it was a serial pass over every bridge and particle, ~4 %
+  // of the late WBA step at 2 threads). bres_ is written below for the acting bridges only; bridge_forces'
+  // third pass reads it for no other.
+  net_slot_.resize(np);
   net_t_.resize(nb);
-  // (bres_ is written below for the acting bridges only; bridge_forces' third pass reads it for no other)
-  for (std::size_t q = 0; q < nb; ++q) {
-    net_t_[q] = -1;
-    if (!net_act_[q]) continue;
-    net_t_[q] = int(net_bq_.size());
-    net_bq_.push_back(int(q));
-    net_slot_[std::size_t(bridges[q].i)] = 0;
-    if (bridges[q].j >= 0) net_slot_[std::size_t(bridges[q].j)] = 0;
-  }
-  for (std::size_t k = 0; k < np; ++k)
-    if (net_slot_[k] == 0) {
-      net_slot_[k] = int(net_node_.size());
-      net_node_.push_back(int(k));
+  const std::size_t team_max = std::size_t(omp_get_max_threads()) + 1;
+  net_blk_.assign(3 * team_max, 0);
+  std::size_t na = 0, nn = 0;
+#pragma omp parallel if (np >= kMinParallel || nb >= kMinParallel)
+  {
+    const std::size_t nt = std::size_t(omp_get_num_threads()), id = std::size_t(omp_get_thread_num());
+    const std::size_t qlo = nb * id / nt, qhi = nb * (id + 1) / nt, klo = np * id / nt, khi = np * (id + 1) / nt;
+    std::size_t* blk_b = net_blk_.data();                 // per block: acting bridges
+    std::size_t* blk_n = net_blk_.data() + team_max;      // nodes
+    std::size_t* blk_e = net_blk_.data() + 2 * team_max;  // row entries
+    std::size_t c = 0;
+    for (std::size_t q = qlo; q < qhi; ++q) c += net_act_[q];
+    std::size_t m = 0, en = 0;
+    for (std::size_t k = klo; k < khi; ++k) {
+      int cnt = 0;
+      for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) cnt += net_act_[std::size_t(incidence[e] >> 1)];
+      net_slot_[k] = cnt;  // (the row's length until the numbering below)
+      m += cnt > 0;
+      en += std::size_t(cnt);
     }
-  const std::size_t nn = net_node_.size(), na = net_bq_.size();
+    blk_b[id + 1] = c;
+    blk_n[id + 1] = m;
+    blk_e[id + 1] = en;
+#pragma omp barrier
+#pragma omp single
+    {
+      for (std::size_t u = 0; u < nt; ++u) {
+        blk_b[u + 1] += blk_b[u];
+        blk_n[u + 1] += blk_n[u];
+        blk_e[u + 1] += blk_e[u];
+      }
+      na = blk_b[nt];
+      nn = blk_n[nt];
+      net_bq_.resize(na);
+      net_node_.resize(nn);
+      net_off_.resize(nn + 1);
+      net_off_[nn] = int(blk_e[nt]);
+    }
+    std::size_t t = blk_b[id];
+    for (std::size_t q = qlo; q < qhi; ++q) {
+      if (net_act_[q]) {
+        net_bq_[t] = int(q);
+        net_t_[q] = int(t++);
+      } else {
+        net_t_[q] = -1;
+      }
+    }
+    std::size_t sn = blk_n[id], o = blk_e[id];
+    for (std::size_t k = klo; k < khi; ++k) {
+      const int cnt = net_slot_[k];
+      if (cnt > 0) {
+        net_node_[sn] = int(k);
+        net_off_[sn] = int(o);
+        o += std::size_t(cnt);
+        net_slot_[k] = int(sn++);
+      } else {
+        net_slot_[k] = -1;
+      }
+    }
+  }
   if (na == 0) return;
   const bool par_b = na >= kMinParallel, par_n = nn >= kMinParallel;
   net_.resize(nn);
@@ -107,15 +155,8 @@ void WetModel::damper_network(Particles& p, double dt) {
     net_b_[t] = NetBridge{net_slot_[i], b.j >= 0 ? net_slot_[std::size_t(b.j)] : -1, ev.nrm, ev.arm_i, ev.arm_j, ev.d.cn, ev.d.ct};
     if (b.j < 0) net_wall_[t] = p.v[i] + cross(p.w[i], ev.nrm * -ev.arm_i) - ev.vrel;
   }
-  // The nodes' rows: each node's acting bridges in its incidence order (ascending bridge index).
-  net_off_.resize(nn + 1);
-  net_off_[0] = 0;
-  for (std::size_t s = 0; s < nn; ++s) {
-    const std::size_t k = std::size_t(net_node_[s]);
-    int c = 0;
-    for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) c += net_t_[std::size_t(incidence[e] >> 1)] >= 0;
-    net_off_[s + 1] = net_off_[s] + c;
-  }
+  // The nodes' rows (their lengths and starts above): each node's acting bridges in its incidence order
+  // (ascending bridge index).
   net_inc_.resize(std::size_t(net_off_[nn]));
 #pragma omp parallel for schedule(static) if (par_n)
   for (std::size_t s = 0; s < nn; ++s) {

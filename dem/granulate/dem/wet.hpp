@@ -394,6 +394,7 @@ struct WetModel {
   };
   std::vector<int> net_node_, net_slot_, net_bq_, net_off_, net_t_;
   std::vector<std::uint8_t> net_act_;     // per bridge, from bridge_forces' first pass: live with an active damper
+  std::vector<std::size_t> net_blk_;      // damper_network's per-block counts (bridges, nodes, row entries)
   std::vector<NetNode> net_;
   std::vector<Vel6> net_d_, net_d2_;      // the search directions, two buffers (damper_network)
   std::vector<Vel6> net_z_;               // the preconditioned residuals (read for the partners: their own array)
