@@ -140,6 +140,8 @@ void WetModel::damper_network(Particles& p, double dt) {
   if (na == 0) return;
   const bool par_b = na >= kMinParallel, par_n = nn >= kMinParallel;
   net_.resize(nn);
+  net_q_.resize(nn);
+  net_mI_.resize(nn);
   net_d_.resize(nn);
   net_b_.resize(na);
   net_res_.resize(na);
@@ -164,13 +166,14 @@ void WetModel::damper_network(Particles& p, double dt) {
     NetNode& a = net_[s];
     const MemberLoad& L = mload_[k];  // (pass 2: the step's kick from the other forces)
     a.u = Vel6{p.v[k] + L.v, p.w[k] + L.w};
-    a.m = p.m[k];
-    a.I = 1.0 / p.inv_I[k];
+    NetInertia& mi = net_mI_[s];
+    mi.m = p.m[k];
+    mi.I = 1.0 / p.inv_I[k];
     // The preconditioner's blocks m + dt sum_b C_b and I + dt sum_b c_t a_b^2 (1 - n n^T), with each
     // bridge's normal turned towards this node and its arm.
     Sym3 pv, pw;
-    pv.add_diag(a.m);
-    pw.add_diag(a.I);
+    pv.add_diag(mi.m);
+    pw.add_diag(mi.I);
     int o = net_off_[s];
     for (int e = inc_offset[k]; e < inc_offset[k + 1]; ++e) {
       const int code = incidence[e];
@@ -296,13 +299,14 @@ void WetModel::damper_network(Particles& p, double dt) {
       // d = z + beta d_prev; q = A d = M d - dt F_visc,hom(d); d . q.
       std::vector<Vel6>& dc = *cur;
       for (std::size_t s = lo; s < hi; ++s) {
-        NetNode& a = net_[s];
         const Vel6 d = dir(s);
         dc[s] = d;
         Vec3 F, T;
         node_force(s, lo, hi, d, false, dir, F, T);
-        a.q = Vel6{d.v * a.m - F * dt, d.w * a.I - T * dt};
-        dot_a[s] = dot(d.v, a.q.v) + dot(d.w, a.q.w);
+        const NetInertia& mi = net_mI_[s];
+        const Vel6 q{d.v * mi.m - F * dt, d.w * mi.I - T * dt};
+        net_q_[s] = q;
+        dot_a[s] = dot(d.v, q.v) + dot(d.w, q.w);
       }
 #pragma omp barrier
       const double dq = sum_of(dot_a);
@@ -314,8 +318,9 @@ void WetModel::damper_network(Particles& p, double dt) {
         const Vel6& d = dc[s];
         a.u.v += d.v * alpha;
         a.u.w += d.w * alpha;
-        a.r.v -= a.q.v * alpha;
-        a.r.w -= a.q.w * alpha;
+        const Vel6& q = net_q_[s];
+        a.r.v -= q.v * alpha;
+        a.r.w -= q.w * alpha;
         const Vel6 z{pre(a.pv, a.r.v), pre(a.pw, a.r.w)};
         net_z_[s] = z;
         dot_b[s] = dot(a.r.v, z.v) + dot(a.r.w, z.w);

@@ -375,9 +375,13 @@ struct WetModel {
   struct Vel6 {
     Vec3 v, w;  // velocity (m/s) and spin (1/s)
   };
-  struct NetNode {
-    Vel6 u, r, q;                        // solution, residual, A d
+  // A node's state in the update pass (192 B, three cache lines); what the node pass writes (A d) and
+  // reads (mass, inertia) lies in arrays of its own, so that pass does not pull in these lines.
+  struct alignas(64) NetNode {
+    Vel6 u, r;                           // solution, residual
     std::array<double, 6> pv{}, pw{};    // inverse diagonal blocks, translation and rotation (xx yy zz xy xz yz)
+  };
+  struct NetInertia {
     double m = 0, I = 0;                 // mass, moment of inertia
   };
   struct NetBridge {        // one acting bridge
@@ -398,6 +402,8 @@ struct WetModel {
   std::vector<NetNode> net_;
   std::vector<Vel6> net_d_, net_d2_;      // the search directions, two buffers (damper_network)
   std::vector<Vel6> net_z_;               // the preconditioned residuals (read for the partners: their own array)
+  std::vector<Vel6> net_q_;               // A d of the iteration (the node pass), per node
+  std::vector<NetInertia> net_mI_;        // per node
   std::vector<double> net_dot_, net_dot2_;  // the nodes' dot-product terms, two arrays
   std::vector<NetBridge> net_b_;          // the acting bridges, ascending bridge order (net_bq_: their indices)
   std::vector<NetShare> net_res_;         // per acting bridge: its first member's result, for the second (same block)
