@@ -242,7 +242,7 @@ void PairList::build_incidence(std::size_t n) {
 
 bool PairList::needs_rebuild(const std::vector<Vec3>& x) const {
   if (x.size() != x_ref.size()) return true;
-  const double lim = 0.5 * skin - max_growth;
+  const double lim = rebuild_room();
   if (!(lim > 0)) return true;
   const double lim2 = lim * lim;
   bool need = false;

@@ -844,12 +844,12 @@ void System::step() {
   double ta = omp_get_wtime();
   const double h = 0.5 * dt;
   // The drift also tells whether a particle left the domain and whether one moved far enough from the
-  // list's reference for a rebuild (PairList::needs_rebuild's rule, |x - x_ref| > skin/2 - max_growth):
-  // one pass over the positions and one parallel region, not three (a region costs ~5-7 us here,
-  // docs/performance.md "One pass for the drift and the list's check").
+  // list's reference for a rebuild (PairList::needs_rebuild's rule, |x - x_ref| > rebuild_room()): one
+  // pass over the positions and one parallel region fewer (docs/performance.md "The drift and the list's
+  // check in one pass").
   const bool domain = has_domain;
   const bool check = !force_rebuild_ && list.x_ref.size() == n0;
-  const double lim = 0.5 * list.skin - list.max_growth, lim2 = lim * lim;
+  const double lim = list.rebuild_room(), lim2 = lim * lim;
   bool left = false, moved = !(lim > 0);  // (no room left: a rebuild, as needs_rebuild)
   const Vec3* xr = check ? list.x_ref.data() : nullptr;
 #pragma omp parallel for schedule(static) if (parallel) reduction(|| : left, moved)

@@ -1216,7 +1216,7 @@ TEST(WetDem, AFilmBedWithHundredsOfBridgesGivesTheSameBitsOnOneTwoAndThreeThread
   const System d = run(3, most3);
   omp_set_num_threads(saved);
   std::printf("measured: film lattice at 20 ms: %lld bridges at most, %lld formed, %lld ruptured, %zu now, %zu steps\n", most1,
-              a.wet.bridges_formed, a.wet.bridges_ruptured, a.wet.bridges.size(), std::size_t(a.step_count));
+              a.wet.bridges_formed, a.wet.bridges_ruptured, a.wet.live_bridges(), std::size_t(a.step_count));
   EXPECT_GE(most1, 512);  // the parallel paths were taken
   EXPECT_GT(a.wet.bridges_ruptured, 100);
   EXPECT_EQ(most1, most2);

@@ -53,6 +53,9 @@ class PairList {
   /// skin/2: a pair that was not listed (farther apart than r_i + r_j + skin) cannot have come into contact
   /// before that.
   bool needs_rebuild(const std::vector<Vec3>& x) const;
+  /// How far a particle may move from x_ref before the list must be rebuilt: skin/2 less the largest radius
+  /// growth (m; <= 0: rebuild now). The rule of needs_rebuild, also applied by System::step's drift.
+  double rebuild_room() const { return 0.5 * skin - max_growth; }
   /// Renumbers after particle removal or a permutation of the slots (map old -> new, -1 removed); the
   /// list must be rebuilt afterwards.
   void remap(const std::vector<int>& map);
