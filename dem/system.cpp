@@ -921,12 +921,13 @@ void System::droplet_pass(double h, bool commit) {
   // (a droplet's fdv_, fdw_ stay zero: only bulk partners are pushed)
   auto vel = [&](std::size_t o) { return p.v[o] + fdv_[o]; };
   auto spin = [&](std::size_t o) { return p.w[o] + fdw_[o]; };
-  auto first_of = [&](int q) {
-    return std::size_t(std::upper_bound(list.offset.begin(), list.offset.end(), q) - list.offset.begin() - 1);
-  };
+  refresh_pair_first();
   WallTally wt;
   size_wall_cache();
-  for (const std::size_t k : fast_) {
+  // Before the last sub-step only the droplets on the sub-step are evaluated (fine_, in the same ascending
+  // order as fast_, whose coarse droplets wait for the last); the last and the initialization take every one.
+  const std::vector<std::size_t>& todo = commit && sub_ < substeps ? fine_ : fast_;
+  for (const std::size_t k : todo) {
     if (frozen_[k]) continue;
     // A coarse droplet (droplet_bulk_step, its walls out of reach) is evaluated once, at the step's end,
     // over the whole step; commit = false (initialize) evaluates every droplet.
@@ -935,7 +936,7 @@ void System::droplet_pass(double h, bool commit) {
     const double hs = coarse ? dt : h;
     const Vec3 xk = p.x[k];
     const double rk = p.r[k];
-    auto partner = [&](int code) { return code & 1 ? first_of(code >> 1) : std::size_t(list.j[code >> 1]); };
+    auto partner = [&](int code) { return std::size_t(code & 1 ? pair_first_[std::size_t(code >> 1)] : list.j[std::size_t(code >> 1)]); };
     auto overlaps = [&](std::size_t o) {
       const double rs = rk + p.r[o];
       return norm2(xk - pos(o)) < rs * rs;
@@ -1019,6 +1020,15 @@ void System::droplet_pass(double h, bool commit) {
   if (wt.overflow)
     throw InstabilityError("a droplet touches more than " + std::to_string(WallContactList::kCapacity) + " wall features at once at step " +
                            std::to_string(step_count) + ", sub-step " + std::to_string(sub_) + ": the mesh is much finer than the droplets");
+}
+
+void System::refresh_pair_first() {
+  if (first_builds_ == list.builds && pair_first_.size() == list.j.size()) return;
+  pair_first_.resize(list.j.size());
+  const std::size_t n = list.offset.empty() ? 0 : list.offset.size() - 1;
+  for (std::size_t i = 0; i < n; ++i)
+    for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) pair_first_[std::size_t(q)] = int(i);
+  first_builds_ = list.builds;
 }
 
 const std::uint8_t* System::fast_flags() const {
@@ -1130,6 +1140,7 @@ void System::step_multirate() {
     const double lim = 0.5 * skin - list.max_growth, lim2 = lim * lim;
     for (sub_ = 1; sub_ <= N; ++sub_) {
       if (sub_ == 1) {
+        fine_.clear();
         for (const std::size_t k : fast_) {
           coarse_[k] = 0;
           if (frozen_[k]) continue;
@@ -1143,10 +1154,11 @@ void System::step_multirate() {
           p.w[k] += p.t[k] * (hk * p.inv_I[k]);
           ++(coarse_[k] ? droplet_steps_coarse : droplet_steps_fine);
           p.x[k] += p.v[k] * (coarse_[k] ? dt : h);
+          if (!coarse_[k]) fine_.push_back(k);
         }
       } else {
-        for (const std::size_t k : fast_) {
-          if (frozen_[k] || coarse_[k]) continue;
+        for (const std::size_t k : fine_) {
+          if (frozen_[k]) continue;
           p.v[k] += p.f[k] * (hh * p.inv_m[k]);
           p.w[k] += p.t[k] * (hh * p.inv_I[k]);
           p.x[k] += p.v[k] * h;
@@ -1154,8 +1166,9 @@ void System::step_multirate() {
       }
       for (const std::size_t o : imp_touched_) fdx_[o] += fdv_[o] * h;  // pushed partners drift their extra velocity
       set_wall_time(t0 + double(sub_) * h);
+      // (after sub-step 1 only the droplets on the sub-step move: a coarse or frozen one was judged there)
       bool stray = false;
-      for (const std::size_t k : fast_) stray |= norm2(p.x[k] - list.x_ref[k]) > lim2;
+      for (const std::size_t k : sub_ == 1 ? fast_ : fine_) stray |= norm2(p.x[k] - list.x_ref[k]) > lim2;
       if (stray) {  // bulk positions to this sub-step, then a new list
 #pragma omp parallel for schedule(static) if (parallel)
         for (std::size_t i = 0; i < n; ++i)
@@ -1172,7 +1185,7 @@ void System::step_multirate() {
         fdw_[o] += imp_t_[o] * p.inv_I[o];
         imp_f_[o] = imp_t_[o] = Vec3{};
       }
-      for (const std::size_t k : fast_) {
+      for (const std::size_t k : sub_ < N ? fine_ : fast_) {
         if (frozen_[k] || (coarse_[k] && sub_ < N)) continue;
         const double hk = coarse_[k] ? half : hh;
         p.v[k] += p.f[k] * (hk * p.inv_m[k]);

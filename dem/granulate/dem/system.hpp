@@ -312,6 +312,12 @@ class System {
   std::vector<std::size_t> fast_;           // droplet slots, ascending (sub-cycled)
   std::vector<std::uint8_t> frozen_;        // per slot: a droplet that met an API that absorbs it, this bulk step
   std::vector<std::uint8_t> coarse_;        // per slot: a droplet taking the bulk step as one sub-step (droplet_bulk_step)
+  std::vector<std::size_t> fine_;           // this bulk step's droplets on the sub-step (not coarse, not frozen at sub-step 1), ascending
+  /// Each listed pair's first member (list.j holds the second), for the droplets' partners: made from the
+  /// list's offsets when the list was built again (first_builds_), instead of a search per entry and sub-step.
+  std::vector<int> pair_first_;
+  long long first_builds_ = -1;
+  void refresh_pair_first();
   /// Whether droplet k, drifting from its position with velocity v (after the step's leading half kick),
   /// cannot reach a wall over the bulk step: no wall history, and no plane, cylinder or mesh (a query of
   /// its cell, the mesh's turn over the step included) within its reach.
