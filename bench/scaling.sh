@@ -6,17 +6,25 @@
 # (0.2 s x sqrt(s)), so that each bed is in the same state when the impeller has run 0.05 s. Then
 # bench/dem_dry.cpp times STEPS steps with 1 thread and with all threads, in one process per size (its
 # peak resident memory is the process's, two copies of the system included: dem_dry measures on a copy).
+# --shape wide scales the bowl in its radius alone (by f^(1/2)), the bed's depth, the gap between blade tip
+# and wall and the blade tip's speed kept (rpm = 443 x 0.05256 / tip radius), the hub and blades' cross
+# section and the settling as they are: the same flow per particle at every size (the same contacts per
+# particle and the same fastest particle, hence the same list-build rate), so what is left of a rise in
+# the time per particle-step is the engine's (the cube scaling deepens the bed and speeds the tip).
 # Writes OUT/scaling.csv and OUT/scaling.png; last line:
 #   scaling: N1 / N2 / N3 particles: T1 / T2 / T3 ns per particle-step (2 threads), peak memory M1 / M2 / M3 MiB
 #   (K12 / K23 KiB per added particle)
-# usage: bench/scaling.sh [--steps STEPS] [--factors "1 4 16"] [OUT]   (defaults 1000, "1 4 16", bench/out/scaling)
+# usage: bench/scaling.sh [--steps STEPS] [--factors "1 4 16"] [--shape cube|wide] [OUT]
+#   (defaults 1000, "1 4 16", cube, bench/out/scaling)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-steps=1000 factors="1 4 16"
+steps=1000 factors="1 4 16" shape=cube
 while [ $# -gt 0 ]; do
   case $1 in
     --steps) steps=$2; shift 2 ;;
     --factors) factors=$2; shift 2 ;;
+    --shape) shape=$2; shift 2
+      case $shape in cube|wide) ;; *) echo "bench/scaling.sh: --shape is cube or wide, not '$shape'" >&2; exit 2 ;; esac ;;
     -*) echo "bench/scaling.sh: unknown option $1" >&2; exit 2 ;;
     *) break ;;
   esac
@@ -27,11 +35,28 @@ if [ -e "$out" ]; then echo "bench/scaling.sh: $out exists (remove it, or name a
 mkdir -p "$out"
 cp build/bench/granulate_bench_dem "$out/bench_dem"
 for f in $factors; do
-  /usr/bin/python3 - "$f" "$out/scene-$f.yaml" <<'EOF'
+  /usr/bin/python3 - "$f" "$out/scene-$f.yaml" "$shape" <<'EOF'
 import sys, yaml
 f = float(sys.argv[1]); s = f ** (1.0 / 3.0)
 c = yaml.safe_load(open("configs/dry-mix.yaml"))
 g = c["granulator"]
+if sys.argv[3] == "wide":
+    # The radius alone: f^(1/2) the floor's area at the same depth; the blade tip keeps its gap to the
+    # wall and its speed.
+    r0 = g["bowl_radius"]
+    imp = g["impeller"]
+    gap, tip0 = r0 - imp["tip_radius"], imp["tip_radius"]
+    g["bowl_radius"] = r0 * f ** 0.5
+    imp["tip_radius"] = g["bowl_radius"] - gap
+    imp["rpm"] = imp["rpm"] * tip0 / imp["tip_radius"]
+    for ins in c["particles"]["insert"]:
+        ins["count"] = int(round(ins["count"] * f))
+        ins["region"]["cylinder"]["radius"] = g["bowl_radius"] - 0.0005
+        ins["max_attempts"] = 20000
+    c["simulation"]["end_time"] = imp["start_time"] + 0.1
+    c.pop("output", None)
+    yaml.safe_dump(c, open(sys.argv[2], "w"), sort_keys=False)
+    sys.exit(0)
 g["bowl_radius"] *= s
 g["bowl_height"] *= s
 imp = g["impeller"]
@@ -55,9 +80,9 @@ EOF
   "$out/bench_dem" "$out/scene-$f.yaml" "$steps" 1e-5 > "$out/run-$f.txt" 2>&1 || { echo "bench/scaling.sh: factor $f failed: $out/run-$f.txt" >&2; exit 1; }
   echo "factor $f: $((SECONDS - t0)) s: $(grep -E '^(scene|[0-9]+ threads?|speed-up)' "$out/run-$f.txt" | tr '\n' ' ')" >&2
 done
-/usr/bin/python3 - "$out" $factors <<'EOF'
+/usr/bin/python3 - "$out" "$shape" $factors <<'EOF'
 import re, sys
-out, factors = sys.argv[1], sys.argv[2:]
+out, shape, factors = sys.argv[1], sys.argv[2], sys.argv[3:]
 rows = []
 for f in factors:
     txt = open(f"{out}/run-{f}.txt").read()
@@ -82,7 +107,8 @@ try:
     ax[0].set_xscale("log"); ax[0].set_xlabel("particles"); ax[0].set_ylabel("ns per particle-step"); ax[0].set_ylim(bottom=0); ax[0].legend()
     ax[1].plot(ns, [r[5] for r in rows], "o-")
     ax[1].set_xlabel("particles"); ax[1].set_ylabel("peak resident memory, MiB")
-    fig.suptitle("dry granulator scaled at constant Froude number, dt = 1e-5 s")
+    fig.suptitle("dry granulator scaled at constant Froude number, dt = 1e-5 s" if shape == "cube" else
+                 "dry granulator widened (same depth and blade-tip speed), dt = 1e-5 s")
     fig.tight_layout(); fig.savefig(f"{out}/scaling.png", dpi=110)
 except ImportError:
     print("matplotlib missing: no scaling.png")
