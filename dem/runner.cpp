@@ -340,7 +340,9 @@ int run_scene(const RunOptions& opt) {
      << s.timers.neighbor << ", integration " << s.timers.integrate << ", output " << s.timers.output;
   if (s.substeps > 1) tm << ", droplet sub-cycle " << s.timers.droplets;  // (simulation.bulk_steps > 1)
   if (s.droplet_bulk_step)
-    tm << " (droplet steps: " << s.droplet_steps_coarse << " at the bulk step, " << s.droplet_steps_fine << " sub-cycled)";
+    tm << " (droplet steps: " << s.droplet_steps_coarse << " at the bulk step, " << s.droplet_steps_fine << " sub-cycled, "
+       << s.droplet_stray_builds << " list builds in the sub-cycle; " << s.droplet_group_steps << " bulk steps in groups, "
+       << s.droplet_group_fallbacks << " handed back to the serial sub-cycle)";
   log.info(tm.str());
   if (s.wet.enabled) {
     const WetBalance b = s.wet_balance();

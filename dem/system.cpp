@@ -4,6 +4,7 @@
 #include "granulate/dem/thread_parts.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <cmath>
 #include <iterator>
@@ -286,7 +287,8 @@ void System::size_wall_cache() {
 }
 
 template <class Law>
-void System::particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& contacts, WallTally& wt, WallsSkip skip) {
+void System::particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& contacts, WallTally& wt, WallsSkip skip,
+                            const MeshPose* poses) {
   const int np = int(planes.size()), nc = int(cylinders.size());
   const Vec3 xk = p.x[k];
   const double rk = p.r[k];
@@ -301,7 +303,7 @@ void System::particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& cont
       ++wt.skipped;
       continue;
     }
-    const bool refreshed = mw.contacts_cached(np + nc + int(w), xk, rk, p.id[k], cand[w], wl);
+    const bool refreshed = mw.contacts_cached(np + nc + int(w), xk, rk, p.id[k], cand[w], wl, poses ? poses[w] : mw.pose());
     // The record is made at the first pass after a build and renewed when the candidates were refreshed
     // (without a refresh the room only shrinks as the particle moves, so a query stays a query).
     if (ws && (skip == kWallsFresh || refreshed)) {
@@ -339,7 +341,8 @@ void System::particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& cont
     const int wmat = wc.wall < np ? planes[wc.wall].material
                      : wc.wall < np + nc ? cylinders[wc.wall - np].material
                                          : meshes[wc.wall - np - nc].material;
-    const Vec3 wwall = wc.wall >= np + nc ? meshes[wc.wall - np - nc].angular_velocity() : Vec3{};
+    const int wm = wc.wall - np - nc;
+    const Vec3 wwall = wm >= 0 ? (poses ? meshes[std::size_t(wm)].axis * poses[wm].omega : meshes[std::size_t(wm)].angular_velocity()) : Vec3{};
     const PairParams pp = pairs.get(p.mat[k], wmat);
     const Vec3 arm = wc.point - xk;
     const Vec3 vrel = p.v[k] + cross(p.w[k], arm) - wc.wall_velocity;
@@ -912,114 +915,124 @@ void System::droplet_pass_dispatch(double h, bool commit) {
 
 template <class Law>
 void System::droplet_pass(double h, bool commit) {
-  // The droplets' forces at sub-step sub_: a droplet at its own p.x, a bulk partner on its drift,
-  // p.x + p.v (sub_ - anchor_sub_) h plus what the droplets' pushes moved it (fdx_, velocity fdv_), the walls
-  // at this sub-step's time. Serial, in ascending droplet slot: the partners' impulse sums do not depend on the
-  // thread count. commit = false (initialize): forces only, nothing booked.
-  const double lag = double(sub_ - anchor_sub_) * h;
-  auto pos = [&](std::size_t o) { return no_pair_[o] ? p.x[o] : p.x[o] + p.v[o] * lag + fdx_[o]; };
-  // (a droplet's fdv_, fdw_ stay zero: only bulk partners are pushed)
-  auto vel = [&](std::size_t o) { return p.v[o] + fdv_[o]; };
-  auto spin = [&](std::size_t o) { return p.w[o] + fdw_[o]; };
+  // The droplets' forces at sub-step sub_ (droplet_one), serial, in ascending droplet slot: the partners'
+  // impulse sums do not depend on the thread count. commit = false (initialize): forces only, nothing booked.
   refresh_pair_first();
   WallTally wt;
   size_wall_cache();
   // Before the last sub-step only the droplets on the sub-step are evaluated (fine_, in the same ascending
   // order as fast_, whose coarse droplets wait for the last); the last and the initialization take every one.
   const std::vector<std::size_t>& todo = commit && sub_ < substeps ? fine_ : fast_;
+  double max_ov = fast_max_ov_;
   for (const std::size_t k : todo) {
     if (frozen_[k]) continue;
-    // A coarse droplet (droplet_bulk_step, its walls out of reach) is evaluated once, at the step's end,
-    // over the whole step; commit = false (initialize) evaluates every droplet.
-    const bool coarse = commit && coarse_[k];
-    if (coarse && sub_ < substeps) continue;
-    const double hs = coarse ? dt : h;
-    const Vec3 xk = p.x[k];
-    const double rk = p.r[k];
-    auto partner = [&](int code) { return std::size_t(code & 1 ? pair_first_[std::size_t(code >> 1)] : list.j[std::size_t(code >> 1)]); };
-    auto overlaps = [&](std::size_t o) {
-      const double rs = rk + p.r[o];
-      return norm2(xk - pos(o)) < rs * rs;
-    };
-    // First contact with an API that takes the droplet: it stops there and the transfer at the end of the
-    // bulk step absorbs it, as the reference step absorbs it at its first step in contact (its momentum
-    // goes to the API with its liquid; no contact force acts).
-    bool freeze = false;
-    if (commit && wet.enabled)
-      for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1] && !freeze; ++e) {
-        const std::size_t o = partner(list.incidence[e]);
-        freeze = wet.kind(p.mat[o]) == Kind::Api && overlaps(o) && wet.absorption(p, o, k).mass > 0;
-      }
-    if (freeze) {
-      frozen_[k] = 1;
-      for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) {
-        const int code = list.incidence[e], q = code >> 1;
-        const std::size_t o = partner(code);
-        if (overlaps(o)) {
-          if (!list.active[q]) {
-            list.active[q] = 1;
-            const std::size_t a = std::min(o, k), b = std::max(o, k);
-            fast_events_.push_back(ContactEvent{int(a), int(b), p.id[a], p.id[b], -dot(vel(a) - vel(b), normalized(pos(a) - pos(b)))});
-          }
-          list.res[q] = PairList::PairResult{};
-        } else {
-          list.end_contact(q);
-        }
-      }
-      p.f[k] = gravity * p.m[k];
-      p.t[k] = Vec3{};
-      continue;
-    }
-    Vec3 F = gravity * p.m[k], T{};
-    int contacts = 0;
-    for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) {
-      const int code = list.incidence[e], q = code >> 1;
-      const std::size_t o = partner(code);
-      const std::size_t a = code & 1 ? o : k, b = code & 1 ? k : o;  // the list's orientation (a < b)
-      const Vec3 d = pos(a) - pos(b);
-      const double rs = p.r[a] + p.r[b], dist2 = norm2(d);
-      if (dist2 >= rs * rs) {
-        list.end_contact(q);
-        continue;
-      }
-      const double dist = std::sqrt(dist2);
-      const Vec3 nrm = d / dist;
-      const double delta = rs - dist;
-      fast_max_ov_ = std::max(fast_max_ov_, delta / std::min(p.r[a], p.r[b]));
-      Vec3 fa, ta, tb, vrel;
-      pair_contact<Law>(pairs.get(p.mat[a], p.mat[b]), nrm, delta, p.r[a], p.r[b], p.m[a], p.m[b], vel(a), spin(a), vel(b), spin(b),
-                        p.inv_I[a], p.inv_I[b], hs, list.xi[q], fa, ta, tb, vrel);
-      // The pair's reaction reaches the partner as an impulse after this pass (step_multirate), not through
-      // the gather (which adds these zeros).
-      list.res[q] = PairList::PairResult{};
-      if (!list.active[q]) {
-        list.active[q] = 1;
-        if (commit) fast_events_.push_back(ContactEvent{int(a), int(b), p.id[a], p.id[b], -dot(vrel, nrm)});
-      }
-      ++contacts;
-      const Vec3 fk = a == k ? fa : -fa, tk = a == k ? ta : tb, to = a == k ? tb : ta;
-      F += fk;
-      T += tk;
-      if (commit) {
-        if (!imp_flag_[o]) {
-          imp_flag_[o] = 1;
-          imp_touched_.push_back(o);
-        }
-        imp_f_[o] -= fk * hs;
-        imp_t_[o] += to * hs;
-      }
-    }
-    if (!coarse) particle_walls<Law>(k, h, F, T, contacts, wt, kWallsQuery);  // (a coarse droplet's walls are out of reach)
-    p.f[k] = F;
-    p.t[k] = T;
-    p.contacts[k] = contacts;
+    droplet_one<Law>(k, h, commit, sub_, anchor_sub_, nullptr, fast_events_, imp_touched_, wt, max_ov);
   }
-  fast_max_ov_ = std::max(fast_max_ov_, wt.max_ov);
+  fast_max_ov_ = std::max(max_ov, wt.max_ov);
   fast_pw_ = wt.pw;
   slot_overflows_ += wt.slot_over;
   if (wt.overflow)
     throw InstabilityError("a droplet touches more than " + std::to_string(WallContactList::kCapacity) + " wall features at once at step " +
                            std::to_string(step_count) + ", sub-step " + std::to_string(sub_) + ": the mesh is much finer than the droplets");
+}
+
+template <class Law>
+void System::droplet_one(std::size_t k, double h, bool commit, int sub, int anchor, const MeshPose* poses, std::vector<ContactEvent>& events,
+                         std::vector<std::size_t>& touched, WallTally& wt, double& max_ov) {
+  // Droplet k's forces at sub-step sub: the droplet at its own p.x, a bulk partner on its drift,
+  // p.x + p.v (sub - anchor) h plus what the droplets' pushes moved it (fdx_, velocity fdv_), the walls at
+  // this sub-step's time (poses, or the meshes' own). It writes the droplet's own state, its pairs' entries
+  // and, with commit, its reaction impulses into its partners' imp_f_, imp_t_ (a partner it is the first to
+  // touch in this bulk step goes to `touched`) and the contacts that begin to `events`.
+  const double lag = double(sub - anchor) * h;
+  auto pos = [&](std::size_t o) { return no_pair_[o] ? p.x[o] : p.x[o] + p.v[o] * lag + fdx_[o]; };
+  // (a droplet's fdv_, fdw_ stay zero: only bulk partners are pushed)
+  auto vel = [&](std::size_t o) { return p.v[o] + fdv_[o]; };
+  auto spin = [&](std::size_t o) { return p.w[o] + fdw_[o]; };
+  // A coarse droplet (droplet_bulk_step, its walls out of reach) is evaluated once, at the step's end,
+  // over the whole step; commit = false (initialize) evaluates every droplet.
+  const bool coarse = commit && coarse_[k];
+  if (coarse && sub < substeps) return;
+  const double hs = coarse ? dt : h;
+  const Vec3 xk = p.x[k];
+  const double rk = p.r[k];
+  auto partner = [&](int code) { return std::size_t(code & 1 ? pair_first_[std::size_t(code >> 1)] : list.j[std::size_t(code >> 1)]); };
+  auto overlaps = [&](std::size_t o) {
+    const double rs = rk + p.r[o];
+    return norm2(xk - pos(o)) < rs * rs;
+  };
+  // First contact with an API that takes the droplet: it stops there and the transfer at the end of the
+  // bulk step absorbs it, as the reference step absorbs it at its first step in contact (its momentum
+  // goes to the API with its liquid; no contact force acts).
+  bool freeze = false;
+  if (commit && wet.enabled)
+    for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1] && !freeze; ++e) {
+      const std::size_t o = partner(list.incidence[e]);
+      freeze = wet.kind(p.mat[o]) == Kind::Api && overlaps(o) && wet.absorption(p, o, k).mass > 0;
+    }
+  if (freeze) {
+    frozen_[k] = 1;
+    for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) {
+      const int code = list.incidence[e], q = code >> 1;
+      const std::size_t o = partner(code);
+      if (overlaps(o)) {
+        if (!list.active[q]) {
+          list.active[q] = 1;
+          const std::size_t a = std::min(o, k), b = std::max(o, k);
+          events.push_back(ContactEvent{int(a), int(b), p.id[a], p.id[b], -dot(vel(a) - vel(b), normalized(pos(a) - pos(b)))});
+        }
+        list.res[q] = PairList::PairResult{};
+      } else {
+        list.end_contact(q);
+      }
+    }
+    p.f[k] = gravity * p.m[k];
+    p.t[k] = Vec3{};
+    return;
+  }
+  Vec3 F = gravity * p.m[k], T{};
+  int contacts = 0;
+  for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) {
+    const int code = list.incidence[e], q = code >> 1;
+    const std::size_t o = partner(code);
+    const std::size_t a = code & 1 ? o : k, b = code & 1 ? k : o;  // the list's orientation (a < b)
+    const Vec3 d = pos(a) - pos(b);
+    const double rs = p.r[a] + p.r[b], dist2 = norm2(d);
+    if (dist2 >= rs * rs) {
+      list.end_contact(q);
+      continue;
+    }
+    const double dist = std::sqrt(dist2);
+    const Vec3 nrm = d / dist;
+    const double delta = rs - dist;
+    max_ov = std::max(max_ov, delta / std::min(p.r[a], p.r[b]));
+    Vec3 fa, ta, tb, vrel;
+    pair_contact<Law>(pairs.get(p.mat[a], p.mat[b]), nrm, delta, p.r[a], p.r[b], p.m[a], p.m[b], vel(a), spin(a), vel(b), spin(b),
+                      p.inv_I[a], p.inv_I[b], hs, list.xi[q], fa, ta, tb, vrel);
+    // The pair's reaction reaches the partner as an impulse after this pass (step_multirate), not through
+    // the gather (which adds these zeros).
+    list.res[q] = PairList::PairResult{};
+    if (!list.active[q]) {
+      list.active[q] = 1;
+      if (commit) events.push_back(ContactEvent{int(a), int(b), p.id[a], p.id[b], -dot(vrel, nrm)});
+    }
+    ++contacts;
+    const Vec3 fk = a == k ? fa : -fa, tk = a == k ? ta : tb, to = a == k ? tb : ta;
+    F += fk;
+    T += tk;
+    if (commit) {
+      if (!imp_flag_[o]) {
+        imp_flag_[o] = 1;
+        touched.push_back(o);
+      }
+      imp_f_[o] -= fk * hs;
+      imp_t_[o] += to * hs;
+    }
+  }
+  if (!coarse) particle_walls<Law>(k, h, F, T, contacts, wt, kWallsQuery, poses);  // (a coarse droplet's walls are out of reach)
+  p.f[k] = F;
+  p.t[k] = T;
+  p.contacts[k] = contacts;
 }
 
 void System::refresh_pair_first() {
@@ -1029,6 +1042,306 @@ void System::refresh_pair_first() {
   for (std::size_t i = 0; i < n; ++i)
     for (int q = list.offset[i]; q < list.offset[i + 1]; ++q) pair_first_[std::size_t(q)] = int(i);
   first_builds_ = list.builds;
+}
+
+void System::droplet_open(std::size_t k, double h) {
+  // The mode is judged on the velocity after the leading half kick; a droplet's first step (p.kick 0) is
+  // judged with the bulk step's kick, the one it takes if its walls are out of reach.
+  const bool kicked = p.kick[k] > 0;
+  const double judged = kicked ? p.kick[k] : dt;
+  coarse_[k] = droplet_bulk_step && droplet_walls_out_of_reach(k, p.v[k] + p.f[k] * (0.5 * judged * p.inv_m[k]));
+  const double hk = 0.5 * (kicked ? p.kick[k] : coarse_[k] ? dt : h);
+  p.v[k] += p.f[k] * (hk * p.inv_m[k]);
+  p.w[k] += p.t[k] * (hk * p.inv_I[k]);
+  p.x[k] += p.v[k] * (coarse_[k] ? dt : h);
+}
+
+void System::droplet_close(std::size_t k, int sub, double h) {
+  if (frozen_[k] || (coarse_[k] && sub < substeps)) return;
+  const double hk = 0.5 * (coarse_[k] ? dt : h);
+  p.v[k] += p.f[k] * (hk * p.inv_m[k]);
+  p.w[k] += p.t[k] * (hk * p.inv_I[k]);
+  p.kick[k] = coarse_[k] ? dt : h;
+}
+
+void System::droplet_groups() {
+  // Union-find over the droplets of fast_ (by their place in it): two droplets listed with the same bulk
+  // partner are in one group. Each group's root is its first droplet, so the groups come numbered by their
+  // first droplet and each lists its droplets in ascending slot.
+  const std::size_t nf = fast_.size();
+  uf_.resize(nf);
+  for (std::size_t i = 0; i < nf; ++i) uf_[i] = int(i);
+  if (owner_.size() != p.size()) owner_.assign(p.size(), -1);
+  auto find = [&](int a) {
+    while (uf_[std::size_t(a)] != a) {
+      uf_[std::size_t(a)] = uf_[std::size_t(uf_[std::size_t(a)])];
+      a = uf_[std::size_t(a)];
+    }
+    return a;
+  };
+  auto partner = [&](int code) { return std::size_t(code & 1 ? pair_first_[std::size_t(code >> 1)] : list.j[std::size_t(code >> 1)]); };
+  for (std::size_t i = 0; i < nf; ++i) {
+    const std::size_t k = fast_[i];
+    for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) {
+      const std::size_t o = partner(list.incidence[e]);
+      if (owner_[o] < 0) {
+        owner_[o] = int(i);
+      } else {
+        const int a = find(int(i)), b = find(owner_[o]);
+        if (a != b) uf_[std::size_t(std::max(a, b))] = std::min(a, b);
+      }
+    }
+  }
+  for (std::size_t i = 0; i < nf; ++i) {
+    const std::size_t k = fast_[i];
+    for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) owner_[partner(list.incidence[e])] = -1;
+  }
+  // gcount_[root]: the group's size, then its first place in group_k_.
+  gcount_.assign(nf, 0);
+  for (std::size_t i = 0; i < nf; ++i) {
+    uf_[i] = find(int(i));
+    ++gcount_[std::size_t(uf_[i])];
+  }
+  group_off_.clear();
+  int at = 0;
+  for (std::size_t i = 0; i < nf; ++i)
+    if (uf_[i] == int(i)) {
+      group_off_.push_back(at);
+      const int c = gcount_[i];
+      gcount_[i] = at;
+      at += c;
+    }
+  group_off_.push_back(at);
+  group_k_.resize(nf);
+  for (std::size_t i = 0; i < nf; ++i) group_k_[std::size_t(gcount_[std::size_t(uf_[i])]++)] = fast_[i];
+}
+
+void System::DropletBook::clear() {
+  events.clear();
+  keys.clear();
+  touched.clear();
+  wt = wt_last = WallTally{};
+  max_ov = 0;
+  coarse = fine_steps = done = 0;
+  sp.clear();
+  hw.clear();
+  hf.clear();
+  hx.clear();
+  hfc.clear();
+  htq.clear();
+  q.clear();
+  xi.clear();
+  act.clear();
+  res.clear();
+}
+
+void System::save_group(std::size_t g, DropletBook& b) {
+  const std::size_t S = WallHistory::kSlots;
+  for (int u = group_off_[g]; u < group_off_[g + 1]; ++u) {
+    const std::size_t k = group_k_[std::size_t(u)];
+    b.sp.push_back(DropletBook::Saved{k, p.x[k], p.v[k], p.w[k], p.f[k], p.t[k], p.kick[k], p.contacts[k]});
+    for (std::size_t s = k * S; s < (k + 1) * S; ++s) {
+      b.hw.push_back(wall_hist.wall[s]);
+      b.hf.push_back(wall_hist.feature[s]);
+      b.hx.push_back(wall_hist.xi[s]);
+      b.hfc.push_back(wall_hist.force[s]);
+      b.htq.push_back(wall_hist.torque[s]);
+    }
+    for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) {
+      const int q = list.incidence[e] >> 1;
+      b.q.push_back(q);
+      b.xi.push_back(list.xi[std::size_t(q)]);
+      b.act.push_back(list.active[std::size_t(q)]);
+      b.res.push_back(list.res[std::size_t(q)]);
+    }
+  }
+}
+
+void System::restore_droplets() {
+  const std::size_t S = WallHistory::kSlots;
+  for (DropletBook& b : books_) {
+    for (std::size_t i = 0; i < b.sp.size(); ++i) {
+      const DropletBook::Saved& d = b.sp[i];
+      const std::size_t k = d.k;
+      p.x[k] = d.x;
+      p.v[k] = d.v;
+      p.w[k] = d.w;
+      p.f[k] = d.f;
+      p.t[k] = d.t;
+      p.kick[k] = d.kick;
+      p.contacts[k] = d.contacts;
+      frozen_[k] = 0;
+      coarse_[k] = 0;
+      for (std::size_t s = 0; s < S; ++s) {
+        wall_hist.wall[k * S + s] = b.hw[i * S + s];
+        wall_hist.feature[k * S + s] = b.hf[i * S + s];
+        wall_hist.xi[k * S + s] = b.hx[i * S + s];
+        wall_hist.force[k * S + s] = b.hfc[i * S + s];
+        wall_hist.torque[k * S + s] = b.htq[i * S + s];
+      }
+    }
+    for (std::size_t u = 0; u < b.q.size(); ++u) {
+      const std::size_t q = std::size_t(b.q[u]);
+      list.xi[q] = b.xi[u];
+      list.active[q] = b.act[u];
+      list.res[q] = b.res[u];
+    }
+    for (const std::size_t o : b.touched) {
+      fdx_[o] = fdv_[o] = fdw_[o] = imp_f_[o] = imp_t_[o] = Vec3{};
+      imp_flag_[o] = 0;
+    }
+  }
+}
+
+template <class Law>
+bool System::droplet_group_cycle(std::size_t g, DropletBook& b) {
+  // Group g's N sub-steps, as the serial sub-cycle (step_multirate) takes them, restricted to its droplets
+  // and their partners. false: a droplet strayed past the skin (the serial sub-cycle rebuilds the list
+  // there, which moves every group's bulk positions: the step is taken again serially).
+  const int N = substeps;
+  const double h = dt / N, hh = 0.5 * h;
+  const double lim = 0.5 * skin - list.max_growth, lim2 = lim * lim;
+  const std::size_t* k0 = group_k_.data() + group_off_[g];
+  const std::size_t* k1 = group_k_.data() + group_off_[g + 1];
+  const std::size_t nm = meshes.size();
+  save_group(g, b);
+  b.fine.clear();
+  const std::size_t t_first = b.touched.size();  // this group's partners: b.touched[t_first ..]
+  for (int sub = 1; sub <= N; ++sub) {
+    if (sub == 1) {
+      for (const std::size_t* it = k0; it != k1; ++it) {
+        const std::size_t k = *it;
+        coarse_[k] = 0;
+        if (frozen_[k]) continue;
+        droplet_open(k, h);
+        ++(coarse_[k] ? b.coarse : b.fine_steps);
+        if (!coarse_[k]) b.fine.push_back(k);
+      }
+    } else {
+      for (const std::size_t k : b.fine) {
+        if (frozen_[k]) continue;
+        p.v[k] += p.f[k] * (hh * p.inv_m[k]);
+        p.w[k] += p.t[k] * (hh * p.inv_I[k]);
+        p.x[k] += p.v[k] * h;
+      }
+    }
+    for (std::size_t u = t_first; u < b.touched.size(); ++u) {
+      const std::size_t o = b.touched[u];
+      fdx_[o] += fdv_[o] * h;
+    }
+    bool stray = false;
+    if (sub == 1)
+      for (const std::size_t* it = k0; it != k1; ++it) stray |= norm2(p.x[*it] - list.x_ref[*it]) > lim2;
+    else
+      for (const std::size_t k : b.fine) stray |= norm2(p.x[k] - list.x_ref[k]) > lim2;
+    if (stray) return false;
+    const MeshPose* ps = nm ? poses_.data() + std::size_t(sub) * nm : nullptr;
+    WallTally& wt = sub < N ? b.wt : b.wt_last;
+    auto eval = [&](std::size_t k) {
+      if (frozen_[k]) return;
+      const std::size_t e0 = b.events.size();
+      droplet_one<Law>(k, h, true, sub, 0, ps, b.events, b.touched, wt, b.max_ov);
+      for (std::size_t e = e0; e < b.events.size(); ++e) b.keys.push_back(std::uint64_t(sub) << 32 | std::uint64_t(k));
+    };
+    if (sub < N)
+      for (const std::size_t k : b.fine) eval(k);
+    else
+      for (const std::size_t* it = k0; it != k1; ++it) eval(*it);
+    for (std::size_t u = t_first; u < b.touched.size(); ++u) {
+      const std::size_t o = b.touched[u];
+      fdv_[o] += imp_f_[o] * p.inv_m[o];
+      fdw_[o] += imp_t_[o] * p.inv_I[o];
+      imp_f_[o] = imp_t_[o] = Vec3{};
+    }
+    if (sub < N)
+      for (const std::size_t k : b.fine) droplet_close(k, sub, h);
+    else
+      for (const std::size_t* it = k0; it != k1; ++it) droplet_close(*it, sub, h);
+  }
+  return true;
+}
+
+template <class Law>
+bool System::droplet_cycle_groups(double t0) {
+  // The sub-cycle of step_multirate by groups (droplet_groups) on the team; false (the state as it was):
+  // the caller takes the serial sub-cycle.
+  const int N = substeps;
+  const double h = dt / N;
+  refresh_pair_first();
+  size_wall_cache();
+  if (group_builds_ != list.builds || group_nf_ != fast_.size()) {  // (the groups follow the list)
+    droplet_groups();
+    group_builds_ = list.builds;
+    group_nf_ = fast_.size();
+  }
+  const std::size_t ng = group_off_.size() - 1;
+  if (ng < 2 && !verify.droplet_groups_always) return false;
+  const std::size_t nm = meshes.size();
+  poses_.resize(std::size_t(N + 1) * nm);
+  for (int s = 0; s <= N; ++s)  // (the serial sub-cycle's set_wall_time(t0 + s h), to the bit)
+    for (std::size_t w = 0; w < nm; ++w) poses_[std::size_t(s) * nm + w] = meshes[w].pose_at(t0 + double(s) * h);
+  const int team = omp_get_max_threads();
+  if (books_.size() < std::size_t(team)) books_.resize(std::size_t(team));
+  for (DropletBook& b : books_) b.clear();
+  // group_w_[g]: the estimated work of groups 0 .. g - 1 (ng + 1 entries).
+  group_w_.resize(ng + 1);
+  group_w_[0] = 0;
+  for (std::size_t g = 0; g < ng; ++g) {
+    double w = 0;
+    for (int u = group_off_[g]; u < group_off_[g + 1]; ++u) {
+      const std::size_t k = group_k_[std::size_t(u)];
+      w += p.kick[k] > 0 && p.kick[k] < dt ? double(N) : 1.0;
+    }
+    group_w_[g + 1] = group_w_[g] + w;
+  }
+  std::atomic<bool> failed{false};
+#pragma omp parallel num_threads(team)
+  {
+    const std::size_t id = std::size_t(omp_get_thread_num()), nt = std::size_t(omp_get_num_threads());
+    DropletBook& b = books_[id];
+    // Groups in any order on any thread give the same bits: each writes only its droplets, their pairs and
+    // its partners. Each thread takes a contiguous run of the groups (numbered by their first droplet, so a
+    // compact run of slots, mostly in its core's cache from the bulk passes) with an equal share of the
+    // estimated work: a droplet sub-cycled in the last step (its last kick shorter than the bulk step)
+    // weighs N, one at the bulk step 1 (group_w_: the groups' cumulative weights).
+    const std::size_t g_lo = std::size_t(std::lower_bound(group_w_.begin(), group_w_.end(), group_w_.back() * double(id) / double(nt)) - group_w_.begin());
+    const std::size_t g_hi = id + 1 == nt ? ng : std::size_t(std::lower_bound(group_w_.begin(), group_w_.end(), group_w_.back() * double(id + 1) / double(nt)) - group_w_.begin());
+    for (std::size_t g = g_lo; g < g_hi; ++g)
+      if (!failed.load(std::memory_order_relaxed)) {
+        if (droplet_group_cycle<Law>(g, b)) ++b.done;
+        else failed.store(true, std::memory_order_relaxed);
+      }
+  }
+  bool overflow = false;
+  for (const DropletBook& b : books_) overflow = overflow || b.wt.overflow || b.wt_last.overflow;
+  if (failed.load() || overflow) {  // (the serial sub-cycle stops on the overflow with its message)
+    for (const DropletBook& b : books_) droplet_groups_undone += b.done;
+    restore_droplets();
+    return false;
+  }
+  // The contacts that began, in the serial order (sub-step, then droplet slot; a droplet's own in order).
+  ev_all_.clear();
+  ev_order_.clear();
+  for (const DropletBook& b : books_)
+    for (std::size_t e = 0; e < b.events.size(); ++e) {
+      ev_order_.emplace_back(b.keys[e], ev_all_.size());
+      ev_all_.push_back(b.events[e]);
+    }
+  std::stable_sort(ev_order_.begin(), ev_order_.end(), [](const auto& a, const auto& c) { return a.first < c.first; });
+  for (const auto& e : ev_order_) fast_events_.push_back(ev_all_[e.second]);
+  long long pw = 0;
+  for (const DropletBook& b : books_) {
+    imp_touched_.insert(imp_touched_.end(), b.touched.begin(), b.touched.end());
+    droplet_steps_coarse += b.coarse;
+    droplet_steps_fine += b.fine_steps;
+    fast_max_ov_ = std::max({fast_max_ov_, b.max_ov, b.wt.max_ov, b.wt_last.max_ov});
+    pw += b.wt_last.pw;
+    slot_overflows_ += b.wt.slot_over + b.wt_last.slot_over;
+  }
+  fast_pw_ = pw;
+  sub_ = N + 1;
+  set_wall_time(t0 + double(N) * h);  // (where the serial sub-cycle leaves the meshes)
+  return true;
 }
 
 const std::uint8_t* System::fast_flags() const {
@@ -1136,7 +1449,12 @@ void System::step_multirate() {
   // 3. The droplets' sub-cycle: N velocity-Verlet steps of h; with droplet_bulk_step, one step of dt for
   // a droplet whose walls are out of its reach (coarse_). A droplet's leading half kick takes the width of
   // its last trailing one (p.kick; h before its first), so that momentum stays exact when it changes mode.
-  if (!fast_.empty()) {
+  // With a team of threads the droplets take their sub-cycle in independent groups (the same bits; a stray
+  // or a wall list's overflow sends the step back here, rolled back).
+  const bool groups = !fast_.empty() && verify.droplet_groups && (verify.droplet_groups_always || (parallel && omp_get_max_threads() > 1));
+  const bool grouped = groups && (model == NormalModel::Hertz ? droplet_cycle_groups<HertzMindlin>(t0) : droplet_cycle_groups<LinearSpringDashpot>(t0));
+  if (groups) ++(grouped ? droplet_group_steps : droplet_group_fallbacks);
+  if (!fast_.empty() && !grouped) {
     const double lim = 0.5 * skin - list.max_growth, lim2 = lim * lim;
     for (sub_ = 1; sub_ <= N; ++sub_) {
       if (sub_ == 1) {
@@ -1144,16 +1462,8 @@ void System::step_multirate() {
         for (const std::size_t k : fast_) {
           coarse_[k] = 0;
           if (frozen_[k]) continue;
-          // The mode is judged on the velocity after the leading half kick; a droplet's first step
-          // (p.kick 0) is judged with the bulk step's kick, the one it takes if its walls are out of reach.
-          const bool kicked = p.kick[k] > 0;
-          const double judged = kicked ? p.kick[k] : dt;
-          coarse_[k] = droplet_bulk_step && droplet_walls_out_of_reach(k, p.v[k] + p.f[k] * (0.5 * judged * p.inv_m[k]));
-          const double hk = 0.5 * (kicked ? p.kick[k] : coarse_[k] ? dt : h);
-          p.v[k] += p.f[k] * (hk * p.inv_m[k]);
-          p.w[k] += p.t[k] * (hk * p.inv_I[k]);
+          droplet_open(k, h);
           ++(coarse_[k] ? droplet_steps_coarse : droplet_steps_fine);
-          p.x[k] += p.v[k] * (coarse_[k] ? dt : h);
           if (!coarse_[k]) fine_.push_back(k);
         }
       } else {
@@ -1176,6 +1486,7 @@ void System::step_multirate() {
         apply_pushes();
         anchor_sub_ = sub_;
         build_list();
+        ++droplet_stray_builds;
       }
       droplet_pass_dispatch(h, true);
       // The partners' reaction: this sub-step's impulse on each, in full (a partner is 12x a droplet's mass
@@ -1185,13 +1496,7 @@ void System::step_multirate() {
         fdw_[o] += imp_t_[o] * p.inv_I[o];
         imp_f_[o] = imp_t_[o] = Vec3{};
       }
-      for (const std::size_t k : sub_ < N ? fine_ : fast_) {
-        if (frozen_[k] || (coarse_[k] && sub_ < N)) continue;
-        const double hk = coarse_[k] ? half : hh;
-        p.v[k] += p.f[k] * (hk * p.inv_m[k]);
-        p.w[k] += p.t[k] * (hk * p.inv_I[k]);
-        p.kick[k] = coarse_[k] ? dt : h;
-      }
+      for (const std::size_t k : sub_ < N ? fine_ : fast_) droplet_close(k, sub_, h);
     }
   }
   // 4. The bulk's drift to the step's end, with what the droplets' pushes added to their partners.

@@ -85,20 +85,22 @@ void MeshWall::prepare(double r_max) {
   set_time(0);
 }
 
-void MeshWall::set_time(double t) {
-  if (!rotating) return;
+MeshPose MeshWall::pose_at(double t) const {
+  if (!rotating) return pose_;  // (a fixed mesh keeps the identity pose)
   const double since = speed_since >= start_time ? speed_since : start_time;
   const double run = t > since ? t - since : 0.0;
-  angle_ = (speed_since >= start_time ? speed_angle0 : 0.0) + omega * run;
-  omega_now_ = t > start_time ? omega : 0.0;
-  c_ = std::cos(angle_);
-  s_ = std::sin(angle_);
+  MeshPose ps;
+  ps.angle = (speed_since >= start_time ? speed_angle0 : 0.0) + omega * run;
+  ps.omega = t > start_time ? omega : 0.0;
+  ps.c = std::cos(ps.angle);
+  ps.s = std::sin(ps.angle);
+  return ps;
 }
 
 void MeshWall::set_speed(double new_omega, double t) {
   if (t > start_time) {
     set_time(t);
-    speed_angle0 = angle_;
+    speed_angle0 = pose_.angle;
     speed_since = t;
   }
   omega = new_omega;
@@ -118,24 +120,24 @@ long MeshWall::cell_of(const Vec3& p) const {
   return (long(fz) * ny_ + long(fy)) * nx_ + long(fx);
 }
 
-void MeshWall::scan_cell(int wall, const Vec3& p, double r, WallContactList& out) const {
+void MeshWall::scan_cell(int wall, const Vec3& p, double r, WallContactList& out, const MeshPose& ps) const {
   const long c = cell_of(p);
   if (c < 0) return;
-  narrow_phase(wall, p, r, cell_tris_.data() + cell_start_[c], cell_start_[c + 1] - cell_start_[c], out);
+  narrow_phase(wall, p, r, cell_tris_.data() + cell_start_[c], cell_start_[c + 1] - cell_start_[c], out, ps);
 }
 
-void MeshWall::contacts(int wall, const Vec3& x, double r, WallContactList& out) const { scan_cell(wall, to_body(x), r, out); }
+void MeshWall::contacts(int wall, const Vec3& x, double r, WallContactList& out) const { scan_cell(wall, to_body(x), r, out, pose_); }
 
-bool MeshWall::contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& e,
-                               WallContactList& out) const {
+bool MeshWall::contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& e, WallContactList& out,
+                               const MeshPose& ps) const {
   const double skin = candidate_skin;
   // The refresh radius r + skin must stay inside what the grid lists (pad_); otherwise, or with the cache
   // off, scan the cell.
   if (!(skin > 0) || !(r + skin < pad_ * (1 - 1e-9))) {
-    contacts(wall, x, r, out);
+    scan_cell(wall, to_body(x, ps), r, out, ps);
     return false;
   }
-  const Vec3 p = to_body(x);
+  const Vec3 p = to_body(x, ps);
   bool valid = e.id == id && e.gen == gen_;
   if (valid) {
     // Every triangle the sphere can touch is held while |p - ref| + r <= clear (the distance from ref of
@@ -181,8 +183,8 @@ bool MeshWall::contacts_cached(int wall, const Vec3& x, double r, std::int64_t i
     }
     e.clear = std::sqrt(clear2);
   }
-  if (e.n == MeshCandidates::kOverflow) scan_cell(wall, p, r, out);
-  else if (e.n > 0) narrow_phase(wall, p, r, e.tri, e.n, out);
+  if (e.n == MeshCandidates::kOverflow) scan_cell(wall, p, r, out, ps);
+  else if (e.n > 0) narrow_phase(wall, p, r, e.tri, e.n, out, ps);
   return !valid;
 }
 
@@ -196,7 +198,7 @@ double MeshWall::skip_allowance(const MeshCandidates& e, const Vec3& x, double r
   return rho > 0 ? slack / rho : std::numeric_limits<double>::infinity();
 }
 
-void MeshWall::narrow_phase(int wall, const Vec3& p, double r, const int* tris, int count, WallContactList& out) const {
+void MeshWall::narrow_phase(int wall, const Vec3& p, double r, const int* tris, int count, WallContactList& out, const MeshPose& ps) const {
   // Narrow phase: closest feature of every nearby triangle.
   struct Hit {
     std::int64_t key;
@@ -253,9 +255,9 @@ void MeshWall::narrow_phase(int wall, const Vec3& p, double r, const int* tris, 
     wc.wall = wall;
     wc.feature = key;
     wc.delta = r - d;
-    wc.point = to_lab(hits[a].cp);
-    wc.normal = rotating ? rot(nb, c_, s_) : nb;
-    wc.wall_velocity = rotating ? cross(axis * omega_now_, wc.point - axis_point) : Vec3{};
+    wc.point = to_lab(hits[a].cp, ps);
+    wc.normal = rotating ? rot(nb, ps.c, ps.s) : nb;
+    wc.wall_velocity = rotating ? cross(axis * ps.omega, wc.point - axis_point) : Vec3{};
     out.push(wc);
   }
 }

@@ -732,6 +732,52 @@ TEST(Multirate, DropletsAtTheBulkStepAreBitIdenticalAcrossThreadsAndThroughAChec
   expect_identical(a, r);
 }
 
+TEST(Multirate, TheDropletsSubCycleInGroupsGivesTheSerialBits) {
+  // verify.droplet_groups: droplets linked through no shared partner take their sub-steps apart, in
+  // groups on any thread, with the meshes' poses of each sub-step given; a stray past the skin hands the
+  // step back, rolled back, to the serial sub-cycle. The mini granulator (mesh impeller) to 0.02 s: the
+  // serial sub-cycle against the groups forced on one thread and on two, with the default skin (few or no
+  // strays) and with a skin of 60 um (a droplet of the spray strays at every bulk step: each step is rolled back, groups that had
+  // finished their sub-cycle included, and taken serially).
+  for (const double skin : {-1.0, 6e-5}) {
+    SceneConfig c = mini_wet_granulator();
+    c.simulation.bulk_steps = 4;
+    c.simulation.droplet_bulk_step = true;
+    if (skin > 0) c.neighbor.skin = skin;
+    const int saved = omp_get_max_threads();
+    omp_set_num_threads(1);
+    System a = make(c);
+    a.verify.droplet_groups = false;
+    a.advance_to(0.02);
+    System g = make(c);
+    g.verify.droplet_groups_always = true;
+    g.advance_to(0.02);
+    omp_set_num_threads(2);
+    System g2 = make(c);
+    g2.verify.droplet_groups_always = true;
+    g2.advance_to(0.02);
+    omp_set_num_threads(saved);
+    std::printf("measured: skin %g m: %zu elements, %lld absorbed, %lld bounced; droplet steps %lld at the bulk step, %lld sub-cycled; "
+                "groups: %lld bulk steps, %lld handed back with %lld whole groups rolled back (1 thread), %lld and %lld (2 threads); "
+                "serial stray builds %lld\n",
+                c.neighbor.skin, a.p.size(), a.wet.absorbed, a.wet.bounced, a.droplet_steps_coarse, a.droplet_steps_fine, g.droplet_group_steps,
+                g.droplet_group_fallbacks, g.droplet_groups_undone, g2.droplet_group_steps, g2.droplet_group_fallbacks, a.droplet_stray_builds);
+    EXPECT_EQ(a.droplet_group_steps + a.droplet_group_fallbacks, 0);
+    if (skin < 0) {  // no stray: every bulk step in groups
+      EXPECT_EQ(a.droplet_stray_builds, 0);
+      EXPECT_GT(g.droplet_group_steps, 1000);  // (of 1827)
+      EXPECT_EQ(g.droplet_group_fallbacks, 0);
+    } else {  // a droplet of the spray strays in every bulk step: each handed back, groups that had finished undone
+      EXPECT_GT(g.droplet_group_fallbacks, 1000);
+      EXPECT_GT(g.droplet_groups_undone, 1000);
+    }
+    EXPECT_EQ(g.droplet_steps_coarse, a.droplet_steps_coarse);
+    EXPECT_EQ(g.droplet_steps_fine, a.droplet_steps_fine);
+    expect_identical(a, g);
+    expect_identical(a, g2);
+  }
+}
+
 namespace {
 /// A droplet falling at 1 m/s onto a wall of scene c (a far bulk particle beside it), sub-cycled and with
 /// simulation.droplet_bulk_step: its velocity at 1.2 ms in each, and the second run's droplet steps.

@@ -212,6 +212,12 @@ class System {
   long long wall_queries_skipped() const { return wall_queries_skipped_; }
   /// Droplet bulk steps in this process taken as one sub-step (droplet_bulk_step) and sub-cycled.
   long long droplet_steps_coarse = 0, droplet_steps_fine = 0;
+  /// List builds in this process called inside the droplets' sub-cycle (a droplet strayed past the skin).
+  long long droplet_stray_builds = 0;
+  /// Bulk steps in this process whose droplets' sub-cycle ran in groups (verify.droplet_groups), and those
+  /// it handed back to the serial sub-cycle (a stray or a wall list's overflow).
+  long long droplet_group_steps = 0, droplet_group_fallbacks = 0;
+  long long droplet_groups_undone = 0;  // groups that had taken their whole sub-cycle in a step handed back (rolled back)
   /// Switches for verification only: each takes a shortcut that must not change a bit (tests compare runs
   /// with it on and off). wall_skip: leave out the mesh queries of particles that cannot reach the mesh;
   /// direct_sums: add the pair results into the particles' sums in the pair pass (single rate), instead
@@ -219,6 +225,10 @@ class System {
   struct Verify {
     bool wall_skip = true;
     bool direct_sums = true;
+    /// The droplets' sub-cycle in independent groups where the team has more than one thread (the same
+    /// bits as serially); droplet_groups_always: also on one thread and in small scenes (tests).
+    bool droplet_groups = true;
+    bool droplet_groups_always = false;
   } verify;
   /// Total contact force exerted by the particles on each wall (global wall order: planes, cylinders, meshes).
   std::vector<Vec3> wall_forces() const;
@@ -307,8 +317,66 @@ class System {
   /// untouched: the droplets' sub-cycle), kWallsFresh (queried, records made: the first pass after a list
   /// build), kWallsSkip (a mesh the particle's record says it cannot reach is not queried).
   enum WallsSkip { kWallsQuery, kWallsFresh, kWallsSkip };
+  /// poses: one per mesh, the meshes' poses to query at (nullptr: their current ones; kWallsQuery only).
   template <class Law>
-  void particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& contacts, WallTally& wt, WallsSkip skip);
+  void particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& contacts, WallTally& wt, WallsSkip skip,
+                      const MeshPose* poses = nullptr);
+  /// Droplet k's forces at sub-step sub (droplet_pass, droplet_group_cycle; system.cpp).
+  template <class Law>
+  void droplet_one(std::size_t k, double h, bool commit, int sub, int anchor, const MeshPose* poses, std::vector<ContactEvent>& events,
+                   std::vector<std::size_t>& touched, WallTally& wt, double& max_ov);
+  // The droplets' sub-cycle in independent groups (docs/performance.md "The droplets' sub-cycle in
+  // groups"): droplets that share no listed partner cannot act on each other within a bulk step, so each
+  // group of droplets linked through shared partners runs its N sub-steps on its own, on any thread, with
+  // the meshes' poses of each sub-step given (poses_); the same bits as the serial sub-cycle, which takes
+  // the step instead (after a roll-back) when a droplet strays past the skin or a wall list overflows.
+  struct DropletBook {  // one per thread
+    std::vector<ContactEvent> events;
+    std::vector<std::uint64_t> keys;  // per event: sub-step << 32 | droplet slot (the serial order)
+    std::vector<std::size_t> touched, fine;
+    WallTally wt, wt_last;  // the sub-steps before the last, the last
+    double max_ov = 0;
+    long long coarse = 0, fine_steps = 0, done = 0;
+    // The roll-back: what its groups change, saved as each group begins (its droplets' state and wall
+    // slots, their pairs' entries; the partners' accumulators and flags are zero before the sub-cycle).
+    struct Saved {
+      std::size_t k;
+      Vec3 x, v, w, f, t;
+      double kick;
+      int contacts;
+    };
+    std::vector<Saved> sp;
+    std::vector<int> hw;
+    std::vector<std::int64_t> hf;
+    std::vector<Vec3> hx, hfc;
+    std::vector<double> htq;
+    std::vector<int> q;
+    std::vector<Vec3> xi;
+    std::vector<std::uint8_t> act;
+    std::vector<PairList::PairResult> res;
+    void clear();
+  };
+  template <class Law>
+  bool droplet_cycle_groups(double t0);
+  template <class Law>
+  bool droplet_group_cycle(std::size_t g, DropletBook& b);
+  /// Droplet k's sub-step 1: its mode (coarse_), its leading half kick and its drift (h: the sub-step).
+  void droplet_open(std::size_t k, double h);
+  /// Droplet k's trailing half kick at sub-step sub (a coarse one's at the last only), its width kept.
+  void droplet_close(std::size_t k, int sub, double h);
+  void droplet_groups();
+  void save_group(std::size_t g, DropletBook& b);
+  void restore_droplets();
+  long long group_builds_ = -1;
+  std::size_t group_nf_ = 0;
+  std::vector<DropletBook> books_;
+  std::vector<MeshPose> poses_;                    // per sub-step (0..N) and mesh
+  std::vector<int> group_off_;                     // group g's droplets: group_k_[group_off_[g] .. group_off_[g + 1])
+  std::vector<double> group_w_;                    // cumulative estimated work of the groups (droplet_cycle_groups)
+  std::vector<std::size_t> group_k_;
+  std::vector<int> uf_, owner_, gcount_;           // scratch of droplet_groups (owner_: per slot, -1 between calls)
+  std::vector<std::pair<std::uint64_t, std::size_t>> ev_order_;  // the groups' events: (key, position in ev_all_)
+  std::vector<ContactEvent> ev_all_;
   std::vector<std::size_t> fast_;           // droplet slots, ascending (sub-cycled)
   std::vector<std::uint8_t> frozen_;        // per slot: a droplet that met an API that absorbs it, this bulk step
   std::vector<std::uint8_t> coarse_;        // per slot: a droplet taking the bulk step as one sub-step (droplet_bulk_step)

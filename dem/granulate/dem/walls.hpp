@@ -92,6 +92,13 @@ struct MeshCandidates {
   std::int32_t tri[kMax];
 };
 
+/// A mesh's pose at one time: its angle about the axis (rad), its cosine and sine, and its angular speed
+/// (rad/s). MeshWall::pose_at(t) gives the pose set_time(t) sets, to the bit; a query given a pose reads
+/// nothing of the mesh's current one (the droplets' sub-cycle queries sub-steps ahead of it in parallel).
+struct MeshPose {
+  double angle = 0, omega = 0, c = 1, s = 0;
+};
+
 /// Triangle mesh wall with a uniform broad-phase grid built in the mesh's own (body) frame, so a rotating
 /// mesh never needs its grid rebuilt: particle positions are rotated into the body frame instead.
 class MeshWall {
@@ -125,9 +132,12 @@ class MeshWall {
   /// The r_max of the last prepare(): particles (and bridges) reaching farther may miss triangles.
   double reach() const { return reach_; }
   /// Sets the pose for time t (angle and angular velocity).
-  void set_time(double t);
-  double angle() const { return angle_; }
-  Vec3 angular_velocity() const { return axis * omega_now_; }
+  void set_time(double t) { pose_ = pose_at(t); }
+  /// The pose at time t (the mesh's own pose is left as it is).
+  MeshPose pose_at(double t) const;
+  const MeshPose& pose() const { return pose_; }
+  double angle() const { return pose_.angle; }
+  Vec3 angular_velocity() const { return axis * pose_.omega; }
   /// Contacts of sphere (x, r) with the mesh; a contact on a shared edge or vertex is reported once.
   void contacts(int wall, const Vec3& x, double r, WallContactList& out) const;
   /// The same contacts, in the same order, as contacts(): tested only against the particle's candidate
@@ -135,7 +145,11 @@ class MeshWall {
   /// so far that a triangle not held could be in reach (|p - ref| + r > c.clear). Most particles touch no wall and have no candidates: a
   /// step then costs one rotation and one distance test, not a scan of the cell (docs/performance.md).
   /// Returns whether `c` was refreshed.
-  bool contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& c, WallContactList& out) const;
+  bool contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& c, WallContactList& out) const {
+    return contacts_cached(wall, x, r, id, c, out, pose_);
+  }
+  /// The same at the pose `ps` instead of the mesh's current one.
+  bool contacts_cached(int wall, const Vec3& x, double r, std::int64_t id, MeshCandidates& c, WallContactList& out, const MeshPose& ps) const;
   /// How far (|angle change|, rad) this mesh may turn from now before particle (x, r), whose candidates
   /// `c` were just checked or refreshed by contacts_cached, can reach a triangle: +inf for a mesh that does
   /// not turn, < 0 if it holds triangles or may reach one already. `lab_room` bounds how far (m) the
@@ -145,20 +159,22 @@ class MeshWall {
   double skip_allowance(const MeshCandidates& c, const Vec3& x, double r, double lab_room) const;
   /// Current lab-frame vertex positions (for output).
   std::vector<Vec3> lab_vertices() const;
-  Vec3 to_lab(const Vec3& pb) const { return rotating ? axis_point + rot(pb - axis_point, c_, s_) : pb; }
-  Vec3 to_body(const Vec3& p) const { return rotating ? axis_point + rot(p - axis_point, c_, -s_) : p; }
+  Vec3 to_lab(const Vec3& pb) const { return to_lab(pb, pose_); }
+  Vec3 to_body(const Vec3& p) const { return to_body(p, pose_); }
+  Vec3 to_lab(const Vec3& pb, const MeshPose& ps) const { return rotating ? axis_point + rot(pb - axis_point, ps.c, ps.s) : pb; }
+  Vec3 to_body(const Vec3& p, const MeshPose& ps) const { return rotating ? axis_point + rot(p - axis_point, ps.c, -ps.s) : p; }
 
  private:
   Vec3 rot(const Vec3& v, double c, double s) const {
     return v * c + cross(axis, v) * s + axis * (dot(axis, v) * (1 - c));
   }
   /// Contacts of the sphere (body-frame p, r) with the `count` triangles `tris` (ascending).
-  void narrow_phase(int wall, const Vec3& p, double r, const int* tris, int count, WallContactList& out) const;
+  void narrow_phase(int wall, const Vec3& p, double r, const int* tris, int count, WallContactList& out, const MeshPose& ps) const;
   /// Contacts of the sphere (body-frame p, r) with every triangle its cell lists.
-  void scan_cell(int wall, const Vec3& p, double r, WallContactList& out) const;
+  void scan_cell(int wall, const Vec3& p, double r, WallContactList& out, const MeshPose& ps) const;
   /// Index of the cell holding body-frame p, or -1 outside the grid (then no triangle is within pad_).
   long cell_of(const Vec3& p) const;
-  double angle_ = 0, omega_now_ = 0, c_ = 1, s_ = 0;
+  MeshPose pose_;
   double reach_ = 0, pad_ = 0;
   std::uint32_t gen_ = 0;
   Vec3 lo_;
