@@ -1139,8 +1139,12 @@ void System::save_group(std::size_t g, DropletBook& b) {
   const std::size_t S = WallHistory::kSlots;
   for (int u = group_off_[g]; u < group_off_[g + 1]; ++u) {
     const std::size_t k = group_k_[std::size_t(u)];
-    b.sp.push_back(DropletBook::Saved{k, p.x[k], p.v[k], p.w[k], p.f[k], p.t[k], p.kick[k], p.contacts[k]});
-    for (std::size_t s = k * S; s < (k + 1) * S; ++s) {
+    // The wall slots in use only: slots fill from the first, and a freed one is cleared (-1 and zeros), so
+    // the free ones past the prefix are clear (WallHistory) and the restore clears them.
+    int used = 0;
+    while (used < int(S) && wall_hist.wall[k * S + std::size_t(used)] >= 0) ++used;
+    b.sp.push_back(DropletBook::Saved{k, p.x[k], p.v[k], p.w[k], p.f[k], p.t[k], p.kick[k], p.contacts[k], used});
+    for (std::size_t s = k * S; s < k * S + std::size_t(used); ++s) {
       b.hw.push_back(wall_hist.wall[s]);
       b.hf.push_back(wall_hist.feature[s]);
       b.hx.push_back(wall_hist.xi[s]);
@@ -1160,6 +1164,7 @@ void System::save_group(std::size_t g, DropletBook& b) {
 void System::restore_droplets() {
   const std::size_t S = WallHistory::kSlots;
   for (DropletBook& b : books_) {
+    std::size_t at = 0;  // the droplet's first saved slot
     for (std::size_t i = 0; i < b.sp.size(); ++i) {
       const DropletBook::Saved& d = b.sp[i];
       const std::size_t k = d.k;
@@ -1173,12 +1178,14 @@ void System::restore_droplets() {
       frozen_[k] = 0;
       coarse_[k] = 0;
       for (std::size_t s = 0; s < S; ++s) {
-        wall_hist.wall[k * S + s] = b.hw[i * S + s];
-        wall_hist.feature[k * S + s] = b.hf[i * S + s];
-        wall_hist.xi[k * S + s] = b.hx[i * S + s];
-        wall_hist.force[k * S + s] = b.hfc[i * S + s];
-        wall_hist.torque[k * S + s] = b.htq[i * S + s];
+        const bool kept = s < std::size_t(d.slots);
+        wall_hist.wall[k * S + s] = kept ? b.hw[at + s] : -1;
+        wall_hist.feature[k * S + s] = kept ? b.hf[at + s] : 0;
+        wall_hist.xi[k * S + s] = kept ? b.hx[at + s] : Vec3{};
+        wall_hist.force[k * S + s] = kept ? b.hfc[at + s] : Vec3{};
+        wall_hist.torque[k * S + s] = kept ? b.htq[at + s] : 0.0;
       }
+      at += std::size_t(d.slots);
     }
     for (std::size_t u = 0; u < b.q.size(); ++u) {
       const std::size_t q = std::size_t(b.q[u]);

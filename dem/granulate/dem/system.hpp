@@ -344,6 +344,7 @@ class System {
       Vec3 x, v, w, f, t;
       double kick;
       int contacts;
+      int slots;  // its wall slots in use (a prefix; the free ones past it are clear, WallHistory), saved below
     };
     std::vector<Saved> sp;
     std::vector<int> hw;
