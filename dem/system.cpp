@@ -956,7 +956,7 @@ void System::droplet_one(std::size_t k, double h, bool commit, int sub, int anch
   const double hs = coarse ? dt : h;
   const Vec3 xk = p.x[k];
   const double rk = p.r[k];
-  auto partner = [&](int code) { return std::size_t(code & 1 ? pair_first_[std::size_t(code >> 1)] : list.j[std::size_t(code >> 1)]); };
+  auto partner = [&](int code) { return pair_partner(code); };
   auto overlaps = [&](std::size_t o) {
     const double rs = rk + p.r[o];
     return norm2(xk - pos(o)) < rs * rs;
@@ -1064,6 +1064,29 @@ void System::droplet_close(std::size_t k, int sub, double h) {
   p.kick[k] = coarse_[k] ? dt : h;
 }
 
+void System::droplet_substep(std::size_t k, double h) {
+  if (frozen_[k]) return;
+  const double hh = 0.5 * h;
+  p.v[k] += p.f[k] * (hh * p.inv_m[k]);
+  p.w[k] += p.t[k] * (hh * p.inv_I[k]);
+  p.x[k] += p.v[k] * h;
+}
+
+void System::partners_drift(const std::size_t* b, const std::size_t* e, double h) {
+  for (; b != e; ++b) fdx_[*b] += fdv_[*b] * h;
+}
+
+void System::partners_react(const std::size_t* b, const std::size_t* e) {
+  // This sub-step's impulse on each, in full (a partner is 12x a droplet's mass or more; momentum is exact
+  // either way).
+  for (; b != e; ++b) {
+    const std::size_t o = *b;
+    fdv_[o] += imp_f_[o] * p.inv_m[o];
+    fdw_[o] += imp_t_[o] * p.inv_I[o];
+    imp_f_[o] = imp_t_[o] = Vec3{};
+  }
+}
+
 void System::droplet_groups() {
   // Union-find over the droplets of fast_ (by their place in it): two droplets listed with the same bulk
   // partner are in one group. Each group's root is its first droplet, so the groups come numbered by their
@@ -1079,7 +1102,7 @@ void System::droplet_groups() {
     }
     return a;
   };
-  auto partner = [&](int code) { return std::size_t(code & 1 ? pair_first_[std::size_t(code >> 1)] : list.j[std::size_t(code >> 1)]); };
+  auto partner = [&](int code) { return pair_partner(code); };
   for (std::size_t i = 0; i < nf; ++i) {
     const std::size_t k = fast_[i];
     for (int e = list.inc_offset[k]; e < list.inc_offset[k + 1]; ++e) {
@@ -1206,8 +1229,8 @@ bool System::droplet_group_cycle(std::size_t g, DropletBook& b) {
   // and their partners. false: a droplet strayed past the skin (the serial sub-cycle rebuilds the list
   // there, which moves every group's bulk positions: the step is taken again serially).
   const int N = substeps;
-  const double h = dt / N, hh = 0.5 * h;
-  const double lim = 0.5 * skin - list.max_growth, lim2 = lim * lim;
+  const double h = dt / N;
+  const double lim = list.rebuild_room(), lim2 = lim * lim;
   const std::size_t* k0 = group_k_.data() + group_off_[g];
   const std::size_t* k1 = group_k_.data() + group_off_[g + 1];
   const std::size_t nm = meshes.size();
@@ -1225,17 +1248,9 @@ bool System::droplet_group_cycle(std::size_t g, DropletBook& b) {
         if (!coarse_[k]) b.fine.push_back(k);
       }
     } else {
-      for (const std::size_t k : b.fine) {
-        if (frozen_[k]) continue;
-        p.v[k] += p.f[k] * (hh * p.inv_m[k]);
-        p.w[k] += p.t[k] * (hh * p.inv_I[k]);
-        p.x[k] += p.v[k] * h;
-      }
+      for (const std::size_t k : b.fine) droplet_substep(k, h);
     }
-    for (std::size_t u = t_first; u < b.touched.size(); ++u) {
-      const std::size_t o = b.touched[u];
-      fdx_[o] += fdv_[o] * h;
-    }
+    partners_drift(b.touched.data() + t_first, b.touched.data() + b.touched.size(), h);
     bool stray = false;
     if (sub == 1)
       for (const std::size_t* it = k0; it != k1; ++it) stray |= norm2(p.x[*it] - list.x_ref[*it]) > lim2;
@@ -1254,12 +1269,7 @@ bool System::droplet_group_cycle(std::size_t g, DropletBook& b) {
       for (const std::size_t k : b.fine) eval(k);
     else
       for (const std::size_t* it = k0; it != k1; ++it) eval(*it);
-    for (std::size_t u = t_first; u < b.touched.size(); ++u) {
-      const std::size_t o = b.touched[u];
-      fdv_[o] += imp_f_[o] * p.inv_m[o];
-      fdw_[o] += imp_t_[o] * p.inv_I[o];
-      imp_f_[o] = imp_t_[o] = Vec3{};
-    }
+    partners_react(b.touched.data() + t_first, b.touched.data() + b.touched.size());
     if (sub < N)
       for (const std::size_t k : b.fine) droplet_close(k, sub, h);
     else
@@ -1324,8 +1334,10 @@ bool System::droplet_cycle_groups(double t0) {
   if (failed.load() || overflow) {  // (the serial sub-cycle stops on the overflow with its message)
     for (const DropletBook& b : books_) droplet_groups_undone += b.done;
     restore_droplets();
+    ++droplet_group_fallbacks;
     return false;
   }
+  ++droplet_group_steps;
   // The contacts that began, in the serial order (sub-step, then droplet slot; a droplet's own in order).
   ev_all_.clear();
   ev_order_.clear();
@@ -1407,7 +1419,7 @@ void System::prepare_fast() {
 
 void System::step_multirate() {
   const int N = substeps;
-  const double h = dt / N, half = 0.5 * dt, hh = 0.5 * h;
+  const double h = dt / N, half = 0.5 * dt;
   const std::size_t n = p.size();
   const bool parallel = n >= kMinParallel;
   double ta = omp_get_wtime();
@@ -1427,7 +1439,7 @@ void System::step_multirate() {
   {
     const double tb = omp_get_wtime();
     timers.integrate += tb - ta;
-    const double lim = 0.5 * skin - list.max_growth;
+    const double lim = list.rebuild_room();
     bool need = !(lim > 0);
 #pragma omp parallel for schedule(static) reduction(|| : need) if (parallel)
     for (std::size_t i = 0; i < n; ++i) {
@@ -1460,9 +1472,8 @@ void System::step_multirate() {
   // or a wall list's overflow sends the step back here, rolled back).
   const bool groups = !fast_.empty() && verify.droplet_groups && (verify.droplet_groups_always || (parallel && omp_get_max_threads() > 1));
   const bool grouped = groups && (model == NormalModel::Hertz ? droplet_cycle_groups<HertzMindlin>(t0) : droplet_cycle_groups<LinearSpringDashpot>(t0));
-  if (groups) ++(grouped ? droplet_group_steps : droplet_group_fallbacks);
   if (!fast_.empty() && !grouped) {
-    const double lim = 0.5 * skin - list.max_growth, lim2 = lim * lim;
+    const double lim = list.rebuild_room(), lim2 = lim * lim;
     for (sub_ = 1; sub_ <= N; ++sub_) {
       if (sub_ == 1) {
         fine_.clear();
@@ -1474,14 +1485,9 @@ void System::step_multirate() {
           if (!coarse_[k]) fine_.push_back(k);
         }
       } else {
-        for (const std::size_t k : fine_) {
-          if (frozen_[k]) continue;
-          p.v[k] += p.f[k] * (hh * p.inv_m[k]);
-          p.w[k] += p.t[k] * (hh * p.inv_I[k]);
-          p.x[k] += p.v[k] * h;
-        }
+        for (const std::size_t k : fine_) droplet_substep(k, h);
       }
-      for (const std::size_t o : imp_touched_) fdx_[o] += fdv_[o] * h;  // pushed partners drift their extra velocity
+      partners_drift(imp_touched_.data(), imp_touched_.data() + imp_touched_.size(), h);  // pushed partners drift their extra velocity
       set_wall_time(t0 + double(sub_) * h);
       // (after sub-step 1 only the droplets on the sub-step move: a coarse or frozen one was judged there)
       bool stray = false;
@@ -1496,13 +1502,7 @@ void System::step_multirate() {
         ++droplet_stray_builds;
       }
       droplet_pass_dispatch(h, true);
-      // The partners' reaction: this sub-step's impulse on each, in full (a partner is 12x a droplet's mass
-      // or more; momentum is exact either way).
-      for (const std::size_t o : imp_touched_) {
-        fdv_[o] += imp_f_[o] * p.inv_m[o];
-        fdw_[o] += imp_t_[o] * p.inv_I[o];
-        imp_f_[o] = imp_t_[o] = Vec3{};
-      }
+      partners_react(imp_touched_.data(), imp_touched_.data() + imp_touched_.size());
       for (const std::size_t k : sub_ < N ? fine_ : fast_) droplet_close(k, sub_, h);
     }
   }

@@ -365,6 +365,16 @@ class System {
   void droplet_open(std::size_t k, double h);
   /// Droplet k's trailing half kick at sub-step sub (a coarse one's at the last only), its width kept.
   void droplet_close(std::size_t k, int sub, double h);
+  /// A sub-stepped droplet's leading half kick and drift at sub-steps 2 .. N (not a frozen one).
+  void droplet_substep(std::size_t k, double h);
+  /// The pushed partners [b, e): their extra velocity's drift over h; this sub-step's reaction impulses
+  /// into that velocity (the accumulators cleared).
+  void partners_drift(const std::size_t* b, const std::size_t* e, double h);
+  void partners_react(const std::size_t* b, const std::size_t* e);
+  /// The other member of listed pair code >> 1 seen from the member whose incidence entry is code.
+  std::size_t pair_partner(int code) const {
+    return std::size_t(code & 1 ? pair_first_[std::size_t(code >> 1)] : list.j[std::size_t(code >> 1)]);
+  }
   void droplet_groups();
   void save_group(std::size_t g, DropletBook& b);
   void restore_droplets();
