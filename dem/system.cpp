@@ -342,7 +342,7 @@ void System::particle_walls(std::size_t k, double h, Vec3& F, Vec3& T, int& cont
                      : wc.wall < np + nc ? cylinders[wc.wall - np].material
                                          : meshes[wc.wall - np - nc].material;
     const int wm = wc.wall - np - nc;
-    const Vec3 wwall = wm >= 0 ? (poses ? meshes[std::size_t(wm)].axis * poses[wm].omega : meshes[std::size_t(wm)].angular_velocity()) : Vec3{};
+    const Vec3 wwall = wm >= 0 ? meshes[std::size_t(wm)].axis * (poses ? poses[wm] : meshes[std::size_t(wm)].pose()).omega : Vec3{};
     const PairParams pp = pairs.get(p.mat[k], wmat);
     const Vec3 arm = wc.point - xk;
     const Vec3 vrel = p.v[k] + cross(p.w[k], arm) - wc.wall_velocity;
