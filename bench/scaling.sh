@@ -37,40 +37,34 @@ cp build/bench/granulate_bench_dem "$out/bench_dem"
 for f in $factors; do
   /usr/bin/python3 - "$f" "$out/scene-$f.yaml" "$shape" <<'EOF'
 import sys, yaml
-f = float(sys.argv[1]); s = f ** (1.0 / 3.0)
+f = float(sys.argv[1])
 c = yaml.safe_load(open("configs/dry-mix.yaml"))
 g = c["granulator"]
-if sys.argv[3] == "wide":
+imp = g["impeller"]
+wide = sys.argv[3] == "wide"
+if wide:
     # The radius alone: f^(1/2) the floor's area at the same depth; the blade tip keeps its gap to the
     # wall and its speed.
-    r0 = g["bowl_radius"]
-    imp = g["impeller"]
-    gap, tip0 = r0 - imp["tip_radius"], imp["tip_radius"]
-    g["bowl_radius"] = r0 * f ** 0.5
+    gap, tip0 = g["bowl_radius"] - imp["tip_radius"], imp["tip_radius"]
+    g["bowl_radius"] *= f ** 0.5
     imp["tip_radius"] = g["bowl_radius"] - gap
     imp["rpm"] = imp["rpm"] * tip0 / imp["tip_radius"]
-    for ins in c["particles"]["insert"]:
-        ins["count"] = int(round(ins["count"] * f))
-        ins["region"]["cylinder"]["radius"] = g["bowl_radius"] - 0.0005
-        ins["max_attempts"] = 20000
-    c["simulation"]["end_time"] = imp["start_time"] + 0.1
-    c.pop("output", None)
-    yaml.safe_dump(c, open(sys.argv[2], "w"), sort_keys=False)
-    sys.exit(0)
-g["bowl_radius"] *= s
-g["bowl_height"] *= s
-imp = g["impeller"]
-for k in ("tip_radius", "clearance"):
-    imp[k] *= s
-imp.update(blade_height=0.012 * s, blade_thickness=0.004 * s, hub_radius=0.012 * s, hub_height=0.026 * s)
-imp["rpm"] = 443 / s ** 0.5            # constant Froude number
-imp["start_time"] = 0.2 * s ** 0.5     # a free fall from the scaled height
+else:
+    s = f ** (1.0 / 3.0)
+    g["bowl_radius"] *= s
+    g["bowl_height"] *= s
+    for k in ("tip_radius", "clearance"):
+        imp[k] *= s
+    imp.update(blade_height=0.012 * s, blade_thickness=0.004 * s, hub_radius=0.012 * s, hub_height=0.026 * s)
+    imp["rpm"] = 443 / s ** 0.5            # constant Froude number
+    imp["start_time"] = 0.2 * s ** 0.5     # a free fall from the scaled height
 for ins in c["particles"]["insert"]:
     ins["count"] = int(round(ins["count"] * f))
     cyl = ins["region"]["cylinder"]
     cyl["radius"] = g["bowl_radius"] - 0.0005
-    cyl["z_min"] *= s
-    cyl["z_max"] = g["bowl_height"] - 0.0005
+    if not wide:  # (the wide bowl keeps its heights)
+        cyl["z_min"] *= s
+        cyl["z_max"] = g["bowl_height"] - 0.0005
     ins["max_attempts"] = 20000
 c["simulation"]["end_time"] = imp["start_time"] + 0.1
 c.pop("output", None)
